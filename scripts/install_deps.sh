@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs every build/run dependency of lapfov from Debian 12 packages.
+# Idempotent: packages already present are skipped by apt. Nothing is downloaded
+# outside Debian's archive, at install, build or run time.
+set -euo pipefail
+
+PKGS=(
+  build-essential cmake ninja-build ccache pkg-config git
+  libeigen3-dev
+  libopencv-dev libopencv-contrib-dev
+  libhdf5-dev
+  libyaml-cpp-dev
+  libcli11-dev
+  nlohmann-json3-dev
+  libgtest-dev libgmock-dev
+  libbenchmark-dev
+  libtorch-dev
+  libopenblas0-pthread
+  python3 python3-torch python3-numpy
+)
+
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "[install_deps] all ${#PKGS[@]} packages present"
+  exit 0
+fi
+
+echo "[install_deps] installing: ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update
+$SUDO apt-get install -y --no-install-recommends "${missing[@]}"

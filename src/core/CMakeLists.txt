@@ -1,0 +1,3 @@
+lapfov_library(core
+  SOURCES se3.cpp camera.cpp linalg.cpp progress.cpp
+  PUBLIC_DEPS Eigen3::Eigen)

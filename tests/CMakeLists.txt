@@ -1,0 +1,6 @@
+lapfov_test(test_core SOURCES core/test_se3.cpp DEPS lapfov::core)
+foreach(sub data sim control robot planning perception tools)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
