@@ -1,0 +1,14 @@
+# The perception layer is assembled from per-part source lists so the segmentation and depth
+# parts can grow independently: seg.cmake and depth.cmake each append to PERCEPTION_SOURCES.
+set(PERCEPTION_SOURCES "")
+foreach(part seg depth)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
+  endif()
+endforeach()
+if(PERCEPTION_SOURCES)
+  lapfov_library(perception
+    SOURCES ${PERCEPTION_SOURCES}
+    PUBLIC_DEPS lapfov::core lapfov::data ${TORCH_LIBRARIES} opencv_core opencv_imgproc
+    PRIVATE_DEPS nlohmann_json::nlohmann_json)
+endif()
