@@ -1,0 +1,146 @@
+#include "h5util.hpp"
+
+#include <stdexcept>
+
+namespace lapfov::data::h5 {
+
+std::string describe_type(hid_t type) {
+  const H5T_class_t cls = H5Tget_class(type);
+  const size_t size = H5Tget_size(type);
+  if (cls == H5T_INTEGER) {
+    const bool is_signed = H5Tget_sign(type) == H5T_SGN_2;
+    return std::string(is_signed ? "int" : "uint") + std::to_string(8 * size);
+  }
+  if (cls == H5T_FLOAT) return "float" + std::to_string(8 * size);
+  if (cls == H5T_STRING) return "string";
+  return "non-numeric";
+}
+
+bool type_is(hid_t type, Kind k) {
+  const H5T_class_t cls = H5Tget_class(type);
+  const size_t size = H5Tget_size(type);
+  switch (k) {
+    case Kind::kU8: return cls == H5T_INTEGER && size == 1 && H5Tget_sign(type) == H5T_SGN_NONE;
+    case Kind::kF32: return cls == H5T_FLOAT && size == 4;
+    case Kind::kF64: return cls == H5T_FLOAT && size == 8;
+  }
+  return false;
+}
+
+bool exists(hid_t loc, const std::string& name) {
+  QuietErrors quiet;
+  return H5Lexists(loc, name.c_str(), H5P_DEFAULT) > 0;
+}
+
+std::vector<hsize_t> dims(hid_t dset) {
+  Handle space(H5Dget_space(dset), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  std::vector<hsize_t> d(rank > 0 ? rank : 0);
+  if (rank > 0) H5Sget_simple_extent_dims(space.get(), d.data(), nullptr);
+  return d;
+}
+
+Handle open_dataset(hid_t loc, const std::string& name) {
+  QuietErrors quiet;
+  return Handle(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
+}
+
+Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vector<hsize_t>& d,
+                      const std::vector<hsize_t>& chunk, int deflate_level) {
+  Handle space(H5Screate_simple(static_cast<int>(d.size()), d.data(), nullptr), H5Sclose);
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  if (!chunk.empty()) {
+    H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
+    if (deflate_level > 0) {
+      H5Pset_shuffle(dcpl.get());
+      H5Pset_deflate(dcpl.get(), static_cast<unsigned>(deflate_level));
+    }
+  }
+  Handle ds(H5Dcreate2(loc, name.c_str(), native_type(k), space.get(), H5P_DEFAULT, dcpl.get(),
+                       H5P_DEFAULT),
+            H5Dclose);
+  if (!ds.valid()) throw std::runtime_error("cannot create dataset '" + name + "'");
+  return ds;
+}
+
+void write_all(hid_t dset, Kind k, const void* data) {
+  if (H5Dwrite(dset, native_type(k), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+    throw std::runtime_error("HDF5 write failed");
+}
+
+void read_all(hid_t dset, Kind k, void* data) {
+  QuietErrors quiet;
+  if (H5Dread(dset, native_type(k), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+    throw std::runtime_error("HDF5 read failed (file truncated or corrupt?)");
+}
+
+namespace {
+void rows_io(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* rd, const void* wr) {
+  QuietErrors quiet;
+  std::vector<hsize_t> d = dims(dset);
+  std::vector<hsize_t> start(d.size(), 0), count = d;
+  start[0] = start0;
+  count[0] = count0;
+  Handle fspace(H5Dget_space(dset), H5Sclose);
+  H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+  Handle mspace(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose);
+  herr_t st = rd ? H5Dread(dset, native_type(k), mspace.get(), fspace.get(), H5P_DEFAULT, rd)
+                 : H5Dwrite(dset, native_type(k), mspace.get(), fspace.get(), H5P_DEFAULT, wr);
+  if (st < 0)
+    throw std::runtime_error(rd ? "HDF5 read failed (file truncated or corrupt?)"
+                                : "HDF5 write failed");
+}
+}  // namespace
+
+void read_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* data) {
+  rows_io(dset, k, start0, count0, data, nullptr);
+}
+void write_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, const void* data) {
+  rows_io(dset, k, start0, count0, nullptr, data);
+}
+
+void write_string_attr(hid_t loc, const std::string& name, const std::string& value) {
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), value.size() + 1);
+  H5Tset_strpad(type.get(), H5T_STR_NULLTERM);
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  if (H5Aexists(loc, name.c_str()) > 0) H5Adelete(loc, name.c_str());
+  Handle attr(H5Acreate2(loc, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+              H5Aclose);
+  H5Awrite(attr.get(), type.get(), value.c_str());
+}
+
+std::string read_string_attr(hid_t loc, const std::string& name) {
+  QuietErrors quiet;
+  if (H5Aexists(loc, name.c_str()) <= 0) return {};
+  Handle attr(H5Aopen(loc, name.c_str(), H5P_DEFAULT), H5Aclose);
+  Handle ftype(H5Aget_type(attr.get()), H5Tclose);
+  if (H5Tget_class(ftype.get()) != H5T_STRING) return {};
+  if (H5Tis_variable_str(ftype.get()) > 0) {
+    char* s = nullptr;
+    Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(mtype.get(), H5T_VARIABLE);
+    if (H5Aread(attr.get(), mtype.get(), &s) < 0 || !s) return {};
+    std::string out(s);
+    H5free_memory(s);
+    return out;
+  }
+  const size_t n = H5Tget_size(ftype.get());
+  std::string buf(n, '\0');
+  Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(mtype.get(), n);
+  H5Aread(attr.get(), mtype.get(), buf.data());
+  buf.resize(buf.find('\0') == std::string::npos ? n : buf.find('\0'));
+  return buf;
+}
+
+void write_double_attr(hid_t loc, const std::string& name, double value) {
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  if (H5Aexists(loc, name.c_str()) > 0) H5Adelete(loc, name.c_str());
+  Handle attr(H5Acreate2(loc, name.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT,
+                         H5P_DEFAULT),
+              H5Aclose);
+  H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value);
+}
+
+}  // namespace lapfov::data::h5

@@ -1,0 +1,102 @@
+#pragma once
+// Thin RAII over the HDF5 C API (private to the data layer).
+#include <hdf5.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "lapfov/data/errors.hpp"
+
+namespace lapfov::data::h5 {
+
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  ~Handle() { reset(); }
+  Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = std::exchange(o.id_, -1);
+      closer_ = o.closer_;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  void reset() {
+    if (id_ >= 0 && closer_) closer_(id_);
+    id_ = -1;
+  }
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+ private:
+  hid_t id_ = -1;
+  Closer closer_ = nullptr;
+};
+
+/// Silences HDF5's own error stack printing for the lifetime of the object (errors are reported
+/// through DataError instead).
+class QuietErrors {
+ public:
+  QuietErrors() {
+    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
+
+ private:
+  H5E_auto2_t func_ = nullptr;
+  void* data_ = nullptr;
+};
+
+enum class Kind { kU8, kF32, kF64 };
+
+inline const char* kind_name(Kind k) {
+  switch (k) {
+    case Kind::kU8: return "uint8";
+    case Kind::kF32: return "float32";
+    case Kind::kF64: return "float64";
+  }
+  return "?";
+}
+
+inline hid_t native_type(Kind k) {
+  switch (k) {
+    case Kind::kU8: return H5T_NATIVE_UINT8;
+    case Kind::kF32: return H5T_NATIVE_FLOAT;
+    case Kind::kF64: return H5T_NATIVE_DOUBLE;
+  }
+  return -1;
+}
+
+/// Describes a dataset's stored type in words ("float64", "int32", ...).
+std::string describe_type(hid_t type);
+/// True when the stored type is exactly the expected kind (class, size and sign).
+bool type_is(hid_t type, Kind k);
+
+bool exists(hid_t loc, const std::string& name);
+std::vector<hsize_t> dims(hid_t dset);
+
+Handle open_dataset(hid_t loc, const std::string& name);
+Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vector<hsize_t>& dims,
+                      const std::vector<hsize_t>& chunk, int deflate_level);
+
+/// Writes the whole dataset (sizes must match).
+void write_all(hid_t dset, Kind k, const void* data);
+/// Reads the whole dataset into `data` (sizes must match).
+void read_all(hid_t dset, Kind k, void* data);
+/// Reads/writes a slab [start0, start0+count0) along the first dimension, whole other dims.
+void read_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* data);
+void write_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, const void* data);
+
+void write_string_attr(hid_t loc, const std::string& name, const std::string& value);
+/// Empty string when absent.
+std::string read_string_attr(hid_t loc, const std::string& name);
+void write_double_attr(hid_t loc, const std::string& name, double value);
+
+}  // namespace lapfov::data::h5

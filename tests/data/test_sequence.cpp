@@ -1,0 +1,290 @@
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "lapfov/core/se3.hpp"
+#include "lapfov/data/pair_sampler.hpp"
+#include "lapfov/data/pose_import.hpp"
+#include "lapfov/data/sequence.hpp"
+
+using namespace lapfov;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tmp_dir() {
+  fs::path p = fs::temp_directory_path() / ("lapfov_test_data_" + std::to_string(::getpid()));
+  fs::create_directories(p);
+  return p;
+}
+
+data::SequenceMeta small_meta(const std::string& name, int n = 4) {
+  data::SequenceMeta m;
+  m.name = name;
+  m.num_frames = n;
+  m.height = 6;
+  m.width = 8;
+  m.K << 10, 0, 4, 0, 11, 3, 0, 0, 1;
+  m.T_ee_cam = core::make_transform(core::exp_so3({0.1, 0.2, 0.3}), {0.01, 0.02, 0.03});
+  m.dist = {0.1, -0.01, 0.0, 0.0, 0.0};
+  m.has_depth = m.has_tip_mask = m.has_tool_mask = true;
+  return m;
+}
+
+data::Frame make_frame(int i, int h, int w, std::mt19937& rng) {
+  data::Frame f;
+  f.image.create(h, w, CV_8UC3);
+  cv::randu(f.image, 0, 255);
+  f.depth.create(h, w, CV_32FC1);
+  cv::randu(f.depth, 0.04f, 0.16f);
+  f.tip_mask = cv::Mat::zeros(h, w, CV_8UC1);
+  f.tip_mask.at<uint8_t>(i % h, i % w) = 255;
+  f.tool_mask = cv::Mat::zeros(h, w, CV_8UC1);
+  f.tool_mask.row(1).setTo(255);
+  std::normal_distribution<double> n;
+  core::Vec6 xi;
+  for (int k = 0; k < 6; ++k) xi(k) = n(rng);
+  f.T_base_ee = core::exp_se3(xi);
+  f.timestamp_s = 0.1 * i;
+  return f;
+}
+
+std::string write_valid(const fs::path& p, std::vector<data::Frame>* frames = nullptr) {
+  std::mt19937 rng(7);
+  data::SequenceWriter w(p.string());
+  for (const char* name : {"a", "b"}) {
+    auto m = small_meta(name);
+    w.begin_sequence(m);
+    for (int i = 0; i < m.num_frames; ++i) {
+      auto f = make_frame(i, m.height, m.width, rng);
+      if (frames) frames->push_back(f);
+      w.append(f);
+    }
+    w.end_sequence();
+  }
+  w.close();
+  return p.string();
+}
+
+// Rewrites one dataset of sequence "a" with the given type/shape/content.
+void replace_dataset(const std::string& file, const std::string& field, hid_t type,
+                     std::vector<hsize_t> dims, const void* data) {
+  hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const std::string path = "/sequences/a/" + field;
+  if (H5Lexists(f, path.c_str(), H5P_DEFAULT) > 0) H5Ldelete(f, path.c_str(), H5P_DEFAULT);
+  if (type >= 0) {
+    hid_t space = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
+    hid_t ds = H5Dcreate2(f, path.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    if (data) H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
+    H5Dclose(ds);
+    H5Sclose(space);
+  }
+  H5Fclose(f);
+}
+
+std::string error_of(const std::string& file) {
+  try {
+    data::SequenceFile f(file);
+  } catch (const data::DataError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Sequence, RoundTripIsExact) {
+  const fs::path p = tmp_dir() / "rt.h5";
+  std::vector<data::Frame> frames;
+  write_valid(p, &frames);
+  data::SequenceFile f(p.string());
+  ASSERT_EQ(f.names().size(), 2u);
+  int k = 0;
+  for (const auto& name : f.names()) {
+    const auto& m = f.meta(name);
+    const auto ref = small_meta(name);
+    EXPECT_EQ(m.num_frames, 4);
+    EXPECT_EQ(m.height, 6);
+    EXPECT_EQ(m.width, 8);
+    EXPECT_EQ(m.K, ref.K);
+    EXPECT_EQ(m.T_ee_cam, ref.T_ee_cam);
+    EXPECT_EQ(m.dist, ref.dist);
+    EXPECT_TRUE(m.has_depth && m.has_tip_mask && m.has_tool_mask);
+    for (int i = 0; i < m.num_frames; ++i, ++k) {
+      const auto fr = f.read_frame(name, i);
+      const auto& g = frames[k];
+      EXPECT_EQ(cv::norm(fr.image, g.image, cv::NORM_INF), 0.0);
+      EXPECT_EQ(cv::norm(fr.depth, g.depth, cv::NORM_INF), 0.0);
+      EXPECT_EQ(cv::norm(fr.tip_mask, g.tip_mask, cv::NORM_INF), 0.0);
+      EXPECT_EQ(cv::norm(fr.tool_mask, g.tool_mask, cv::NORM_INF), 0.0);
+      EXPECT_EQ(fr.T_base_ee, g.T_base_ee);  // bit-exact doubles
+      EXPECT_EQ(fr.timestamp_s, g.timestamp_s);
+    }
+  }
+  EXPECT_THROW(f.read_frame("a", 4), std::out_of_range);
+}
+
+TEST(Sequence, RejectsMissingDataset) {
+  const auto file = write_valid(tmp_dir() / "missing.h5");
+  replace_dataset(file, "T_ee_cam", -1, {}, nullptr);
+  const auto err = error_of(file);
+  EXPECT_NE(err.find("missing.h5"), std::string::npos) << err;
+  EXPECT_NE(err.find("/sequences/a/T_ee_cam"), std::string::npos) << err;
+  EXPECT_NE(err.find("missing dataset"), std::string::npos) << err;
+}
+
+TEST(Sequence, RejectsWrongDtype) {
+  const auto file = write_valid(tmp_dir() / "dtype.h5");
+  std::vector<float> poses(4 * 16, 0.f);
+  replace_dataset(file, "T_base_ee", H5T_NATIVE_FLOAT, {4, 4, 4}, poses.data());
+  const auto err = error_of(file);
+  EXPECT_NE(err.find("/sequences/a/T_base_ee"), std::string::npos) << err;
+  EXPECT_NE(err.find("wrong dtype float32, expected float64"), std::string::npos) << err;
+}
+
+TEST(Sequence, RejectsWrongShape) {
+  const auto file = write_valid(tmp_dir() / "shape.h5");
+  std::vector<float> depth(4 * 6 * 7, 0.f);
+  replace_dataset(file, "depth", H5T_NATIVE_FLOAT, {4, 6, 7}, depth.data());
+  const auto err = error_of(file);
+  EXPECT_NE(err.find("/sequences/a/depth"), std::string::npos) << err;
+  EXPECT_NE(err.find("wrong shape [4,6,7], expected [4,6,8]"), std::string::npos) << err;
+}
+
+TEST(Sequence, RejectsFrameCountMismatch) {
+  const auto file = write_valid(tmp_dir() / "count.h5");
+  std::vector<double> poses(3 * 16, 0.0);
+  for (int i = 0; i < 3; ++i)
+    for (int d = 0; d < 4; ++d) poses[16 * i + 5 * d] = 1.0;
+  replace_dataset(file, "T_base_ee", H5T_NATIVE_DOUBLE, {3, 4, 4}, poses.data());
+  const auto err = error_of(file);
+  EXPECT_NE(err.find("/sequences/a/T_base_ee"), std::string::npos) << err;
+  EXPECT_NE(err.find("frame-count mismatch: 3 poses for 4 images"), std::string::npos) << err;
+}
+
+TEST(Sequence, RejectsNonFiniteAndNonRigidPose) {
+  std::vector<double> poses(4 * 16, 0.0);
+  for (int i = 0; i < 4; ++i)
+    for (int d = 0; d < 4; ++d) poses[16 * i + 5 * d] = 1.0;
+  {
+    const auto file = write_valid(tmp_dir() / "nan.h5");
+    auto p = poses;
+    p[16 * 2 + 3] = std::nan("");
+    replace_dataset(file, "T_base_ee", H5T_NATIVE_DOUBLE, {4, 4, 4}, p.data());
+    const auto err = error_of(file);
+    EXPECT_NE(err.find("/sequences/a/T_base_ee: frame 2"), std::string::npos) << err;
+    EXPECT_NE(err.find("non-finite"), std::string::npos) << err;
+  }
+  {
+    const auto file = write_valid(tmp_dir() / "scaled.h5");
+    auto p = poses;
+    p[16 * 1 + 0] = 1.5;  // scaled, not a rotation
+    replace_dataset(file, "T_base_ee", H5T_NATIVE_DOUBLE, {4, 4, 4}, p.data());
+    const auto err = error_of(file);
+    EXPECT_NE(err.find("/sequences/a/T_base_ee: frame 1"), std::string::npos) << err;
+    EXPECT_NE(err.find("orthonormal"), std::string::npos) << err;
+  }
+}
+
+TEST(Sequence, RejectsTruncatedFile) {
+  const auto file = write_valid(tmp_dir() / "trunc.h5");
+  const auto size = fs::file_size(file);
+  fs::resize_file(file, size / 2);
+  std::string err;
+  try {
+    data::SequenceFile f(file);
+    for (const auto& n : f.names())
+      for (int i = 0; i < f.meta(n).num_frames; ++i) f.read_frame(n, i);
+  } catch (const data::DataError& e) {
+    err = e.what();
+  }
+  EXPECT_NE(err.find("trunc.h5"), std::string::npos) << err;
+}
+
+TEST(Sequence, RejectsMissingFileAndWrongFormat) {
+  EXPECT_NE(error_of((tmp_dir() / "nope.h5").string()).find("cannot open"), std::string::npos);
+  const auto file = (tmp_dir() / "text.h5").string();
+  std::ofstream(file) << "not hdf5";
+  EXPECT_NE(error_of(file).find("not an HDF5 file"), std::string::npos);
+}
+
+TEST(Sequence, WriterRejectsBadFramesAndShortSequences) {
+  data::SequenceWriter w((tmp_dir() / "w.h5").string());
+  auto m = small_meta("s", 2);
+  w.begin_sequence(m);
+  std::mt19937 rng(1);
+  auto f = make_frame(0, m.height, m.width, rng);
+  f.T_base_ee(0, 3) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(w.append(f), data::DataError);
+  auto g = make_frame(0, m.height + 1, m.width, rng);
+  EXPECT_THROW(w.append(g), data::DataError);
+  w.append(make_frame(0, m.height, m.width, rng));
+  EXPECT_THROW(w.end_sequence(), data::DataError);  // 1 of 2 frames
+}
+
+TEST(PairSampler, CountsMatchTheFormula) {
+  EXPECT_TRUE(data::hierarchical_pairs(0).empty());
+  EXPECT_TRUE(data::hierarchical_pairs(1).empty());
+  // N = 2: only (0,1). N = 3: (0,1), (1,2), (0,2).
+  EXPECT_EQ(data::hierarchical_pairs(2).size(), 1u);
+  EXPECT_EQ(data::hierarchical_pairs(3).size(), 3u);
+  // N = 9: 8 + 7 + 3 + 1.
+  const auto p9 = data::hierarchical_pairs(9);
+  EXPECT_EQ(p9.size(), 19u);
+  // Brute force over the set definition for several N, including the protocol's 120.
+  for (int N : {2, 3, 9, 17, 120}) {
+    std::set<std::pair<int, int>> expected;
+    int L = 0;
+    while ((1 << (L + 1)) <= N - 1) ++L;
+    for (int l = 0; l <= L; ++l)
+      for (int m = 0; m < N; ++m)
+        for (int n = m + 1; n < N; ++n)
+          if (n - m == (1 << l) && m % (1 << std::max(l - 1, 0)) == 0) expected.insert({m, n});
+    const auto got = data::hierarchical_pairs(N);
+    std::set<std::pair<int, int>> got_set;
+    for (const auto& p : got) {
+      EXPECT_EQ(p.n - p.m, 1 << p.level);
+      got_set.insert({p.m, p.n});
+    }
+    EXPECT_EQ(got_set.size(), got.size()) << "duplicates for N=" << N;
+    EXPECT_EQ(got_set, expected) << "N=" << N;
+  }
+  // N = 120: levels 0..6 (2^6 = 64 <= 119).
+  EXPECT_EQ(data::hierarchical_pairs(120).back().level, 6);
+}
+
+TEST(PoseImport, ReadsBothRowFormatsAndRejectsBadRows) {
+  const auto dir = tmp_dir();
+  const auto p = (dir / "poses.csv").string();
+  std::ofstream(p) << "t,x,y,z,qx,qy,qz,qw\n0.0,0.1,0.2,0.3,0,0,0,1\n0.1,0.1,0.2,0.31,0,0,0.7071068,0.7071068\n";
+  const auto poses = data::read_pose_csv(p);
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_NEAR(poses[1].T_base_ee(2, 3), 0.31, 1e-12);
+  EXPECT_NEAR(poses[1].T_base_ee(1, 0), 1.0, 1e-6);  // 90 deg about z
+  const auto q = (dir / "poses16.csv").string();
+  std::ofstream(q) << "1,0,0,0.5,0,1,0,0,0,0,1,0,0,0,0,1\n";
+  EXPECT_NEAR(data::read_pose_csv(q)[0].T_base_ee(0, 3), 0.5, 1e-12);
+  const auto bad = (dir / "bad.csv").string();
+  std::ofstream(bad) << "0,0,0,0,0,0,0,2\n";
+  EXPECT_THROW(data::read_pose_csv(bad), data::DataError);
+  std::ofstream(bad) << "0,0,0,nan,0,0,0,1\n";
+  EXPECT_THROW(data::read_pose_csv(bad), data::DataError);
+}
+
+TEST(PoseImport, CalibrationYamlNamesMissingField) {
+  const auto p = (tmp_dir() / "calib.yaml").string();
+  std::ofstream(p) << "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\ndist: [0.1, 0, 0, 0, 0]\n";
+  try {
+    data::read_calibration_yaml(p);
+    FAIL() << "expected DataError";
+  } catch (const data::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("T_ee_cam: missing"), std::string::npos) << e.what();
+  }
+  std::ofstream(p, std::ios::app) << "T_ee_cam: [1,0,0,0, 0,1,0,0, 0,0,1,0.2, 0,0,0,1]\n";
+  const auto c = data::read_calibration_yaml(p);
+  EXPECT_DOUBLE_EQ(c.K(0, 2), 160.0);
+  EXPECT_DOUBLE_EQ(c.T_ee_cam(2, 3), 0.2);
+}
