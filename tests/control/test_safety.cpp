@@ -1,0 +1,221 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "lapfov/control/safety.hpp"
+
+using namespace lapfov::control;
+
+namespace {
+const Vec6 kQHome(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
+
+SafetyInput input_at(const Vec6& q, const Vec6& twist, double dt = 0.002) {
+  SafetyInput in;
+  in.q_rad = q;
+  in.J_base_ee = ur5_jacobian(Ur5Model{}, q);
+  in.twist_base_ee = twist;
+  in.dt_s = dt;
+  return in;
+}
+}  // namespace
+
+TEST(Safety, DefaultsAreTheSpec) {
+  const SafetyLimits l;
+  EXPECT_DOUBLE_EQ(l.max_linear_speed_mps, 0.05);
+  EXPECT_DOUBLE_EQ(l.max_angular_speed_radps, 0.35);
+  EXPECT_DOUBLE_EQ(l.max_linear_accel_mps2, 0.25);
+  SafetyLimits bad;
+  bad.max_linear_speed_mps = 0;
+  EXPECT_THROW(SafetyLimiter{bad}, std::invalid_argument);
+}
+
+TEST(Safety, SpeedIsScaledKeepingTheDirectionAndRampedAtTheAccelerationLimit) {
+  SafetyLimiter lim{SafetyLimits{}};
+  Vec6 twist;
+  twist << 0.3, -0.4, 0.0, 0.0, 0.0, 1.0;  // far beyond both limits
+  SafetyOutput out;
+  int ticks = 0;
+  do {
+    out = lim.step(input_at(kQHome, twist));
+    ++ticks;
+    EXPECT_LE(out.twist_base_ee.head<3>().norm(), 0.05 + 1e-12);
+    EXPECT_LE(out.twist_base_ee.tail<3>().norm(), 0.35 + 1e-12);
+  } while ((out.flags & kAccelLimited) && ticks < 10000);
+  // Direction kept: parallel to the request.
+  EXPECT_LT((out.twist_base_ee.normalized() - twist.normalized()).norm(), 1e-9);
+  // Binding limit: |w| = 0.35 gives |v| = 0.175 > 0.05, so the speed limit on v binds.
+  EXPECT_NEAR(out.twist_base_ee.head<3>().norm(), 0.05, 1e-12);
+  // 0.05 m/s at 0.25 m/s^2 from rest: 0.2 s = 100 ticks at 500 Hz.
+  EXPECT_NEAR(ticks, 101, 1);
+}
+
+TEST(Safety, WatchdogDeceleratesToZeroAndRecovers) {
+  SafetyLimiter lim{SafetyLimits{}};
+  Vec6 twist = Vec6::Zero();
+  twist(0) = 0.04;
+  for (int k = 0; k < 200; ++k) lim.step(input_at(kQHome, twist));
+  SafetyInput in = input_at(kQHome, twist);
+  in.measurement_age_s = 1.0;
+  double prev = 0.04;
+  int k = 0;
+  for (; k < 1000; ++k) {
+    const SafetyOutput out = lim.step(in);
+    EXPECT_EQ(out.state, SafetyState::kStale);
+    const double v = out.twist_base_ee.head<3>().norm();
+    EXPECT_LE(prev - v, 0.25 * 0.002 + 1e-12);
+    prev = v;
+    if (v == 0.0) break;
+  }
+  EXPECT_EQ(prev, 0.0);
+  EXPECT_NEAR(k, 80, 1);  // 0.04 / 0.25 = 0.16 s
+  EXPECT_FALSE(lim.faulted());
+  in.measurement_age_s = 0.0;
+  EXPECT_GT(lim.step(in).twist_base_ee.norm(), 0.0);
+}
+
+TEST(Safety, NonFiniteInputStopsAndLatchesUntilReset) {
+  SafetyLimiter lim{SafetyLimits{}};
+  Vec6 twist = Vec6::Zero();
+  twist(1) = 0.01;
+  lim.step(input_at(kQHome, twist));
+  SafetyInput bad = input_at(kQHome, twist);
+  bad.J_base_ee(2, 3) = std::numeric_limits<double>::infinity();
+  SafetyOutput out = lim.step(bad);
+  EXPECT_EQ(out.state, SafetyState::kFault);
+  EXPECT_EQ(out.fault, SafetyFault::kNonFinite);
+  EXPECT_EQ(out.twist_base_ee.norm(), 0.0);
+  out = lim.step(input_at(kQHome, twist));  // good input again: still latched
+  EXPECT_EQ(out.state, SafetyState::kFault);
+  EXPECT_EQ(out.twist_base_ee.norm(), 0.0);
+  lim.reset();
+  out = lim.step(input_at(kQHome, twist));
+  EXPECT_NE(out.state, SafetyState::kFault);
+  EXPECT_GT(out.twist_base_ee.norm(), 0.0);
+}
+
+TEST(Safety, RcmErrorStop) {
+  SafetyLimiter lim{SafetyLimits{}};
+  SafetyInput in = input_at(kQHome, Vec6::Constant(0.01));
+  in.rcm_error_m = 0.0031;
+  EXPECT_EQ(lim.step(in).fault, SafetyFault::kRcmError);
+  in.rcm_error_m = 0.0;
+  EXPECT_EQ(lim.step(in).twist_base_ee.norm(), 0.0);
+}
+
+TEST(Safety, JointLimitBandBlocksMotionTowardsTheLimitOnly) {
+  SafetyLimits l;
+  l.joints.q_max_rad(0) = 0.1;  // joint 0 at 0.1 - margin/2: inside the band
+  SafetyLimiter lim{l};
+  Vec6 q = kQHome;
+  q(0) = 0.1 - 0.5 * l.joints.margin_rad;
+  // A twist that is pure joint-0 motion: J.col(0).
+  const Mat6 J = ur5_jacobian(Ur5Model{}, q);
+  const Vec6 towards = 0.05 * J.col(0) / J.col(0).head<3>().norm();
+  SafetyInput in = input_at(q, towards);
+  SafetyOutput out = lim.step(in);
+  EXPECT_TRUE(out.flags & kJointPositionScaled);
+  EXPECT_LT(out.qd_radps(0), 1e-9);
+  in.twist_base_ee = -towards;
+  for (int k = 0; k < 5; ++k) out = lim.step(in);
+  EXPECT_LT(out.qd_radps(0), -1e-6);  // moving away is allowed
+  q(0) = 0.2;                         // beyond the hard limit: latched stop
+  EXPECT_EQ(lim.step(input_at(q, towards)).fault, SafetyFault::kJointLimit);
+}
+
+TEST(Safety, RandomizedInputsNeverProduceACommandBeyondTheLimits) {
+  // A consistent arm (q integrates the output, J = J(q)) fed random requests, with NaN, Inf and
+  // huge values injected into every field. Checked on every tick: finite output, Cartesian speed
+  // and joint velocity limits, zero output while faulted, and the acceleration limits except on
+  // the tick a fault stops the arm or where the joint limits had to rescale a blended command.
+  const SafetyLimits L;
+  const Ur5Model ur5;
+  std::mt19937 rng(2021);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> field(0, 6);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double specials[] = {nan, inf, -inf, 1e300, -1e300, 0.0};
+  long ticks = 0, faults = 0, accel_exempt = 0, watchdog = 0;
+  for (int episode = 0; episode < 200; ++episode) {
+    SafetyLimiter lim{L};
+    Vec6 q = kQHome;
+    for (int i = 0; i < 6; ++i) q(i) += 0.5 * u(rng);
+    Vec6 prev = Vec6::Zero();
+    for (int k = 0; k < 500; ++k, ++ticks) {
+      SafetyInput in;
+      const double scale = std::pow(10.0, 2.0 * u(rng));  // 0.01x .. 100x the limits
+      for (int i = 0; i < 3; ++i) in.twist_base_ee(i) = 0.05 * scale * u(rng);
+      for (int i = 3; i < 6; ++i) in.twist_base_ee(i) = 0.35 * scale * u(rng);
+      in.q_rad = q;
+      in.J_base_ee = ur5_jacobian(ur5, q);
+      in.rcm_error_m = 0.002 * std::abs(u(rng));
+      in.measurement_age_s = u(rng) > 0.9 ? 0.5 : 0.0;
+      in.dt_s = u(rng) > 0.0 ? 0.002 : 0.008;
+      if (u(rng) > 0.98) {  // inject a special value into one field
+        const double v = specials[std::uniform_int_distribution<int>(0, 5)(rng)];
+        switch (field(rng)) {
+          case 0:
+            in.twist_base_ee(std::abs(int(6 * u(rng))) % 6) = v;
+            break;
+          case 1:
+            in.q_rad(std::abs(int(6 * u(rng))) % 6) = v;
+            break;
+          case 2:
+            in.J_base_ee(1, 4) = v;
+            break;
+          case 3:
+            in.rcm_error_m = v;
+            break;
+          case 4:
+            in.measurement_age_s = v;
+            break;
+          case 5:
+            in.dt_s = v;
+            break;
+          default:
+            in.twist_base_ee.setConstant(v);
+            break;
+        }
+      }
+      const bool was_faulted = lim.faulted();
+      const SafetyOutput out = lim.step(in);
+      const Vec6& c = out.twist_base_ee;
+      ASSERT_TRUE(c.allFinite());
+      ASSERT_LE(c.head<3>().norm(), L.max_linear_speed_mps * (1 + 1e-12));
+      ASSERT_LE(c.tail<3>().norm(), L.max_angular_speed_radps * (1 + 1e-12));
+      if (out.state == SafetyState::kFault) {
+        ++faults;
+        ASSERT_EQ(c.norm(), 0.0);
+        ASSERT_TRUE(lim.faulted());
+      } else {
+        ASSERT_FALSE(was_faulted);
+        for (int i = 0; i < 6; ++i)
+          ASSERT_LE(std::abs(out.qd_radps(i)), L.joints.qd_max_radps(i) * (1 + 1e-9));
+        if (out.flags & kWatchdog) ++watchdog;
+        if (out.flags & kJointScaledAfterAccel) {
+          ++accel_exempt;
+        } else {
+          ASSERT_LE((c - prev).head<3>().norm(),
+                    L.max_linear_accel_mps2 * in.dt_s * (1 + 1e-9) + 1e-15);
+          ASSERT_LE((c - prev).tail<3>().norm(),
+                    L.max_angular_accel_radps2 * in.dt_s * (1 + 1e-9) + 1e-15);
+        }
+        q += out.qd_radps * in.dt_s;
+      }
+      prev = c;
+      if (lim.faulted() && u(rng) > 0.95) {
+        lim.reset();
+        prev.setZero();
+      }
+    }
+  }
+  RecordProperty("ticks", std::to_string(ticks));
+  RecordProperty("fault_ticks", std::to_string(faults));
+  RecordProperty("accel_exempt_ticks", std::to_string(accel_exempt));
+  std::printf("fuzz: %ld ticks, %ld fault ticks, %ld watchdog, %ld accel-exempt\n", ticks, faults,
+              watchdog, accel_exempt);
+  EXPECT_GT(faults, 0);
+  EXPECT_GT(watchdog, 0);
+}

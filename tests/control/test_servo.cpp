@@ -1,0 +1,205 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "servo_fixture.hpp"
+
+using namespace lapfov::control;
+using namespace lapfov::control::testing;
+namespace core = lapfov::core;
+
+namespace {
+Vec2 normalised_of(const Mat4& T_base_cam, const Vec3& p_base) {
+  const Vec3 p = core::transform_point(core::inverse(T_base_cam), p_base);
+  return p.head<2>() / p.z();
+}
+}  // namespace
+
+TEST(Servo, InteractionMatrixMatchesFiniteDifferences) {
+  // Camera moves with body twist xi (in cam): T(h) = T exp(h xi); a static point's normalised
+  // coordinates change at L_p xi.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const Mat4 T =
+        core::exp_se3((Vec6() << u(rng), u(rng), u(rng), u(rng), u(rng), u(rng)).finished());
+    const Vec3 p_cam(0.4 * u(rng), 0.3 * u(rng), 0.05 + 0.2 * (u(rng) + 1.0));
+    const Vec3 p_base = core::transform_point(T, p_cam);
+    const auto L =
+        point_interaction_matrix(p_cam.x() / p_cam.z(), p_cam.y() / p_cam.z(), p_cam.z());
+    Eigen::Matrix<double, 2, 6> Ln;
+    const double h = 1e-6;
+    for (int i = 0; i < 6; ++i) {
+      Vec6 xi = Vec6::Zero();
+      xi(i) = h;
+      Ln.col(i) = (normalised_of(T * core::exp_se3(xi), p_base) -
+                   normalised_of(T * core::exp_se3(-xi), p_base)) /
+                  (2 * h);
+    }
+    worst = std::max(worst, (L - Ln).norm() / L.norm());
+  }
+  RecordProperty("worst_relative_error", std::to_string(worst));
+  EXPECT_LT(worst, 1e-5);
+}
+
+TEST(Servo, RcmJacobiansMatchFiniteDifferences) {
+  // The 4-dof RCM twist u = [v_z, w] about the rcm origin: J_de u is the camera twist (in cam) and
+  // J_fov u (full) the image velocity of the tip.
+  Scene s = make_scene();
+  ServoData d;
+  const Mat4 T_base_ee0 = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+  ASSERT_EQ(servo_tick(s.model, d, measure(s, T_base_ee0)), ServoStatus::kOk);
+  const Mat4 T_base_rcm = d.T_base_rcm;
+  const Mat4 T_rcm_cam = core::inverse(T_base_rcm) * s.T_base_cam0;
+  const double h = 1e-6;
+  Eigen::Matrix<double, 2, 4> Jn;
+  Eigen::Matrix<double, 6, 4> Jde_n;
+  for (int i = 0; i < 4; ++i) {
+    Vec6 xi = Vec6::Zero();
+    xi(2 + i) = h;  // [v_x v_y v_z w_x w_y w_z]: u occupies entries 2..5
+    const Mat4 Tp = T_base_rcm * core::exp_se3(xi) * T_rcm_cam;
+    const Mat4 Tm = T_base_rcm * core::exp_se3(-xi) * T_rcm_cam;
+    Jn.col(i) = (normalised_of(Tp, s.p_base_tip) - normalised_of(Tm, s.p_base_tip)) / (2 * h);
+    // Body twist of the camera, in cam: log(T0^-1 T(h)) / h.
+    Jde_n.col(i) = (core::log_se3(core::inverse(s.T_base_cam0) * Tp) -
+                    core::log_se3(core::inverse(s.T_base_cam0) * Tm)) /
+                   (2 * h);
+  }
+  EXPECT_LT((d.J_fov - Jn).norm() / Jn.norm(), 1e-5);
+  // log_se3's translation part is the twist's v only to first order: compare the angular part and
+  // the camera-origin velocity (rows 0..2 are v of the cam origin = J_d).
+  EXPECT_LT((d.J_de.bottomRows<3>() - Jde_n.bottomRows<3>()).norm(), 1e-6);
+  EXPECT_LT((d.J_de.topRows<3>() - Jde_n.topRows<3>()).norm() / d.J_de.norm(), 1e-5);
+  // The paper's J_fov keeps only the translational columns of L_p.
+  ServoModel paper = s.model;
+  paper.jacobian = ImageJacobian::kPaper;
+  ServoData dp;
+  servo_tick(paper, dp, measure(s, T_base_ee0));
+  EXPECT_LT((dp.J_fov - d.L_p.leftCols<3>() * d.J_d).norm(), 1e-15);
+}
+
+TEST(Servo, NullSpaceTermIsInvisibleToTheImageTask) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  double worst = 0.0;
+  for (ImageJacobian jac : {ImageJacobian::kFull, ImageJacobian::kPaper}) {
+    for (int k = 0; k < 200; ++k) {
+      Scene s = make_scene(u(rng), u(rng), 0.06 + std::abs(u(rng)));
+      s.model.jacobian = jac;
+      ServoData d;
+      ServoInput in = measure(s, s.T_base_cam0 * core::inverse(s.model.T_ee_cam));
+      in.target_depth_m = 0.05 + std::abs(u(rng));
+      in.A_cam_to_nls = core::exp_so3(Vec3(0, 0, u(rng))).topLeftCorner<2, 2>();
+      ASSERT_NE(servo_tick(s.model, d, in), ServoStatus::kNonFiniteInput);
+      worst = std::max(worst, (d.J_fov * d.u_null).norm());
+      worst = std::max(worst, (d.J_fov * d.N).norm());
+    }
+  }
+  RecordProperty("worst_J_fov_times_null", std::to_string(worst));
+  EXPECT_LT(worst, 1e-9);
+}
+
+TEST(Servo, SignsDriveEachErrorTheRightWay) {
+  Scene s = make_scene(0.0, 0.0, 0.13);  // tip on the axis, too far (target 0.10)
+  ServoData d;
+  const Mat4 T_base_ee0 = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+  servo_tick(s.model, d, measure(s, T_base_ee0));
+  const Vec3 z_cam = s.T_base_cam0.block<3, 1>(0, 2);
+  EXPECT_GT(d.twist_base_cam.head<3>().dot(z_cam), 0.0) << "too far: the scope must advance";
+  EXPECT_NEAR(d.twist_base_cam.head<3>().dot(z_cam), s.model.gains.k_d * 0.03, 1e-9);
+  // Tip right of the centre: the camera must turn right (about -y_cam... i.e. w_y > 0 in cam).
+  Scene r = make_scene(0.2, 0.0, 0.10);
+  servo_tick(r.model, d, measure(r, T_base_ee0));
+  EXPECT_LT((d.J_fov * d.u_image)(0), 0.0) << "image task must move the tip towards the target";
+}
+
+namespace {
+struct RunStats {
+  double max_rcm_m = 0, final_err_px = 0, final_depth_err_m = 0;
+  int v_increases = 0;
+  double worst_v_increase = 0;
+};
+
+RunStats run_static(Scene& s, double seconds, double rate_hz, const Vec3& rcm_offset) {
+  RunStats st;
+  ServoData d;
+  Mat4 T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+  T_base_ee.topRightCorner<3, 1>() += rcm_offset;
+  const double dt = 1.0 / rate_hz;
+  double V_prev = 1e300;
+  const int n = static_cast<int>(std::lround(seconds * rate_hz));
+  for (int k = 0; k < n; ++k) {
+    const ServoInput in = measure(s, T_base_ee);
+    EXPECT_NE(servo_tick(s.model, d, in), ServoStatus::kNonFiniteInput);
+    if (d.lyapunov_V > V_prev) {
+      ++st.v_increases;
+      st.worst_v_increase = std::max(st.worst_v_increase, d.lyapunov_V - V_prev);
+    }
+    V_prev = d.lyapunov_V;
+    st.max_rcm_m = std::max(st.max_rcm_m, d.e_r_m.norm());
+    st.final_err_px = d.e_p_px.norm();
+    st.final_depth_err_m = std::abs(d.e_d_m);
+    T_base_ee = integrate_flange(T_base_ee, d.twist_base_ee, dt);
+  }
+  return st;
+}
+}  // namespace
+
+TEST(Servo, HoldsTheRcmFor10sAt500HzWhileTheImageErrorConverges) {
+  for (OrientationMode mode :
+       {OrientationMode::kNone, OrientationMode::kIvp, OrientationMode::kMrc}) {
+    Scene s = make_scene(0.3, -0.2, 0.13);
+    s.model.orientation = mode;
+    const RunStats st = run_static(s, 10.0, 500.0, Vec3::Zero());
+    EXPECT_LT(st.max_rcm_m, 0.5e-3) << to_string(mode);
+    EXPECT_LT(st.final_err_px, 1.0) << to_string(mode);
+    // Depth decays, though slower than exp(-k_d t) and not monotonically: the image task's pivots
+    // also change the depth, and the null-space projection keeps only the part of the insertion
+    // that leaves the tip's pixel alone (see docs/control_derivation.md §5).
+    EXPECT_LT(st.final_depth_err_m, 0.03 * std::exp(-0.5 * 0.1 * 10.0)) << to_string(mode);
+  }
+}
+
+TEST(Servo, RcmErrorDecaysAtK_r) {
+  Scene s = make_scene(0.1, 0.1, 0.10);
+  // Start 2 mm off the trocar (sideways); K_r = 0.5/s leaves 2 mm * e^-5 after 10 s.
+  const Mat3 R = s.T_base_cam0.topLeftCorner<3, 3>();
+  const RunStats st = run_static(s, 10.0, 500.0, R.col(0) * 2e-3);
+  ServoData d;
+  Mat4 T = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+  T.topRightCorner<3, 1>() += R.col(0) * 2e-3;
+  servo_tick(s.model, d, measure(s, T));
+  EXPECT_NEAR(d.e_r_m.norm(), 2e-3, 1e-9);
+  EXPECT_LT(st.max_rcm_m, 2e-3 + 1e-9);
+}
+
+TEST(Servo, LyapunovFunctionDecreasesMonotonicallyForAStaticTarget) {
+  for (double tx : {0.3, -0.25}) {
+    Scene s = make_scene(tx, 0.2, 0.13);
+    const RunStats st = run_static(s, 10.0, 500.0, Vec3::Zero());
+    EXPECT_EQ(st.v_increases, 0) << "worst increase " << st.worst_v_increase;
+  }
+}
+
+TEST(Servo, RejectsNonFiniteInputWithZeroTwist) {
+  Scene s = make_scene();
+  ServoData d;
+  ServoInput in = measure(s, s.T_base_cam0 * core::inverse(s.model.T_ee_cam));
+  in.tip_depth_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(servo_tick(s.model, d, in), ServoStatus::kNonFiniteInput);
+  EXPECT_EQ(d.twist_base_ee.norm(), 0.0);
+  in.tip_depth_m = 0.001;
+  EXPECT_EQ(servo_tick(s.model, d, in), ServoStatus::kTipTooClose);
+  EXPECT_EQ(d.twist_base_ee.norm(), 0.0);
+}
+
+TEST(Servo, ModelValidation) {
+  ServoModel m;
+  EXPECT_NO_THROW(m.validate());
+  m.gains.k_d = -1;
+  EXPECT_THROW(m.validate(), std::invalid_argument);
+  EXPECT_THROW(parse_orientation_mode("fancy"), std::invalid_argument);
+  EXPECT_EQ(parse_orientation_mode("ivp"), OrientationMode::kIvp);
+}
