@@ -17,8 +17,9 @@ std::string to_flag_name(std::string key) {
 
 void flatten(const YAML::Node& node, const std::string& prefix, std::vector<CLI::ConfigItem>& out) {
   for (const auto& kv : node) {
-    const std::string key = prefix.empty() ? to_flag_name(kv.first.as<std::string>())
-                                           : prefix + "-" + to_flag_name(kv.first.as<std::string>());
+    const std::string key = prefix.empty()
+                                ? to_flag_name(kv.first.as<std::string>())
+                                : prefix + "-" + to_flag_name(kv.first.as<std::string>());
     const YAML::Node& v = kv.second;
     if (v.IsMap()) {
       flatten(v, key, out);
@@ -38,8 +39,7 @@ void flatten(const YAML::Node& node, const std::string& prefix, std::vector<CLI:
 }
 }  // namespace
 
-std::string YamlConfig::to_config(const CLI::App* app, bool default_also, bool,
-                                  std::string) const {
+std::string YamlConfig::to_config(const CLI::App* app, bool default_also, bool, std::string) const {
   std::ostringstream os;
   for (const CLI::Option* opt : app->get_options()) {
     if (opt->get_lnames().empty() || opt->get_configurable() == false) continue;

@@ -12,7 +12,9 @@
 namespace lapfov::app {
 
 namespace {
-cv::Scalar color(int rgb) { return cv::Scalar(rgb & 0xff, (rgb >> 8) & 0xff, (rgb >> 16) & 0xff); }
+cv::Scalar color(int rgb) {
+  return cv::Scalar(rgb & 0xff, (rgb >> 8) & 0xff, (rgb >> 16) & 0xff);
+}
 
 std::string tick_label(double v) {
   char buf[32];
@@ -52,22 +54,32 @@ void save_plot(const Figure& fig, const std::string& path) {
 
   for (size_t pi = 0; pi < fig.panels.size(); ++pi) {
     const Panel& p = fig.panels[pi];
-    const int y0 = top + static_cast<int>(pi) * PH + 8, y1 = top + static_cast<int>(pi + 1) * PH - 22;
+    const int y0 = top + static_cast<int>(pi) * PH + 8,
+              y1 = top + static_cast<int>(pi + 1) * PH - 22;
     auto ty = [&](double v) { return p.log_y ? std::log10(std::max(v, 1e-12)) : v; };
     double ymin = std::numeric_limits<double>::infinity(), ymax = -ymin;
     for (const auto& s : p.series)
       for (double y : s.y)
-        if (std::isfinite(y) && (!p.log_y || y > 0)) ymin = std::min(ymin, ty(y)), ymax = std::max(ymax, ty(y));
-    if (p.band_hi > p.band_lo) ymin = std::min(ymin, ty(p.band_lo)), ymax = std::max(ymax, ty(p.band_hi));
+        if (std::isfinite(y) && (!p.log_y || y > 0))
+          ymin = std::min(ymin, ty(y)), ymax = std::max(ymax, ty(y));
+    if (p.band_hi > p.band_lo)
+      ymin = std::min(ymin, ty(p.band_lo)), ymax = std::max(ymax, ty(p.band_hi));
     if (!(ymax > ymin)) ymin -= 0.5, ymax += 0.5;
     const double pad = 0.05 * (ymax - ymin);
     ymin -= pad, ymax += pad;
-    auto X = [&](double x) { return left + static_cast<int>((x - xmin) / (xmax - xmin) * (W - left - right)); };
-    auto Y = [&](double y) { return y1 - static_cast<int>((ty(y) - ymin) / (ymax - ymin) * (y1 - y0)); };
-    auto Yt = [&](double t) { return y1 - static_cast<int>((t - ymin) / (ymax - ymin) * (y1 - y0)); };
+    auto X = [&](double x) {
+      return left + static_cast<int>((x - xmin) / (xmax - xmin) * (W - left - right));
+    };
+    auto Y = [&](double y) {
+      return y1 - static_cast<int>((ty(y) - ymin) / (ymax - ymin) * (y1 - y0));
+    };
+    auto Yt = [&](double t) {
+      return y1 - static_cast<int>((t - ymin) / (ymax - ymin) * (y1 - y0));
+    };
 
     if (p.band_hi > p.band_lo)
-      cv::rectangle(img, {left, Y(p.band_hi)}, {W - right, Y(p.band_lo)}, {225, 245, 225}, cv::FILLED);
+      cv::rectangle(img, {left, Y(p.band_hi)}, {W - right, Y(p.band_lo)}, {225, 245, 225},
+                    cv::FILLED);
     // Grid and ticks.
     const double ys = nice_step(ymax - ymin, 4);
     for (double t = std::ceil(ymin / ys) * ys; t <= ymax; t += ys) {
@@ -79,7 +91,8 @@ void save_plot(const Figure& fig, const std::string& path) {
     for (double t = std::ceil(xmin / xs) * xs; t <= xmax; t += xs) {
       cv::line(img, {X(t), y0}, {X(t), y1}, {235, 235, 235}, 1);
       if (pi + 1 == fig.panels.size())
-        cv::putText(img, tick_label(t), {X(t) - 10, y1 + 16}, font, 0.38, {60, 60, 60}, 1, cv::LINE_AA);
+        cv::putText(img, tick_label(t), {X(t) - 10, y1 + 16}, font, 0.38, {60, 60, 60}, 1,
+                    cv::LINE_AA);
     }
     cv::rectangle(img, {left, y0}, {W - right, y1}, {0, 0, 0}, 1);
     cv::putText(img, p.ylabel, {left + 6, y0 + 16}, font, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
@@ -94,7 +107,8 @@ void save_plot(const Figure& fig, const std::string& path) {
           continue;
         }
         const cv::Point cur(X(s.x[i]), std::clamp(Y(s.y[i]), y0, y1));
-        if (prev.x >= 0 && (!s.dashed || (i / 6) % 2 == 0)) cv::line(img, prev, cur, c, 2, cv::LINE_AA);
+        if (prev.x >= 0 && (!s.dashed || (i / 6) % 2 == 0))
+          cv::line(img, prev, cur, c, 2, cv::LINE_AA);
         if (s.x.size() == 1) cv::circle(img, cur, 3, c, cv::FILLED);
         prev = cur;
       }

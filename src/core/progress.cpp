@@ -29,7 +29,9 @@ void Progress::advance(std::int64_t n, const std::string& extra) {
   }
 }
 
-void Progress::finish(const std::string& extra) { print(extra, true); }
+void Progress::finish(const std::string& extra) {
+  print(extra, true);
+}
 
 void Progress::print(const std::string& extra, bool final_line) {
   const double t = elapsed_s();

@@ -20,9 +20,12 @@ bool type_is(hid_t type, Kind k) {
   const H5T_class_t cls = H5Tget_class(type);
   const size_t size = H5Tget_size(type);
   switch (k) {
-    case Kind::kU8: return cls == H5T_INTEGER && size == 1 && H5Tget_sign(type) == H5T_SGN_NONE;
-    case Kind::kF32: return cls == H5T_FLOAT && size == 4;
-    case Kind::kF64: return cls == H5T_FLOAT && size == 8;
+    case Kind::kU8:
+      return cls == H5T_INTEGER && size == 1 && H5Tget_sign(type) == H5T_SGN_NONE;
+    case Kind::kF32:
+      return cls == H5T_FLOAT && size == 4;
+    case Kind::kF64:
+      return cls == H5T_FLOAT && size == 8;
   }
   return false;
 }
@@ -137,9 +140,9 @@ std::string read_string_attr(hid_t loc, const std::string& name) {
 void write_double_attr(hid_t loc, const std::string& name, double value) {
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   if (H5Aexists(loc, name.c_str()) > 0) H5Adelete(loc, name.c_str());
-  Handle attr(H5Acreate2(loc, name.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT,
-                         H5P_DEFAULT),
-              H5Aclose);
+  Handle attr(
+      H5Acreate2(loc, name.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose);
   H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value);
 }
 

@@ -58,18 +58,24 @@ enum class Kind { kU8, kF32, kF64 };
 
 inline const char* kind_name(Kind k) {
   switch (k) {
-    case Kind::kU8: return "uint8";
-    case Kind::kF32: return "float32";
-    case Kind::kF64: return "float64";
+    case Kind::kU8:
+      return "uint8";
+    case Kind::kF32:
+      return "float32";
+    case Kind::kF64:
+      return "float64";
   }
   return "?";
 }
 
 inline hid_t native_type(Kind k) {
   switch (k) {
-    case Kind::kU8: return H5T_NATIVE_UINT8;
-    case Kind::kF32: return H5T_NATIVE_FLOAT;
-    case Kind::kF64: return H5T_NATIVE_DOUBLE;
+    case Kind::kU8:
+      return H5T_NATIVE_UINT8;
+    case Kind::kF32:
+      return H5T_NATIVE_FLOAT;
+    case Kind::kF64:
+      return H5T_NATIVE_DOUBLE;
   }
   return -1;
 }

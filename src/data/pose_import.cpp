@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include <Eigen/Geometry>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Geometry>
 
 #include "lapfov/core/se3.hpp"
 
@@ -109,7 +109,8 @@ Calibration read_calibration_yaml(const std::string& path) {
   Calibration c;
   if (!root["K"]) throw DataError(path + ": K: missing");
   const auto k = flat_numbers(root["K"], path + ": K");
-  if (k.size() != 9) throw DataError(path + ": K: expected 3x3 (9 values), got " + std::to_string(k.size()));
+  if (k.size() != 9)
+    throw DataError(path + ": K: expected 3x3 (9 values), got " + std::to_string(k.size()));
   for (int i = 0; i < 9; ++i) c.K(i / 3, i % 3) = k[i];
   if (!(c.K(0, 0) > 0) || !(c.K(1, 1) > 0) || c.K(2, 2) != 1.0)
     throw DataError(path + ": K: fx, fy must be positive and K(2,2) = 1");

@@ -63,7 +63,8 @@ struct SequenceFile::Impl {
   };
   std::map<std::string, Datasets> dsets;
 
-  [[noreturn]] void fail(const std::string& seq, const std::string& field, const std::string& msg) const {
+  [[noreturn]] void fail(const std::string& seq, const std::string& field,
+                         const std::string& msg) const {
     throw DataError(field_path(path, seq, field) + ": " + msg);
   }
 
@@ -157,13 +158,14 @@ struct SequenceFile::Impl {
     Handle t_ds = open_checked(group.get(), name, {"timestamps", Kind::kF64, true}, {0});
     if (h5::dims(t_ds.get())[0] != N)
       fail(name, "timestamps",
-           "frame-count mismatch: " + std::to_string(h5::dims(t_ds.get())[0]) +
-               " timestamps for " + std::to_string(N) + " images");
+           "frame-count mismatch: " + std::to_string(h5::dims(t_ds.get())[0]) + " timestamps for " +
+               std::to_string(N) + " images");
     std::vector<double>& T = stamps[name];
     T.resize(N);
     h5::read_all(t_ds.get(), Kind::kF64, T.data());
     for (hsize_t i = 0; i < N; ++i)
-      if (!std::isfinite(T[i])) fail(name, "timestamps", "non-finite at frame " + std::to_string(i));
+      if (!std::isfinite(T[i]))
+        fail(name, "timestamps", "non-finite at frame " + std::to_string(i));
 
     ds.depth = open_checked(group.get(), name, {"depth", Kind::kF32, false}, {N, H, W});
     ds.tip = open_checked(group.get(), name, {"tip_mask", Kind::kU8, false}, {N, H, W});
@@ -189,7 +191,8 @@ SequenceFile::SequenceFile(const std::string& path) : impl_(std::make_unique<Imp
     }
     impl_->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   }
-  if (!impl_->file.valid()) throw DataError(path + ": cannot open HDF5 file (truncated or corrupt?)");
+  if (!impl_->file.valid())
+    throw DataError(path + ": cannot open HDF5 file (truncated or corrupt?)");
   const std::string fmt = h5::read_string_attr(impl_->file.get(), "format");
   if (fmt != kSequenceFormat)
     throw DataError(path + ": /: attribute 'format' is '" + fmt + "', expected '" +
@@ -200,8 +203,8 @@ SequenceFile::SequenceFile(const std::string& path) : impl_(std::make_unique<Imp
   H5G_info_t info;
   H5Gget_info(seqs.get(), &info);
   for (hsize_t i = 0; i < info.nlinks; ++i) {
-    const ssize_t len = H5Lget_name_by_idx(seqs.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr,
-                                           0, H5P_DEFAULT);
+    const ssize_t len =
+        H5Lget_name_by_idx(seqs.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
     std::string name(static_cast<size_t>(len), '\0');
     H5Lget_name_by_idx(seqs.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), len + 1,
                        H5P_DEFAULT);
@@ -215,12 +218,17 @@ SequenceFile::~SequenceFile() = default;
 SequenceFile::SequenceFile(SequenceFile&&) noexcept = default;
 SequenceFile& SequenceFile::operator=(SequenceFile&&) noexcept = default;
 
-const std::string& SequenceFile::path() const { return impl_->path; }
-const std::vector<std::string>& SequenceFile::names() const { return impl_->names; }
+const std::string& SequenceFile::path() const {
+  return impl_->path;
+}
+const std::vector<std::string>& SequenceFile::names() const {
+  return impl_->names;
+}
 
 const SequenceMeta& SequenceFile::meta(const std::string& name) const {
   auto it = impl_->metas.find(name);
-  if (it == impl_->metas.end()) throw DataError(field_path(impl_->path, name, "") + ": no such sequence");
+  if (it == impl_->metas.end())
+    throw DataError(field_path(impl_->path, name, "") + ": no such sequence");
   return it->second;
 }
 
@@ -238,8 +246,8 @@ Frame SequenceFile::read_frame(const std::string& name, int i, bool with_labels)
   const SequenceMeta& m = meta(name);
   if (i < 0 || i >= m.num_frames)
     throw std::out_of_range(field_path(impl_->path, name, "images") + ": frame " +
-                            std::to_string(i) + " out of range [0," +
-                            std::to_string(m.num_frames) + ")");
+                            std::to_string(i) + " out of range [0," + std::to_string(m.num_frames) +
+                            ")");
   const auto& ds = impl_->dsets.at(name);
   Frame f;
   auto read = [&](const Handle& d, const char* field, Kind k, cv::Mat& out, int type) {
@@ -286,13 +294,13 @@ SequenceWriter::SequenceWriter(const std::string& path) : impl_(std::make_unique
   impl_->path = path;
   {
     h5::QuietErrors quiet;
-    impl_->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    impl_->file =
+        Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   }
   if (!impl_->file.valid()) throw DataError(path + ": cannot create file");
   h5::write_string_attr(impl_->file.get(), "format", kSequenceFormat);
-  impl_->sequences =
-      Handle(H5Gcreate2(impl_->file.get(), "sequences", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-             H5Gclose);
+  impl_->sequences = Handle(
+      H5Gcreate2(impl_->file.get(), "sequences", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
 }
 
 SequenceWriter::~SequenceWriter() {
@@ -317,8 +325,9 @@ void SequenceWriter::begin_sequence(const SequenceMeta& m) {
   if (!core::is_rigid(m.T_ee_cam, 1e-6, &why)) s.fail("T_ee_cam", "not a rigid transform: " + why);
   if (!m.K.allFinite() || !(m.K(0, 0) > 0) || !(m.K(1, 1) > 0)) s.fail("K", "invalid intrinsics");
 
-  s.group = Handle(H5Gcreate2(s.sequences.get(), m.name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                   H5Gclose);
+  s.group =
+      Handle(H5Gcreate2(s.sequences.get(), m.name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+             H5Gclose);
   if (!s.group.valid()) s.fail("", "cannot create group (duplicate name?)");
   const hsize_t N = m.num_frames, H = m.height, W = m.width;
   // One chunk per frame so a frame is read with one chunk decode; light deflate keeps files small
@@ -356,7 +365,8 @@ void SequenceWriter::append(const Frame& f) {
   Impl& s = *impl_;
   if (!s.open) throw std::logic_error("SequenceWriter: append without begin_sequence");
   if (s.written >= s.meta.num_frames)
-    s.fail("images", "more frames appended than announced (" + std::to_string(s.meta.num_frames) + ")");
+    s.fail("images",
+           "more frames appended than announced (" + std::to_string(s.meta.num_frames) + ")");
   const int H = s.meta.height, W = s.meta.width;
   auto check = [&](const cv::Mat& m, int type, const char* field) {
     if (m.rows != H || m.cols != W || m.type() != type || !m.isContinuous())

@@ -259,7 +259,8 @@ TEST(PairSampler, CountsMatchTheFormula) {
 TEST(PoseImport, ReadsBothRowFormatsAndRejectsBadRows) {
   const auto dir = tmp_dir();
   const auto p = (dir / "poses.csv").string();
-  std::ofstream(p) << "t,x,y,z,qx,qy,qz,qw\n0.0,0.1,0.2,0.3,0,0,0,1\n0.1,0.1,0.2,0.31,0,0,0.7071068,0.7071068\n";
+  std::ofstream(p)
+      << "t,x,y,z,qx,qy,qz,qw\n0.0,0.1,0.2,0.3,0,0,0,1\n0.1,0.1,0.2,0.31,0,0,0.7071068,0.7071068\n";
   const auto poses = data::read_pose_csv(p);
   ASSERT_EQ(poses.size(), 2u);
   EXPECT_NEAR(poses[1].T_base_ee(2, 3), 0.31, 1e-12);

@@ -9,8 +9,8 @@
 namespace lapfov::core {
 
 struct PinholeCamera {
-  int width = 320;   ///< image width [px]
-  int height = 256;  ///< image height [px]
+  int width = 320;                ///< image width [px]
+  int height = 256;               ///< image height [px]
   double fx = 300.0, fy = 300.0;  ///< focal lengths [px]
   double cx = 160.0, cy = 128.0;  ///< principal point [px]
   /// OpenCV order k1, k2, p1, p2, k3; all zero = no distortion.

@@ -37,7 +37,9 @@ inline Mat4 inverse(const Mat4& T) noexcept {
 }
 
 /// T_a_c from T_a_b and T_b_c.
-inline Mat4 compose(const Mat4& T_a_b, const Mat4& T_b_c) noexcept { return T_a_b * T_b_c; }
+inline Mat4 compose(const Mat4& T_a_b, const Mat4& T_b_c) noexcept {
+  return T_a_b * T_b_c;
+}
 
 /// Applies T to a point.
 inline Vec3 transform_point(const Mat4& T, const Vec3& p) noexcept {
