@@ -47,6 +47,8 @@ void ServoGains::validate() const {
     throw std::invalid_argument("servo gains: k_theta must be finite and >= 0");
   if (!(k_d >= 0.0 && std::isfinite(k_d)))
     throw std::invalid_argument("servo gains: k_d must be finite and >= 0");
+  if (!(insertion_unit_m > 0.0 && std::isfinite(insertion_unit_m)))
+    throw std::invalid_argument("servo gains: insertion_unit_m must be finite and > 0");
   if (!(fov_pinv_damping >= 0.0 && std::isfinite(fov_pinv_damping)))
     throw std::invalid_argument("servo gains: fov_pinv_damping must be finite and >= 0");
 }
@@ -135,7 +137,8 @@ ServoStatus servo_tick(const ServoModel& model, ServoData& d, const ServoInput& 
   // (0, 0, L) in rcm, so v_cam = v_z e3 + w x t = v_z e3 + skew(p_rcm - p_cam) w (paper's J_d with
   // ^r t_c = p_rcm - p_cam = (0, 0, -L)), w_cam = w (J_e).
   const Vec3 t_cam_to_rcm(0.0, 0.0, -d.insertion_m);
-  d.J_d.col(0) = Vec3::UnitZ();
+  // Column 0 is per `insertion_unit_m` of insertion (the scaled twist u~, see ServoGains).
+  d.J_d.col(0) = Vec3::UnitZ() * g.insertion_unit_m;
   d.J_d.rightCols<3>() = core::skew(t_cam_to_rcm);
   d.J_de.topRows<3>() = d.J_d;
   d.J_de.bottomRows<3>() << Vec3::Zero(), Mat3::Identity();
@@ -188,7 +191,8 @@ ServoStatus servo_tick(const ServoModel& model, ServoData& d, const ServoInput& 
   s << 0.0, 0.0, v_c, 0.0, 0.0, w_c;
   d.u_image.noalias() = -(g.K_s.asDiagonal() * (d.J_fov_pinv * d.e_p));
   d.u_null.noalias() = -(d.N * (d.J_de_pinv * s));
-  const Vec4 u = d.u_image + d.u_null;
+  Vec4 u = d.u_image + d.u_null;
+  u(0) *= g.insertion_unit_m;  // u~ -> SI
   d.twist_rcm << -g.K_r.cwiseProduct(d.e_r_m), u;
 
   // Paper Eq. 6: twist of the rcm origin -> twist of a point rigidly attached to the scope:

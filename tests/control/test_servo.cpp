@@ -67,6 +67,10 @@ TEST(Servo, RcmJacobiansMatchFiniteDifferences) {
                     core::log_se3(core::inverse(s.T_base_cam0) * Tm)) /
                    (2 * h);
   }
+  // The Jacobians act on u~ = [v_z / insertion_unit_m, w].
+  const double unit = s.model.gains.insertion_unit_m;
+  Jn.col(0) *= unit;
+  Jde_n.col(0) *= unit;
   EXPECT_LT((d.J_fov - Jn).norm() / Jn.norm(), 1e-5);
   // log_se3's translation part is the twist's v only to first order: compare the angular part and
   // the camera-origin velocity (rows 0..2 are v of the cam origin = J_d).
@@ -88,6 +92,7 @@ TEST(Servo, NullSpaceTermIsInvisibleToTheImageTask) {
     for (int k = 0; k < 200; ++k) {
       Scene s = make_scene(u(rng), u(rng), 0.06 + std::abs(u(rng)));
       s.model.jacobian = jac;
+      s.model.gains.insertion_unit_m = k % 2 ? 1.0 : 1e-3;
       ServoData d;
       ServoInput in = measure(s, s.T_base_cam0 * core::inverse(s.model.T_ee_cam));
       in.target_depth_m = 0.05 + std::abs(u(rng));
@@ -178,6 +183,7 @@ TEST(Servo, RcmErrorDecaysAtK_r) {
 TEST(Servo, LyapunovFunctionDecreasesMonotonicallyForAStaticTarget) {
   for (double tx : {0.3, -0.25}) {
     Scene s = make_scene(tx, 0.2, 0.13);
+    s.model.gains.insertion_unit_m = tx > 0 ? 1e-3 : 1.0;
     const RunStats st = run_static(s, 10.0, 500.0, Vec3::Zero());
     EXPECT_EQ(st.v_increases, 0) << "worst increase " << st.worst_v_increase;
   }

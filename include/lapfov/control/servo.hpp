@@ -58,6 +58,13 @@ struct ServoGains {
   Vec2 K_r{0.5, 0.5};    ///< RCM error gain [1/s]
   double k_theta = 1.0;  ///< roll gain [1/s]
   double k_d = 0.1;      ///< depth gain [1/s]
+  /// Length unit of v_z inside the 4-dof task space u~ = [v_z / unit, w] in which J_fov^+,
+  /// J_de^+, N and K_s act [m]. The pseudo-inverses are minimum-norm in u~, so the unit sets how
+  /// "expensive" insertion is against rotation. 1e-3 (mm/s against rad/s, our reading of the
+  /// paper's gains) keeps insertion out of the image task and the depth task nearly unprojected;
+  /// 1.0 is the literal SI reading (configs/servo_sim_paper_si.yaml), under which the image task
+  /// converges 5-10x slower off-centre (docs/control_derivation.md §6).
+  double insertion_unit_m = 1e-3;
   /// Damping of J_fov^+ in the image task (normalised image units; J_fov entries are O(1)).
   /// The null-space projector always uses the exact pseudo-inverse.
   double fov_pinv_damping = 0.0;
@@ -122,6 +129,7 @@ struct ServoData {
   Eigen::Matrix<double, 4, 2> J_fov_pinv;
   Eigen::Matrix4d N;  ///< I4 - J_fov^+ J_fov
   // commands
+  // 4-dof task-space commands, in the scaled u~ = [v_z / insertion_unit_m, w] like the Jacobians.
   Vec4 u_image = Vec4::Zero();         ///< -K_s J_fov^+ e_p
   Vec4 u_null = Vec4::Zero();          ///< -N J_de^+ [0 0 v_c | 0 0 w_c]
   Vec6 twist_rcm = Vec6::Zero();       ///< [v; w] of the rcm frame, in rcm
