@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 
 namespace lapfov::control {
 
@@ -76,9 +76,11 @@ Mat6 ur5_jacobian(const Ur5Model& model, const Vec6& q_rad) noexcept {
 }
 
 Mat6 dls_inverse(const Mat6& J, const DlsOptions& opt, double* sigma_min) noexcept {
-  const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Vec6 s = svd.singularValues();
-  const double s_min = s(5);
+  // J J^T = U diag(sigma^2) U^T (symmetric eigen-decomposition: ~3x cheaper than a 6x6 Jacobi
+  // SVD), so the damped inverse J^T (J J^T + lambda^2 I)^-1 = J^T U diag(1/(sigma^2+lambda^2)) U^T.
+  const Eigen::SelfAdjointEigenSolver<Mat6> eig(J * J.transpose());
+  const Vec6 s2 = eig.eigenvalues().cwiseMax(0.0);  // ascending
+  const double s_min = std::sqrt(s2(0));
   if (sigma_min) *sigma_min = s_min;
   double lambda2 = 0.0;
   if (s_min < opt.sigma_threshold) {
@@ -86,11 +88,14 @@ Mat6 dls_inverse(const Mat6& J, const DlsOptions& opt, double* sigma_min) noexce
     lambda2 = (1.0 - r * r) * opt.lambda_max * opt.lambda_max;
   }
   Vec6 inv;
+  // Without damping, directions with sigma ~ 0 are dropped (as a truncated SVD would).
+  const double floor = 1e-24 * std::max(1.0, s2(5));
   for (int i = 0; i < 6; ++i) {
-    const double den = s(i) * s(i) + lambda2;
-    inv(i) = den > 0.0 ? s(i) / den : 0.0;
+    const double den = s2(i) + lambda2;
+    inv(i) = den > floor ? 1.0 / den : 0.0;
   }
-  return svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
+  const Mat6& U = eig.eigenvectors();
+  return J.transpose() * (U * inv.asDiagonal() * U.transpose());
 }
 
 Vec6 dls_joint_velocity(const Mat6& J, const Vec6& twist, const DlsOptions& opt,

@@ -71,7 +71,7 @@ TEST(Ur5, DlsIsTheInverseAwayFromSingularitiesAndBoundedAtThem) {
   qs(4) = 0.0;
   const Mat6 Js = ur5_jacobian(m, qs);
   const Mat6 Jsi = dls_inverse(Js, m.dls, &smin);
-  EXPECT_LT(smin, 1e-9);
+  EXPECT_LT(smin, 1e-6);  // sigma from sqrt(eig(J J^T)): ~sqrt(eps) resolution
   EXPECT_TRUE(Jsi.allFinite());
   // |qd| <= |twist| / (2 lambda_max) for the damped inverse.
   EXPECT_LE(Jsi.norm(), 6.0 / (2.0 * m.dls.lambda_max) + 1e-9);
