@@ -1,0 +1,28 @@
+#pragma once
+// Tool-tip point from a predicted tip mask (paper §II-A.1: "the center of mass of the segmented
+// binary mask"; SPEC §6: largest connected component by default, so a stray false-positive blob
+// cannot drag the servo target away from the instrument).
+#include <optional>
+
+#include <opencv2/core.hpp>
+
+namespace lapfov::perception {
+
+enum class TipMode {
+  kLargestComponent,  ///< centroid of the largest 8-connected component (default)
+  kWholeMask,         ///< centroid of every foreground pixel (the paper's literal wording)
+};
+
+struct TipPoint {
+  cv::Point2d px;   ///< centroid in pixels (x right, y down, pixel centres at integers)
+  int area_px = 0;  ///< pixels in the region the centroid was taken over
+};
+
+/// `mask`: CV_8UC1, non-zero = tip. Returns nullopt when the mask has no foreground pixel.
+std::optional<TipPoint> tip_point(const cv::Mat& mask, TipMode mode = TipMode::kLargestComponent);
+
+/// True if `tip` (rounded to the nearest pixel) lies inside the non-zero region of `gt_mask`:
+/// one ITPA success (paper §III-B).
+bool tip_inside(const cv::Point2d& tip, const cv::Mat& gt_mask);
+
+}  // namespace lapfov::perception

@@ -1,0 +1,36 @@
+#include "lapfov/perception/tip.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+namespace lapfov::perception {
+
+std::optional<TipPoint> tip_point(const cv::Mat& mask, TipMode mode) {
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument("tip_point: mask must be a non-empty CV_8UC1 image");
+  cv::Mat fg = mask > 0;
+  if (cv::countNonZero(fg) == 0) return std::nullopt;
+  if (mode == TipMode::kWholeMask) {
+    const cv::Moments m = cv::moments(fg, /*binaryImage=*/true);
+    return TipPoint{{m.m10 / m.m00, m.m01 / m.m00}, static_cast<int>(std::lround(m.m00))};
+  }
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(fg, labels, stats, centroids, 8, CV_32S);
+  int best = 1;
+  for (int l = 2; l < n; ++l) {
+    if (stats.at<int>(l, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = l;
+  }
+  return TipPoint{{centroids.at<double>(best, 0), centroids.at<double>(best, 1)},
+                  stats.at<int>(best, cv::CC_STAT_AREA)};
+}
+
+bool tip_inside(const cv::Point2d& tip, const cv::Mat& gt_mask) {
+  const int x = static_cast<int>(std::lround(tip.x));
+  const int y = static_cast<int>(std::lround(tip.y));
+  if (x < 0 || y < 0 || x >= gt_mask.cols || y >= gt_mask.rows) return false;
+  return gt_mask.at<unsigned char>(y, x) != 0;
+}
+
+}  // namespace lapfov::perception

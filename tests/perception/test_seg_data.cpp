@@ -1,0 +1,231 @@
+// Segmentation folders (bad input), tip point, per-image metrics, augmentation, model cards.
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lapfov/data/segmentation_folder.hpp"
+#include "lapfov/perception/augment.hpp"
+#include "lapfov/perception/model_card.hpp"
+#include "lapfov/perception/seg_metrics.hpp"
+#include "lapfov/perception/tip.hpp"
+
+namespace fs = std::filesystem;
+namespace ld = lapfov::data;
+namespace lp = lapfov::perception;
+
+namespace {
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() /
+            ("lapfov_seg_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++));
+    fs::remove_all(path_);
+    fs::create_directories(path_ / "images");
+    fs::create_directories(path_ / "masks");
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+  void write(const std::string& id, const cv::Mat& bgr, const cv::Mat& mask) const {
+    cv::imwrite((path_ / "images" / (id + ".png")).string(), bgr);
+    cv::imwrite((path_ / "masks" / (id + ".png")).string(), mask);
+  }
+
+ private:
+  static inline int counter_ = 0;
+  fs::path path_;
+};
+
+cv::Mat disc_mask(int h, int w, cv::Point c, int r, int value = 255) {
+  cv::Mat m = cv::Mat::zeros(h, w, CV_8UC1);
+  cv::circle(m, c, r, cv::Scalar(value), cv::FILLED);
+  return m;
+}
+
+void expect_data_error(const std::function<void()>& f, const std::string& fragment) {
+  try {
+    f();
+    ADD_FAILURE() << "expected DataError containing '" << fragment << "'";
+  } catch (const ld::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(SegmentationFolder, LoadsRgbAndBinaryMask) {
+  TempDir d;
+  cv::Mat bgr(20, 30, CV_8UC3, cv::Scalar(10, 20, 30));  // B=10, G=20, R=30
+  d.write("a", bgr, disc_mask(20, 30, {10, 10}, 4));
+  d.write("b", bgr, disc_mask(20, 30, {5, 5}, 2, 1));  // 0/1 masks are binary too
+  ld::SegmentationFolder f(d.path().string());
+  ASSERT_EQ(f.size(), 2u);
+  EXPECT_EQ(f.ids()[0], "a");
+  ld::SegmentationSample s = f.load(0);
+  EXPECT_EQ(s.image.at<cv::Vec3b>(0, 0), cv::Vec3b(30, 20, 10));  // RGB order in memory
+  double mx = 0;
+  cv::minMaxLoc(s.mask, nullptr, &mx);
+  EXPECT_EQ(mx, 1.0);
+  EXPECT_EQ(cv::countNonZero(f.load(1).mask), cv::countNonZero(disc_mask(20, 30, {5, 5}, 2)));
+}
+
+TEST(SegmentationFolder, EmptyFolderIsAnError) {
+  TempDir d;
+  expect_data_error([&] { ld::SegmentationFolder f(d.path().string()); }, "no .png image");
+  expect_data_error([&] { ld::SegmentationFolder f((d.path() / "nope").string()); },
+                    "does not exist");
+}
+
+TEST(SegmentationFolder, MissingMaskIsAnError) {
+  TempDir d;
+  cv::imwrite((d.path() / "images" / "x.png").string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(1)));
+  expect_data_error([&] { ld::SegmentationFolder f(d.path().string()); }, "missing mask");
+}
+
+TEST(SegmentationFolder, SizeMismatchIsAnError) {
+  TempDir d;
+  d.write("x", cv::Mat(8, 8, CV_8UC3, cv::Scalar(1)), cv::Mat::zeros(8, 9, CV_8UC1));
+  ld::SegmentationFolder f(d.path().string());
+  expect_data_error([&] { f.load(0); }, "differs from image size");
+}
+
+TEST(SegmentationFolder, NonBinaryMaskIsAnError) {
+  TempDir d;
+  cv::Mat m = disc_mask(16, 16, {8, 8}, 5);
+  m.at<uchar>(0, 0) = 100;
+  d.write("x", cv::Mat(16, 16, CV_8UC3, cv::Scalar(1)), m);
+  ld::SegmentationFolder f(d.path().string());
+  expect_data_error([&] { f.load(0); }, "not binary");
+  // A colour label map is refused too.
+  cv::Mat colour(4, 4, CV_8UC3, cv::Scalar(0, 0, 255));
+  expect_data_error([&] { ld::binarize_mask(colour, "c.png"); }, "colour channels");
+}
+
+TEST(SegmentationFolder, CorruptPngIsAnError) {
+  TempDir d;
+  d.write("x", cv::Mat(8, 8, CV_8UC3, cv::Scalar(1)), cv::Mat::zeros(8, 8, CV_8UC1));
+  std::ofstream((d.path() / "images" / "x.png").string(), std::ios::trunc) << "not a png";
+  ld::SegmentationFolder f(d.path().string());
+  expect_data_error([&] { f.load(0); }, "cannot decode image");
+}
+
+TEST(SegmentationFolder, RealCholecSegFramesWhenPresent) {
+  const fs::path dir = fs::path(LAPFOV_SHARED_DIR) / "data/real/cholecseg8k_video01";
+  if (!fs::exists(dir))
+    GTEST_SKIP() << dir << " not present (real CholecSeg8k frames are not shipped)";
+  ld::SegmentationFolder f(dir.string());
+  EXPECT_EQ(f.size(), 20u);
+  ld::SegmentationSample s = f.load(0);
+  EXPECT_EQ(s.image.cols, 640);
+  EXPECT_EQ(s.image.rows, 360);
+}
+
+TEST(TipPoint, LargestComponentCentroid) {
+  cv::Mat m = disc_mask(60, 80, {20, 30}, 8);
+  cv::circle(m, {70, 10}, 2, cv::Scalar(255), cv::FILLED);  // small stray blob
+  const auto t = lp::tip_point(m);
+  ASSERT_TRUE(t.has_value());
+  EXPECT_NEAR(t->px.x, 20.0, 1e-9);
+  EXPECT_NEAR(t->px.y, 30.0, 1e-9);
+  const auto whole = lp::tip_point(m, lp::TipMode::kWholeMask);
+  EXPECT_GT(whole->px.x, 20.5);  // the stray blob drags the whole-mask centroid
+  EXPECT_FALSE(lp::tip_point(cv::Mat::zeros(5, 5, CV_8UC1)).has_value());
+}
+
+TEST(SegMetrics, HandCountedValues) {
+  cv::Mat gt = cv::Mat::zeros(4, 4, CV_8UC1), pred = cv::Mat::zeros(4, 4, CV_8UC1);
+  gt(cv::Rect(0, 0, 2, 2)).setTo(1);    // 4 px
+  pred(cv::Rect(1, 0, 2, 2)).setTo(1);  // 4 px, 2 overlap
+  const lp::SegImageMetrics m = lp::seg_image_metrics(pred, gt);
+  EXPECT_EQ(m.tp, 2);
+  EXPECT_EQ(m.fp, 2);
+  EXPECT_EQ(m.fn, 2);
+  EXPECT_NEAR(m.iou, 2.0 / 6, 1e-12);
+  EXPECT_NEAR(m.dice, 4.0 / 8, 1e-12);
+  EXPECT_NEAR(m.recall, 0.5, 1e-12);
+  EXPECT_NEAR(m.precision, 0.5, 1e-12);
+  // Tip point (1.5, 0.5) rounds to (2, 1)... outside gt (cols 0..1) -> miss.
+  EXPECT_FALSE(m.tip_hit);
+  const lp::SegImageMetrics self = lp::seg_image_metrics(gt, gt);
+  EXPECT_TRUE(self.tip_hit);
+  EXPECT_EQ(self.iou, 1.0);
+  // No tool, nothing predicted: success everywhere.
+  const cv::Mat z = cv::Mat::zeros(4, 4, CV_8UC1);
+  const lp::SegImageMetrics e = lp::seg_image_metrics(z, z);
+  EXPECT_EQ(e.iou, 1.0);
+  EXPECT_TRUE(e.tip_hit);
+  const lp::SegSummary s = lp::summarize({m, self});
+  EXPECT_NEAR(s.iou.mean, (1.0 / 3 + 1) / 2, 1e-12);
+  EXPECT_NEAR(s.iou.std, (1 - 1.0 / 3) / 2, 1e-12);
+  EXPECT_NEAR(s.itpa, 0.5, 1e-12);
+}
+
+TEST(Augment, KeepsImageAndMaskAligned) {
+  // A white disc with its mask: after any warp the mask must still cover white pixels.
+  cv::Mat rgb(128, 160, CV_8UC3, cv::Scalar(0, 0, 0));
+  cv::circle(rgb, {60, 50}, 15, cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::Mat mask = disc_mask(128, 160, {60, 50}, 15, 1);
+  lp::AugmentOptions opt;
+  opt.brightness = opt.contrast = opt.hue_deg = 0;
+  opt.gamma_min = opt.gamma_max = 1;
+  opt.blur_p = 0;
+  opt.noise_sigma_max = 0;
+  opt.vflip_p = 0.5;
+  std::mt19937_64 rng(5);
+  for (int k = 0; k < 20; ++k) {
+    const lp::AugmentedSample a = lp::augment_sample(rgb, mask, 64, 96, opt, rng);
+    ASSERT_EQ(a.image.size(), cv::Size(96, 64));
+    ASSERT_EQ(a.mask.size(), cv::Size(96, 64));
+    if (cv::countNonZero(a.mask) < 20) continue;
+    cv::Mat grey;
+    cv::cvtColor(a.image, grey, cv::COLOR_RGB2GRAY);
+    EXPECT_GT(cv::mean(grey, a.mask)[0], 0.85) << "draw " << k;
+    EXPECT_LT(cv::mean(grey, a.mask == 0)[0], 0.15) << "draw " << k;
+  }
+  // Same seed, same output.
+  std::mt19937_64 r1(9), r2(9);
+  lp::AugmentOptions full;
+  const auto a1 = lp::augment_sample(rgb, mask, 64, 96, full, r1);
+  const auto a2 = lp::augment_sample(rgb, mask, 64, 96, full, r2);
+  EXPECT_EQ(cv::norm(a1.image, a2.image, cv::NORM_INF), 0.0);
+  lp::AugmentOptions bad;
+  bad.hflip_p = 2;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
+TEST(ModelCard, Sha256KnownVectors) {
+  EXPECT_EQ(lp::sha256_bytes(""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(lp::sha256_bytes("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(lp::sha256_bytes("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  EXPECT_EQ(lp::sha256_bytes(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(ModelCard, WriteReadVerify) {
+  TempDir d;
+  const std::string model = (d.path() / "m.pt").string();
+  std::ofstream(model) << "weights";
+  lp::ModelCard c;
+  c.kind = "segmentation";
+  c.architecture = "unet11";
+  c.input_height = 64;
+  c.input_width = 96;
+  c.extra_json = R"({"arch": {"width_mult": 0.125}})";
+  lp::write_model_card(model, c);
+  EXPECT_TRUE(fs::exists(d.path() / "m.json"));
+  const lp::ModelCard r = lp::read_verified_card(model);
+  EXPECT_EQ(r.input_width, 96);
+  EXPECT_EQ(r.sha256, lp::sha256_bytes("weights"));
+  EXPECT_EQ(lp::card_field(r, "arch/width_mult"), "0.125");
+  std::ofstream(model, std::ios::app) << "!";
+  EXPECT_THROW(lp::read_verified_card(model), std::runtime_error);
+  fs::remove(d.path() / "m.json");
+  EXPECT_THROW(lp::read_model_card(model), std::runtime_error);
+}

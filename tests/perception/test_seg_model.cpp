@@ -1,0 +1,244 @@
+// UNet11 shapes, TorchScript export -> reload equality (C++ and, when present, PyTorch), hash
+// verification, overfitting four images, and resume-after-interruption reproducing a clean run.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "lapfov/perception/model_io.hpp"
+#include "lapfov/perception/seg_infer.hpp"
+#include "lapfov/perception/seg_metrics.hpp"
+#include "lapfov/perception/seg_train.hpp"
+#include "lapfov/perception/unet11.hpp"
+
+namespace fs = std::filesystem;
+namespace ld = lapfov::data;
+namespace lp = lapfov::perception;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  fs::path p =
+      fs::temp_directory_path() / ("lapfov_segm_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+// A toy "instrument": dark shaft ending in a bright metallic tip disc on a textured background.
+ld::SegmentationSample toy_sample(int k, int h = 64, int w = 96) {
+  cv::RNG rng(100 + k);
+  ld::SegmentationSample s;
+  s.id = "toy" + std::to_string(k);
+  cv::Mat noise(h / 8, w / 8, CV_8UC3);
+  rng.fill(noise, cv::RNG::UNIFORM, 90, 200);
+  cv::resize(noise, s.image, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+  const cv::Point tip(rng.uniform(20, w - 20), rng.uniform(16, h - 16));
+  cv::line(s.image, tip, {w - 1, h - 1}, cv::Scalar(30, 30, 35), 7);
+  s.mask = cv::Mat::zeros(h, w, CV_8UC1);
+  cv::ellipse(s.mask, tip, {9, 6}, 30.0 * k, 0, 360, cv::Scalar(1), cv::FILLED);
+  s.image.setTo(cv::Scalar(215, 220, 230), s.mask);
+  return s;
+}
+
+lp::SegTrainOptions tiny_options() {
+  lp::SegTrainOptions o;
+  o.width_mult = 0.25;
+  o.batch_norm = true;
+  o.input_height = 64;
+  o.input_width = 96;
+  o.batch_size = 2;
+  o.seed = 11;
+  o.threads = 2;
+  o.augment.enabled = false;
+  o.checkpoint_every_batches = 1;
+  return o;
+}
+
+bool python_torch_available() {
+  return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0;
+}
+
+}  // namespace
+
+TEST(UNet11, OutputShapeAndWidth) {
+  torch::manual_seed(0);
+  lp::UNet11 full{lp::UNet11Options{}};
+  lp::UNet11 eighth{lp::UNet11Options{}.width_mult(0.125)};
+  int64_t n_full = 0, n_eighth = 0;
+  for (const auto& p : full->parameters()) n_full += p.numel();
+  for (const auto& p : eighth->parameters()) n_eighth += p.numel();
+  // TernausNet-11 (VGG11 encoder 9.2M + decoder) has about 22.9M parameters at full width.
+  EXPECT_GT(n_full, 20'000'000);
+  EXPECT_LT(n_full, 26'000'000);
+  EXPECT_LT(n_eighth, n_full / 50);  // parameters scale ~ width^2
+  torch::NoGradGuard g;
+  EXPECT_EQ(eighth->forward(torch::rand({2, 3, 64, 96})).sizes(),
+            (std::vector<int64_t>{2, 2, 64, 96}));
+  EXPECT_THROW(lp::UNet11(lp::UNet11Options{}.width_mult(0.01)), std::invalid_argument);
+}
+
+TEST(Export, TorchScriptReloadMatchesEagerAtAnotherSize) {
+  torch::manual_seed(1);
+  lp::UNet11 net{lp::UNet11Options{}.width_mult(0.125).batch_norm(true)};
+  // Non-trivial BN statistics so the buffers matter.
+  net->train();
+  {
+    torch::NoGradGuard g;
+    for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 64}) * 0.5 + 0.3);
+  }
+  net->eval();
+  const fs::path dir = temp_dir("export");
+  const std::string path = (dir / "seg.pt").string();
+  torch::jit::Module jm =
+      lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 96}),
+                               [&](const torch::Tensor& x) { return net->forward(x); });
+  jm.save(path);
+  lp::ModelCard card;
+  card.kind = "segmentation";
+  card.architecture = "unet11";
+  card.input_height = 64;
+  card.input_width = 96;
+  lp::write_model_card(path, card);
+
+  // Plain torch::jit::load (no card, no classes of ours involved in the module).
+  torch::jit::Module back = torch::jit::load(path);
+  back.eval();
+  torch::NoGradGuard g;
+  // A different batch and size than the tracing example: nothing shape-dependent is baked in.
+  const torch::Tensor x = torch::rand({2, 3, 96, 128});
+  const torch::Tensor eager = net->forward(x);
+  const torch::Tensor loaded = back.forward({x}).toTensor();
+  ASSERT_EQ(loaded.sizes(), eager.sizes());
+  EXPECT_LT((loaded - eager).abs().max().item<double>(), 1e-5);
+  // The graph holds parameters as attributes, not constants.
+  EXPECT_TRUE(back.hasattr("conv1__conv__weight"));
+  EXPECT_TRUE(back.hasattr("dec2__up__weight"));
+
+  // Verified loader; then a flipped byte must be refused.
+  EXPECT_NO_THROW(lp::load_torchscript(path));
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(100);
+    char c = 0;
+    f.read(&c, 1);
+    f.seekp(100);
+    c ^= 0x5a;
+    f.write(&c, 1);
+  }
+  EXPECT_THROW(lp::load_torchscript(path), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+TEST(Export, PyTorchLoadsTheFileWithIdenticalOutput) {
+  if (!python_torch_available()) GTEST_SKIP() << "/usr/bin/python3 with torch not available";
+  torch::manual_seed(2);
+  lp::UNet11 net{lp::UNet11Options{}.width_mult(0.125)};
+  net->eval();
+  const fs::path dir = temp_dir("py");
+  const std::string path = (dir / "seg.pt").string();
+  lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 64}),
+                           [&](const torch::Tensor& x) { return net->forward(x); })
+      .save(path);
+  const torch::Tensor x = torch::rand({1, 3, 64, 96}).contiguous();
+  std::ofstream((dir / "x.bin").string(), std::ios::binary)
+      .write(reinterpret_cast<const char*>(x.data_ptr<float>()), x.numel() * sizeof(float));
+  std::ostringstream cmd;
+  cmd << "/usr/bin/python3 -c \"import torch, numpy as np; m = torch.jit.load('" << path
+      << "'); m.eval(); x = torch.from_numpy(np.fromfile('" << (dir / "x.bin").string()
+      << "', dtype=np.float32).reshape(1,3,64,96)); "
+         "m(x).detach().numpy().astype(np.float32).tofile('"
+      << (dir / "y.bin").string() << "')\"";
+  ASSERT_EQ(std::system(cmd.str().c_str()), 0) << cmd.str();
+  torch::NoGradGuard g;
+  const torch::Tensor eager = net->forward(x).contiguous();
+  std::vector<float> y(eager.numel());
+  std::ifstream in((dir / "y.bin").string(), std::ios::binary);
+  in.read(reinterpret_cast<char*>(y.data()), y.size() * sizeof(float));
+  ASSERT_TRUE(in.good());
+  double max_diff = 0;
+  for (size_t i = 0; i < y.size(); ++i)
+    max_diff = std::max(max_diff, std::abs(double(y[i]) - eager.data_ptr<float>()[i]));
+  EXPECT_LT(max_diff, 1e-5);
+  fs::remove_all(dir);
+}
+
+TEST(Training, OverfitsFourImages) {
+  std::vector<ld::SegmentationSample> four;
+  for (int k = 0; k < 4; ++k) four.push_back(toy_sample(k));
+  lp::SegTrainOptions o = tiny_options();
+  o.epochs = 60;
+  o.checkpoint_every_batches = 1000;
+  const fs::path dir = temp_dir("overfit");
+  std::ostringstream log;
+  const lp::SegTrainResult r = lp::train_segmentation(o, four, four, dir.string(), log);
+  ASSERT_TRUE(r.complete);
+  EXPECT_GT(r.best_val_iou, 0.95) << log.str();
+  // The exported best model, through the inference API at the original size.
+  const auto seg = lp::SegmentationModel::load(r.model_path);
+  EXPECT_EQ(seg.card().input_width, 96);
+  double iou = 0;
+  for (const auto& s : four) iou += lp::seg_image_metrics(seg.predict_mask(s.image), s.mask).iou;
+  EXPECT_GT(iou / 4, 0.95);
+  fs::remove_all(dir);
+}
+
+TEST(Training, ResumeAfterInterruptionReproducesCleanRun) {
+  std::vector<ld::SegmentationSample> train, val;
+  for (int k = 0; k < 5; ++k) train.push_back(toy_sample(k));
+  val.push_back(toy_sample(7));
+  lp::SegTrainOptions o = tiny_options();
+  o.width_mult = 0.125;
+  o.epochs = 2;
+  o.augment.enabled = true;
+  const fs::path clean = temp_dir("clean"), broken = temp_dir("broken");
+  std::ostringstream log;
+  const lp::SegTrainResult a = lp::train_segmentation(o, train, val, clean.string(), log);
+  // Interrupted mid-epoch 1 (after 2 of 3 batches), then mid-epoch 2, then run to the end.
+  lp::SegTrainOptions stop = o;
+  stop.stop_after_batches = 2;
+  EXPECT_TRUE(lp::train_segmentation(stop, train, val, broken.string(), log).stopped_early);
+  const lp::SegTrainResult b1 = lp::train_segmentation(stop, train, val, broken.string(), log);
+  EXPECT_TRUE(b1.resumed);
+  EXPECT_TRUE(b1.stopped_early);
+  const lp::SegTrainResult b = lp::train_segmentation(o, train, val, broken.string(), log);
+  EXPECT_TRUE(b.resumed);
+  ASSERT_TRUE(b.complete);
+  ASSERT_EQ(a.history.size(), b.history.size());
+  for (size_t e = 0; e < a.history.size(); ++e) {
+    EXPECT_NEAR(a.history[e].train_loss, b.history[e].train_loss, 1e-5) << "epoch " << e;
+    EXPECT_NEAR(a.history[e].val_loss, b.history[e].val_loss, 1e-5) << "epoch " << e;
+  }
+  // A finished run is not retrained; a different configuration is refused.
+  const lp::SegTrainResult again = lp::train_segmentation(o, train, val, broken.string(), log);
+  EXPECT_TRUE(again.complete);
+  EXPECT_EQ(again.history.size(), 2u);
+  lp::SegTrainOptions other = o;
+  other.lr = 5e-4;
+  EXPECT_THROW(lp::train_segmentation(other, train, val, broken.string(), log),
+               std::invalid_argument);
+  fs::remove_all(clean);
+  fs::remove_all(broken);
+}
+
+TEST(Training, FineTuneStartsFromExportedWeights) {
+  std::vector<ld::SegmentationSample> s = {toy_sample(1), toy_sample(2)};
+  lp::SegTrainOptions o = tiny_options();
+  o.width_mult = 0.125;
+  o.epochs = 1;
+  const fs::path a = temp_dir("ft_a"), b = temp_dir("ft_b");
+  std::ostringstream log;
+  const lp::SegTrainResult base = lp::train_segmentation(o, s, s, a.string(), log);
+  lp::SegTrainOptions ft = o;
+  ft.init_model = base.model_path;
+  ft.width_mult = 1.0;  // taken from the init model's card instead
+  ft.lr = 1e-12;        // effectively no update: the fine-tuned model must equal its start
+  const lp::SegTrainResult r = lp::train_segmentation(ft, s, s, b.string(), log);
+  EXPECT_NE(log.str().find("from its card"), std::string::npos);
+  EXPECT_NEAR(r.history[0].val_iou, base.history[0].val_iou, 0.05);
+  fs::remove_all(a);
+  fs::remove_all(b);
+}

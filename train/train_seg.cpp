@@ -1,0 +1,186 @@
+// train_seg: trains the UNet11 tool-tip segmenter (paper §II-A.1, §III-A) on an EndoVis-style
+// folder and exports the best model as TorchScript + model card. Rerunning the same command
+// resumes an interrupted run from its last checkpoint.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "lapfov/app/cli.hpp"
+#include "lapfov/app/csv.hpp"
+#include "lapfov/app/plot.hpp"
+#include "lapfov/data/segmentation_folder.hpp"
+#include "lapfov/perception/seg_train.hpp"
+
+namespace fs = std::filesystem;
+namespace lp = lapfov::perception;
+namespace ld = lapfov::data;
+
+namespace {
+
+void write_curves(const std::vector<lp::SegEpochRecord>& h, const fs::path& out) {
+  lapfov::app::CsvWriter csv((out / "curve.csv").string(),
+                             {"epoch", "train_loss", "train_ce", "train_lovasz", "train_gdl",
+                              "val_loss", "val_iou", "val_dice", "val_itpa", "epoch_time_s"});
+  lapfov::app::Series tl{"train loss", {}, {}, 0x1f77b4}, vl{"val loss", {}, {}, 0xff7f0e};
+  lapfov::app::Series iou{"val IoU", {}, {}, 0x2ca02c}, dice{"val Dice", {}, {}, 0x9467bd},
+      itpa{"val ITPA", {}, {}, 0xd62728, true};
+  for (const auto& r : h) {
+    csv.row({double(r.epoch), r.train_loss, r.train_ce, r.train_lovasz, r.train_gdl, r.val_loss,
+             r.val_iou, r.val_dice, r.val_itpa, r.epoch_time_s});
+    for (auto* s : {&tl, &vl, &iou, &dice, &itpa}) s->x.push_back(r.epoch);
+    tl.y.push_back(r.train_loss);
+    vl.y.push_back(r.val_loss);
+    iou.y.push_back(r.val_iou);
+    dice.y.push_back(r.val_dice);
+    itpa.y.push_back(r.val_itpa);
+  }
+  lapfov::app::Figure fig;
+  fig.title = "train_seg: " + out.string();
+  fig.xlabel = "epoch";
+  fig.panels = {{"loss (0.1 CE + 0.1 Lovasz + 0.8 GDL)", {tl, vl}, true},
+                {"validation", {iou, dice, itpa}}};
+  lapfov::app::save_plot(fig, (out / "curve.png").string());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Train the UNet11 tool-tip segmenter (paper Sec. II-A.1) on an EndoVis-style folder.\n"
+      "DATA is either a folder with train/ and val/ segmentation sets (as written by\n"
+      "`synth_phantom segmentation`), or one segmentation set split with --holdout-last.\n"
+      "Writes OUT/model.pt + OUT/model.json (best validation IoU, TorchScript), curve.csv/png,\n"
+      "train_summary.json and OUT/checkpoint/. Rerunning the same command resumes.",
+      "train_seg"};
+  lapfov::app::add_config_option(app);
+  std::string data_dir, out_dir;
+  int holdout_last = 0, max_train = 0;
+  bool fresh = false;
+  lp::SegTrainOptions o;
+  app.add_option("--data", data_dir, "dataset folder (train/ + val/, or one set)")->required();
+  app.add_option("--out", out_dir, "output folder")->required();
+  app.add_option("--holdout-last", holdout_last,
+                 "DATA is one set: validate on its last N ids (sorted), train on the rest")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-train-images", max_train, "use only the first N training images (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--width-mult", o.width_mult, "UNet11 channel width multiplier (1 = TernausNet)")
+      ->capture_default_str();
+  app.add_flag("--batch-norm,!--no-batch-norm", o.batch_norm, "BatchNorm after every conv")
+      ->capture_default_str();
+  app.add_option("--input-height", o.input_height, "network input height [px], multiple of 32")
+      ->capture_default_str();
+  app.add_option("--input-width", o.input_width, "network input width [px], multiple of 32")
+      ->capture_default_str();
+  app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
+  app.add_option("--batch-size", o.batch_size, "batch size")->capture_default_str();
+  app.add_option("--lr", o.lr, "Adam learning rate")->capture_default_str();
+  app.add_option("--beta1", o.beta1, "Adam beta1")->capture_default_str();
+  app.add_option("--beta2", o.beta2, "Adam beta2")->capture_default_str();
+  app.add_option("--weight-decay", o.weight_decay, "Adam weight decay")->capture_default_str();
+  app.add_option("--w-ce", o.w_ce, "loss weight of cross entropy")->capture_default_str();
+  app.add_option("--w-lovasz", o.w_lovasz, "loss weight of Lovasz-softmax")->capture_default_str();
+  app.add_option("--w-gdl", o.w_gdl, "loss weight of generalized Dice")->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed (init, order, augmentation)")
+      ->capture_default_str();
+  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
+  app.add_option("--threads", o.threads, "torch CPU threads (0 = LibTorch default)")
+      ->capture_default_str();
+  app.add_option("--checkpoint-every", o.checkpoint_every_batches,
+                 "checkpoint every N batches (and at every epoch end)")
+      ->capture_default_str();
+  app.add_option("--init-model", o.init_model,
+                 "TorchScript model (with card) to start from: fine-tuning");
+  app.add_option("--stop-after-batches", o.stop_after_batches,
+                 "stop after N batches in this call, as if killed (for testing resume)");
+  app.add_flag("--fresh", fresh, "discard an existing checkpoint in OUT instead of resuming");
+  auto& a = o.augment;
+  app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation")
+      ->capture_default_str();
+  app.add_option("--aug-hflip", a.hflip_p, "horizontal flip probability")->capture_default_str();
+  app.add_option("--aug-vflip", a.vflip_p, "vertical flip probability")->capture_default_str();
+  app.add_option("--aug-scale-min", a.scale_min, "min zoom")->capture_default_str();
+  app.add_option("--aug-scale-max", a.scale_max, "max zoom")->capture_default_str();
+  app.add_option("--aug-rotate-deg", a.rotate_deg, "max rotation [deg]")->capture_default_str();
+  app.add_option("--aug-brightness", a.brightness, "max brightness shift [0,1 units]")
+      ->capture_default_str();
+  app.add_option("--aug-contrast", a.contrast, "contrast factor range 1 +- c")
+      ->capture_default_str();
+  app.add_option("--aug-hue-deg", a.hue_deg, "max hue shift [deg]")->capture_default_str();
+  app.add_option("--aug-gamma-min", a.gamma_min, "min gamma")->capture_default_str();
+  app.add_option("--aug-gamma-max", a.gamma_max, "max gamma")->capture_default_str();
+  app.add_option("--aug-blur-p", a.blur_p, "Gaussian blur probability")->capture_default_str();
+  app.add_option("--aug-blur-sigma", a.blur_sigma_max_px, "max blur sigma [px]")
+      ->capture_default_str();
+  app.add_option("--aug-noise", a.noise_sigma_max, "max noise std [0,1 units]")
+      ->capture_default_str();
+  app.add_option(
+         "--crop-height", a.crop_height,
+         "train on crops of this height [px] (0 = whole input); inference uses whole frames")
+      ->capture_default_str();
+  app.add_option("--crop-width", a.crop_width, "train on crops of this width [px]")
+      ->capture_default_str();
+  app.add_option("--crop-tip-p", a.crop_tip_p, "probability that a crop contains a tip pixel")
+      ->capture_default_str();
+
+  return lapfov::app::run_main(app, argc, argv, [&] {
+    o.validate();
+    // Augmentation runs in this thread between steps; OpenCV's own pool would only compete with
+    // LibTorch's for the same cores.
+    if (o.threads > 0) cv::setNumThreads(o.threads);
+    std::vector<ld::SegmentationSample> train, val;
+    std::string description;
+    if (fs::is_directory(fs::path(data_dir) / "train")) {
+      if (holdout_last > 0)
+        throw std::invalid_argument("--holdout-last applies to a single set; " + data_dir +
+                                    " has train/ and val/");
+      train = ld::SegmentationFolder((fs::path(data_dir) / "train").string()).load_all();
+      val = ld::SegmentationFolder((fs::path(data_dir) / "val").string()).load_all();
+      description = data_dir + " (train/, val/)";
+    } else {
+      if (holdout_last <= 0)
+        throw std::invalid_argument(data_dir +
+                                    " has no train/ folder: pass --holdout-last N to split it");
+      std::vector<ld::SegmentationSample> all = ld::SegmentationFolder(data_dir).load_all();
+      if (static_cast<int>(all.size()) <= holdout_last)
+        throw std::invalid_argument(data_dir + ": --holdout-last " + std::to_string(holdout_last) +
+                                    " leaves no training image (" + std::to_string(all.size()) +
+                                    " in total)");
+      val.assign(all.end() - holdout_last, all.end());
+      train.assign(all.begin(), all.end() - holdout_last);
+      description = data_dir + " (train: first " + std::to_string(train.size()) +
+                    ", held out: last " + std::to_string(holdout_last) + ")";
+    }
+    if (max_train > 0 && static_cast<int>(train.size()) > max_train) {
+      train.resize(max_train);
+      description += ", first " + std::to_string(max_train) + " training images";
+    }
+    o.data_description = description;
+    std::cerr << "train_seg: " << train.size() << " training, " << val.size()
+              << " validation images from " << description << "\n";
+    const fs::path out(out_dir);
+    if (fresh) fs::remove_all(out / "checkpoint");
+    fs::create_directories(out);
+    const lp::SegTrainResult r = lp::train_segmentation(
+        o, train, val, out_dir, std::cerr,
+        [&](const std::vector<lp::SegEpochRecord>& h) { write_curves(h, out); });
+    if (!r.history.empty()) write_curves(r.history, out);
+    nlohmann::json s = {{"complete", r.complete},
+                        {"stopped_early", r.stopped_early},
+                        {"resumed", r.resumed},
+                        {"epochs_done", r.history.size()},
+                        {"best_epoch", r.best_epoch},
+                        {"best_val_iou", r.best_val_iou},
+                        {"train_time_s", r.train_time_s},
+                        {"model", r.model_path},
+                        {"data", description}};
+    std::ofstream(out / "train_summary.json") << s.dump(2) << "\n";
+    std::cerr << "train_seg: " << (r.complete ? "done" : "stopped") << ", best val IoU "
+              << r.best_val_iou << " at epoch " << r.best_epoch << ", training time "
+              << r.train_time_s << " s -> " << r.model_path << "\n";
+    return 0;
+  });
+}
