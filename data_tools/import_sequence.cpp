@@ -1,0 +1,141 @@
+// import_sequence: a lab's own recording -> HDF5 sequence (SPEC §3).
+//   import_sequence --images DIR | --video FILE --poses poses.csv --calib calib.yaml --out seq.h5
+#include <filesystem>
+#include <iostream>
+
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "lapfov/app/cli.hpp"
+#include "lapfov/core/progress.hpp"
+#include "lapfov/data/pose_import.hpp"
+#include "lapfov/data/sequence.hpp"
+
+using namespace lapfov;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Options {
+  std::string images, video, poses, calib, out, name = "seq000", masks;
+  double dt_s = 1.0 / 30.0;
+};
+
+// Frame source over either an image folder or a video file.
+class FrameSource {
+ public:
+  explicit FrameSource(const Options& o) {
+    if (!o.images.empty()) {
+      files_ = data::list_images(o.images);
+      count_ = static_cast<int>(files_.size());
+    } else {
+      if (!fs::exists(o.video))
+        throw data::DataError(o.video + ": cannot open video (no such file)");
+      cap_.open(o.video, cv::CAP_FFMPEG);
+      if (!cap_.isOpened())
+        throw data::DataError(o.video + ": cannot open video (unsupported or corrupt)");
+      // Count by decoding: container frame counts are not reliable for every codec.
+      cv::Mat f;
+      count_ = 0;
+      while (cap_.read(f)) ++count_;
+      cap_.release();
+      cap_.open(o.video, cv::CAP_FFMPEG);
+      if (count_ == 0) throw data::DataError(o.video + ": video has no decodable frames");
+    }
+    source_ = o.images.empty() ? o.video : o.images;
+  }
+  int count() const { return count_; }
+  const std::string& source() const { return source_; }
+  cv::Mat next_rgb(int i) {
+    cv::Mat bgr;
+    if (!files_.empty()) {
+      bgr = cv::imread(files_[i], cv::IMREAD_COLOR);
+      if (bgr.empty()) throw data::DataError(files_[i] + ": cannot decode image");
+    } else if (!cap_.read(bgr)) {
+      throw data::DataError(source_ + ": frame " + std::to_string(i) + ": decode failed");
+    }
+    cv::Mat rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    return rgb;
+  }
+
+ private:
+  std::vector<std::string> files_;
+  cv::VideoCapture cap_;
+  int count_ = 0;
+  std::string source_;
+};
+
+int run(const Options& o) {
+  if (o.images.empty() == o.video.empty())
+    throw std::invalid_argument("give exactly one of --images or --video");
+  const auto poses = data::read_pose_csv(o.poses, o.dt_s);
+  const auto calib = data::read_calibration_yaml(o.calib);
+  FrameSource src(o);
+  if (static_cast<int>(poses.size()) != src.count())
+    throw data::DataError(o.poses + ": frame-count mismatch: " + std::to_string(poses.size()) +
+                          " poses for " + std::to_string(src.count()) + " frames in " +
+                          src.source());
+  cv::Mat first = src.next_rgb(0);
+  data::SequenceMeta meta;
+  meta.name = o.name;
+  meta.num_frames = src.count();
+  meta.height = first.rows;
+  meta.width = first.cols;
+  meta.K = calib.K;
+  meta.dist = calib.dist;
+  meta.T_ee_cam = calib.T_ee_cam;
+  data::SequenceWriter w(o.out);
+  w.begin_sequence(meta);
+  core::Progress prog(meta.num_frames, "import_sequence", "frames", std::cerr, 2.0);
+  for (int i = 0; i < meta.num_frames; ++i) {
+    data::Frame f;
+    f.image = i == 0 ? first : src.next_rgb(i);
+    if (f.image.size() != first.size())
+      throw data::DataError(src.source() + ": frame " + std::to_string(i) + " is " +
+                            std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) +
+                            ", the first is " + std::to_string(first.cols) + "x" +
+                            std::to_string(first.rows));
+    f.T_base_ee = poses[i].T_base_ee;
+    f.timestamp_s = poses[i].t_s;
+    w.append(f);
+    prog.advance();
+  }
+  w.end_sequence();
+  w.close();
+  prog.finish();
+  std::cerr << "[import_sequence] wrote " << o.out << " /sequences/" << o.name << ": "
+            << meta.num_frames << " frames " << meta.width << "x" << meta.height << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Decoder chatter would bury our one-line errors; we report failures ourselves.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+  CLI::App app{
+      "import_sequence: images or video + pose log + calibration -> HDF5 sequence "
+      "(lapfov.sequence/1)",
+      "import_sequence"};
+  lapfov::app::add_config_option(app);
+  Options o;
+  app.add_option("--images", o.images, "folder of frames (png/jpg), sorted by name");
+  app.add_option("--video", o.video, "video file (any format OpenCV/FFmpeg decodes)");
+  app.add_option("--poses", o.poses,
+                 "pose CSV, one row per frame: t,x,y,z,qx,qy,qz,qw or 16 (17 with t) row-major "
+                 "T_base_ee values; "
+                 "translations in metres")
+      ->required();
+  app.add_option("--calib", o.calib,
+                 "YAML with K (3x3), optional dist (OpenCV order), T_ee_cam (4x4, metres)")
+      ->required();
+  app.add_option("--out", o.out, "output HDF5 file")->required();
+  app.add_option("--name", o.name, "sequence name inside the file")->capture_default_str();
+  app.add_option("--dt", o.dt_s, "frame period for 16-value pose rows without time [s]")
+      ->capture_default_str();
+  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+}

@@ -1,0 +1,131 @@
+// End-to-end tests of the data tools as a user runs them: exit codes and the one-line errors.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "lapfov/data/sequence.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct ToolRun {
+  int code;
+  std::string err;
+};
+
+ToolRun run(const std::string& args) {
+  const fs::path log =
+      fs::temp_directory_path() / ("lapfov_tool_" + std::to_string(::getpid()) + ".log");
+  const std::string cmd =
+      std::string(LAPFOV_BIN_DIR) + "/" + args + " > /dev/null 2> " + log.string();
+  const int st = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(st), ss.str()};
+}
+
+class ImportSequence : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("lapfov_import_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "img");
+    for (int i = 0; i < 3; ++i) {
+      cv::Mat im(24, 32, CV_8UC3, cv::Scalar(10 * i, 20, 30 + i));
+      cv::imwrite((dir_ / "img" / ("f" + std::to_string(i) + ".png")).string(), im);
+    }
+    write("poses.csv",
+          "t,x,y,z,qx,qy,qz,qw\n0,0.1,0,0.3,0,0,0,1\n0.1,0.101,0,0.3,0,0,0,1\n0.2,0.102,0,0.3,0,0,"
+          "0,1\n");
+    write("calib.yaml",
+          "K: [[30, 0, 16], [0, 30, 12], [0, 0, 1]]\ndist: [0.01, 0, 0, 0, 0]\n"
+          "T_ee_cam: [[1,0,0,0],[0,1,0,0],[0,0,1,0.3],[0,0,0,1]]\n");
+  }
+  void write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+  }
+  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  std::string cmd(const std::string& poses, const std::string& calib,
+                  const std::string& src = "") const {
+    return "import_sequence " + (src.empty() ? "--images " + p("img") : src) + " --poses " + poses +
+           " --calib " + calib + " --out " + p("out.h5");
+  }
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(ImportSequence, RoundTripOfImagesAndPoses) {
+  const ToolRun r = run(cmd(p("poses.csv"), p("calib.yaml")));
+  ASSERT_EQ(r.code, 0) << r.err;
+  lapfov::data::SequenceFile f(p("out.h5"));
+  ASSERT_EQ(f.names().size(), 1u);
+  const auto& m = f.meta(f.names()[0]);
+  EXPECT_EQ(m.num_frames, 3);
+  EXPECT_EQ(m.width, 32);
+  EXPECT_DOUBLE_EQ(m.K(0, 0), 30.0);
+  EXPECT_DOUBLE_EQ(m.T_ee_cam(2, 3), 0.3);
+  const auto fr = f.read_frame(m.name, 2);
+  EXPECT_EQ(fr.image.at<cv::Vec3b>(0, 0), cv::Vec3b(32, 20, 20));  // RGB of BGR (20,20,32)
+  EXPECT_DOUBLE_EQ(fr.T_base_ee(0, 3), 0.102);
+  EXPECT_DOUBLE_EQ(fr.timestamp_s, 0.2);
+}
+
+TEST_F(ImportSequence, RejectsBadInputWithOneLine) {
+  auto expect_error = [&](const std::string& c, const std::string& needle) {
+    const ToolRun r = run(c);
+    EXPECT_NE(r.code, 0) << c;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+  };
+  write("short.csv", "0,0.1,0,0.3,0,0,0,1\n0.1,0.101,0,0.3,0,0,0,1\n");
+  expect_error(cmd(p("short.csv"), p("calib.yaml")), "frame-count mismatch: 2 poses for 3 frames");
+  write("nan.csv", "0,0.1,0,0.3,0,0,0,1\n0.1,nan,0,0.3,0,0,0,1\n0.2,0.1,0,0.3,0,0,0,1\n");
+  expect_error(cmd(p("nan.csv"), p("calib.yaml")), "nan.csv:2: non-finite value in pose");
+  write("scaled.csv",
+        "1.2,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1\n1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1\n1,0,0,0,0,1,0,0,0,0,1,"
+        "0,0,0,0,1\n");
+  expect_error(cmd(p("scaled.csv"), p("calib.yaml")),
+               "scaled.csv:1: pose is not a rigid transform");
+  write("nohandeye.yaml", "K: [[30, 0, 16], [0, 30, 12], [0, 0, 1]]\n");
+  expect_error(cmd(p("poses.csv"), p("nohandeye.yaml")), "T_ee_cam: missing");
+  expect_error(cmd(p("missing.csv"), p("calib.yaml")), "missing.csv: cannot open pose file");
+  write("broken.mp4", "this is not a video");
+  expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--video " + p("broken.mp4")), "broken.mp4");
+  expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--video " + p("nope.mp4")),
+               "nope.mp4: cannot open video");
+  fs::create_directories(dir_ / "empty");
+  expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--images " + p("empty")), "no images found");
+}
+
+TEST(SynthPhantom, HelpAndBadFlags) {
+  EXPECT_EQ(run("synth_phantom --help").code, 0);
+  const ToolRun r = run("synth_phantom sequences --out /tmp/x.h5 --frames 1");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
+}
+
+TEST(SynthPhantom, WritesAReadableSequenceFile) {
+  const fs::path out =
+      fs::temp_directory_path() / ("lapfov_synth_" + std::to_string(::getpid()) + ".h5");
+  const ToolRun r = run("synth_phantom sequences --out " + out.string() +
+                    " --num-sequences 2 --frames 5 --seed 3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  lapfov::data::SequenceFile f(out.string());
+  ASSERT_EQ(f.names().size(), 2u);
+  const auto& m = f.meta("seq000");
+  EXPECT_EQ(m.num_frames, 5);
+  EXPECT_TRUE(m.has_depth && m.has_tip_mask && m.has_tool_mask);
+  const auto fr = f.read_frame("seq001", 4);
+  EXPECT_GT(cv::countNonZero(fr.tip_mask), 0);
+  double lo, hi;
+  cv::minMaxLoc(fr.depth, &lo, &hi);
+  EXPECT_GT(hi, 0.03);
+}
