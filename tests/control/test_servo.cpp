@@ -181,11 +181,15 @@ TEST(Servo, RcmErrorDecaysAtK_r) {
 }
 
 TEST(Servo, LyapunovFunctionDecreasesMonotonicallyForAStaticTarget) {
-  for (double tx : {0.3, -0.25}) {
-    Scene s = make_scene(tx, 0.2, 0.13);
-    s.model.gains.insertion_unit_m = tx > 0 ? 1e-3 : 1.0;
-    const RunStats st = run_static(s, 10.0, 500.0, Vec3::Zero());
-    EXPECT_EQ(st.v_increases, 0) << "worst increase " << st.worst_v_increase;
+  for (ImageJacobian jac : {ImageJacobian::kFull, ImageJacobian::kPaper}) {
+    for (double tx : {0.3, -0.25}) {
+      Scene s = make_scene(tx, 0.2, 0.13);
+      s.model.jacobian = jac;
+      s.model.gains.insertion_unit_m = tx > 0 ? 1e-3 : 1.0;
+      const RunStats st = run_static(s, 10.0, 500.0, Vec3::Zero());
+      EXPECT_EQ(st.v_increases, 0) << to_string(jac) << " worst increase " << st.worst_v_increase;
+      EXPECT_LT(st.final_err_px, 1.0) << to_string(jac);
+    }
   }
 }
 
