@@ -64,6 +64,7 @@ TEST(Orientation, MrcRecoversAKnownScopeRollWithinHalfADegree) {
     ASSERT_TRUE(fit.ok);
     worst = std::max(worst, std::abs(mrc_theta(fit.A) + a_deg * kDeg));
   }
+  RecordProperty("worst_error_deg", ::testing::PrintToString(worst / kDeg));
   EXPECT_LT(worst / kDeg, 0.5);
   EXPECT_LT(worst, 1e-9);  // exact without noise
 }
@@ -89,7 +90,7 @@ TEST(Orientation, MrcRecoversTheRollAfterAPivotAndWithPixelNoise) {
     const AffineFit fit = fit_affine(p.data(), q.data(), s.ref.count);
     worst_deg = std::max(worst_deg, std::abs(mrc_theta(fit.A) - (th0 - a_deg * kDeg)) / kDeg);
   }
-  RecordProperty("worst_error_deg", std::to_string(worst_deg));
+  RecordProperty("worst_error_deg", ::testing::PrintToString(worst_deg));
   EXPECT_LT(worst_deg, 0.5);
 }
 

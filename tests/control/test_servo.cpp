@@ -40,7 +40,7 @@ TEST(Servo, InteractionMatrixMatchesFiniteDifferences) {
     }
     worst = std::max(worst, (L - Ln).norm() / L.norm());
   }
-  RecordProperty("worst_relative_error", std::to_string(worst));
+  RecordProperty("worst_relative_error", ::testing::PrintToString(worst));
   EXPECT_LT(worst, 1e-5);
 }
 
@@ -102,7 +102,7 @@ TEST(Servo, NullSpaceTermIsInvisibleToTheImageTask) {
       worst = std::max(worst, (d.J_fov * d.N).norm());
     }
   }
-  RecordProperty("worst_J_fov_times_null", std::to_string(worst));
+  RecordProperty("worst_J_fov_times_null", ::testing::PrintToString(worst));
   EXPECT_LT(worst, 1e-9);
 }
 
@@ -158,6 +158,10 @@ TEST(Servo, HoldsTheRcmFor10sAt500HzWhileTheImageErrorConverges) {
     Scene s = make_scene(0.3, -0.2, 0.13);
     s.model.orientation = mode;
     const RunStats st = run_static(s, 10.0, 500.0, Vec3::Zero());
+    RecordProperty(std::string("max_rcm_m_") + to_string(mode),
+                   ::testing::PrintToString(st.max_rcm_m));
+    RecordProperty(std::string("final_px_") + to_string(mode),
+                   ::testing::PrintToString(st.final_err_px));
     EXPECT_LT(st.max_rcm_m, 0.5e-3) << to_string(mode);
     EXPECT_LT(st.final_err_px, 1.0) << to_string(mode);
     // Depth decays, though slower than exp(-k_d t) and not monotonically: the image task's pivots

@@ -54,7 +54,7 @@ TEST(Ur5, JacobianMatchesFiniteDifferences) {
     const double rel = (J - Jn).norm() / J.norm();
     worst = std::max(worst, rel);
   }
-  RecordProperty("worst_relative_error", std::to_string(worst));
+  RecordProperty("worst_relative_error", ::testing::PrintToString(worst));
   EXPECT_LT(worst, 1e-5);
 }
 
