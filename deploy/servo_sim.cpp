@@ -279,7 +279,7 @@ int run(const Options& o) {
   std::vector<double> tick_us, t_log, eu_log, ev_log, ed_log, mis_log, rcm_log;
   tick_us.reserve(n_ticks);
   double max_rcm = 0, mis_sum = 0, mis_max = 0, peak_v = 0, peak_w = 0, peak_v_cam = 0;
-  long faults = 0, stale_ticks = 0, dropped = 0, captured = 0;
+  long faults = 0, stale_ticks = 0, dropped = 0, captured = 0, mis_count = 0;
   // Convergence bookkeeping: per segment (relocate) or whole run.
   const double seg_len = o.motion == "relocate" ? o.relocate_period_s : duration;
   struct Segment {
@@ -356,8 +356,11 @@ int run(const Options& o) {
     const double mis_deg = fit.ok ? std::abs(ctl::misorientation_rad(fit.A)) / kDeg : NAN;
     const double rcm = data.e_r_m.norm();
     max_rcm = std::max(max_rcm, rcm);
-    mis_sum += mis_deg;
-    mis_max = std::max(mis_max, mis_deg);
+    if (std::isfinite(mis_deg)) {
+      mis_sum += mis_deg;
+      ++mis_count;
+      mis_max = std::max(mis_max, mis_deg);
+    }
     peak_v = std::max(peak_v, out.twist_base_ee.head<3>().norm());
     peak_w = std::max(peak_w, out.twist_base_ee.tail<3>().norm());
     {
@@ -459,7 +462,7 @@ int run(const Options& o) {
       {"segments_worst_final_error_px", worst_end_px},
       {"segments_final_depth_range_m", {depth_min, depth_max}},
       {"max_rcm_error_m", max_rcm},
-      {"misorientation_mean_deg", mis_sum / n_ticks},
+      {"misorientation_mean_deg", mis_count ? mis_sum / mis_count : 0.0},
       {"misorientation_max_deg", mis_max},
       {"peak_linear_speed_mps", peak_v},
       {"peak_angular_speed_radps", peak_w},

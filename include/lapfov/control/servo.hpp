@@ -121,13 +121,16 @@ struct ServoData {
   double theta_star_rad = 0.0;   ///< roll the orientation task asks for [rad]
   double lyapunov_V = 0.0;       ///< 1/2 |e_r|^2 + 1/2 |e_p|^2 + 1/2 e_d^2 (paper)
   // Jacobians
-  Eigen::Matrix<double, 2, 6> L_p;   ///< point interaction matrix [v; w] (normalised)
-  Eigen::Matrix<double, 3, 4> J_d;   ///< [e3 | skew(t_cam->rcm)]: cam linear velocity
-  Eigen::Matrix<double, 6, 4> J_de;  ///< [J_d; J_e]: cam twist from the 4-dof RCM twist
-  Eigen::Matrix<double, 4, 6> J_de_pinv;
-  Eigen::Matrix<double, 2, 4> J_fov;
-  Eigen::Matrix<double, 4, 2> J_fov_pinv;
-  Eigen::Matrix4d N;  ///< I4 - J_fov^+ J_fov
+  Eigen::Matrix<double, 2, 6> L_p =
+      Eigen::Matrix<double, 2, 6>::Zero();  ///< point interaction matrix [v; w] (normalised)
+  Eigen::Matrix<double, 3, 4> J_d =
+      Eigen::Matrix<double, 3, 4>::Zero();  ///< [e3 | skew(t_cam->rcm)]: cam linear velocity
+  Eigen::Matrix<double, 6, 4> J_de =
+      Eigen::Matrix<double, 6, 4>::Zero();  ///< [J_d; J_e]: cam twist from the 4-dof RCM twist
+  Eigen::Matrix<double, 4, 6> J_de_pinv = Eigen::Matrix<double, 4, 6>::Zero();
+  Eigen::Matrix<double, 2, 4> J_fov = Eigen::Matrix<double, 2, 4>::Zero();
+  Eigen::Matrix<double, 4, 2> J_fov_pinv = Eigen::Matrix<double, 4, 2>::Zero();
+  Eigen::Matrix4d N = Eigen::Matrix4d::Zero();  ///< I4 - J_fov^+ J_fov
   // commands
   // 4-dof task-space commands, in the scaled u~ = [v_z / insertion_unit_m, w] like the Jacobians.
   Vec4 u_image = Vec4::Zero();         ///< -K_s J_fov^+ e_p
