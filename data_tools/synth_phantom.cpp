@@ -65,7 +65,7 @@ struct SeqOpts {
   std::uint64_t seed = 1;
   int style = 1;
   double step_mm = 1.0;
-  double depth_min_m = 0.045, depth_max_m = 0.150;
+  double depth_min_m = 0.045, depth_max_m = 0.155;
   double pose_noise_mm = 0.0, pose_noise_deg = 0.0;
   std::string contact_sheet;
   CameraOpts cam;

@@ -110,37 +110,66 @@ float srgb_encode(float x) {
 
 }  // namespace
 
-double intersect_tool(const ToolState& tool, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                      Material* material, Eigen::Vector3d* normal, double t_min) {
+namespace {
+// Per-frame constants of the instrument's primitives, so the per-pixel test does no trigonometry.
+struct ToolPrims {
+  Eigen::Vector3d a, P;
+  JawFrame jaw[2];
+  double r_shaft, r_clevis, clevis_len, bound_r;
+  Eigen::Vector3d lo, hi;
+};
+
+ToolPrims make_prims(const ToolState& tool) {
   const ToolGeometry& g = tool.geometry;
-  const Eigen::Vector3d a = tool.axis_base.normalized();
-  const Eigen::Vector3d& P = tool.tip_base;
+  ToolPrims p;
+  p.a = tool.axis_base.normalized();
+  p.P = tool.tip_base;
+  jaw_frames(tool, &p.jaw[0], &p.jaw[1]);
+  p.r_shaft = g.shaft_radius_m;
+  p.r_clevis = 0.8 * g.shaft_radius_m;
+  p.clevis_len = g.clevis_length_m;
+  p.lo = Eigen::Vector3d(0.0, -0.5 * g.jaw_width_m, 0.0);
+  p.hi = Eigen::Vector3d(g.jaw_length_m, 0.5 * g.jaw_width_m, g.jaw_thickness_m);
+  // Every primitive lies within this distance of the axis line.
+  p.bound_r =
+      1.01 * std::max(g.shaft_radius_m, g.jaw_length_m * std::sin(0.5 * tool.jaw_angle_rad) +
+                                            g.jaw_thickness_m + g.jaw_width_m) +
+      1e-4;
+  return p;
+}
+
+double intersect_prims(const ToolPrims& tp, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                       Material* material, Eigen::Vector3d* normal, double t_min) {
+  const Eigen::Vector3d& a = tp.a;
+  const Eigen::Vector3d& P = tp.P;
+  // Cheap cull: a ray farther than bound_r from the axis line misses everything.
+  const Eigen::Vector3d dxa = d.cross(a);
+  const double dxa_n = dxa.norm();
+  if (dxa_n > 1e-12 && std::abs((P - o).dot(dxa)) / dxa_n > tp.bound_r) {
+    if (material) *material = Material::kNone;
+    return kInf;
+  }
   double best = kInf;
   Material m = Material::kNone;
   Eigen::Vector3d n = Eigen::Vector3d::UnitZ(), nb = Eigen::Vector3d::UnitZ();
   // Shaft: radius r from the clevis back along the axis.
-  double t =
-      ray_cylinder(o, d, P, a, g.shaft_radius_m, -kShaftLength, -g.clevis_length_m, t_min, &n);
+  double t = ray_cylinder(o, d, P, a, tp.r_shaft, -kShaftLength, -tp.clevis_len, t_min, &n);
   if (t < best) best = t, m = Material::kShaft, nb = n;
-  const double r_clevis = 0.8 * g.shaft_radius_m;
-  t = ray_disc(o, d, P - g.clevis_length_m * a, a, r_clevis, g.shaft_radius_m, t_min);
+  t = ray_disc(o, d, P - tp.clevis_len * a, a, tp.r_clevis, tp.r_shaft, t_min);
   if (t < best) best = t, m = Material::kShaft, nb = a;
-  t = ray_cylinder(o, d, P, a, r_clevis, -g.clevis_length_m, 0.0, t_min, &n);
+  t = ray_cylinder(o, d, P, a, tp.r_clevis, -tp.clevis_len, 0.0, t_min, &n);
   if (t < best) best = t, m = Material::kClevis, nb = n;
-  JawFrame j[2];
-  jaw_frames(tool, &j[0], &j[1]);
   for (int k = 0; k < 2; ++k) {
     // Jaw k spans [0, L] along its direction, the jaw width across the hinge axis, and its
     // thickness on its own side of the closing plane (so closed jaws meet on the axis).
-    const Eigen::Vector3d lo(0.0, -0.5 * g.jaw_width_m, 0.0);
-    const Eigen::Vector3d hi(g.jaw_length_m, 0.5 * g.jaw_width_m, g.jaw_thickness_m);
-    t = ray_box(o, d, P, j[k].axes, lo, hi, t_min, &n);
+    t = ray_box(o, d, P, tp.jaw[k].axes, tp.lo, tp.hi, t_min, &n);
     if (t < best) best = t, m = Material::kJaw, nb = n;
   }
   // Ball at the pivot so the hinge looks closed.
   {
     const Eigen::Vector3d oc = o - P;
-    const double B = oc.dot(d), C = oc.squaredNorm() - r_clevis * r_clevis, A = d.squaredNorm();
+    const double B = oc.dot(d), C = oc.squaredNorm() - tp.r_clevis * tp.r_clevis,
+                 A = d.squaredNorm();
     const double disc = B * B - A * C;
     if (disc >= 0) {
       const double tt = (-B - std::sqrt(disc)) / A;
@@ -151,6 +180,12 @@ double intersect_tool(const ToolState& tool, const Eigen::Vector3d& o, const Eig
   if (material) *material = m;
   if (normal) *normal = nb;
   return best;
+}
+}  // namespace
+
+double intersect_tool(const ToolState& tool, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                      Material* material, Eigen::Vector3d* normal, double t_min) {
+  return intersect_prims(make_prims(tool), o, d, material, normal, t_min);
 }
 
 ToolState transform_tool(const ToolState& tool, const Eigen::Matrix4d& T) {
@@ -262,6 +297,7 @@ void Renderer::cast_tool(const ToolState& tc) {
   const int y0 = std::max(0, static_cast<int>(std::min(u0.y(), u1.y()) - rad_px));
   const int y1 = std::min(H - 1, static_cast<int>(std::max(u0.y(), u1.y()) + rad_px));
   if (x0 > x1 || y0 > y1) return;
+  const ToolPrims prims = make_prims(tc);
   cv::parallel_for_(cv::Range(y0, y1 + 1), [&](const cv::Range& rr) {
     for (int y = rr.start; y < rr.end; ++y) {
       float* zrow = zbuf_.ptr<float>(y);
@@ -271,8 +307,8 @@ void Renderer::cast_tool(const ToolState& tc) {
         // Ray with d.z = 1, so the ray parameter is the z-depth.
         const Eigen::Vector3d d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1.0);
         Material m;
-        Eigen::Vector3d n;
-        const double t = intersect_tool(tc, Eigen::Vector3d::Zero(), d, &m, &n, kNear);
+        Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+        const double t = intersect_prims(prims, Eigen::Vector3d::Zero(), d, &m, &n, kNear);
         if (t < zrow[x]) {
           zrow[x] = static_cast<float>(t);
           mrow[x] = static_cast<uint8_t>(m);
@@ -362,7 +398,10 @@ void Renderer::shade(const Phantom& ph, const ToolState* tc, cv::Mat& lin) {
         if (n.dot(l) < 0) n = -n;  // two-sided
         const float ndl = std::max(0.f, n.dot(l));
         const float irradiance = static_cast<float>(o.light_power * ref2) / r2;
-        const float spec = ks * std::pow(ndl, shin) + 0.08f * ks * std::pow(ndl, 4.f);
+        // Coaxial light: the half vector is the view direction, so the lobe is ndl^shininess
+        // (negligible below ndl = 0.7 for the glossy exponents used here).
+        const float ndl2 = ndl * ndl;
+        const float spec = ks * ((ndl > 0.7f ? std::pow(ndl, shin) : 0.f) + 0.08f * ndl2 * ndl2);
         cv::Vec3f c;
         for (int k = 0; k < 3; ++k)
           c[k] = (albedo[k] * (ndl + static_cast<float>(o.ambient)) + spec) * irradiance *

@@ -154,7 +154,7 @@ SequenceScene make_sequence_scene(TissueStyle style, const SequenceProtocol& pr,
   // Smooth random path in (pivot angle 1, pivot angle 2, insertion), sum of sinusoids.
   // Amplitudes keep the tool inside ~60% of the half field of view and the depth in range.
   const double ang_amp = 0.35 * std::tan(35.0 * M_PI / 180.0) * d0 / dist;
-  const double ins_amp = std::min(0.3 * d0, std::min(d0 - 0.042, 0.158 - d0));
+  const double ins_amp = std::min(0.3 * d0, std::min(d0 - 0.044, 0.159 - d0));
   double f[3][3], ph[3][3], a[3][3];
   for (int k = 0; k < 3; ++k)
     for (int h = 0; h < 3; ++h) {

@@ -25,7 +25,7 @@ struct SequenceProtocol {
   int frames = 120;
   double step_m = 0.001;       ///< camera centre displacement per frame [m]
   double depth_min_m = 0.045;  ///< range of the per-sequence nominal tip depth [m]
-  double depth_max_m = 0.150;
+  double depth_max_m = 0.155;
   double pose_noise_m = 0.0;    ///< std of noise added to the *logged* T_base_ee translation [m]
   double pose_noise_rad = 0.0;  ///< std of noise added to the logged rotation [rad]
   Eigen::Matrix4d T_ee_cam = default_T_ee_cam();
