@@ -1,0 +1,26 @@
+# RoboDepth, CPU profile: what trains here (2 shared cores, 1 torch thread) in well under an hour.
+# Same loss and sampler as the paper profile; a quarter-width encoder/decoder at 160x128, fewer
+# pairs per epoch (random subsets of S, all levels), a higher learning rate.
+#   train_robodepth --config configs/robodepth_cpu.yaml --data train.h5 --val val.h5 --out runs/robodepth_cpu
+width_mult: 0.25
+height: 128
+width: 160
+min_depth: 0.01
+max_depth: 1.0
+init_depth: 0.1
+epochs: 5
+batch_size: 4
+lr: 3.0e-4
+lr_step_epochs: 4
+lr_gamma: 0.3
+max_pairs_per_epoch: 800
+min_level: 0
+max_level: -1
+alpha: 0.85
+mu: 0.8
+lambda: 0.2
+num_scales: 4
+smoothness_on: depth
+threads: 1
+val_every: 1
+val_max_frames: 60

@@ -1,0 +1,46 @@
+#pragma once
+// Inference with an exported RoboDepth model (TorchScript + verified model card): any RGB image
+// in, metric depth at the image's own size out. No LibTorch in this header.
+//
+//   lapfov::perception::DepthPredictor depth("weights/robodepth_phantom.pt");
+//   cv::Mat depth_m = depth.predict(rgb);                 // CV_32F [m], rgb CV_8UC3 RGB
+//   double tip_m = lapfov::perception::median_in_mask(depth_m, tip_mask);
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace lapfov::perception {
+
+class DepthPredictor {
+ public:
+  /// Loads `model_path` after checking its sha256 against `<model>.json`; the card's
+  /// input_height/width set the resolution the network runs at. Throws std::runtime_error.
+  explicit DepthPredictor(const std::string& model_path, const std::string& device = "cpu");
+  ~DepthPredictor();
+  DepthPredictor(DepthPredictor&&) noexcept;
+  DepthPredictor& operator=(DepthPredictor&&) noexcept;
+
+  /// rgb: CV_8UC3 in RGB order, any size. Resized (area) to the model's input size, run, and the
+  /// depth upsampled (bilinear) back to rgb's size. Returns CV_32FC1 depth [m].
+  cv::Mat predict(const cv::Mat& rgb) const;
+
+  int input_height() const;
+  int input_width() const;
+  double min_depth_m() const;
+  double max_depth_m() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Sets LibTorch's intra-op thread count (n > 0) for tools that must not include torch.
+void set_torch_threads(int n);
+
+/// RGB u8 image (any size) -> resized to (width, height) with area interpolation, as float [0,1]
+/// values in CHW order (the layout of a [3,H,W] tensor). Shared by training and inference so both
+/// see identically preprocessed pixels.
+cv::Mat rgb_to_chw_float(const cv::Mat& rgb, int width, int height);
+
+}  // namespace lapfov::perception

@@ -1,0 +1,33 @@
+#pragma once
+// The RoboDepth objective for one batch of (target, source) views, a pure function of tensors.
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "lapfov/perception/robodepth_train.hpp"
+
+namespace lapfov::perception {
+
+struct RoboDepthLossTerms {
+  torch::Tensor total;           ///< Eq. (5), averaged over scales
+  torch::Tensor reconstruction;  ///< mean over scales of the masked Eq. (4) error
+  torch::Tensor smoothness;      ///< mean over scales of the edge-aware term
+  torch::Tensor error_map;       ///< full-resolution Eq. (4) error of scale 0, [B,1,H,W]
+  torch::Tensor valid;           ///< its in-view mask, [B,1,H,W]
+};
+
+/// depth_m: per scale s the target views' depth [B,1,H/2^s,W/2^s] [m] (scale 0 = full size).
+/// Each is upsampled to full size before warping (monodepth2), so all scales are compared against
+/// the full-resolution target. target, source: [B,3,H,W] in [0,1]; K: [B,3,3] or [3,3] at
+/// full size; T_src_tgt: [B,4,4] or [4,4]. Pixels that project outside the source are masked.
+/// fov_tgt / fov_src (optional, [B,1,H,W] in {0,1}): the scope's image circle in each view;
+/// target pixels outside their circle or landing outside the source's circle are masked too
+/// (the black border does not move with the scene and would otherwise pull towards zero motion).
+RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
+                                  const torch::Tensor& target, const torch::Tensor& source,
+                                  const torch::Tensor& K, const torch::Tensor& T_src_tgt,
+                                  const RoboDepthLossOptions& options,
+                                  const torch::Tensor& fov_tgt = {},
+                                  const torch::Tensor& fov_src = {});
+
+}  // namespace lapfov::perception

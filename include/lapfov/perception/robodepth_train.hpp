@@ -1,0 +1,103 @@
+#pragma once
+// RoboDepth training (paper §II-A.2, SPEC §7): self-supervised depth whose metric scale comes from
+// the robot's camera poses T_base_cam = T_base_ee * T_ee_cam. Every hierarchical pair (m, n) is
+// warped both ways with one network (Siamese, shared weights) and
+//   L = sum_s mu * L_re^s + lambda * L_s^s,  s in {1, 1/2, 1/4, 1/8}   (Eq. (5))
+// Frames are streamed from the HDF5 files pair by pair; nothing is loaded whole.
+// No LibTorch in this header: the tools only see options and results.
+//
+//   lapfov::perception::RoboDepthTrainOptions opt;      // paper defaults
+//   opt.validate();
+//   auto res = lapfov::perception::train_robodepth(opt, {"train.h5"}, {"val.h5"}, "out/",
+//   std::cout);
+#include <functional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lapfov/data/pair_sampler.hpp"
+#include "lapfov/perception/depth_net_options.hpp"
+
+namespace lapfov::perception {
+
+struct RoboDepthLossOptions {
+  double alpha = 0.85;  ///< SSIM weight of Eq. (4)
+  double mu = 0.8;      ///< reconstruction weight of Eq. (5)
+  double lambda = 0.2;  ///< smoothness weight of Eq. (5)
+  int num_scales = 4;   ///< {1, 1/2, 1/4, 1/8}
+  /// Which map the edge-aware smoothness acts on: "depth" (the paper: D_k in metres) or
+  /// "norm_disp" (monodepth2: disparity divided by its mean).
+  std::string smoothness_on = "depth";
+  void validate() const;
+};
+
+struct RoboDepthTrainOptions {
+  DepthNetOptions net;
+  RoboDepthLossOptions loss;
+  int height = 256, width = 320;  ///< network input size [px], multiples of 32
+  int epochs = 30;
+  int batch_size = 12;  ///< images per step; each pair gives 2 (both directions)
+  double learning_rate = 1e-4;
+  int lr_step_epochs = 15;  ///< multiply lr by lr_gamma every this many epochs (0 = never)
+  double lr_gamma = 0.1;
+  int max_pairs_per_epoch = 0;  ///< 0 = every pair of S each epoch; else a random subset
+  int max_level = -1;           ///< keep pair levels l <= this (-1 = all)
+  int min_level = 0;            ///< keep pair levels l >= this
+  unsigned seed = 1;
+  int num_threads = 0;  ///< torch intra-op threads, 0 = leave as is
+  int val_every_epochs = 1;
+  int val_max_frames = 200;  ///< frames of the validation files used per evaluation
+  /// Multiplies every translation (T_base_ee and T_ee_cam) before training: the scale experiment.
+  double translation_scale = 1.0;
+  /// Frames whose poses violate these are refused (see validate_training_sequence).
+  double max_plausible_translation_m = 3.0;
+  double min_baseline_m = 1e-4;
+  double grad_clip_norm = 0.0;  ///< 0 = off
+  bool resume = false;          ///< continue from out_dir/checkpoint.pt if present
+  void validate() const;
+};
+
+/// Throws lapfov::data::DataError (naming `where`) for a sequence that cannot teach metric
+/// depth: fewer than 2 frames, no camera baseline (all poses identical), translations that look
+/// like millimetres, a non-rigid T_ee_cam.
+void validate_training_sequence(const std::string& where,
+                                const std::vector<Eigen::Matrix4d>& T_base_ee,
+                                const Eigen::Matrix4d& T_ee_cam,
+                                const RoboDepthTrainOptions& options);
+
+/// A pair after level filtering, with its file and sequence.
+struct TrainingPair {
+  int file = 0;
+  std::string sequence;
+  lapfov::data::FramePair pair;
+};
+
+struct RoboDepthTrainResult {
+  int epochs_run = 0;
+  long steps = 0;
+  double train_seconds = 0.0;
+  double final_loss = 0.0;
+  double val_tip_abs_rel = -1.0;  ///< last validation tip-depth AbsRel (-1 = no validation)
+  double val_dense_abs_rel = -1.0;
+  int num_pairs = 0;       ///< |S| over all training sequences
+  std::string model_path;  ///< exported TorchScript
+};
+
+/// Training history: train rows (epoch, step, loss, reconstruction, smoothness, lr, elapsed_s),
+/// averaged over 20 steps; val rows (epoch, step, val_tip_abs_rel, val_dense_abs_rel).
+struct RoboDepthCurves {
+  std::vector<std::vector<double>> train, val;
+};
+
+/// Trains, writes into out_dir: curves.csv, val_curves.csv, checkpoint.pt (+ optimizer, state
+/// JSON), robodepth.pt (TorchScript, metric depth) and robodepth.json (model card). `log` gets
+/// progress lines with rate and ETA; `on_epoch` (optional) sees the curves after every epoch
+/// (the tool plots them).
+RoboDepthTrainResult train_robodepth(
+    const RoboDepthTrainOptions& options, const std::vector<std::string>& train_files,
+    const std::vector<std::string>& val_files, const std::string& out_dir, std::ostream& log,
+    const std::function<void(const RoboDepthCurves&)>& on_epoch = {});
+
+}  // namespace lapfov::perception

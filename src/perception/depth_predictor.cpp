@@ -1,0 +1,81 @@
+#include "lapfov/perception/depth_predictor.hpp"
+
+#include <cstring>
+#include <stdexcept>
+
+#include <torch/script.h>
+#include <opencv2/imgproc.hpp>
+
+#include "lapfov/perception/model_io.hpp"
+
+namespace lapfov::perception {
+
+cv::Mat rgb_to_chw_float(const cv::Mat& rgb, int width, int height) {
+  if (rgb.type() != CV_8UC3) throw std::invalid_argument("rgb_to_chw_float: need CV_8UC3 RGB");
+  cv::Mat resized;
+  if (rgb.cols == width && rgb.rows == height)
+    resized = rgb;
+  else
+    cv::resize(rgb, resized, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  cv::Mat f;
+  resized.convertTo(f, CV_32FC3, 1.0 / 255.0);
+  cv::Mat chw(3 * height, width, CV_32FC1);
+  std::vector<cv::Mat> planes{chw.rowRange(0, height), chw.rowRange(height, 2 * height),
+                              chw.rowRange(2 * height, 3 * height)};
+  cv::split(f, planes);
+  return chw;
+}
+
+void set_torch_threads(int n) {
+  if (n > 0) torch::set_num_threads(n);
+}
+
+struct DepthPredictor::Impl {
+  torch::jit::Module module;
+  ModelCard card;
+  torch::Device device{torch::kCPU};
+};
+
+DepthPredictor::DepthPredictor(const std::string& model_path, const std::string& device)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->device = parse_device(device);
+  impl_->module = load_torchscript(model_path, impl_->device, &impl_->card);
+  if (impl_->card.kind != "depth")
+    throw std::runtime_error(model_path + ": model card kind is '" + impl_->card.kind +
+                             "', expected 'depth'");
+  if (impl_->card.input_height <= 0 || impl_->card.input_width <= 0)
+    throw std::runtime_error(model_path + ": model card lacks input_height/input_width");
+}
+
+DepthPredictor::~DepthPredictor() = default;
+DepthPredictor::DepthPredictor(DepthPredictor&&) noexcept = default;
+DepthPredictor& DepthPredictor::operator=(DepthPredictor&&) noexcept = default;
+
+cv::Mat DepthPredictor::predict(const cv::Mat& rgb) const {
+  const int h = impl_->card.input_height, w = impl_->card.input_width;
+  cv::Mat chw = rgb_to_chw_float(rgb, w, h);
+  torch::InferenceMode guard;
+  auto x = torch::from_blob(chw.data, {1, 3, h, w}, torch::kFloat32).to(impl_->device);
+  auto y = impl_->module.forward({x}).toTensor().to(torch::kCPU).contiguous();
+  cv::Mat depth(h, w, CV_32FC1);
+  std::memcpy(depth.data, y.data_ptr<float>(), sizeof(float) * h * w);
+  if (rgb.cols == w && rgb.rows == h) return depth;
+  cv::Mat up;
+  cv::resize(depth, up, rgb.size(), 0, 0, cv::INTER_LINEAR);
+  return up;
+}
+
+int DepthPredictor::input_height() const {
+  return impl_->card.input_height;
+}
+int DepthPredictor::input_width() const {
+  return impl_->card.input_width;
+}
+double DepthPredictor::min_depth_m() const {
+  return impl_->card.dmin_m;
+}
+double DepthPredictor::max_depth_m() const {
+  return impl_->card.dmax_m;
+}
+
+}  // namespace lapfov::perception

@@ -1,0 +1,68 @@
+#include "lapfov/perception/robodepth_loss.hpp"
+
+#include <stdexcept>
+
+#include "lapfov/perception/photometric.hpp"
+#include "lapfov/perception/warp.hpp"
+
+namespace lapfov::perception {
+
+namespace F = torch::nn::functional;
+
+RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
+                                  const torch::Tensor& target, const torch::Tensor& source,
+                                  const torch::Tensor& K, const torch::Tensor& T_src_tgt,
+                                  const RoboDepthLossOptions& options, const torch::Tensor& fov_tgt,
+                                  const torch::Tensor& fov_src) {
+  if (static_cast<int>(depth_m.size()) < options.num_scales)
+    throw std::invalid_argument("robodepth_loss: fewer depth scales than options.num_scales");
+  const int64_t H = target.size(2), W = target.size(3);
+  RoboDepthLossTerms out;
+  out.reconstruction = torch::zeros({}, target.options());
+  out.smoothness = torch::zeros({}, target.options());
+  for (int s = 0; s < options.num_scales; ++s) {
+    const auto& d = depth_m[s];
+    const auto d_full = (d.size(2) == H && d.size(3) == W)
+                            ? d
+                            : F::interpolate(d, F::InterpolateFuncOptions()
+                                                    .size(std::vector<int64_t>{H, W})
+                                                    .mode(torch::kBilinear)
+                                                    .align_corners(false));
+    // The source's image-circle mask travels through the same warp as a fourth channel.
+    const bool fov = fov_src.defined();
+    const auto w =
+        warp_to_target(fov ? torch::cat({source, fov_src}, 1) : source, d_full, K, T_src_tgt);
+    const auto recon = fov ? w.image.narrow(1, 0, 3) : w.image;
+    auto valid = w.valid;
+    if (fov) valid = valid * (w.image.narrow(1, 3, 1) > 0.999).to(valid.dtype());
+    if (fov_tgt.defined()) valid = valid * fov_tgt;
+    const auto err = photometric_error(target, recon, options.alpha);
+    const auto valid_sum = valid.sum().clamp_min(1.0);
+    out.reconstruction = out.reconstruction + (err * valid).sum() / valid_sum;
+    if (s == 0) {
+      out.error_map = err;
+      out.valid = valid;
+    }
+    // Edge-aware smoothness at this scale's own resolution, weighted 1/2^s (monodepth).
+    const auto img_s =
+        (s == 0) ? target
+                 : F::interpolate(target, F::InterpolateFuncOptions()
+                                              .size(std::vector<int64_t>{d.size(2), d.size(3)})
+                                              .mode(torch::kArea));
+    torch::Tensor map;
+    if (options.smoothness_on == "depth") {
+      map = d;
+    } else {
+      const auto inv = 1.0 / d;
+      map = inv / (inv.mean({2, 3}, true) + 1e-7);
+    }
+    out.smoothness =
+        out.smoothness + edge_aware_smoothness(map, img_s) / static_cast<double>(1 << s);
+  }
+  out.reconstruction = out.reconstruction / options.num_scales;
+  out.smoothness = out.smoothness / options.num_scales;
+  out.total = options.mu * out.reconstruction + options.lambda * out.smoothness;
+  return out;
+}
+
+}  // namespace lapfov::perception

@@ -1,0 +1,504 @@
+#include "lapfov/perception/robodepth_train.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <list>
+#include <map>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lapfov/core/progress.hpp"
+#include "lapfov/core/se3.hpp"
+#include "lapfov/data/errors.hpp"
+#include "lapfov/data/sequence.hpp"
+#include "lapfov/perception/depth_metrics.hpp"
+#include "lapfov/perception/depth_net.hpp"
+#include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/model_card.hpp"
+#include "lapfov/perception/robodepth_loss.hpp"
+#include "lapfov/perception/warp.hpp"
+
+namespace lapfov::perception {
+
+namespace fs = std::filesystem;
+
+void RoboDepthLossOptions::validate() const {
+  if (!(alpha >= 0.0 && alpha <= 1.0)) throw std::invalid_argument("loss.alpha must be in [0, 1]");
+  if (!(mu >= 0.0) || !(lambda >= 0.0))
+    throw std::invalid_argument("loss.mu and loss.lambda must be >= 0");
+  if (num_scales < 1 || num_scales > DepthNetOptions::kNumScales)
+    throw std::invalid_argument("loss.num_scales must be in [1, 4]");
+  if (smoothness_on != "depth" && smoothness_on != "norm_disp")
+    throw std::invalid_argument("loss.smoothness_on must be 'depth' or 'norm_disp', got '" +
+                                smoothness_on + "'");
+}
+
+void RoboDepthTrainOptions::validate() const {
+  net.validate();
+  loss.validate();
+  if (height <= 0 || width <= 0 || height % DepthNetOptions::kStride ||
+      width % DepthNetOptions::kStride)
+    throw std::invalid_argument("height and width must be positive multiples of 32, got " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  if (epochs < 1) throw std::invalid_argument("epochs must be >= 1");
+  if (batch_size < 1) throw std::invalid_argument("batch_size must be >= 1");
+  if (!(learning_rate > 0.0)) throw std::invalid_argument("learning_rate must be > 0");
+  if (!(translation_scale > 0.0)) throw std::invalid_argument("translation_scale must be > 0");
+  if (max_pairs_per_epoch < 0) throw std::invalid_argument("max_pairs_per_epoch must be >= 0");
+  if (max_level >= 0 && max_level < min_level)
+    throw std::invalid_argument("max_level must be >= min_level (or -1)");
+}
+
+void validate_training_sequence(const std::string& where,
+                                const std::vector<Eigen::Matrix4d>& T_base_ee,
+                                const Eigen::Matrix4d& T_ee_cam, const RoboDepthTrainOptions& o) {
+  const int n = static_cast<int>(T_base_ee.size());
+  if (n < 2)
+    throw data::DataError(where + ": " + std::to_string(n) +
+                          " frame(s); RoboDepth needs at least 2 posed frames to form a pair");
+  std::string why;
+  if (!core::is_rigid(T_ee_cam, 1e-5, &why))
+    throw data::DataError(where + ": T_ee_cam: not a rigid transform (" + why + ")");
+  if (T_ee_cam.topRightCorner<3, 1>().norm() > o.max_plausible_translation_m)
+    throw data::DataError(where + ": T_ee_cam: translation " +
+                          std::to_string(T_ee_cam.topRightCorner<3, 1>().norm()) +
+                          " m is implausible; are the poses in millimetres? (SI units expected)");
+  double max_t = 0.0, max_baseline = 0.0, max_angle = 0.0;
+  const Eigen::Matrix4d& T0 = T_base_ee.front();
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Matrix4d& T = T_base_ee[i];
+    max_t = std::max(max_t, T.topRightCorner<3, 1>().norm());
+    const Eigen::Matrix4d Tc0 = T0 * T_ee_cam, Tci = T * T_ee_cam;
+    max_baseline =
+        std::max(max_baseline, (Tci.topRightCorner<3, 1>() - Tc0.topRightCorner<3, 1>()).norm());
+    const Eigen::Matrix3d dR = Tc0.topLeftCorner<3, 3>().transpose() * Tci.topLeftCorner<3, 3>();
+    max_angle = std::max(max_angle, std::acos(std::clamp((dR.trace() - 1.0) / 2.0, -1.0, 1.0)));
+  }
+  if (max_t > o.max_plausible_translation_m) {
+    std::ostringstream os;
+    os << where << ": T_base_ee: translation up to " << max_t << " m exceeds "
+       << o.max_plausible_translation_m
+       << " m (a UR5 reaches 0.85 m); the poses look like millimetres, convert them to metres";
+    throw data::DataError(os.str());
+  }
+  if (max_baseline < o.min_baseline_m) {
+    std::ostringstream os;
+    os << where << ": T_base_ee: the camera never moves more than " << max_baseline
+       << " m (rotation " << max_angle
+       << " rad); all poses (nearly) identical, no baseline to recover metric depth from";
+    throw data::DataError(os.str());
+  }
+}
+
+namespace {
+
+Eigen::Matrix4d scaled_translation(Eigen::Matrix4d T, double s) {
+  T.topRightCorner<3, 1>() *= s;
+  return T;
+}
+
+struct SequenceInfo {
+  int file = 0;
+  std::string name;
+  data::SequenceMeta meta;
+  std::vector<Eigen::Matrix4d> T_base_cam;
+  Eigen::Matrix3d K_net;  ///< intrinsics at the network resolution
+  torch::Tensor fov;      ///< [1,H,W] image circle of the scope at network resolution
+};
+
+// The scope's image circle: pixels that are dark in every one of a few frames spread over the
+// sequence are outside it (the tissue is lit wherever the optics see). Eroded by 1 px for the
+// anti-aliased rim.
+// (3 frames, not all: the circle is a property of the optics and does not move.)
+torch::Tensor fov_mask(const data::SequenceFile& file, const std::string& name, int n, int width,
+                       int height) {
+  cv::Mat max_img;
+  for (int i : {0, n / 2, n - 1}) {
+    cv::Mat g;
+    cv::cvtColor(file.read_frame(name, i, false).image, g, cv::COLOR_RGB2GRAY);
+    max_img = max_img.empty() ? g : cv::max(max_img, g);
+  }
+  cv::Mat small;
+  cv::resize(max_img, small, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  // Box-filtered before the threshold so sensor noise in the black border does not punch holes.
+  cv::blur(small, small, cv::Size(5, 5));
+  cv::Mat m = small > 10;
+  cv::erode(m, m, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  cv::Mat f;
+  m.convertTo(f, CV_32F, 1.0 / 255.0);
+  return torch::from_blob(f.data, {1, height, width}, torch::kFloat32).clone();
+}
+
+// Small LRU cache of preprocessed frames: pairs re-use frames heavily (each frame appears in up
+// to ~2*log2(N) pairs), so this saves most HDF5 reads without holding a dataset in memory.
+class FrameCache {
+ public:
+  FrameCache(const std::vector<data::SequenceFile>& files, int width, int height, size_t capacity)
+      : files_(files), w_(width), h_(height), cap_(capacity) {}
+
+  torch::Tensor get(int file, const std::string& seq, int i) {
+    const std::string key = std::to_string(file) + "/" + seq + "/" + std::to_string(i);
+    auto it = map_.find(key);
+    if (it != map_.end()) {
+      order_.splice(order_.begin(), order_, it->second.second);
+      return it->second.first;
+    }
+    const data::Frame fr = files_[file].read_frame(seq, i, /*with_labels=*/false);
+    cv::Mat chw = rgb_to_chw_float(fr.image, w_, h_);
+    auto t = torch::from_blob(chw.data, {3, h_, w_}, torch::kFloat32).clone();
+    order_.push_front(key);
+    map_[key] = {t, order_.begin()};
+    if (map_.size() > cap_) {
+      map_.erase(order_.back());
+      order_.pop_back();
+    }
+    return t;
+  }
+
+ private:
+  const std::vector<data::SequenceFile>& files_;
+  int w_, h_;
+  size_t cap_;
+  std::list<std::string> order_;
+  std::unordered_map<std::string, std::pair<torch::Tensor, std::list<std::string>::iterator>> map_;
+};
+
+std::vector<SequenceInfo> open_sequences(const std::vector<data::SequenceFile>& files,
+                                         const RoboDepthTrainOptions& o, bool validate_poses) {
+  std::vector<SequenceInfo> out;
+  for (size_t f = 0; f < files.size(); ++f) {
+    for (const auto& name : files[f].names()) {
+      SequenceInfo s;
+      s.file = static_cast<int>(f);
+      s.name = name;
+      s.meta = files[f].meta(name);
+      const std::string where = files[f].path() + ": /sequences/" + name;
+      std::vector<Eigen::Matrix4d> T_base_ee;
+      for (const auto& T : files[f].poses(name))
+        T_base_ee.push_back(scaled_translation(T, o.translation_scale));
+      const Eigen::Matrix4d T_ee_cam = scaled_translation(s.meta.T_ee_cam, o.translation_scale);
+      if (validate_poses) validate_training_sequence(where, T_base_ee, T_ee_cam, o);
+      if (!s.meta.dist.empty() &&
+          std::any_of(s.meta.dist.begin(), s.meta.dist.end(), [](double d) { return d != 0.0; }))
+        throw data::DataError(where +
+                              ": dist: RoboDepth's warping assumes undistorted images; "
+                              "undistort the frames on import");
+      for (const auto& T : T_base_ee) s.T_base_cam.push_back(T * T_ee_cam);
+      s.K_net = scale_intrinsics(s.meta.K, s.meta.width, s.meta.height, o.width, o.height);
+      s.fov = fov_mask(files[f], name, s.meta.num_frames, o.width, o.height);
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+struct ValResult {
+  double tip_abs_rel = -1.0, dense_abs_rel = -1.0;
+  int frames = 0;
+};
+
+ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& files,
+                         const RoboDepthTrainOptions& o) {
+  ValResult r;
+  std::vector<std::tuple<int, std::string, int>> frames;
+  for (size_t f = 0; f < files.size(); ++f)
+    for (const auto& name : files[f].names()) {
+      const auto& m = files[f].meta(name);
+      if (!m.has_depth) continue;
+      for (int i = 0; i < m.num_frames; ++i) frames.emplace_back(static_cast<int>(f), name, i);
+    }
+  if (frames.empty()) return r;
+  const size_t take =
+      std::min<size_t>(frames.size(), static_cast<size_t>(std::max(1, o.val_max_frames)));
+  std::vector<TipDepthSample> tips;
+  DenseDepthAccumulator dense(o.net.min_depth_m, o.net.max_depth_m);
+  const bool was_training = net->is_training();
+  net->eval();
+  torch::NoGradGuard ng;
+  for (size_t k = 0; k < take; ++k) {
+    const auto& [f, name, i] = frames[k * frames.size() / take];
+    const data::Frame fr = files[f].read_frame(name, i, true);
+    cv::Mat chw = rgb_to_chw_float(fr.image, o.width, o.height);
+    auto x = torch::from_blob(chw.data, {1, 3, o.height, o.width}, torch::kFloat32);
+    auto d = net->forward_depth(x).contiguous();
+    cv::Mat depth(o.height, o.width, CV_32FC1, d.data_ptr<float>());
+    cv::Mat up;
+    cv::resize(depth, up, fr.depth.size(), 0, 0, cv::INTER_LINEAR);
+    dense.add(up, fr.depth);
+    if (!fr.tip_mask.empty()) {
+      const double gt = median_in_mask(fr.depth, fr.tip_mask);
+      const double pr = median_in_mask(up, fr.tip_mask);
+      if (std::isfinite(gt) && std::isfinite(pr)) tips.push_back({gt, pr});
+    }
+  }
+  if (was_training) net->train();
+  r.frames = static_cast<int>(take);
+  r.dense_abs_rel = dense.result().frames ? dense.result().abs_rel : -1.0;
+  if (!tips.empty()) {
+    double s = 0;
+    for (const auto& t : tips) s += std::abs(t.pred_m - t.gt_m) / t.gt_m;
+    r.tip_abs_rel = s / tips.size();
+  }
+  return r;
+}
+
+nlohmann::json options_json(const RoboDepthTrainOptions& o) {
+  nlohmann::json j;
+  j["net"] = {{"width_mult", o.net.width_mult},
+              {"min_depth_m", o.net.min_depth_m},
+              {"max_depth_m", o.net.max_depth_m},
+              {"init_depth_m", o.net.init_depth_m}};
+  j["loss"] = {{"alpha", o.loss.alpha},
+               {"mu", o.loss.mu},
+               {"lambda", o.loss.lambda},
+               {"num_scales", o.loss.num_scales},
+               {"smoothness_on", o.loss.smoothness_on}};
+  j["height"] = o.height;
+  j["width"] = o.width;
+  j["epochs"] = o.epochs;
+  j["batch_size_pairs"] = o.batch_size;
+  j["learning_rate"] = o.learning_rate;
+  j["lr_step_epochs"] = o.lr_step_epochs;
+  j["lr_gamma"] = o.lr_gamma;
+  j["max_pairs_per_epoch"] = o.max_pairs_per_epoch;
+  j["min_level"] = o.min_level;
+  j["max_level"] = o.max_level;
+  j["seed"] = o.seed;
+  j["translation_scale"] = o.translation_scale;
+  j["grad_clip_norm"] = o.grad_clip_norm;
+  return j;
+}
+
+}  // namespace
+
+RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
+                                     const std::vector<std::string>& train_files,
+                                     const std::vector<std::string>& val_files,
+                                     const std::string& out_dir, std::ostream& log,
+                                     const std::function<void(const RoboDepthCurves&)>& on_epoch) {
+  o.validate();
+  if (train_files.empty()) throw std::invalid_argument("train_robodepth: no training files");
+  if (o.num_threads > 0) torch::set_num_threads(o.num_threads);
+  torch::manual_seed(o.seed);
+  fs::create_directories(out_dir);
+
+  std::vector<data::SequenceFile> files, vfiles;
+  for (const auto& p : train_files) files.emplace_back(p);
+  for (const auto& p : val_files) vfiles.emplace_back(p);
+  const auto seqs = open_sequences(files, o, true);
+
+  std::vector<std::pair<int, data::FramePair>> all_pairs;  // (sequence index, pair)
+  for (size_t s = 0; s < seqs.size(); ++s)
+    for (const auto& p : data::hierarchical_pairs(seqs[s].meta.num_frames))
+      if (p.level >= o.min_level && (o.max_level < 0 || p.level <= o.max_level))
+        all_pairs.emplace_back(static_cast<int>(s), p);
+  if (all_pairs.empty())
+    throw std::invalid_argument("train_robodepth: no pairs after level filtering");
+
+  RoboDepthTrainResult res;
+  res.num_pairs = static_cast<int>(all_pairs.size());
+  const int pairs_per_epoch = o.max_pairs_per_epoch > 0
+                                  ? std::min<int>(o.max_pairs_per_epoch, res.num_pairs)
+                                  : res.num_pairs;
+  const int steps_per_epoch = (pairs_per_epoch + o.batch_size - 1) / o.batch_size;
+
+  DepthNet net(o.net);
+  net->train();
+  torch::optim::Adam opt(net->parameters(),
+                         torch::optim::AdamOptions(o.learning_rate).betas({0.9, 0.999}));
+
+  const std::string ckpt = out_dir + "/checkpoint.pt", optim_ckpt = out_dir + "/optimizer.pt",
+                    state_path = out_dir + "/train_state.json";
+  int start_epoch = 0;
+  long step = 0;
+  double prior_seconds = 0.0;
+  if (o.resume && fs::exists(ckpt) && fs::exists(state_path)) {
+    torch::load(net, ckpt);
+    if (fs::exists(optim_ckpt)) torch::load(opt, optim_ckpt);
+    std::ifstream in(state_path);
+    const auto st = nlohmann::json::parse(in);
+    start_epoch = st.at("epochs_done").get<int>();
+    step = st.at("steps").get<long>();
+    prior_seconds = st.value("train_seconds", 0.0);
+    log << "resuming from " << ckpt << " after epoch " << start_epoch << " (step " << step << ")\n";
+  }
+
+  // Curves live in memory (a few thousand rows) and are re-written whole after every epoch, so
+  // a resumed run continues the same files.
+  RoboDepthCurves curves;
+  const std::string curves_path = out_dir + "/curves.csv",
+                    vcurves_path = out_dir + "/val_curves.csv";
+  auto read_rows = [](const std::string& p, std::vector<std::vector<double>>& rows) {
+    std::ifstream in(p);
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      std::vector<double> row;
+      std::stringstream ss(line);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
+      rows.push_back(row);
+    }
+  };
+  if (o.resume && start_epoch > 0) {
+    read_rows(curves_path, curves.train);
+    read_rows(vcurves_path, curves.val);
+  }
+  auto write_rows = [](const std::string& p, const std::string& header,
+                       const std::vector<std::vector<double>>& rows) {
+    std::ofstream out(p);
+    if (!out) throw std::runtime_error("cannot write " + p);
+    out << header << "\n";
+    out.precision(8);
+    for (const auto& r : rows) {
+      for (size_t i = 0; i < r.size(); ++i) out << (i ? "," : "") << r[i];
+      out << "\n";
+    }
+  };
+
+  FrameCache cache(files, o.width, o.height, 512);
+  std::mt19937 rng(o.seed + 7919u * static_cast<unsigned>(start_epoch));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return prior_seconds +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  const long total_steps = static_cast<long>(steps_per_epoch) * (o.epochs - start_epoch);
+  log << "RoboDepth: " << seqs.size() << " sequences, " << res.num_pairs << " pairs, "
+      << pairs_per_epoch << " pairs/epoch, " << steps_per_epoch << " steps/epoch, " << o.width
+      << "x" << o.height << ", width_mult " << o.net.width_mult << "\n";
+  core::Progress progress(std::max<long>(1, total_steps), "train", "steps", log, 5.0);
+  double running = 0.0, running_re = 0.0, running_s = 0.0;
+  int running_n = 0;
+  double lr = o.learning_rate;
+  for (int epoch = start_epoch; epoch < o.epochs; ++epoch) {
+    lr = o.learning_rate;
+    if (o.lr_step_epochs > 0) lr *= std::pow(o.lr_gamma, epoch / o.lr_step_epochs);
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    std::vector<int> order(all_pairs.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), rng);
+    order.resize(pairs_per_epoch);
+    for (int st = 0; st < steps_per_epoch; ++st) {
+      const int b0 = st * o.batch_size, b1 = std::min(pairs_per_epoch, b0 + o.batch_size);
+      std::vector<torch::Tensor> tgt, src, Ks, Ts, fovs;
+      // Both directions of every pair (Siamese): n is reconstructed from m with D_n, and m from
+      // n with D_m; one network with shared weights predicts both depths in one pass.
+      for (int b = b0; b < b1; ++b) {
+        const auto& [si, p] = all_pairs[order[b]];
+        const auto& s = seqs[si];
+        const auto Im = cache.get(s.file, s.name, p.m), In = cache.get(s.file, s.name, p.n);
+        const Eigen::Matrix4d T_m_n = core::inverse(s.T_base_cam[p.m]) * s.T_base_cam[p.n];
+        tgt.push_back(In);
+        src.push_back(Im);
+        Ts.push_back(to_tensor(T_m_n));
+        tgt.push_back(Im);
+        src.push_back(In);
+        Ts.push_back(to_tensor(core::inverse(T_m_n)));
+        Ks.push_back(to_tensor(s.K_net));
+        Ks.push_back(to_tensor(s.K_net));
+        fovs.push_back(s.fov);
+        fovs.push_back(s.fov);
+      }
+      const auto target = torch::stack(tgt), source = torch::stack(src);
+      const auto K = torch::stack(Ks), T = torch::stack(Ts);
+      auto disps = net->forward(target);
+      std::vector<torch::Tensor> depths;
+      for (const auto& d : disps)
+        depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));
+      const auto fov = torch::stack(fovs);
+      auto terms = robodepth_loss(depths, target, source, K, T, o.loss, fov, fov);
+      opt.zero_grad();
+      terms.total.backward();
+      if (o.grad_clip_norm > 0)
+        torch::nn::utils::clip_grad_norm_(net->parameters(), o.grad_clip_norm);
+      opt.step();
+      ++step;
+      const double l = terms.total.item<double>();
+      if (!std::isfinite(l))
+        throw std::runtime_error("train_robodepth: loss became non-finite at step " +
+                                 std::to_string(step));
+      running += l;
+      running_re += terms.reconstruction.item<double>();
+      running_s += terms.smoothness.item<double>();
+      ++running_n;
+      if (running_n == 20 || st + 1 == steps_per_epoch) {
+        std::vector<double> row{double(epoch + 1),
+                                double(step),
+                                running / running_n,
+                                running_re / running_n,
+                                running_s / running_n,
+                                lr,
+                                elapsed()};
+        curves.train.push_back(row);
+        res.final_loss = running / running_n;
+        running = running_re = running_s = 0.0;
+        running_n = 0;
+      }
+      std::ostringstream extra;
+      extra << "epoch " << epoch + 1 << "/" << o.epochs << " loss "
+            << (running_n > 0 ? running / running_n : res.final_loss);
+      progress.advance(1, extra.str());
+    }
+    res.epochs_run = epoch + 1;
+    if (!vfiles.empty() && o.val_every_epochs > 0 &&
+        ((epoch + 1) % o.val_every_epochs == 0 || epoch + 1 == o.epochs)) {
+      const auto v = validate_model(net, vfiles, o);
+      res.val_tip_abs_rel = v.tip_abs_rel;
+      res.val_dense_abs_rel = v.dense_abs_rel;
+      std::vector<double> row{double(epoch + 1), double(step), v.tip_abs_rel, v.dense_abs_rel};
+      curves.val.push_back(row);
+      log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
+          << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)\n";
+    }
+    torch::save(net, ckpt);
+    torch::save(opt, optim_ckpt);
+    std::ofstream(state_path) << nlohmann::json{
+        {"epochs_done", epoch + 1},
+        {"steps", step},
+        {"train_seconds", elapsed()},
+        {"options", options_json(o)}}.dump(2);
+    write_rows(curves_path, "epoch,step,loss,reconstruction,smoothness,lr,elapsed_s", curves.train);
+    write_rows(vcurves_path, "epoch,step,val_tip_abs_rel,val_dense_abs_rel", curves.val);
+    if (on_epoch) on_epoch(curves);
+  }
+  progress.finish();
+  res.steps = step;
+  res.train_seconds = elapsed();
+
+  // Export: metric depth from raw RGB, plus the model card (SPEC §3).
+  res.model_path = out_dir + "/robodepth.pt";
+  export_depth_torchscript(net, o.height, o.width, res.model_path);
+  ModelCard card;
+  card.kind = "depth";
+  card.architecture = "robodepth_resnet18_style";
+  card.input_height = o.height;
+  card.input_width = o.width;
+  card.dmin_m = o.net.min_depth_m;
+  card.dmax_m = o.net.max_depth_m;
+  nlohmann::json extra;
+  extra["output"] = "metric z-depth [B,1,H,W] in metres from raw RGB [B,3,H,W] in [0,1]";
+  extra["training"] = {{"data", train_files},        {"val", val_files},
+                       {"config", options_json(o)},  {"epochs_run", res.epochs_run},
+                       {"steps", res.steps},         {"train_seconds", res.train_seconds},
+                       {"num_pairs", res.num_pairs}, {"torch_threads", torch::get_num_threads()}};
+  extra["metrics"] = {{"final_train_loss", res.final_loss},
+                      {"val_tip_abs_rel", res.val_tip_abs_rel},
+                      {"val_dense_abs_rel", res.val_dense_abs_rel}};
+  card.extra_json = extra.dump();
+  write_model_card(res.model_path, card);
+  log << "exported " << res.model_path << " (" << core::format_duration(res.train_seconds)
+      << " training)\n";
+  return res;
+}
+
+}  // namespace lapfov::perception

@@ -1,0 +1,12 @@
+# RoboDepth tests (issue 4).
+lapfov_test(test_depth_warp SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_warp.cpp
+  DEPS lapfov::perception LABELS unit)
+lapfov_test(test_depth_net SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_net.cpp
+  DEPS lapfov::perception LABELS unit)
+lapfov_test(test_depth_metrics SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_metrics.cpp
+  DEPS lapfov::perception nlohmann_json::nlohmann_json HDF5::HDF5 LABELS unit)
+if(TARGET train_robodepth AND TARGET eval_depth AND TARGET warp_check)
+  lapfov_test(test_depth_cli SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_cli.cpp
+    DEPS lapfov::perception nlohmann_json::nlohmann_json LABELS integration)
+  add_dependencies(test_depth_cli train_robodepth eval_depth warp_check)
+endif()

@@ -1,0 +1,150 @@
+// End-to-end checks of train_robodepth / eval_depth / warp_check on a tiny rendered sequence:
+// outputs, resume, empty bins, and one clear error line (exit 2) for unusable input.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "lapfov/data/sequence.hpp"
+#include "test_depth_scene.hpp"
+
+namespace lapfov::perception {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kDir = fs::temp_directory_path() / "lapfov_test_depth_cli";
+constexpr int kW = 64, kH = 64;
+
+// A textured plane at 0.1 m seen while the camera slides 2 mm per frame; `pose_scale` 1000 logs
+// the poses in millimetres, 0 keeps the camera still.
+std::string write_sequence(const std::string& name, int frames, double pose_scale = 1.0) {
+  const std::string path = (kDir / name).string();
+  data::SequenceWriter w(path);
+  data::SequenceMeta m;
+  m.name = "s0";
+  m.num_frames = frames;
+  m.height = kH;
+  m.width = kW;
+  m.K = testing::test_K(kW, kH, 60.0);
+  m.T_ee_cam = core::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 0.02));
+  m.has_depth = m.has_tip_mask = m.has_tool_mask = true;
+  w.begin_sequence(m);
+  for (int i = 0; i < frames; ++i) {
+    Eigen::Matrix4d T_base_cam = testing::camera_motion({0.002 * i, 0.001 * i, 0}, {0, 0, 1}, 0.0);
+    T_base_cam.topRightCorner<3, 1>() += Eigen::Vector3d(0.3, 0.0, 0.0);
+    const auto v = testing::render_plane(T_base_cam, m.K, kW, kH, 0.1);
+    data::Frame f;
+    auto hwc =
+        (v.image.permute({1, 2, 0}) * 255.0).round().clamp(0, 255).to(torch::kUInt8).contiguous();
+    f.image = cv::Mat(kH, kW, CV_8UC3, hwc.data_ptr()).clone();
+    f.depth = cv::Mat(kH, kW, CV_32FC1, v.depth.contiguous().data_ptr<float>()).clone();
+    f.tip_mask = cv::Mat::zeros(kH, kW, CV_8UC1);
+    f.tip_mask(cv::Rect(28, 28, 8, 8)).setTo(1);
+    f.tool_mask = cv::Mat::zeros(kH, kW, CV_8UC1);
+    f.tool_mask(cv::Rect(28, 28, 8, 36)).setTo(1);
+    Eigen::Matrix4d T_base_ee = T_base_cam * core::inverse(m.T_ee_cam);
+    if (pose_scale == 0.0)
+      T_base_ee = core::inverse(m.T_ee_cam);
+    else
+      T_base_ee.topRightCorner<3, 1>() *= pose_scale;
+    f.T_base_ee = T_base_ee;
+    f.timestamp_s = 0.1 * i;
+    w.append(f);
+  }
+  w.end_sequence();
+  w.close();
+  return path;
+}
+
+struct Run {
+  int code;
+  std::string out;
+};
+
+Run run(const std::string& args) {
+  const fs::path log = kDir / "cmd.log";
+  const std::string cmd = std::string(LAPFOV_BIN_DIR) + "/" + args + " > " + log.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(rc), ss.str()};
+}
+
+class DepthCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::remove_all(kDir);
+    fs::create_directories(kDir);
+  }
+};
+
+constexpr const char* kTiny =
+    " --width-mult 0.125 --height 64 --width 64 --batch-size 2 --max-pairs-per-epoch 4 --threads 1";
+
+TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
+  const std::string seq = write_sequence("ok.h5", 9);
+  const std::string out = (kDir / "train").string();
+  auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out + " --epochs 1" +
+               kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("ETA"), std::string::npos);
+  for (const char* f : {"robodepth.pt", "robodepth.json", "curves.csv", "val_curves.csv",
+                        "curves.png", "checkpoint.pt"})
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  r = run("train_robodepth --data " + seq + " --out " + out + " --epochs 2 --resume" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("resuming"), std::string::npos) << r.out;
+  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  EXPECT_EQ(card["training"]["epochs_run"].get<int>(), 2);
+
+  const std::string ev = (kDir / "eval").string();
+  r = run("eval_depth --model " + out + "/robodepth.pt --data " + seq + " --out " + ev);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream js(ev + "/depth_eval.json");
+  std::stringstream text;
+  text << js.rdbuf();
+  EXPECT_EQ(text.str().find("NaN"), std::string::npos);
+  const auto j = nlohmann::json::parse(text.str());
+  ASSERT_EQ(j["methods"].size(), 2u);
+  // Every tip is at 0.1 m: bins 1 and 3 are empty, reported as such.
+  const auto& bins = j["methods"][0]["tip_depth"]["bins"];
+  EXPECT_TRUE(bins[0]["empty"].get<bool>());
+  EXPECT_TRUE(bins[0]["abs_rel_mean"].is_null());
+  EXPECT_EQ(bins[1]["count"].get<int>(), 9);
+  EXPECT_TRUE(fs::exists(ev + "/table2.md"));
+
+  const std::string wc = (kDir / "warp").string();
+  r = run("warp_check --data " + seq + " -m 0 -n 4 --out " + wc);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto w = nlohmann::json::parse(std::ifstream(wc + "/warp_check.json"));
+  EXPECT_LT(w["mean_error_valid"].get<double>(), 0.25 * w["mean_error_without_warp"].get<double>());
+}
+
+TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
+  const std::string out = (kDir / "bad").string();
+  struct Case {
+    std::string file, expect;
+  };
+  const std::vector<Case> cases{{write_sequence("one.h5", 1), "at least 2"},
+                                {write_sequence("still.h5", 5, 0.0), "no baseline"},
+                                {write_sequence("mm.h5", 5, 1000.0), "millimetres"}};
+  for (const auto& c : cases) {
+    const auto r =
+        run("train_robodepth --data " + c.file + " --out " + out + " --epochs 1" + kTiny);
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_NE(r.out.find("train_robodepth: error:"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("/sequences/s0"), std::string::npos) << r.out;
+  }
+  const auto r = run("eval_depth --data " + cases[0].file + " --out " + out);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--model"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lapfov::perception

@@ -1,0 +1,114 @@
+// DepthNet shapes, Eq. (1) range, TorchScript export -> reload equality, DepthPredictor.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "lapfov/perception/depth_net.hpp"
+#include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/model_card.hpp"
+#include "lapfov/perception/model_io.hpp"
+
+namespace lapfov::perception {
+namespace {
+
+namespace fs = std::filesystem;
+
+DepthNetOptions small_options() {
+  DepthNetOptions o;
+  o.width_mult = 0.125;
+  return o;
+}
+
+TEST(DepthNet, FourSigmoidScalesAndInitialDepth) {
+  torch::manual_seed(0);
+  DepthNet net(small_options());
+  net->eval();
+  torch::NoGradGuard ng;
+  const auto disps = net->forward(torch::rand({2, 3, 64, 96}));
+  ASSERT_EQ(disps.size(), 4u);
+  for (int s = 0; s < 4; ++s) {
+    EXPECT_EQ(disps[s].sizes(), (std::vector<int64_t>{2, 1, 64 >> s, 96 >> s}));
+    EXPECT_GT(disps[s].min().item<double>(), 0.0);
+    EXPECT_LT(disps[s].max().item<double>(), 1.0);
+  }
+  // The head's bias starts the untrained net near init_depth_m (10 cm), not at 2*Dmin.
+  const double median = net->forward_depth(torch::rand({1, 3, 64, 96})).median().item<double>();
+  EXPECT_GT(median, 0.05);
+  EXPECT_LT(median, 0.2);
+}
+
+TEST(DepthNet, WidthMultiplierScalesParameters) {
+  auto count = [](double w) {
+    DepthNetOptions o;
+    o.width_mult = w;
+    DepthNet net(o);
+    int64_t n = 0;
+    for (const auto& p : net->parameters()) n += p.numel();
+    return n;
+  };
+  const auto n_full = count(1.0), n_quarter = count(0.25);
+  EXPECT_GT(n_full, 10'000'000);  // ResNet-18-sized encoder
+  EXPECT_LT(n_quarter * 10, n_full);
+}
+
+TEST(DepthNet, OptionsValidate) {
+  DepthNetOptions o;
+  o.min_depth_m = 0.2;
+  o.max_depth_m = 0.1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = DepthNetOptions{};
+  o.width_mult = 0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
+TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
+  torch::manual_seed(1);
+  DepthNet net(small_options());
+  // A few training-mode passes so BatchNorm running statistics are not the defaults.
+  for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 96}));
+  const fs::path dir = fs::temp_directory_path() / "lapfov_test_depth_export";
+  fs::create_directories(dir);
+  const std::string path = (dir / "robodepth.pt").string();
+  export_depth_torchscript(net, 64, 96, path);
+  ModelCard card;
+  card.kind = "depth";
+  card.input_height = 64;
+  card.input_width = 96;
+  card.dmin_m = 0.01;
+  card.dmax_m = 1.0;
+  write_model_card(path, card);
+
+  auto jm = load_torchscript(path);
+  net->eval();
+  torch::NoGradGuard ng;
+  for (auto shape : {std::vector<int64_t>{1, 3, 64, 96}, std::vector<int64_t>{2, 3, 128, 160}}) {
+    const auto x = torch::rand(shape);
+    const auto ref = net->forward_depth(x);
+    const auto got = jm.forward({x}).toTensor();
+    ASSERT_EQ(got.sizes(), ref.sizes());
+    EXPECT_LT((got - ref).abs().max().item<double>(), 1e-6)
+        << "shape " << shape[2] << "x" << shape[3];
+  }
+
+  // DepthPredictor resizes to the card's size and back.
+  DepthPredictor pred(path);
+  cv::Mat rgb(128, 192, CV_8UC3);
+  cv::randu(rgb, 0, 255);
+  const cv::Mat d = pred.predict(rgb);
+  EXPECT_EQ(d.type(), CV_32FC1);
+  EXPECT_EQ(d.size(), rgb.size());
+  double lo, hi;
+  cv::minMaxLoc(d, &lo, &hi);
+  EXPECT_GE(lo, 0.01 - 1e-6);
+  EXPECT_LE(hi, 1.0 + 1e-6);
+  fs::remove_all(dir);
+}
+
+TEST(DepthNet, ExportRejectsSizesNotMultipleOf32) {
+  DepthNet net(small_options());
+  EXPECT_THROW(export_depth_torchscript(net, 60, 96, "/tmp/never.pt"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace lapfov::perception

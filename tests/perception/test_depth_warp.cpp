@@ -1,0 +1,226 @@
+// Warping with known poses, SSIM and the RoboDepth loss (paper Eqs. (2), (4), (5)).
+#include <gtest/gtest.h>
+
+#include "lapfov/perception/depth_net.hpp"
+#include "lapfov/perception/photometric.hpp"
+#include "lapfov/perception/robodepth_loss.hpp"
+#include "lapfov/perception/warp.hpp"
+#include "test_depth_scene.hpp"
+
+namespace lapfov::perception {
+namespace {
+
+using testing::camera_motion;
+using testing::render_plane;
+using testing::test_K;
+
+constexpr int kW = 96, kH = 64;
+constexpr double kF = 80.0, kZ0 = 0.10;
+
+struct TwoViews {
+  Eigen::Matrix3d K = test_K(kW, kH, kF);
+  Eigen::Matrix4d T_base_cam_n = Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d T_base_cam_m = camera_motion({0.004, -0.002, 0.003}, {0.3, 1.0, 0.2}, 0.02);
+  testing::PlaneView n, m;
+  torch::Tensor T_m_n;
+  explicit TwoViews(double translation_scale = 1.0) {
+    T_base_cam_m.topRightCorner<3, 1>() *= translation_scale;
+    n = render_plane(T_base_cam_n, K, kW, kH, kZ0 * translation_scale, translation_scale);
+    m = render_plane(T_base_cam_m, K, kW, kH, kZ0 * translation_scale, translation_scale);
+    T_m_n = to_tensor(Eigen::Matrix4d(core::inverse(T_base_cam_m) * T_base_cam_n));
+  }
+};
+
+double masked_mean(const torch::Tensor& err, const torch::Tensor& valid) {
+  return ((err * valid).sum() / valid.sum().clamp_min(1.0)).item<double>();
+}
+
+TEST(DepthWarp, IdentityPoseReproducesImageExactly) {
+  TwoViews v;
+  auto w =
+      warp_to_target(v.n.image.unsqueeze(0), v.n.depth.unsqueeze(0), to_tensor(v.K), torch::eye(4));
+  EXPECT_LT((w.image[0] - v.n.image).abs().max().item<double>(), 1e-4);
+  EXPECT_EQ(w.valid.sum().item<double>(), kW * kH);
+}
+
+TEST(DepthWarp, GroundTruthDepthReconstructsTarget) {
+  TwoViews v;
+  auto w = warp_to_target(v.m.image.unsqueeze(0), v.n.depth.unsqueeze(0), to_tensor(v.K), v.T_m_n);
+  const auto err = photometric_error(v.n.image.unsqueeze(0), w.image);
+  const double valid_share = w.valid.mean().item<double>();
+  const double e_gt = masked_mean(err, w.valid);
+  // Same warp with a 20 % depth error, and no warp at all, for scale.
+  auto w_bad =
+      warp_to_target(v.m.image.unsqueeze(0), 1.2 * v.n.depth.unsqueeze(0), to_tensor(v.K), v.T_m_n);
+  const double e_bad =
+      masked_mean(photometric_error(v.n.image.unsqueeze(0), w_bad.image), w_bad.valid);
+  const double e_none =
+      photometric_error(v.n.image.unsqueeze(0), v.m.image.unsqueeze(0)).mean().item<double>();
+  EXPECT_GT(valid_share, 0.7);
+  EXPECT_LT(e_gt, 0.005) << "bad " << e_bad << " none " << e_none;
+  EXPECT_GT(e_bad, 5.0 * e_gt);
+  EXPECT_GT(e_none, 10.0 * e_gt);
+}
+
+TEST(DepthWarp, OutOfViewPixelsAreMasked) {
+  TwoViews v;
+  // Move the source camera 3 cm sideways: at 10 cm depth and f = 80 px that shifts by 24 px, so
+  // about a quarter of the target's columns fall outside the source.
+  const Eigen::Matrix4d T = camera_motion({0.03, 0, 0}, {0, 0, 1}, 0.0);
+  auto w = warp_to_target(v.n.image.unsqueeze(0), v.n.depth.unsqueeze(0), to_tensor(v.K),
+                          to_tensor(core::inverse(T)));
+  const double share = w.valid.mean().item<double>();
+  EXPECT_NEAR(share, 1.0 - 24.0 / (kW - 1), 0.03);
+  // Behind the camera is masked as well.
+  auto w_behind = warp_to_target(v.n.image.unsqueeze(0), -v.n.depth.unsqueeze(0), to_tensor(v.K),
+                                 torch::eye(4));
+  EXPECT_EQ(w_behind.valid.sum().item<double>(), 0.0);
+}
+
+TEST(DepthWarp, ScaledIntrinsicsKeepPixelCentres) {
+  const Eigen::Matrix3d K = test_K(320, 256, 250.0);
+  const Eigen::Matrix3d Ks = scale_intrinsics(K, 320, 256, 160, 128);
+  EXPECT_DOUBLE_EQ(Ks(0, 0), 125.0);
+  EXPECT_DOUBLE_EQ(Ks(0, 2), (K(0, 2) + 0.5) * 0.5 - 0.5);
+  EXPECT_DOUBLE_EQ(Ks(1, 2), (K(1, 2) + 0.5) * 0.5 - 0.5);
+  // A full-resolution pixel centre maps to the same ray at half resolution.
+  const Eigen::Vector3d ray = K.inverse() * Eigen::Vector3d(10.0, 20.0, 1.0);
+  const Eigen::Vector3d ray_s =
+      Ks.inverse() * Eigen::Vector3d((10.0 + 0.5) * 0.5 - 0.5, (20.0 + 0.5) * 0.5 - 0.5, 1.0);
+  EXPECT_LT((ray - ray_s).norm(), 1e-12);
+}
+
+TEST(DepthSsim, IdenticalImagesGiveOne) {
+  torch::manual_seed(3);
+  const auto x = torch::rand({2, 3, 17, 23});
+  const auto s = ssim_map(x, x);
+  EXPECT_LT((s - 1.0).abs().max().item<double>(), 1e-5);
+  EXPECT_LT(photometric_error(x, x).abs().max().item<double>(), 1e-6);
+}
+
+TEST(DepthSsim, HandComputed3x3Window) {
+  // On a 3x3 image the centre pixel's 3x3 window is the whole image (reflection padding is not
+  // touched), so SSIM there is the textbook formula over the nine values.
+  const std::vector<float> xv{0.1f, 0.5f, 0.9f, 0.3f, 0.7f, 0.2f, 0.6f, 0.4f, 0.8f};
+  const std::vector<float> yv{0.2f, 0.4f, 0.8f, 0.3f, 0.9f, 0.1f, 0.5f, 0.5f, 0.6f};
+  double mx = 0, my = 0;
+  for (int i = 0; i < 9; ++i) mx += xv[i] / 9.0, my += yv[i] / 9.0;
+  double sxx = 0, syy = 0, sxy = 0;
+  for (int i = 0; i < 9; ++i) {
+    sxx += xv[i] * xv[i] / 9.0;
+    syy += yv[i] * yv[i] / 9.0;
+    sxy += xv[i] * yv[i] / 9.0;
+  }
+  sxx -= mx * mx;
+  syy -= my * my;
+  sxy -= mx * my;
+  const double C1 = 1e-4, C2 = 9e-4;
+  const double expected =
+      (2 * mx * my + C1) * (2 * sxy + C2) / ((mx * mx + my * my + C1) * (sxx + syy + C2));
+  const auto x = torch::tensor(xv).view({1, 1, 3, 3});
+  const auto y = torch::tensor(yv).view({1, 1, 3, 3});
+  const double got = ssim_map(x, y)[0][0][1][1].item<double>();
+  EXPECT_NEAR(got, expected, 1e-5);
+  EXPECT_LT(expected, 0.95);  // the case is not trivially 1
+  // Eq. (4) at that pixel.
+  const double l1c = std::abs(xv[4] - yv[4]);
+  const double eq4 = 0.85 / 2 * (1 - expected) + 0.15 * l1c;
+  EXPECT_NEAR(photometric_error(x, y)[0][0][1][1].item<double>(), eq4, 1e-5);
+}
+
+TEST(DepthSmoothness, ZeroForConstantMapAndEdgeAware) {
+  const auto img_flat = torch::full({1, 3, 8, 8}, 0.5);
+  auto img_edge = img_flat.clone();
+  img_edge.index_put_({torch::indexing::Slice(), torch::indexing::Slice(), torch::indexing::Slice(),
+                       torch::indexing::Slice(4, torch::indexing::None)},
+                      1.0);
+  auto step = torch::full({1, 1, 8, 8}, 0.1);
+  step.index_put_({torch::indexing::Slice(), torch::indexing::Slice(), torch::indexing::Slice(),
+                   torch::indexing::Slice(4, torch::indexing::None)},
+                  0.2);
+  EXPECT_EQ(edge_aware_smoothness(torch::full({1, 1, 8, 8}, 0.1), img_flat).item<double>(), 0.0);
+  // A depth step is cheaper where the image has an edge too.
+  EXPECT_LT(edge_aware_smoothness(step, img_edge).item<double>(),
+            edge_aware_smoothness(step, img_flat).item<double>());
+}
+
+// d loss / d depth-scale at depth = s * GT: positive for s > 1 (gradient descent lowers depth),
+// negative for s < 1. All four scales and the paper's weights are used.
+double loss_slope_at(double s) {
+  TwoViews v;
+  auto scale = torch::tensor(s, torch::requires_grad());
+  const auto gt = v.n.depth.unsqueeze(0);
+  std::vector<torch::Tensor> depths;
+  for (int k = 0; k < 4; ++k) {
+    const auto d = (k == 0) ? gt : torch::avg_pool2d(gt, 1 << k, 1 << k);
+    depths.push_back(d * scale);
+  }
+  RoboDepthLossOptions opt;
+  auto terms = robodepth_loss(depths, v.n.image.unsqueeze(0), v.m.image.unsqueeze(0),
+                              to_tensor(v.K), v.T_m_n, opt);
+  terms.total.backward();
+  return scale.grad().item<double>();
+}
+
+TEST(DepthLoss, GradientPushesScaledDepthBack) {
+  EXPECT_GT(loss_slope_at(1.1), 0.0);
+  EXPECT_LT(loss_slope_at(0.9), 0.0);
+}
+
+TEST(DepthLoss, PerPixelGradientPointsTowardsTruth) {
+  TwoViews v;
+  for (double s : {1.1, 0.9}) {
+    auto depth = (v.n.depth.unsqueeze(0) * s).detach().requires_grad_(true);
+    RoboDepthLossOptions opt;
+    opt.num_scales = 1;
+    auto terms = robodepth_loss({depth}, v.n.image.unsqueeze(0), v.m.image.unsqueeze(0),
+                                to_tensor(v.K), v.T_m_n, opt);
+    terms.total.backward();
+    const auto g = depth.grad();
+    const auto nz = g.abs() > 0;
+    // Share of pixels whose gradient step moves depth towards GT.
+    const double agree =
+        ((s > 1 ? g > 0 : g < 0) & nz).sum().item<double>() / nz.sum().item<double>();
+    EXPECT_GT(agree, 0.75) << "s=" << s;
+  }
+}
+
+// The scale experiment in miniature: the same images with every translation doubled must give
+// twice the depth. A coarse per-pixel log-depth field is fitted by Adam from the same start.
+double fitted_depth(double translation_scale) {
+  TwoViews v(translation_scale);
+  auto log_d = torch::full({1, 1, kH / 8, kW / 8}, std::log(0.14), torch::requires_grad());
+  torch::optim::Adam opt({log_d}, torch::optim::AdamOptions(0.03));
+  RoboDepthLossOptions lo;
+  for (int it = 0; it < 150; ++it) {
+    auto d0 = torch::exp(
+        torch::nn::functional::interpolate(log_d, torch::nn::functional::InterpolateFuncOptions()
+                                                      .size(std::vector<int64_t>{kH, kW})
+                                                      .mode(torch::kBilinear)
+                                                      .align_corners(false)));
+    std::vector<torch::Tensor> ds{d0};
+    for (int k = 1; k < 4; ++k) ds.push_back(torch::avg_pool2d(d0, 1 << k, 1 << k));
+    auto terms = robodepth_loss(ds, v.n.image.unsqueeze(0), v.m.image.unsqueeze(0), to_tensor(v.K),
+                                v.T_m_n, lo);
+    opt.zero_grad();
+    terms.total.backward();
+    opt.step();
+  }
+  return torch::exp(log_d).median().item<double>();
+}
+
+TEST(DepthLoss, MetricScaleFollowsThePoses) {
+  const double d1 = fitted_depth(1.0), d2 = fitted_depth(2.0);
+  EXPECT_NEAR(d1, kZ0, 0.05 * kZ0);
+  EXPECT_NEAR(d2 / d1, 2.0, 0.2);  // within 10 %
+}
+
+TEST(DepthNet, DispToDepthEndpointsAndInverse) {
+  const auto d = disp_to_depth(torch::tensor({0.0, 1.0, 0.3}), 0.01, 1.0);
+  EXPECT_NEAR(d[0].item<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(d[1].item<double>(), 0.01, 1e-6);
+  EXPECT_NEAR(depth_to_disp(d[2].item<double>(), 0.01, 1.0), 0.3, 1e-5);
+}
+
+}  // namespace
+}  // namespace lapfov::perception

@@ -1,0 +1,123 @@
+// train_robodepth: self-supervised, scale-aware monocular depth from pose-logged sequences
+// (RoboDepth, paper §II-A.2, SPEC §7). The metric scale comes from the logged robot poses
+// T_base_cam = T_base_ee * T_ee_cam; no depth labels are used for training (only for the optional
+// validation curve). Rerunning with --resume continues from OUT/checkpoint.pt.
+#include <iostream>
+#include <sstream>
+
+#include "lapfov/app/cli.hpp"
+#include "lapfov/app/plot.hpp"
+#include "lapfov/perception/robodepth_train.hpp"
+
+namespace lp = lapfov::perception;
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Train RoboDepth (paper Sec. II-A.2): a disparity network whose metric scale comes from the\n"
+      "robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scales and\n"
+      "edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).\n"
+      "Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),\n"
+      "OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, checkpoint.pt.\n"
+      "Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.",
+      "train_robodepth"};
+  lapfov::app::add_config_option(app);
+  std::vector<std::string> data, val;
+  std::string out;
+  lp::RoboDepthTrainOptions o;
+  app.add_option("--data", data, "training sequence file(s) (HDF5)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--val", val,
+                 "validation sequence file(s) with GT depth + tip masks (curves only)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", out, "output folder")->required();
+  app.add_option("--width-mult", o.net.width_mult,
+                 "encoder/decoder channel multiplier (1 = ResNet-18)")
+      ->capture_default_str();
+  app.add_option("--min-depth", o.net.min_depth_m, "Dmin of Eq. (1) [m]")->capture_default_str();
+  app.add_option("--max-depth", o.net.max_depth_m, "Dmax of Eq. (1) [m]")->capture_default_str();
+  app.add_option("--init-depth", o.net.init_depth_m,
+                 "depth the untrained net starts at [m] (disparity-head bias; 0 = bias 0)")
+      ->capture_default_str();
+  app.add_option("--height", o.height, "network input height [px], multiple of 32")
+      ->capture_default_str();
+  app.add_option("--width", o.width, "network input width [px], multiple of 32")
+      ->capture_default_str();
+  app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
+  app.add_option("--batch-size", o.batch_size, "pairs per step (each gives 2 target views)")
+      ->capture_default_str();
+  app.add_option("--lr", o.learning_rate, "Adam learning rate (betas 0.9, 0.999)")
+      ->capture_default_str();
+  app.add_option("--lr-step-epochs", o.lr_step_epochs,
+                 "decay lr by --lr-gamma every N epochs (0 = never)")
+      ->capture_default_str();
+  app.add_option("--lr-gamma", o.lr_gamma, "lr decay factor")->capture_default_str();
+  app.add_option("--max-pairs-per-epoch", o.max_pairs_per_epoch,
+                 "random subset of the pairs per epoch (0 = all of S)")
+      ->capture_default_str();
+  app.add_option("--min-level", o.min_level, "smallest pair level l (baseline 2^l frames)")
+      ->capture_default_str();
+  app.add_option("--max-level", o.max_level, "largest pair level l (-1 = all)")
+      ->capture_default_str();
+  app.add_option("--alpha", o.loss.alpha, "SSIM weight of Eq. (4)")->capture_default_str();
+  app.add_option("--mu", o.loss.mu, "reconstruction weight of Eq. (5)")->capture_default_str();
+  app.add_option("--lambda", o.loss.lambda, "smoothness weight of Eq. (5)")->capture_default_str();
+  app.add_option("--num-scales", o.loss.num_scales, "loss scales (4 = {1,1/2,1/4,1/8})")
+      ->capture_default_str();
+  app.add_option("--smoothness-on", o.loss.smoothness_on,
+                 "map the smoothness acts on: depth (paper, metres) | norm_disp (monodepth2)")
+      ->capture_default_str();
+  app.add_option("--translation-scale", o.translation_scale,
+                 "multiply every logged translation (scale experiment; 1 = as logged)")
+      ->capture_default_str();
+  app.add_option("--max-plausible-translation", o.max_plausible_translation_m,
+                 "refuse poses with larger translations [m] (catches millimetres)")
+      ->capture_default_str();
+  app.add_option("--grad-clip", o.grad_clip_norm, "gradient norm clip (0 = off)")
+      ->capture_default_str();
+  app.add_option("--val-every", o.val_every_epochs, "validate every N epochs")
+      ->capture_default_str();
+  app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation")
+      ->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed")->capture_default_str();
+  app.add_option("--threads", o.num_threads, "torch intra-op threads (0 = LibTorch default)")
+      ->capture_default_str();
+  app.add_flag("--resume", o.resume, "continue from OUT/checkpoint.pt if present");
+
+  return lapfov::app::run_main(app, argc, argv, [&]() {
+    o.validate();
+    auto plot = [&](const lp::RoboDepthCurves& c) {
+      lapfov::app::Figure fig;
+      fig.title = "train_robodepth: " + out;
+      fig.xlabel = "step";
+      lapfov::app::Series loss{"train loss (Eq. 5)", {}, {}, 0x1f77b4},
+          re{"reconstruction", {}, {}, 0xff7f0e, true};
+      for (const auto& r : c.train) {
+        loss.x.push_back(r[1]);
+        loss.y.push_back(r[2]);
+        re.x.push_back(r[1]);
+        re.y.push_back(r[3]);
+      }
+      fig.panels.push_back({"loss", {loss, re}, true});
+      if (!c.val.empty()) {
+        lapfov::app::Series tip{"val tip AbsRel", {}, {}, 0xd62728},
+            dense{"val dense AbsRel", {}, {}, 0x2ca02c};
+        for (const auto& r : c.val) {
+          tip.x.push_back(r[1]);
+          tip.y.push_back(r[2]);
+          dense.x.push_back(r[1]);
+          dense.y.push_back(r[3]);
+        }
+        fig.panels.push_back({"validation AbsRel", {tip, dense}});
+      }
+      if (!c.train.empty()) lapfov::app::save_plot(fig, out + "/curves.png");
+    };
+    const auto res = lp::train_robodepth(o, data, val, out, std::cout, plot);
+    std::cout << "train_robodepth: " << res.epochs_run << " epochs, " << res.steps << " steps in "
+              << res.train_seconds << " s; final loss " << res.final_loss;
+    if (res.val_tip_abs_rel >= 0)
+      std::cout << "; val tip AbsRel " << 100.0 * res.val_tip_abs_rel << " %";
+    std::cout << "\nmodel: " << res.model_path << "\n";
+    return 0;
+  });
+}
