@@ -53,7 +53,7 @@ struct Options {
   // gains (paper defaults)
   std::vector<double> K_s{3e-3, 1.0, 1.0, 1.0};
   std::vector<double> K_r{0.5, 0.5};
-  double k_theta = 1.0, k_d = 0.1;
+  double k_theta = 1.0, k_d = 0.1, ki_theta = 0.0;
   double insertion_unit_m = 1e-3;
   // scene
   std::vector<double> trocar_m{0.40, 0.0, 0.16};
@@ -170,6 +170,7 @@ int run(const Options& o) {
   model.gains.K_r = Vec2(o.K_r[0], o.K_r[1]);
   model.gains.k_theta = o.k_theta;
   model.gains.k_d = o.k_d;
+  model.gains.ki_theta = o.ki_theta;
   model.gains.insertion_unit_m = o.insertion_unit_m;
   model.orientation = ctl::parse_orientation_mode(o.orientation);
   model.jacobian = ctl::parse_image_jacobian(o.jacobian);
@@ -335,6 +336,7 @@ int run(const Options& o) {
     in.tip_depth_m = latest.depth_m;
     in.target_px = target_px;
     in.target_depth_m = o.target_depth_m;
+    in.dt_s = dt;
     in.A_cam_to_nls = fit.A;
     in.affine_valid = fit.ok;
     const ctl::ServoStatus status = ctl::servo_tick(model, data, in);
@@ -445,6 +447,7 @@ int run(const Options& o) {
         {"K_r", o.K_r},
         {"k_theta", o.k_theta},
         {"k_d", o.k_d},
+        {"ki_theta", o.ki_theta},
         {"insertion_unit_m", o.insertion_unit_m}}},
       {"measurement",
        {{"camera_rate_hz", o.camera_rate_hz},
@@ -532,6 +535,8 @@ int main(int argc, char** argv) {
   app.add_option("--kr", o.K_r, "K_r diagonal, RCM gain [1/s]")->expected(2)->capture_default_str();
   app.add_option("--k-theta", o.k_theta, "roll gain [1/s]")->capture_default_str();
   app.add_option("--k-d", o.k_d, "depth gain [1/s]")->capture_default_str();
+  app.add_option("--ki-theta", o.ki_theta, "integral roll gain [1/s^2]; 0 = paper (P only)")
+      ->capture_default_str();
   app.add_option("--insertion-unit", o.insertion_unit_m,
                  "length unit of v_z in the 4-dof task space [m]: 1e-3 = mm (default, our "
                  "reading of the paper), 1 = literal SI")

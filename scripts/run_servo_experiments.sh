@@ -26,6 +26,9 @@ for m in none ivp mrc; do run "spiral500_$m" --motion spiral --orientation "$m" 
 for m in none ivp mrc; do run "spiralpaperJ_$m" --motion spiral --orientation "$m" --jacobian paper; done
 for m in none ivp mrc; do run "spiralfast_$m" --motion spiral --orientation "$m" --duration 40; done
 run spiralfast_mrc_ktheta3 --motion spiral --orientation mrc --duration 40 --k-theta 3
+# 1c. MRC with an integral roll term (not in the paper), default and fast spiral.
+run spiral_mrc_ki1 --motion spiral --orientation mrc --ki-theta 1
+run spiralfast_mrc_ki1 --motion spiral --orientation mrc --duration 40 --ki-theta 1
 # 2. Relocate (4 jumps of ~3.5 cm, 15 s each).
 run relocate_125 --motion relocate --rate 125
 run relocate_500 --motion relocate --rate 500

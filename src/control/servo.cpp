@@ -45,6 +45,8 @@ void ServoGains::validate() const {
     throw std::invalid_argument("servo gains: K_r must be finite and >= 0");
   if (!(k_theta >= 0.0 && std::isfinite(k_theta)))
     throw std::invalid_argument("servo gains: k_theta must be finite and >= 0");
+  if (!(ki_theta >= 0.0 && std::isfinite(ki_theta)))
+    throw std::invalid_argument("servo gains: ki_theta must be finite and >= 0");
   if (!(k_d >= 0.0 && std::isfinite(k_d)))
     throw std::invalid_argument("servo gains: k_d must be finite and >= 0");
   if (!(insertion_unit_m > 0.0 && std::isfinite(insertion_unit_m)))
@@ -186,7 +188,16 @@ ServoStatus servo_tick(const ServoModel& model, ServoData& d, const ServoInput& 
   // term the camera moves +z (forward, OpenCV) at k_d e_d when the tool is too far, and rolls by
   // +k_theta theta*: both errors decay (docs/control_derivation.md §4).
   const double v_c = -g.k_d * d.e_d_m;
-  const double w_c = -g.k_theta * d.theta_star_rad;
+  double roll_cmd = g.k_theta * d.theta_star_rad;
+  if (g.ki_theta > 0.0 && model.orientation != OrientationMode::kNone &&
+      d.status == ServoStatus::kOk && in.dt_s > 0.0) {
+    // Anti-windup: the integral alone may ask for at most k_theta * max_theta_rad.
+    const double cap = g.k_theta * model.max_theta_rad / g.ki_theta;
+    d.theta_integral_rad_s =
+        std::clamp(d.theta_integral_rad_s + d.theta_star_rad * in.dt_s, -cap, cap);
+    roll_cmd += g.ki_theta * d.theta_integral_rad_s;
+  }
+  const double w_c = -roll_cmd;
   Vec6 s;
   s << 0.0, 0.0, v_c, 0.0, 0.0, w_c;
   d.u_image.noalias() = -(g.K_s.asDiagonal() * (d.J_fov_pinv * d.e_p));

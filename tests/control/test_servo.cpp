@@ -217,3 +217,26 @@ TEST(Servo, ModelValidation) {
   EXPECT_THROW(parse_orientation_mode("fancy"), std::invalid_argument);
   EXPECT_EQ(parse_orientation_mode("ivp"), OrientationMode::kIvp);
 }
+
+TEST(Servo, RollIntegralAddsToTheProportionalRoll) {
+  // Tip on the axis at the target: only the roll task acts, and w_z is in null(J_fov) exactly.
+  Scene s = make_scene(0.0, 0.0, 0.10);
+  s.model.gains.ki_theta = 0.5;
+  const Mat4 T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+  ServoInput in = measure(s, T_base_ee);
+  const double phi = 0.1;
+  in.A_cam_to_nls = core::exp_so3(Vec3(0, 0, phi)).topLeftCorner<2, 2>();
+  in.dt_s = 0.01;
+  ServoData d;
+  const Vec3 z_cam = s.T_base_cam0.block<3, 1>(0, 2);
+  for (int k = 1; k <= 100; ++k) {
+    ASSERT_EQ(servo_tick(s.model, d, in), ServoStatus::kOk);
+    const double expected = -(1.0 + 0.5 * k * 0.01) * phi;  // theta* = -phi
+    ASSERT_NEAR(d.twist_base_cam.tail<3>().dot(z_cam), expected, 1e-9) << k;
+  }
+  // Without dt (or with ki = 0) it is the paper's P-law.
+  ServoData d0;
+  in.dt_s = 0.0;
+  servo_tick(s.model, d0, in);
+  EXPECT_NEAR(d0.twist_base_cam.tail<3>().dot(z_cam), -phi, 1e-9);
+}

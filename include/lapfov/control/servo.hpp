@@ -57,7 +57,11 @@ struct ServoGains {
   Vec4 K_s{3e-3, 1.0, 1.0, 1.0};
   Vec2 K_r{0.5, 0.5};    ///< RCM error gain [1/s]
   double k_theta = 1.0;  ///< roll gain [1/s]
-  double k_d = 0.1;      ///< depth gain [1/s]
+  /// Integral roll gain [1/s^2]; 0 = the paper's P-law. A moving view keeps creating
+  /// misorientation at a rate set by the pivot speed, which a P-loop follows with a lag of
+  /// rate / k_theta; the integral removes that lag (docs/results/control.md). Needs in.dt_s > 0.
+  double ki_theta = 0.0;
+  double k_d = 0.1;  ///< depth gain [1/s]
   /// Length unit of v_z inside the 4-dof task space u~ = [v_z / unit, w] in which J_fov^+,
   /// J_de^+, N and K_s act [m]. The pseudo-inverses are minimum-norm in u~, so the unit sets how
   /// "expensive" insertion is against rotation. 1e-3 (mm/s against rad/s, our reading of the
@@ -90,6 +94,7 @@ struct ServoInput {
   Mat4 T_base_ee = Mat4::Identity();  ///< measured flange pose
   Vec2 tip_px = Vec2::Zero();         ///< measured tool-tip pixel [px]
   double tip_depth_m = 0.1;           ///< estimated tip z-depth in cam [m]
+  double dt_s = 0.0;                  ///< control period [s] (only the roll integral uses it)
   Vec2 target_px = Vec2::Zero();      ///< target pixel [px]
   double target_depth_m = 0.1;        ///< target depth [m]
   /// MRC only: affine map (normalised coordinates) from the current view to the nls view.
@@ -112,14 +117,15 @@ struct ServoData {
   Vec3 p_cam_trocar = Vec3::Zero();  ///< trocar in cam [m]
   double insertion_m = 0.0;          ///< distance lens -> RCM origin along the axis [m]
   // errors
-  Vec2 e_r_m = Vec2::Zero();     ///< RCM error: axis point minus trocar, in rcm (x, y) [m]
-  Vec2 x_tip = Vec2::Zero();     ///< tip, normalised coordinates
-  Vec2 x_target = Vec2::Zero();  ///< target, normalised coordinates
-  Vec2 e_p = Vec2::Zero();       ///< x_tip - x_target (normalised)
-  Vec2 e_p_px = Vec2::Zero();    ///< tip_px - target_px [px]
-  double e_d_m = 0.0;            ///< d_tool - d_target [m]
-  double theta_star_rad = 0.0;   ///< roll the orientation task asks for [rad]
-  double lyapunov_V = 0.0;       ///< 1/2 |e_r|^2 + 1/2 |e_p|^2 + 1/2 e_d^2 (paper)
+  Vec2 e_r_m = Vec2::Zero();          ///< RCM error: axis point minus trocar, in rcm (x, y) [m]
+  Vec2 x_tip = Vec2::Zero();          ///< tip, normalised coordinates
+  Vec2 x_target = Vec2::Zero();       ///< target, normalised coordinates
+  Vec2 e_p = Vec2::Zero();            ///< x_tip - x_target (normalised)
+  Vec2 e_p_px = Vec2::Zero();         ///< tip_px - target_px [px]
+  double e_d_m = 0.0;                 ///< d_tool - d_target [m]
+  double theta_star_rad = 0.0;        ///< roll the orientation task asks for [rad]
+  double theta_integral_rad_s = 0.0;  ///< integral of theta* (state of the ki_theta term) [rad s]
+  double lyapunov_V = 0.0;            ///< 1/2 |e_r|^2 + 1/2 |e_p|^2 + 1/2 e_d^2 (paper)
   // Jacobians
   Eigen::Matrix<double, 2, 6> L_p =
       Eigen::Matrix<double, 2, 6>::Zero();  ///< point interaction matrix [v; w] (normalised)
