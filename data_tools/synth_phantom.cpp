@@ -47,9 +47,29 @@ void add_camera_flags(CLI::App* app, CameraOpts& c) {
       ->check(CLI::Range(20.0, 150.0));
 }
 
-void write_sheet(const std::vector<sim::SheetItem>& items, const std::string& path,
-                 const std::string& title) {
+// A real laparoscopic frame shown first on a contact sheet, centre-cropped to the phantom's aspect.
+sim::SheetItem reference_item(const std::string& path, int width, int height) {
+  cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw std::invalid_argument("cannot read reference image '" + path + "'");
+  const double aspect = static_cast<double>(width) / height;
+  cv::Rect roi(0, 0, bgr.cols, bgr.rows);
+  if (bgr.cols > aspect * bgr.rows) {
+    roi.width = static_cast<int>(aspect * bgr.rows);
+    roi.x = (bgr.cols - roi.width) / 2;
+  } else {
+    roi.height = static_cast<int>(bgr.cols / aspect);
+    roi.y = (bgr.rows - roi.height) / 2;
+  }
+  cv::Mat rgb;
+  cv::resize(bgr(roi), rgb, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  cv::cvtColor(rgb, rgb, cv::COLOR_BGR2RGB);
+  return {rgb, {}, {}, {}, "REAL reference: " + fs::path(path).filename().string()};
+}
+
+void write_sheet(std::vector<sim::SheetItem> items, const std::string& path,
+                 const std::string& title, const std::string& reference, int width, int height) {
   if (items.empty()) return;
+  if (!reference.empty()) items.insert(items.begin(), reference_item(reference, width, height));
   const cv::Mat sheet = sim::contact_sheet(items, 2, title);
   if (!cv::imwrite(path, sheet))
     throw std::runtime_error("cannot write contact sheet '" + path + "'");
@@ -67,7 +87,7 @@ struct SeqOpts {
   double step_mm = 1.0;
   double depth_min_m = 0.045, depth_max_m = 0.155;
   double pose_noise_mm = 0.0, pose_noise_deg = 0.0;
-  std::string contact_sheet;
+  std::string contact_sheet, reference;
   CameraOpts cam;
 };
 
@@ -174,7 +194,8 @@ int run_sequences(const SeqOpts& o) {
   std::cerr << "[synth_phantom] wrote " << o.out << ": " << total << " frames in " << secs << " s ("
             << total / secs << " frames/s), tip depth " << tip_min << ".." << tip_max << " m\n";
   if (!o.contact_sheet.empty())
-    write_sheet(sheet, o.contact_sheet, "synth_phantom sequences: " + o.out);
+    write_sheet(sheet, o.contact_sheet, "synth_phantom sequences: " + o.out, o.reference,
+                o.cam.width, o.cam.height);
   return 0;
 }
 
@@ -184,12 +205,14 @@ struct SegOpts {
   int train = 800, val = 100, test = 200;
   int phantoms_per_split = 12;
   std::uint64_t seed = 1;
+  std::string reference;
   CameraOpts cam;
 };
 
 void write_split(const std::string& dir, int count, sim::TissueStyle style, std::uint64_t seed,
                  int phantoms, const CameraOpts& cam, core::Progress& prog,
-                 const std::string& sheet_path, const std::string& sheet_title) {
+                 const std::string& sheet_path, const std::string& sheet_title,
+                 const std::string& reference) {
   fs::create_directories(fs::path(dir) / "images");
   fs::create_directories(fs::path(dir) / "masks");
   std::mt19937_64 rng(seed);
@@ -225,7 +248,8 @@ void write_split(const std::string& dir, int count, sim::TissueStyle style, std:
     if (sheet.size() < 8) sheet.push_back({out.image, out.depth, out.tip_mask, out.tool_mask, id});
     prog.advance();
   }
-  if (!sheet_path.empty()) write_sheet(sheet, sheet_path, sheet_title);
+  if (!sheet_path.empty())
+    write_sheet(sheet, sheet_path, sheet_title, reference, cam.width, cam.height);
 }
 
 int run_segmentation(const SegOpts& o) {
@@ -237,15 +261,16 @@ int run_segmentation(const SegOpts& o) {
   // Disjoint seeds: train/val/set1 use different phantom placements of the Set 1 family;
   // set2 is the other background family.
   write_split((out / "train").string(), o.train, sim::TissueStyle::kUterusPhantom, o.seed * 4 + 0,
-              o.phantoms_per_split, o.cam, prog, "", "");
+              o.phantoms_per_split, o.cam, prog, "", "", "");
   write_split((out / "val").string(), o.val, sim::TissueStyle::kUterusPhantom, o.seed * 4 + 1,
-              std::max(2, o.phantoms_per_split / 4), o.cam, prog, "", "");
+              std::max(2, o.phantoms_per_split / 4), o.cam, prog, "", "", "");
   write_split((out / "set1").string(), o.test, sim::TissueStyle::kUterusPhantom, o.seed * 4 + 2,
               std::max(2, o.phantoms_per_split / 2), o.cam, prog,
-              (out / "contact_set1.png").string(), "Set 1 (uterus phantom, varied lighting)");
+              (out / "contact_set1.png").string(), "Set 1 (uterus phantom, varied lighting)",
+              o.reference);
   write_split((out / "set2").string(), o.test, sim::TissueStyle::kTrainerPad, o.seed * 4 + 3,
               std::max(2, o.phantoms_per_split / 2), o.cam, prog,
-              (out / "contact_set2.png").string(), "Set 2 (other trainer background)");
+              (out / "contact_set2.png").string(), "Set 2 (other trainer background)", o.reference);
   prog.finish();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   nlohmann::json summary = {{"dir", o.out},   {"train", o.train},
@@ -294,6 +319,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   seq->add_option("--contact-sheet", so.contact_sheet, "write a contact sheet PNG here");
+  seq->add_option("--reference-image", so.reference,
+                  "a real frame shown first on the contact sheet");
   add_camera_flags(seq, so.cam);
   SegOpts go;
   auto* seg = app.add_subcommand("segmentation",
@@ -312,6 +339,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   seg->add_option("--seed", go.seed, "random seed")->capture_default_str();
+  seg->add_option("--reference-image", go.reference,
+                  "a real frame shown first on the contact sheets");
   add_camera_flags(seg, go.cam);
   return lapfov::app::run_main(app, argc, argv, [&] {
     if (*seq) return run_sequences(so);

@@ -11,8 +11,9 @@ cv::Mat contact_sheet(const std::vector<SheetItem>& items, int columns, const st
                       double lo, double hi) {
   if (items.empty()) return cv::Mat(64, 256, CV_8UC3, cv::Scalar(40, 40, 40));
   const int w = items[0].image_rgb.cols, h = items[0].image_rgb.rows;
-  const bool with_gt = !items[0].depth.empty();
-  const int panels = with_gt ? 4 : 1;
+  bool any_gt = false;
+  for (const auto& it : items) any_gt = any_gt || !it.depth.empty();
+  const int panels = any_gt ? 4 : 1;
   const int cell_w = w * panels + 8, cell_h = h + 20;
   columns = std::max(1, std::min<int>(columns, static_cast<int>(items.size())));
   const int rows = (static_cast<int>(items.size()) + columns - 1) / columns;
@@ -20,7 +21,7 @@ cv::Mat contact_sheet(const std::vector<SheetItem>& items, int columns, const st
   cv::Mat sheet(header + rows * cell_h, columns * cell_w, CV_8UC3, cv::Scalar(30, 30, 30));
   cv::putText(sheet, title, {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {255, 255, 255}, 1,
               cv::LINE_AA);
-  if (with_gt) {
+  if (any_gt) {
     char legend[160];
     std::snprintf(
         legend, sizeof legend,
@@ -35,8 +36,12 @@ cv::Mat contact_sheet(const std::vector<SheetItem>& items, int columns, const st
               cy = header + static_cast<int>(i / columns) * cell_h;
     cv::Mat bgr;
     cv::cvtColor(it.image_rgb, bgr, cv::COLOR_RGB2BGR);
+    if (bgr.size() != cv::Size(w, h)) cv::resize(bgr, bgr, cv::Size(w, h), 0, 0, cv::INTER_AREA);
     bgr.copyTo(sheet(cv::Rect(cx, cy, w, h)));
-    if (with_gt) {
+    if (any_gt && it.depth.empty()) {
+      cv::putText(sheet, "(no ground truth)", {cx + w + 10, cy + h / 2}, cv::FONT_HERSHEY_SIMPLEX,
+                  0.5, {160, 160, 160}, 1, cv::LINE_AA);
+    } else if (any_gt) {
       cv::Mat d8;
       it.depth.convertTo(d8, CV_8U, 255.0 / (hi - lo), -255.0 * lo / (hi - lo));
       cv::Mat dc;
