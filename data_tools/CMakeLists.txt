@@ -4,3 +4,4 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/import_sequence.cpp)
   lapfov_executable(import_sequence SOURCES import_sequence.cpp
     DEPS lapfov::data lapfov::app opencv_imgcodecs opencv_videoio opencv_imgproc)
 endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/heatmap.cmake OPTIONAL)
