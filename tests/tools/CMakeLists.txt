@@ -1,2 +1,4 @@
-lapfov_test(test_tools SOURCES test_import_sequence.cpp DEPS lapfov::data opencv_imgcodecs LABELS integration)
-add_dependencies(test_tools import_sequence synth_phantom)
+lapfov_test(test_tools SOURCES test_import_sequence.cpp test_inspect_sequence.cpp
+  DEPS lapfov::data opencv_imgcodecs HDF5::HDF5 LABELS integration)
+target_include_directories(test_tools PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+add_dependencies(test_tools import_sequence synth_phantom inspect_sequence)

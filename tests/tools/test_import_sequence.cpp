@@ -116,7 +116,7 @@ TEST(SynthPhantom, WritesAReadableSequenceFile) {
   const fs::path out =
       fs::temp_directory_path() / ("lapfov_synth_" + std::to_string(::getpid()) + ".h5");
   const ToolRun r = run("synth_phantom sequences --out " + out.string() +
-                    " --num-sequences 2 --frames 5 --seed 3");
+                        " --num-sequences 2 --frames 5 --seed 3");
   ASSERT_EQ(r.code, 0) << r.err;
   lapfov::data::SequenceFile f(out.string());
   ASSERT_EQ(f.names().size(), 2u);
