@@ -1,6 +1,7 @@
 // synth_phantom: the embedded synthetic data sets (SPEC §5).
 //   synth_phantom sequences    --out seqs.h5 [--num-sequences 30 --frames 120 --seed 1 ...]
 //   synth_phantom segmentation --out DIR     [--train 800 --val 100 --test 200 --seed 1 ...]
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -112,6 +113,9 @@ int run_sequences(const SeqOpts& o) {
   nlohmann::json index = nlohmann::json::array();
   const auto t0 = std::chrono::steady_clock::now();
   double tip_min = 1e9, tip_max = 0;
+  // Frames per tip-depth bin of Table II: <0.04, [0.04,0.08), [0.08,0.12), [0.12,0.16], >0.16, no
+  // tip.
+  std::array<long, 6> bin_frames{};
   for (int s = 0; s < o.num_sequences; ++s) {
     const int idx = o.first_index + s;
     const auto style =
@@ -147,6 +151,10 @@ int run_sequences(const SeqOpts& o) {
         std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
         seq_tip_min = std::min<double>(seq_tip_min, d[d.size() / 2]);
         seq_tip_max = std::max<double>(seq_tip_max, d[d.size() / 2]);
+        const double z = d[d.size() / 2];
+        ++bin_frames[z < 0.04 ? 0 : z < 0.08 ? 1 : z < 0.12 ? 2 : z <= 0.16 ? 3 : 4];
+      } else {
+        ++bin_frames[5];
       }
       if (pending.valid()) pending.get();
       data::Frame& f = frames[i % 2];
@@ -187,6 +195,13 @@ int run_sequences(const SeqOpts& o) {
                             {"frames_per_second", total / secs},
                             {"tip_depth_min_m", tip_min},
                             {"tip_depth_max_m", tip_max},
+                            {"frames_per_tip_depth_bin",
+                             {{"below_0.04", bin_frames[0]},
+                              {"0.04-0.08", bin_frames[1]},
+                              {"0.08-0.12", bin_frames[2]},
+                              {"0.12-0.16", bin_frames[3]},
+                              {"above_0.16", bin_frames[4]},
+                              {"no_tip_visible", bin_frames[5]}}},
                             {"image_size", {o.cam.width, o.cam.height}},
                             {"step_m", pr.step_m},
                             {"sequences_index", index}};
