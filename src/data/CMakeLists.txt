@@ -1,4 +1,4 @@
-set(DATA_SOURCES h5util.cpp sequence.cpp pair_sampler.cpp pose_import.cpp)
+set(DATA_SOURCES h5util.cpp sequence.cpp pair_sampler.cpp pose_import.cpp heatmap_io.cpp)
 # The segmentation-folder reader is owned by the segmentation part.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/segmentation_folder.cpp)
   list(APPEND DATA_SOURCES segmentation_folder.cpp)

@@ -1,0 +1,69 @@
+#pragma once
+// Tip positions over the frames of one video for the heatmap builder: the segmenter's tip when it
+// is plausible, an OpenCV CSRT tracker to bridge frames where the segmenter misses (the paper
+// tracks the tool with PAWSS, §II-B.1), and rejection of implausible detections (too small or too
+// large a blob, or a jump no hand makes between two frames).
+//
+//   lapfov::planning::TipTracker tracker({});
+//   for (each frame) {
+//     auto det = ...;   // std::optional<TipDetection> from the segmenter
+//     auto obs = tracker.update(frame_rgb, det);
+//     if (obs.source != lapfov::planning::TipSource::kNone) hist.add(...obs.px...);
+//   }
+#include <memory>
+#include <optional>
+
+#include <opencv2/core.hpp>
+
+namespace lapfov::planning {
+
+struct TipTrackOptions {
+  /// A detection farther than this from the last tip (fraction of the image diagonal per elapsed
+  /// frame, capped at 1 diagonal) is a jump and rejected; <= 0 disables the check.
+  double max_jump_diag_per_frame = 0.1;
+  /// After this many consecutive rejected detections the next one is accepted as a re-acquisition
+  /// (the tool really moved while unseen, or the first lock was the outlier).
+  int reacquire_after = 3;
+  /// Tip blobs smaller/larger than these shares of the image are noise/implausible.
+  double min_area_frac = 1e-5;
+  double max_area_frac = 0.2;
+  /// Consecutive frames the tracker may bridge after the last accepted detection; 0 = no tracker.
+  int max_bridge_frames = 10;
+  /// Side of the square tracker box around the tip, fraction of the image diagonal.
+  double box_diag = 0.08;
+  void validate() const;  ///< throws std::invalid_argument
+};
+
+struct TipDetection {
+  cv::Point2d px;   ///< tip point [px]
+  int area_px = 0;  ///< area of the blob it came from
+};
+
+enum class TipSource { kNone, kSegmenter, kTracker };
+
+struct TipObservation {
+  TipSource source = TipSource::kNone;
+  cv::Point2d px;                   ///< valid unless source == kNone
+  bool rejected_detection = false;  ///< the segmenter gave a point and it was rejected
+};
+
+class TipTracker {
+ public:
+  explicit TipTracker(const TipTrackOptions& opt);
+  ~TipTracker();
+  TipTracker(TipTracker&&) noexcept;
+  TipTracker& operator=(TipTracker&&) noexcept;
+
+  /// `frame`: CV_8UC3; `det`: the segmenter's tip or nullopt when it found none; `frame_step`:
+  /// frames since the previous call (>= 1; N with `--every N`).
+  TipObservation update(const cv::Mat& frame, const std::optional<TipDetection>& det,
+                        int frame_step = 1);
+  /// Forget everything (next video).
+  void reset();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lapfov::planning

@@ -1,0 +1,216 @@
+#include "lapfov/planning/heatmap.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+namespace lapfov::planning {
+
+TipHistogram::TipHistogram(int bins) {
+  if (bins < 2 || bins > 4096)
+    throw std::invalid_argument("TipHistogram: bins must be in [2, 4096], got " +
+                                std::to_string(bins));
+  counts_ = cv::Mat::zeros(bins, bins, CV_64FC1);
+}
+
+TipHistogram TipHistogram::from_counts(const cv::Mat& counts) {
+  if (counts.empty() || counts.type() != CV_64FC1 || counts.rows != counts.cols)
+    throw std::invalid_argument("tip histogram must be a square float64 matrix");
+  TipHistogram h(counts.rows);
+  double total = 0.0;
+  for (int r = 0; r < counts.rows; ++r) {
+    const double* row = counts.ptr<double>(r);
+    for (int c = 0; c < counts.cols; ++c) {
+      const double v = row[c];
+      if (!std::isfinite(v) || v < 0.0 || v != std::floor(v))
+        throw std::invalid_argument("tip histogram bin (" + std::to_string(r) + ", " +
+                                    std::to_string(c) + ") is not a non-negative integer count");
+      total += v;
+    }
+  }
+  counts.copyTo(h.counts_);
+  h.total_ = total;
+  return h;
+}
+
+bool TipHistogram::add(const cv::Point2d& uv) {
+  if (!std::isfinite(uv.x) || !std::isfinite(uv.y) || uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 ||
+      uv.y > 1.0)
+    return false;
+  const int n = counts_.rows;
+  const int c = std::min(n - 1, static_cast<int>(uv.x * n));
+  const int r = std::min(n - 1, static_cast<int>(uv.y * n));
+  counts_.at<double>(r, c) += 1.0;
+  total_ += 1.0;
+  return true;
+}
+
+void TipHistogram::merge(const TipHistogram& other) {
+  if (other.bins() != bins())
+    throw std::invalid_argument("cannot merge tip histograms of " + std::to_string(bins()) +
+                                " and " + std::to_string(other.bins()) + " bins");
+  counts_ += other.counts_;
+  total_ += other.total_;
+}
+
+void KdeOptions::validate() const {
+  if (!std::isfinite(bandwidth) || bandwidth > 1.0)
+    throw std::invalid_argument("kde bandwidth must be <= 1 (normalised units), or <= 0 for auto");
+  if (!(bandwidth_scale > 0.0) || !std::isfinite(bandwidth_scale))
+    throw std::invalid_argument("kde bandwidth_scale must be > 0");
+  if (!(min_bandwidth > 0.0) || min_bandwidth > 0.5)
+    throw std::invalid_argument("kde min_bandwidth must be in (0, 0.5]");
+}
+
+namespace {
+
+// Robust spread of a 1-D marginal given as bin counts over [0,1]: min(std, IQR/1.349), the
+// normal-reference choice that does not blow up for a two-cluster marginal.
+double robust_sigma(const std::vector<double>& marginal, double total) {
+  const int n = static_cast<int>(marginal.size());
+  double mean = 0.0, sq = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double x = (i + 0.5) / n;
+    mean += marginal[i] * x;
+    sq += marginal[i] * x * x;
+  }
+  mean /= total;
+  const double var = std::max(0.0, sq / total - mean * mean);
+  auto quantile = [&](double q) {
+    const double target = q * total;
+    double cum = 0.0;
+    for (int i = 0; i < n; ++i) {
+      if (cum + marginal[i] >= target && marginal[i] > 0.0)
+        return (i + (target - cum) / marginal[i]) / n;  // linear inside the bin
+      cum += marginal[i];
+    }
+    return 1.0;
+  };
+  const double iqr = quantile(0.75) - quantile(0.25);
+  const double s = std::sqrt(var);
+  return iqr > 0.0 ? std::min(s, iqr / 1.349) : s;
+}
+
+// Kernel weights K(out_j, bin_i) of a Gaussian with std h (normalised), rows = output samples.
+cv::Mat kernel_matrix(int out_n, int bins, double h) {
+  cv::Mat k(out_n, bins, CV_64FC1);
+  const double inv2h2 = 1.0 / (2.0 * h * h);
+  for (int j = 0; j < out_n; ++j) {
+    const double x = (j + 0.5) / out_n;
+    double* row = k.ptr<double>(j);
+    for (int i = 0; i < bins; ++i) {
+      const double d = x - (i + 0.5) / bins;
+      row[i] = std::exp(-d * d * inv2h2);
+    }
+  }
+  return k;
+}
+
+}  // namespace
+
+DensityFit fit_density(const TipHistogram& hist, cv::Size out_size, const KdeOptions& opt) {
+  opt.validate();
+  if (out_size.width < 2 || out_size.height < 2)
+    throw std::invalid_argument("heatmap size must be at least 2x2");
+  if (hist.total() <= 0.0)
+    throw std::invalid_argument("no tip positions to fit a heatmap to (zero detections)");
+  const int b = hist.bins();
+  std::vector<double> mu(b, 0.0), mv(b, 0.0);
+  for (int r = 0; r < b; ++r) {
+    const double* row = hist.counts().ptr<double>(r);
+    for (int c = 0; c < b; ++c) {
+      mu[c] += row[c];
+      mv[r] += row[c];
+    }
+  }
+  DensityFit fit;
+  if (opt.bandwidth > 0.0) {
+    fit.bandwidth_u = fit.bandwidth_v = opt.bandwidth;
+  } else {
+    // Normal-reference rule in d = 2: h = sigma * n^(-1/(d+4)) (Silverman's constant is 1 there).
+    const double nf = std::pow(hist.total(), -1.0 / 6.0);
+    fit.bandwidth_u =
+        std::max(opt.min_bandwidth, opt.bandwidth_scale * robust_sigma(mu, hist.total()) * nf);
+    fit.bandwidth_v =
+        std::max(opt.min_bandwidth, opt.bandwidth_scale * robust_sigma(mv, hist.total()) * nf);
+  }
+  // Separable binned KDE: density = Kv * C * Ku^T.
+  const cv::Mat kv = kernel_matrix(out_size.height, b, fit.bandwidth_v);
+  const cv::Mat ku = kernel_matrix(out_size.width, b, fit.bandwidth_u);
+  cv::Mat tmp, dens;
+  cv::gemm(kv, hist.counts(), 1.0, cv::noArray(), 0.0, tmp);
+  cv::gemm(tmp, ku, 1.0, cv::noArray(), 0.0, dens, cv::GEMM_2_T);
+  double maxv = 0.0;
+  cv::minMaxLoc(dens, nullptr, &maxv, nullptr, &fit.peak_px);
+  if (!(maxv > 0.0)) throw std::invalid_argument("fitted density is zero everywhere");
+  dens.convertTo(fit.heatmap, CV_32FC1, 1.0 / maxv);
+  fit.heatmap.at<float>(fit.peak_px) = 1.0f;  // exactly max 1 despite rounding
+  return fit;
+}
+
+double correlation(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.channels() != 1 || b.channels() != 1 || a.empty())
+    throw std::invalid_argument("correlation: need two same-size single-channel maps");
+  cv::Mat x, y;
+  a.convertTo(x, CV_64F);
+  b.convertTo(y, CV_64F);
+  const cv::Scalar mx = cv::mean(x), my = cv::mean(y);
+  x -= mx[0];
+  y -= my[0];
+  const double sxy = x.dot(y), sxx = x.dot(x), syy = y.dot(y);
+  if (sxx <= 0.0 || syy <= 0.0) return 0.0;
+  return sxy / std::sqrt(sxx * syy);
+}
+
+cv::Mat render_overlay(const cv::Mat& heatmap, const cv::Mat& rgb,
+                       const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
+                       double alpha) {
+  if (heatmap.empty() || heatmap.channels() != 1)
+    throw std::invalid_argument("render_overlay: need a single-channel heatmap");
+  const cv::Size size = rgb.empty() ? heatmap.size() : rgb.size();
+  cv::Mat base = rgb.empty() ? cv::Mat(size, CV_8UC3, cv::Scalar::all(0)) : rgb.clone();
+  cv::Mat hm;
+  cv::resize(heatmap, hm, size, 0, 0, cv::INTER_LINEAR);
+  hm.convertTo(hm, CV_32F);
+  cv::Mat hm8;
+  hm.convertTo(hm8, CV_8U, 255.0);
+  cv::Mat color_bgr, color;
+  cv::applyColorMap(hm8, color_bgr, cv::COLORMAP_JET);
+  cv::cvtColor(color_bgr, color, cv::COLOR_BGR2RGB);
+  cv::Mat out = base.clone();
+  // Blend only where the density is noticeable so the frame stays readable.
+  for (int r = 0; r < size.height; ++r) {
+    const float* h = hm.ptr<float>(r);
+    const cv::Vec3b* c = color.ptr<cv::Vec3b>(r);
+    const cv::Vec3b* s = base.ptr<cv::Vec3b>(r);
+    cv::Vec3b* o = out.ptr<cv::Vec3b>(r);
+    for (int x = 0; x < size.width; ++x) {
+      const double a = alpha * std::clamp((h[x] - 0.02) / 0.2, 0.0, 1.0);
+      for (int k = 0; k < 3; ++k)
+        o[x][k] = cv::saturate_cast<uchar>((1 - a) * s[x][k] + a * c[x][k]);
+    }
+  }
+  const int thick = std::max(1, size.width / 400);
+  for (const float level : {0.25f, 0.5f, 0.75f}) {
+    cv::Mat bin = hm >= level;
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(bin, contours, cv::RETR_LIST, cv::CHAIN_APPROX_SIMPLE);
+    cv::drawContours(out, contours, -1, cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
+  }
+  const int rad = std::max(2, size.width / 200);
+  for (size_t i = 0; i < tips_px.size(); ++i) {
+    const cv::Point p(cvRound(tips_px[i].x), cvRound(tips_px[i].y));
+    const bool hollow = i < bridged.size() && bridged[i];
+    cv::circle(out, p, rad, hollow ? cv::Scalar(0, 255, 255) : cv::Scalar(255, 0, 255),
+               hollow ? 1 : cv::FILLED, cv::LINE_AA);
+  }
+  cv::Point peak;
+  cv::minMaxLoc(hm, nullptr, nullptr, nullptr, &peak);
+  cv::drawMarker(out, peak, cv::Scalar(255, 255, 255), cv::MARKER_CROSS, 6 * rad, 2 * thick);
+  return out;
+}
+
+}  // namespace lapfov::planning

@@ -1,0 +1,137 @@
+#include "lapfov/planning/tip_track.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/tracking.hpp>
+
+namespace lapfov::planning {
+
+void TipTrackOptions::validate() const {
+  if (!std::isfinite(max_jump_diag_per_frame))
+    throw std::invalid_argument("max_jump_diag_per_frame must be finite");
+  if (reacquire_after < 1) throw std::invalid_argument("reacquire_after must be >= 1");
+  if (!(min_area_frac >= 0.0) || !(max_area_frac > min_area_frac) || max_area_frac > 1.0)
+    throw std::invalid_argument("need 0 <= min_area_frac < max_area_frac <= 1");
+  if (max_bridge_frames < 0) throw std::invalid_argument("max_bridge_frames must be >= 0");
+  if (!(box_diag > 0.0) || box_diag > 0.5)
+    throw std::invalid_argument("box_diag must be in (0, 0.5]");
+}
+
+struct TipTracker::Impl {
+  TipTrackOptions opt;
+  bool have_last = false;
+  cv::Point2d last_px;
+  int frames_since_last = 0;  // frames since the last accepted/bridged position
+  int consecutive_rejects = 0;
+  int bridged_run = 0;
+  cv::Mat last_frame;  // frame of the last accepted detection (lazy tracker init)
+  cv::Ptr<cv::Tracker> tracker;
+  cv::Point2d box_offset;  // tip - box centre at init, in box units
+  bool tracker_failed = false;
+
+  double allowed_jump_px(cv::Size s) const {
+    const double diag = std::hypot(s.width, s.height);
+    return opt.max_jump_diag_per_frame * diag * std::max(1, frames_since_last);
+  }
+  bool is_jump(const cv::Point2d& p, cv::Size s) const {
+    if (!have_last || opt.max_jump_diag_per_frame <= 0.0) return false;
+    const double allowed = std::min(allowed_jump_px(s), std::hypot(s.width, s.height));
+    return cv::norm(p - last_px) > allowed;
+  }
+  void accept(const cv::Mat& frame, const cv::Point2d& p) {
+    have_last = true;
+    last_px = p;
+    frames_since_last = 0;
+    consecutive_rejects = 0;
+    bridged_run = 0;
+    frame.copyTo(last_frame);
+    tracker.reset();
+    tracker_failed = false;
+  }
+  std::optional<cv::Point2d> bridge(const cv::Mat& frame) {
+    if (opt.max_bridge_frames == 0 || !have_last || tracker_failed || last_frame.empty() ||
+        bridged_run >= opt.max_bridge_frames || last_frame.size() != frame.size())
+      return std::nullopt;
+    const cv::Size s = frame.size();
+    if (!tracker) {
+      const int side = std::max(8, static_cast<int>(opt.box_diag * std::hypot(s.width, s.height)));
+      cv::Rect box(cvRound(last_px.x) - side / 2, cvRound(last_px.y) - side / 2, side, side);
+      box &= cv::Rect(0, 0, s.width, s.height);
+      if (box.width < 4 || box.height < 4) return std::nullopt;
+      const cv::Point2d c(box.x + box.width / 2.0, box.y + box.height / 2.0);
+      box_offset = {(last_px.x - c.x) / box.width, (last_px.y - c.y) / box.height};
+      cv::TrackerCSRT::Params params;
+      params.use_segmentation = false;  // the tip region is tiny; colour segmentation hurts
+      tracker = cv::TrackerCSRT::create(params);
+      tracker->init(last_frame, box);
+    }
+    cv::Rect box;
+    if (!tracker->update(frame, box) || box.width <= 0 || box.height <= 0) {
+      tracker_failed = true;
+      return std::nullopt;
+    }
+    const cv::Point2d p(box.x + box.width / 2.0 + box_offset.x * box.width,
+                        box.y + box.height / 2.0 + box_offset.y * box.height);
+    if (p.x < 0 || p.y < 0 || p.x > s.width - 1 || p.y > s.height - 1 || is_jump(p, s)) {
+      tracker_failed = true;
+      return std::nullopt;
+    }
+    return p;
+  }
+};
+
+TipTracker::TipTracker(const TipTrackOptions& opt) : impl_(std::make_unique<Impl>()) {
+  opt.validate();
+  impl_->opt = opt;
+}
+TipTracker::~TipTracker() = default;
+TipTracker::TipTracker(TipTracker&&) noexcept = default;
+TipTracker& TipTracker::operator=(TipTracker&&) noexcept = default;
+
+void TipTracker::reset() {
+  const TipTrackOptions opt = impl_->opt;
+  impl_ = std::make_unique<Impl>();
+  impl_->opt = opt;
+}
+
+TipObservation TipTracker::update(const cv::Mat& frame, const std::optional<TipDetection>& det,
+                                  int frame_step) {
+  if (frame.empty() || frame.type() != CV_8UC3)
+    throw std::invalid_argument("TipTracker: need a CV_8UC3 frame");
+  if (frame_step < 1) throw std::invalid_argument("TipTracker: frame_step must be >= 1");
+  Impl& m = *impl_;
+  m.frames_since_last += frame_step;
+  TipObservation obs;
+  if (det) {
+    const double area = static_cast<double>(frame.rows) * frame.cols;
+    const cv::Point2d p = det->px;
+    const bool finite_inside = std::isfinite(p.x) && std::isfinite(p.y) && p.x >= -0.5 &&
+                               p.y >= -0.5 && p.x <= frame.cols - 0.5 && p.y <= frame.rows - 0.5;
+    const bool area_ok =
+        det->area_px >= m.opt.min_area_frac * area && det->area_px <= m.opt.max_area_frac * area;
+    bool ok = finite_inside && area_ok;
+    if (ok && m.is_jump(p, frame.size())) {
+      // A jump: rejected, unless it keeps happening (then the old lock was the outlier).
+      ok = ++m.consecutive_rejects >= m.opt.reacquire_after;
+    }
+    if (ok) {
+      m.accept(frame, p);
+      obs.source = TipSource::kSegmenter;
+      obs.px = p;
+      return obs;
+    }
+    obs.rejected_detection = true;
+  }
+  if (auto p = m.bridge(frame)) {
+    m.last_px = *p;
+    m.frames_since_last = 0;
+    ++m.bridged_run;
+    obs.source = TipSource::kTracker;
+    obs.px = *p;
+  }
+  return obs;
+}
+
+}  // namespace lapfov::planning

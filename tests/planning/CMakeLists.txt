@@ -1,0 +1,12 @@
+lapfov_test(test_planning
+  SOURCES test_heatmap.cpp test_view_generator.cpp test_tip_track.cpp
+  DEPS lapfov::planning opencv_imgproc)
+lapfov_test(test_heatmap_io SOURCES test_heatmap_io.cpp DEPS lapfov::data HDF5::HDF5)
+# The builder end to end (needs the perception layer for the segmenter).
+if(LAPFOV_WITH_TORCH AND TARGET build_heatmap)
+  lapfov_test(test_build_heatmap SOURCES test_build_heatmap.cpp
+    DEPS lapfov::perception lapfov::planning lapfov::data opencv_videoio opencv_imgproc
+    nlohmann_json::nlohmann_json
+    LABELS integration)
+  add_dependencies(test_build_heatmap build_heatmap)
+endif()

@@ -1,0 +1,109 @@
+// Tip tracking for the heatmap builder: plausible detections accepted, jumps and implausible blobs
+// rejected, frames where the segmenter misses bridged by the CSRT tracker.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include <opencv2/imgproc.hpp>
+
+#include "lapfov/planning/tip_track.hpp"
+
+using namespace lapfov::planning;
+
+namespace {
+
+// A textured background with a textured "instrument" patch centred on the tip.
+cv::Mat render(const cv::Point2d& tip, cv::Size s = {320, 240}) {
+  cv::Mat img(s, CV_8UC3);
+  for (int y = 0; y < s.height; ++y)
+    for (int x = 0; x < s.width; ++x)
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(120 + 40 * std::sin(x * 0.05)),
+                                          static_cast<uchar>(60 + 30 * std::cos(y * 0.07)),
+                                          static_cast<uchar>(50 + 20 * std::sin((x + y) * 0.03)));
+  const cv::Point c(cvRound(tip.x), cvRound(tip.y));
+  cv::rectangle(img, c - cv::Point(60, 6), c + cv::Point(0, 6), cv::Scalar(30, 30, 35), cv::FILLED);
+  cv::circle(img, c, 7, cv::Scalar(220, 220, 230), cv::FILLED);
+  cv::line(img, c - cv::Point(5, 0), c + cv::Point(5, 0), cv::Scalar(20, 20, 20), 2);
+  cv::line(img, c - cv::Point(0, 5), c + cv::Point(0, 5), cv::Scalar(20, 20, 20), 2);
+  return img;
+}
+
+cv::Point2d path(int i) {
+  return {120.0 + 2.0 * i, 110.0 + 15.0 * std::sin(i * 0.1)};
+}
+
+}  // namespace
+
+TEST(TipTracker, AcceptsPlausibleDetections) {
+  TipTracker t({});
+  for (int i = 0; i < 10; ++i) {
+    const TipObservation o = t.update(render(path(i)), TipDetection{path(i), 150});
+    EXPECT_EQ(o.source, TipSource::kSegmenter);
+    EXPECT_EQ(o.px, path(i));
+  }
+}
+
+TEST(TipTracker, BridgesMissedFramesWithTheTracker) {
+  TipTrackOptions opt;
+  opt.max_bridge_frames = 5;
+  TipTracker t(opt);
+  int bridged = 0, none = 0;
+  double max_err = 0.0;
+  for (int i = 0; i < 30; ++i) {
+    const bool seen = i < 10 || i >= 20;  // the segmenter misses frames 10..19
+    const auto det = seen ? std::optional<TipDetection>(TipDetection{path(i), 150}) : std::nullopt;
+    const TipObservation o = t.update(render(path(i)), det);
+    if (o.source == TipSource::kTracker) {
+      ++bridged;
+      max_err = std::max(max_err, cv::norm(o.px - path(i)));
+    }
+    if (o.source == TipSource::kNone) ++none;
+  }
+  std::printf("bridged %d, none %d, max tracker error %.2f px\n", bridged, none, max_err);
+  EXPECT_EQ(bridged, 5);  // capped at max_bridge_frames
+  EXPECT_EQ(none, 5);
+  EXPECT_LT(max_err, 4.0);
+}
+
+TEST(TipTracker, RejectsJumpsAndImplausibleBlobs) {
+  TipTrackOptions opt;
+  opt.max_bridge_frames = 0;  // isolate the gate
+  opt.reacquire_after = 3;
+  TipTracker t(opt);
+  t.update(render(path(0)), TipDetection{path(0), 150});
+  // A far-away blob for one frame (e.g. the other instrument): rejected.
+  const cv::Point2d far(300, 20);
+  TipObservation o = t.update(render(path(1)), TipDetection{far, 150});
+  EXPECT_TRUE(o.rejected_detection);
+  EXPECT_EQ(o.source, TipSource::kNone);
+  o = t.update(render(path(2)), TipDetection{path(2), 150});
+  EXPECT_EQ(o.source, TipSource::kSegmenter);
+  // A single-pixel speck and a blob covering half the image: rejected.
+  EXPECT_TRUE(t.update(render(path(3)), TipDetection{path(3), 0}).rejected_detection);
+  EXPECT_TRUE(t.update(render(path(4)), TipDetection{path(4), 320 * 120}).rejected_detection);
+  // The tool really moved while unseen: after reacquire_after consistent detections it is
+  // accepted again.
+  EXPECT_TRUE(t.update(render(far), TipDetection{far, 150}).rejected_detection);
+  EXPECT_TRUE(t.update(render(far), TipDetection{far, 150}).rejected_detection);
+  EXPECT_EQ(t.update(render(far), TipDetection{far, 150}).source, TipSource::kSegmenter);
+}
+
+TEST(TipTracker, JumpAllowanceGrowsWithFrameStep) {
+  TipTrackOptions opt;
+  opt.max_bridge_frames = 0;
+  TipTracker t(opt);  // 0.1 diag per frame: 40 px at 320x240
+  t.update(render({100, 100}), TipDetection{{100, 100}, 150});
+  EXPECT_TRUE(t.update(render({160, 100}), TipDetection{{160, 100}, 150}, 1).rejected_detection);
+  EXPECT_EQ(t.update(render({160, 100}), TipDetection{{160, 100}, 150}, 2).source,
+            TipSource::kSegmenter);
+}
+
+TEST(TipTracker, BadInput) {
+  TipTrackOptions opt;
+  opt.max_area_frac = 0.0;
+  EXPECT_THROW(TipTracker{opt}, std::invalid_argument);
+  TipTracker t({});
+  EXPECT_THROW(t.update(cv::Mat(), std::nullopt), std::invalid_argument);
+  EXPECT_THROW(t.update(cv::Mat::zeros(10, 10, CV_8UC1), std::nullopt), std::invalid_argument);
+}
