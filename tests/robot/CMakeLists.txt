@@ -1,0 +1,10 @@
+lapfov_test(test_robot
+  SOURCES test_udp_bridge.cpp test_ur_realtime.cpp test_sim_robot.cpp test_latest_value.cpp
+  DEPS lapfov::robot Threads::Threads LABELS unit)
+# deploy end to end (closed loop on the rendered phantom with ground-truth perception, bad input).
+if(TARGET deploy)
+  lapfov_test(test_deploy
+    SOURCES test_deploy.cpp
+    DEPS nlohmann_json::nlohmann_json LABELS integration)
+  add_dependencies(test_deploy deploy)
+endif()
