@@ -1,0 +1,418 @@
+// build_heatmap: the paper's domain knowledge (§II-B.1, SPEC §8). Tool-tip positions from a
+// segmenter over surgical videos / image folders / HDF5 sequences, bridged by a CSRT tracker,
+// accumulated in normalised image coordinates, then a Gaussian KDE normalised to max 1.
+//
+//   build_heatmap --model weights/seg_real.pt --inputs a.mp4 frames/ seqs.h5 --out heatmap.h5
+//   build_heatmap ... --inputs job7.mp4 --partial --out parts/job7.h5   # one job per machine
+//   build_heatmap --merge parts/*.h5 --out heatmap.h5                   # later, anywhere
+//
+// Writes OUT (HDF5, lapfov.heatmap/1), OUT.png (heatmap over a representative frame, the tip
+// positions as dots) and OUT.json (frames, detections, bridged, rejected, rates).
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "lapfov/app/cli.hpp"
+#include "lapfov/core/progress.hpp"
+#include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/data/pose_import.hpp"
+#include "lapfov/data/sequence.hpp"
+#include "lapfov/perception/seg_infer.hpp"
+#include "lapfov/perception/tip.hpp"
+#include "lapfov/planning/heatmap.hpp"
+#include "lapfov/planning/tip_track.hpp"
+
+using namespace lapfov;
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+struct Options {
+  std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats;
+  std::vector<std::string> inputs, merge;
+  int every = 1, bins = 256, threads = 1, max_frames = 0;
+  bool partial = false;
+  planning::KdeOptions kde;
+  planning::TipTrackOptions track;
+};
+
+std::string with_extension(const std::string& path, const std::string& ext) {
+  return fs::path(path).replace_extension(ext).string();
+}
+
+// Frames of one input: a video file, a folder of images, or every sequence of an HDF5 file.
+class FrameSource {
+ public:
+  explicit FrameSource(const std::string& path) : path_(path) {
+    if (!fs::exists(path)) throw data::DataError(path + ": no such file or folder");
+    if (fs::is_directory(path)) {
+      files_ = data::list_images(path);
+      estimate_ = static_cast<long>(files_.size());
+    } else if (is_hdf5(path)) {
+      seq_.emplace(path);
+      for (const auto& n : seq_->names()) estimate_ += seq_->meta(n).num_frames;
+      if (estimate_ == 0) throw data::DataError(path + ": no frames in any sequence");
+    } else {
+      cap_.open(path, cv::CAP_FFMPEG);
+      if (!cap_.isOpened())
+        throw data::DataError(path + ": cannot open video (unsupported format or corrupt file)");
+      estimate_ = std::max(0L, static_cast<long>(cap_.get(cv::CAP_PROP_FRAME_COUNT)));
+    }
+  }
+  long estimate() const { return estimate_; }
+  /// Next frame (RGB) after skipping `skip` frames; false at the end. `frame_index` is the
+  /// running index over the whole input.
+  bool next(int skip, cv::Mat* rgb, long* frame_index) {
+    for (int s = 0; s < skip; ++s)
+      if (!advance(nullptr)) return false;
+    cv::Mat img;
+    if (!advance(&img)) return false;
+    *frame_index = index_ - 1;
+    *rgb = img;
+    return true;
+  }
+
+ private:
+  static bool is_hdf5(const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    char sig[8] = {};
+    f.read(sig, 8);
+    return f.gcount() == 8 && std::string(sig, 8) == std::string("\x89HDF\r\n\x1a\n", 8);
+  }
+  // Reads (img != nullptr) or skips one frame.
+  bool advance(cv::Mat* img) {
+    if (!files_.empty()) {
+      if (index_ >= static_cast<long>(files_.size())) return false;
+      if (img) {
+        cv::Mat bgr = cv::imread(files_[index_], cv::IMREAD_COLOR);
+        if (bgr.empty()) throw data::DataError(files_[index_] + ": cannot decode image");
+        cv::cvtColor(bgr, *img, cv::COLOR_BGR2RGB);
+      }
+    } else if (seq_) {
+      const auto& names = seq_->names();
+      while (seq_i_ < names.size() && frame_in_seq_ >= seq_->meta(names[seq_i_]).num_frames) {
+        ++seq_i_;
+        frame_in_seq_ = 0;
+      }
+      if (seq_i_ >= names.size()) return false;
+      if (img) *img = seq_->read_frame(names[seq_i_], frame_in_seq_, false).image;
+      ++frame_in_seq_;
+    } else {
+      if (img) {
+        cv::Mat bgr;
+        if (!cap_.read(bgr)) return false;
+        cv::cvtColor(bgr, *img, cv::COLOR_BGR2RGB);
+      } else if (!cap_.grab()) {
+        return false;
+      }
+    }
+    ++index_;
+    return true;
+  }
+
+  std::string path_;
+  std::vector<std::string> files_;
+  std::optional<data::SequenceFile> seq_;
+  size_t seq_i_ = 0;
+  int frame_in_seq_ = 0;
+  cv::VideoCapture cap_;
+  long estimate_ = 0, index_ = 0;
+};
+
+cv::Size parse_size(const std::string& s) {
+  int w = 0, h = 0;
+  char x = 0;
+  std::istringstream is(s);
+  if (!(is >> w >> x >> h) || x != 'x' || w < 2 || h < 2 || !is.eof())
+    throw std::invalid_argument("--size must be WIDTHxHEIGHT (e.g. 854x480), got '" + s + "'");
+  return {w, h};
+}
+
+json stats_json(const data::HeatmapStats& s) {
+  const double n = std::max(1L, s.frames_total);
+  return {{"frames", s.frames_total},
+          {"frames_used", s.frames_used},
+          {"detections", s.detections},
+          {"bridged", s.bridged},
+          {"rejected", s.rejected},
+          {"missed", s.missed},
+          {"detection_rate", s.detections / n},
+          {"bridged_rate", s.bridged / n},
+          {"rejected_rate", s.rejected / n},
+          {"coverage", s.frames_used / n}};
+}
+
+void add_stats(data::HeatmapStats& a, const data::HeatmapStats& b) {
+  a.frames_total += b.frames_total;
+  a.frames_used += b.frames_used;
+  a.detections += b.detections;
+  a.bridged += b.bridged;
+  a.rejected += b.rejected;
+  a.missed += b.missed;
+}
+
+// Fits the density to the accumulated histogram and writes HDF5 + PNG (+ JSON by the caller).
+json finish(const Options& o, data::HeatmapFile& f, json report) {
+  const std::string stats_path = o.stats.empty() ? with_extension(o.out, ".json") : o.stats;
+  report["stats"] = stats_json(f.stats);
+  report["sources"] = f.sources;
+  report["bins"] = f.tip_histogram.rows;
+  const planning::TipHistogram hist = planning::TipHistogram::from_counts(f.tip_histogram);
+  if (!f.partial) {
+    if (hist.total() <= 0.0)
+      throw std::invalid_argument("zero detections: no tip position in " +
+                                  std::to_string(f.stats.frames_total) +
+                                  " frames, nothing to build a heatmap from (check --model and "
+                                  "--inputs)");
+    if (!o.size.empty()) {
+      const cv::Size s = parse_size(o.size);
+      f.image_width = s.width;
+      f.image_height = s.height;
+    }
+    const planning::DensityFit fit =
+        planning::fit_density(hist, {f.image_width, f.image_height}, o.kde);
+    f.heatmap = fit.heatmap;
+    f.bandwidth_u = fit.bandwidth_u;
+    f.bandwidth_v = fit.bandwidth_v;
+    report["bandwidth"] = {fit.bandwidth_u, fit.bandwidth_v};
+    report["peak_px"] = {fit.peak_px.x, fit.peak_px.y};
+    report["peak_uv"] = {(fit.peak_px.x + 0.5) / f.image_width,
+                         (fit.peak_px.y + 0.5) / f.image_height};
+    report["heatmap_size"] = {f.image_width, f.image_height};
+    // PNG over the representative frame, every tip position drawn at that frame's scale.
+    const cv::Mat& rep = f.representative_rgb;
+    const cv::Size draw = rep.empty() ? fit.heatmap.size() : rep.size();
+    std::vector<cv::Point2d> pts;
+    std::vector<bool> bridged;
+    for (int i = 0; i < f.tip_points.rows; ++i) {
+      pts.push_back(planning::denormalise_uv(
+          {f.tip_points.at<double>(i, 0), f.tip_points.at<double>(i, 1)}, draw));
+      bridged.push_back(f.tip_points.at<double>(i, 3) == 2.0);
+    }
+    const cv::Mat overlay = planning::render_overlay(fit.heatmap, rep, pts, bridged);
+    cv::Mat bgr;
+    cv::cvtColor(overlay, bgr, cv::COLOR_RGB2BGR);
+    const std::string png = o.png.empty() ? with_extension(o.out, ".png") : o.png;
+    if (!cv::imwrite(png, bgr)) throw std::runtime_error(png + ": cannot write PNG");
+    report["png"] = png;
+  }
+  report["partial"] = f.partial;
+  report["out"] = o.out;
+  data::write_heatmap_file(o.out, f);
+  std::ofstream js(stats_path);
+  if (!js) throw std::runtime_error(stats_path + ": cannot write");
+  js << report.dump(2) << "\n";
+  return report;
+}
+
+int run_merge(const Options& o) {
+  data::HeatmapFile acc;
+  std::vector<cv::Mat> points;
+  for (const auto& p : o.merge) {
+    data::HeatmapFile f = data::read_heatmap_file(p);
+    if (acc.tip_histogram.empty()) {
+      acc.tip_histogram = f.tip_histogram.clone();
+      acc.image_width = f.image_width;
+      acc.image_height = f.image_height;
+      acc.representative_rgb = f.representative_rgb;
+    } else {
+      if (f.tip_histogram.size() != acc.tip_histogram.size())
+        throw data::DataError(p + ": /tip_histogram has " + std::to_string(f.tip_histogram.rows) +
+                              " bins, the first file has " +
+                              std::to_string(acc.tip_histogram.rows) + "; rebuild with one --bins");
+      acc.tip_histogram += f.tip_histogram;
+    }
+    if (!f.tip_points.empty()) points.push_back(f.tip_points);
+    acc.sources.insert(acc.sources.end(), f.sources.begin(), f.sources.end());
+    add_stats(acc.stats, f.stats);
+  }
+  if (!points.empty()) cv::vconcat(points, acc.tip_points);
+  acc.partial = o.partial;
+  json report{{"mode", "merge"}, {"merged", o.merge}};
+  report = finish(o, acc, report);
+  std::cerr << "[build_heatmap] merged " << o.merge.size() << " files, " << acc.stats.frames_used
+            << " tip positions -> " << o.out << "\n";
+  return 0;
+}
+
+int run_build(const Options& o) {
+  if (o.every < 1) throw std::invalid_argument("--every must be >= 1");
+  if (o.bins < 2 || o.bins > 4096) throw std::invalid_argument("--bins must be in [2, 4096]");
+  if (o.model.empty()) throw std::invalid_argument("--model is required to build from inputs");
+  o.kde.validate();
+  o.track.validate();
+  perception::TipMode mode;
+  if (o.tip_mode == "largest")
+    mode = perception::TipMode::kLargestComponent;
+  else if (o.tip_mode == "whole")
+    mode = perception::TipMode::kWholeMask;
+  else
+    throw std::invalid_argument("--tip-mode must be largest or whole, got '" + o.tip_mode + "'");
+  // Open every input before the long work so a bad path fails in the first second.
+  std::vector<std::unique_ptr<FrameSource>> sources;
+  long estimate = 0;
+  for (const auto& in : o.inputs) {
+    sources.push_back(std::make_unique<FrameSource>(in));
+    estimate += (sources.back()->estimate() + o.every - 1) / o.every;
+  }
+  perception::set_inference_threads(o.threads);
+  const auto seg = perception::SegmentationModel::load(o.model, o.device);
+
+  data::HeatmapFile f;
+  planning::TipHistogram hist(o.bins);
+  std::vector<double> points;  // u, v, frame, source
+  json per_input = json::array();
+  core::Progress prog(std::max(1L, estimate), "build_heatmap", "frames", std::cerr, 2.0);
+  for (size_t k = 0; k < sources.size(); ++k) {
+    FrameSource& src = *sources[k];
+    planning::TipTracker tracker(o.track);
+    data::HeatmapStats s;
+    cv::Mat rgb;
+    long index = 0;
+    const long mid = src.estimate() / 2;
+    cv::Size size0;
+    bool first = true;
+    while ((o.max_frames <= 0 || s.frames_total < o.max_frames) &&
+           src.next(first ? 0 : o.every - 1, &rgb, &index)) {
+      if (first) size0 = rgb.size();
+      if (rgb.size() != size0) tracker.reset();  // image folders may mix sizes
+      first = false;
+      ++s.frames_total;
+      if (k == 0 && (f.representative_rgb.empty() || index <= mid)) f.representative_rgb = rgb;
+      const auto tip = perception::tip_point(seg.predict_mask(rgb), mode);
+      std::optional<planning::TipDetection> det;
+      if (tip) det = planning::TipDetection{tip->px, tip->area_px};
+      const planning::TipObservation obs = tracker.update(rgb, det, o.every);
+      if (obs.rejected_detection) ++s.rejected;
+      if (obs.source == planning::TipSource::kNone) {
+        ++s.missed;
+      } else {
+        const cv::Point2d uv = planning::normalise_px(obs.px, rgb.size());
+        if (hist.add(uv)) {
+          ++s.frames_used;
+          const bool by_tracker = obs.source == planning::TipSource::kTracker;
+          ++(by_tracker ? s.bridged : s.detections);
+          points.insert(points.end(),
+                        {uv.x, uv.y, static_cast<double>(index), by_tracker ? 2.0 : 1.0});
+        } else {
+          ++s.missed;
+        }
+      }
+      prog.advance(1, "det " + std::to_string(s.detections) + " bridged " +
+                          std::to_string(s.bridged) + " rejected " + std::to_string(s.rejected));
+    }
+    if (s.frames_total == 0) throw data::DataError(o.inputs[k] + ": no decodable frames");
+    if (k == 0) {
+      f.image_width = size0.width;
+      f.image_height = size0.height;
+    }
+    f.sources.push_back(o.inputs[k]);
+    add_stats(f.stats, s);
+    json j = stats_json(s);
+    j["input"] = o.inputs[k];
+    j["image_size"] = {size0.width, size0.height};
+    per_input.push_back(j);
+  }
+  prog.finish();
+  f.tip_histogram = hist.counts().clone();
+  if (!points.empty())
+    f.tip_points = cv::Mat(static_cast<int>(points.size() / 4), 4, CV_64FC1, points.data()).clone();
+  f.partial = o.partial;
+  if (o.partial && hist.total() <= 0.0)
+    std::cerr << "[build_heatmap] warning: zero detections in this partial result\n";
+  json report{{"mode", "build"},
+              {"model", o.model},
+              {"every", o.every},
+              {"inputs", per_input},
+              {"seconds", prog.elapsed_s()},
+              {"fps", f.stats.frames_total / std::max(1e-9, prog.elapsed_s())}};
+  report = finish(o, f, report);
+  const json& st = report["stats"];
+  std::cerr << "[build_heatmap] " << f.stats.frames_total << " frames: detections "
+            << f.stats.detections << " (" << st["detection_rate"].get<double>() * 100
+            << "%), bridged " << f.stats.bridged << " (" << st["bridged_rate"].get<double>() * 100
+            << "%), rejected " << f.stats.rejected << ", missed " << f.stats.missed << " -> "
+            << o.out << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+  CLI::App app{
+      "build_heatmap: tool-tip frequency heatmap (the paper's domain knowledge) from surgical "
+      "videos, image folders or HDF5 sequences -> HDF5 (lapfov.heatmap/1) + PNG + JSON stats",
+      "build_heatmap"};
+  lapfov::app::add_config_option(app);
+  Options o;
+  app.add_option("--model", o.model,
+                 "segmenter (TorchScript + .json card), e.g. weights/seg_real.pt");
+  app.add_option("--inputs", o.inputs,
+                 "videos, image folders and/or HDF5 sequence files (all their sequences)");
+  app.add_option("--merge", o.merge,
+                 "instead of --inputs: heatmap files (partial or complete) to merge exactly");
+  app.add_option("--out", o.out, "output heatmap HDF5; OUT.png and OUT.json beside it")->required();
+  app.add_flag("--partial", o.partial,
+               "write only the tip histogram and stats (no density fit), for --merge later");
+  app.add_option("--every", o.every, "use every N-th frame")->capture_default_str();
+  app.add_option("--max-frames", o.max_frames,
+                 "stop each input after this many used frames (0 = all)")
+      ->capture_default_str();
+  app.add_option("--size", o.size,
+                 "heatmap size WIDTHxHEIGHT [px] (default: first input's frames)");
+  app.add_option("--bins", o.bins, "tip histogram bins per axis over normalised coordinates")
+      ->capture_default_str();
+  app.add_option(
+         "--bandwidth", o.kde.bandwidth,
+         "KDE kernel std in normalised units (fraction of width/height); 0 = normal-reference "
+         "rule per axis")
+      ->capture_default_str();
+  app.add_option("--bandwidth-scale", o.kde.bandwidth_scale, "multiplies the rule's bandwidth")
+      ->capture_default_str();
+  app.add_option("--min-bandwidth", o.kde.min_bandwidth,
+                 "floor on the rule's bandwidth [normalised]")
+      ->capture_default_str();
+  app.add_option("--tip-mode", o.tip_mode, "tip point from the mask: largest (component) | whole")
+      ->capture_default_str();
+  app.add_option("--max-jump", o.track.max_jump_diag_per_frame,
+                 "reject a tip farther than this from the last one [fraction of the image "
+                 "diagonal per frame]; 0 = off")
+      ->capture_default_str();
+  app.add_option("--reacquire-after", o.track.reacquire_after,
+                 "accept again after this many consecutive rejected jumps")
+      ->capture_default_str();
+  app.add_option("--min-area-frac", o.track.min_area_frac,
+                 "reject tip blobs smaller than this share of the image")
+      ->capture_default_str();
+  app.add_option("--max-area-frac", o.track.max_area_frac,
+                 "reject tip blobs larger than this share of the image")
+      ->capture_default_str();
+  app.add_option("--max-bridge", o.track.max_bridge_frames,
+                 "frames the CSRT tracker may bridge after the last detection; 0 = no tracker")
+      ->capture_default_str();
+  app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]")
+      ->capture_default_str();
+  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
+  app.add_option("--threads", o.threads, "LibTorch threads")->capture_default_str();
+  app.add_option("--png", o.png, "PNG path (default OUT.png)");
+  app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
+  return lapfov::app::run_main(app, argc, argv, [&] {
+    if (!o.merge.empty() && !o.inputs.empty())
+      throw std::invalid_argument("give either --inputs or --merge, not both");
+    if (!o.merge.empty()) return run_merge(o);
+    if (o.inputs.empty())
+      throw std::invalid_argument(
+          "empty input list: give --inputs VIDEO|DIR|SEQ.h5 ... (or --merge)");
+    return run_build(o);
+  });
+}

@@ -1,0 +1,214 @@
+// build_heatmap end to end on synthetic videos whose tip positions are drawn from a known density:
+// the built heatmap's peak must lie within 3% of the image diagonal of the true mode and correlate
+// >= 0.9 with the true density; two partial half-runs merged must equal one full run; bad input
+// must fail with one clear line.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <torch/torch.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/perception/model_card.hpp"
+#include "lapfov/perception/model_io.hpp"
+#include "lapfov/planning/heatmap.hpp"
+
+namespace fs = std::filesystem;
+using namespace lapfov;
+
+namespace {
+
+// A stand-in segmenter: "tip" = strongly red pixels. Exported like the real ones (TorchScript +
+// card), so the tool runs its real loading and inference path.
+struct RedTipImpl : torch::nn::Module {
+  torch::Tensor gain;
+  RedTipImpl() { gain = register_buffer("gain", torch::full({1}, 40.0f)); }
+  torch::Tensor forward(const torch::Tensor& x) {
+    const torch::Tensor red = x.select(1, 0) - 0.5 * (x.select(1, 1) + x.select(1, 2)) - 0.35;
+    const torch::Tensor l1 = (red * gain).unsqueeze(1);
+    return torch::cat({-l1, l1}, 1);
+  }
+};
+TORCH_MODULE(RedTip);
+
+struct Component {
+  double w, mu_u, mu_v, s_u, s_v;
+};
+const Component kMix[] = {{0.6, 0.38, 0.60, 0.10, 0.08}, {0.4, 0.68, 0.36, 0.07, 0.09}};
+
+double true_density(double u, double v) {
+  double p = 0.0;
+  for (const auto& c : kMix) {
+    const double a = (u - c.mu_u) / c.s_u, b = (v - c.mu_v) / c.s_v;
+    p += c.w / (c.s_u * c.s_v) * std::exp(-0.5 * (a * a + b * b));
+  }
+  return p;
+}
+
+class BuildHeatmap : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / "lapfov_test_build_heatmap";
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    torch::manual_seed(0);
+    RedTip net;
+    net->eval();
+    const auto example = torch::rand({1, 3, 64, 80});
+    auto jm = perception::trace_to_torchscript(
+        *net, "RedTip", example, [&](const torch::Tensor& x) { return net->forward(x); });
+    model_ = (dir_ / "redtip.pt").string();
+    jm.save(model_);
+    perception::ModelCard card;
+    card.kind = "segmentation";
+    card.architecture = "red-threshold (test stand-in)";
+    card.input_height = 64;
+    card.input_width = 80;
+    perception::write_model_card(model_, card);
+    // Two half "procedures" at different resolutions (same 4:3 framing), tips i.i.d. from kMix.
+    std::mt19937 rng(5);
+    write_video(dir_ / "half_a.avi", {320, 240}, 200, rng);
+    write_video(dir_ / "half_b.avi", {384, 288}, 200, rng);
+    write_video(dir_ / "no_tool.avi", {160, 120}, 10, rng, /*with_tip=*/false);
+    // One full run over both halves, shared by the tests below.
+    full_rc_ = tool("--model " + model_ + " --inputs " + path("half_a.avi") + " " +
+                    path("half_b.avi") + " --max-jump 0 --size 320x240 --out " + path("full.h5"));
+  }
+
+  static void write_video(const fs::path& p, cv::Size s, int n, std::mt19937& rng,
+                          bool with_tip = true) {
+    cv::VideoWriter w(p.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0, s);
+    ASSERT_TRUE(w.isOpened());
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int i = 0; i < n; ++i) {
+      cv::Mat bgr(s, CV_8UC3);
+      for (int y = 0; y < s.height; ++y)
+        for (int x = 0; x < s.width; ++x)
+          bgr.at<cv::Vec3b>(y, x) =
+              cv::Vec3b(static_cast<uchar>(90 + 30 * std::sin(x * 0.04 + i)),
+                        static_cast<uchar>(110 + 20 * std::cos(y * 0.05)), static_cast<uchar>(120));
+      if (with_tip) {
+        const Component& c = uni(rng) < kMix[0].w ? kMix[0] : kMix[1];
+        const double u = std::clamp(c.mu_u + c.s_u * n01(rng), 0.02, 0.98);
+        const double v = std::clamp(c.mu_v + c.s_v * n01(rng), 0.02, 0.98);
+        const cv::Point2d px = planning::denormalise_uv({u, v}, s);
+        cv::circle(bgr, cv::Point(cvRound(px.x * 16), cvRound(px.y * 16)),
+                   static_cast<int>(s.width * 0.015 * 16), cv::Scalar(20, 20, 235), cv::FILLED,
+                   cv::LINE_AA, 4);
+      }
+      w.write(bgr);
+    }
+  }
+
+  static int tool(const std::string& args, std::string* err = nullptr) {
+    const std::string log = (dir_ / "stderr.txt").string();
+    const int rc =
+        std::system((std::string(LAPFOV_BIN_DIR) + "/build_heatmap " + args + " 2>" + log).c_str());
+    if (err) {
+      std::ifstream f(log);
+      err->assign(std::istreambuf_iterator<char>(f), {});
+    }
+    return WEXITSTATUS(rc);
+  }
+  static std::string path(const std::string& name) { return (dir_ / name).string(); }
+
+  static inline fs::path dir_;
+  static inline std::string model_;
+  static inline int full_rc_ = -1;
+};
+
+}  // namespace
+
+TEST_F(BuildHeatmap, KnownDensityPeakAndCorrelation) {
+  ASSERT_EQ(full_rc_, 0);
+  const data::HeatmapFile f = data::read_heatmap_file(path("full.h5"));
+  ASSERT_EQ(f.heatmap.size(), cv::Size(320, 240));
+  EXPECT_EQ(f.stats.frames_total, 400);
+  EXPECT_GE(f.stats.detections, 396);  // every frame shows the tip
+  cv::Mat truth(f.heatmap.size(), CV_64FC1);
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x)
+      truth.at<double>(y, x) = true_density((x + 0.5) / truth.cols, (y + 0.5) / truth.rows);
+  cv::Point mode, peak;
+  cv::minMaxLoc(truth, nullptr, nullptr, nullptr, &mode);
+  cv::minMaxLoc(f.heatmap, nullptr, nullptr, nullptr, &peak);
+  const double err = cv::norm(cv::Point2d(peak - mode)) / std::hypot(320.0, 240.0);
+  const double corr = planning::correlation(f.heatmap, truth);
+  std::printf("400 frames: peak error %.4f of the diagonal, correlation %.4f\n", err, corr);
+  EXPECT_LE(err, 0.03);
+  EXPECT_GE(corr, 0.9);
+  EXPECT_TRUE(fs::exists(path("full.png")));
+  std::ifstream js(path("full.json"));
+  const auto j = nlohmann::json::parse(js);
+  EXPECT_EQ(j["stats"]["frames"].get<int>(), 400);
+  EXPECT_EQ(j["inputs"].size(), 2u);
+}
+
+TEST_F(BuildHeatmap, MergingTwoHalfRunsEqualsOneFullRun) {
+  const std::string common = "--model " + model_ + " --max-jump 0 --size 320x240 ";
+  ASSERT_EQ(tool(common + "--inputs " + path("half_a.avi") + " " + path("half_b.avi") + " --out " +
+                 path("full.h5")),
+            0);
+  ASSERT_EQ(tool(common + "--inputs " + path("half_a.avi") + " --partial --out " + path("a.h5")),
+            0);
+  ASSERT_EQ(tool(common + "--inputs " + path("half_b.avi") + " --partial --out " + path("b.h5")),
+            0);
+  ASSERT_EQ(tool("--merge " + path("a.h5") + " " + path("b.h5") + " --size 320x240 --out " +
+                 path("merged.h5")),
+            0);
+  const data::HeatmapFile full = data::read_heatmap_file(path("full.h5"));
+  const data::HeatmapFile merged = data::read_heatmap_file(path("merged.h5"));
+  EXPECT_TRUE(data::read_heatmap_file(path("a.h5")).partial);
+  EXPECT_EQ(cv::norm(full.heatmap, merged.heatmap, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(full.tip_histogram, merged.tip_histogram, cv::NORM_INF), 0.0);
+  EXPECT_EQ(full.stats.detections, merged.stats.detections);
+  EXPECT_EQ(full.stats.frames_total, merged.stats.frames_total);
+  EXPECT_EQ(full.sources, merged.sources);
+}
+
+TEST_F(BuildHeatmap, EveryNSubsamples) {
+  ASSERT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") +
+                 " --every 4 --max-jump 0 --out " + path("every4.h5")),
+            0);
+  EXPECT_EQ(data::read_heatmap_file(path("every4.h5")).stats.frames_total, 50);
+}
+
+TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
+  std::string err;
+  EXPECT_EQ(
+      tool("--model " + model_ + " --inputs " + path("missing.mp4") + " --out " + path("x.h5"),
+           &err),
+      2);
+  EXPECT_NE(err.find("missing.mp4: no such file"), std::string::npos) << err;
+  {
+    std::ofstream junk(path("junk.mp4"));
+    junk << "this is not a video";
+  }
+  EXPECT_NE(
+      tool("--model " + model_ + " --inputs " + path("junk.mp4") + " --out " + path("x.h5"), &err),
+      0);
+  EXPECT_NE(err.find("junk.mp4: cannot open video"), std::string::npos) << err;
+  EXPECT_EQ(
+      tool("--model " + model_ + " --inputs " + path("no_tool.avi") + " --out " + path("x.h5"),
+           &err),
+      2);
+  EXPECT_NE(err.find("zero detections"), std::string::npos) << err;
+  EXPECT_EQ(tool("--model " + model_ + " --out " + path("x.h5"), &err), 2);
+  EXPECT_NE(err.find("empty input list"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") + " --every 0 --out " +
+                     path("x.h5"),
+                 &err),
+            2);
+  // Not a heatmap file handed to --merge (NaN / wrong size at load: test_heatmap_io).
+  EXPECT_EQ(tool("--merge " + path("junk.mp4") + " --out " + path("x.h5"), &err), 2);
+  EXPECT_NE(err.find("junk.mp4: not an HDF5 file"), std::string::npos) << err;
+}
