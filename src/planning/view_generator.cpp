@@ -106,8 +106,9 @@ ViewGenerator::ViewGenerator(const cv::Mat& heatmap, cv::Size image_size,
   w1dm_.resize(n);
   r_.resize(n);
   bucket_buf_.resize(n);
+  bucket_.resize(n);
+  cand_.resize(n);
   bucket_count_.resize(kBuckets);
-  bucket_min_.resize(kBuckets);
   for (int y = 0; y < dm_.rows; ++y)
     for (int x = 0; x < dm_.cols; ++x)
       w1dm_[static_cast<size_t>(y) * dm_.cols + x] =
@@ -141,78 +142,79 @@ void ViewGenerator::reset() noexcept {
 TargetResult ViewGenerator::compute_target(const cv::Point2f& tip_px) noexcept {
   const int w = size_.width, h = size_.height;
   const size_t n = r_.size();
-  // Pass 1: rewards and their range.
-  float rmin = std::numeric_limits<float>::infinity(), rmax = -rmin;
+  // Bucket range from bounds, not the exact range, so rewards and buckets come out of one pass:
+  // DM is in [0, 1] and the farthest pixel is a corner.
+  float far2 = 0.0f;
+  for (const cv::Point2f c :
+       {cv::Point2f(0, 0), cv::Point2f(w - 1, 0), cv::Point2f(0, h - 1), cv::Point2f(w - 1, h - 1)})
+    far2 =
+        std::max(far2, (c.x - tip_px.x) * (c.x - tip_px.x) + (c.y - tip_px.y) * (c.y - tip_px.y));
+  const float rlo = dist_scale_ * std::sqrt(far2) * 1.0001f - 1e-6f;
+  const float rhi = static_cast<float>(opt_.w1) * 1.0001f + 1e-6f;
+  const float inv = (kBuckets - 1) / (rhi - rlo);
+  // Pass 1: rewards (Eq. r) and their bucket (monotone in r, so order statistics stay in theirs).
   for (int y = 0; y < h; ++y) {
     const float dy2 = (y - tip_px.y) * (y - tip_px.y);
     const float* a = &w1dm_[static_cast<size_t>(y) * w];
     float* r = &r_[static_cast<size_t>(y) * w];
+    std::uint16_t* b = &bucket_[static_cast<size_t>(y) * w];
     for (int x = 0; x < w; ++x) {
       const float dx = x - tip_px.x;
-      r[x] = a[x] + dist_scale_ * std::sqrt(dx * dx + dy2);
-    }
-    for (int x = 0; x < w; ++x) {
-      rmin = std::min(rmin, r[x]);
-      rmax = std::max(rmax, r[x]);
+      const float ri = a[x] + dist_scale_ * std::sqrt(dx * dx + dy2);
+      r[x] = ri;
+      const int bi = static_cast<int>((ri - rlo) * inv);
+      b[x] = static_cast<std::uint16_t>(std::clamp(bi, 0, kBuckets - 1));
     }
   }
-  TargetResult out;
-  // Pass 2: bucket counts (monotone bucketing, so order statistics stay in their bucket).
+  // Pass 2: bucket counts, and the bucket holding rank k = floor(q * (n - 1)).
+  std::fill(bucket_count_.begin(), bucket_count_.end(), 0);
+  for (size_t i = 0; i < n; ++i) ++bucket_count_[bucket_[i]];
   const double pos = opt_.quantile * static_cast<double>(n - 1);
   const size_t k = static_cast<size_t>(pos);
-  float q = rmin;
-  if (rmax > rmin) {
-    const float inv = (kBuckets - 1) / (rmax - rmin);
-    std::fill(bucket_count_.begin(), bucket_count_.end(), 0);
-    std::fill(bucket_min_.begin(), bucket_min_.end(), std::numeric_limits<float>::infinity());
-    for (size_t i = 0; i < n; ++i) {
-      const int b = static_cast<int>((r_[i] - rmin) * inv);
-      ++bucket_count_[b];
-      bucket_min_[b] = std::min(bucket_min_[b], r_[i]);
-    }
-    size_t cum = 0;
-    int bk = 0;
-    while (cum + bucket_count_[bk] <= k) cum += bucket_count_[bk++];
-    // Pass 3: the k-th smallest inside its bucket.
-    size_t m = 0;
-    for (size_t i = 0; i < n; ++i)
-      if (static_cast<int>((r_[i] - rmin) * inv) == bk) bucket_buf_[m++] = r_[i];
-    const size_t kk = k - cum;
-    std::nth_element(bucket_buf_.begin(), bucket_buf_.begin() + kk, bucket_buf_.begin() + m);
-    const float lo = bucket_buf_[kk];
-    float hi = lo;
-    if (k + 1 < n) {
-      if (kk + 1 < m) {
-        hi = *std::min_element(bucket_buf_.begin() + kk + 1, bucket_buf_.begin() + m);
-      } else {
-        for (int b = bk + 1; b < kBuckets; ++b)
-          if (bucket_count_[b] > 0) {
-            hi = bucket_min_[b];
-            break;
-          }
-      }
-    }
-    q = static_cast<float>(lo + (pos - k) * (hi - lo));
+  size_t cum = 0;
+  int bk = 0;
+  while (cum + bucket_count_[bk] <= k) cum += bucket_count_[bk++];
+  // Pass 3: the k-th smallest inside its bucket, then its successor (numpy's linear quantile).
+  // Everything at or above that bucket is a candidate superset (~5% of the image): keep indices.
+  size_t m = 0, nc = 0;
+  const std::uint16_t bk16 = static_cast<std::uint16_t>(bk);
+  for (size_t i = 0; i < n; ++i) {
+    if (bucket_[i] < bk16) continue;
+    cand_[nc++] = static_cast<std::int32_t>(i);
+    if (bucket_[i] == bk16) bucket_buf_[m++] = r_[i];
   }
+  const size_t kk = k - cum;
+  std::nth_element(bucket_buf_.begin(), bucket_buf_.begin() + kk, bucket_buf_.begin() + m);
+  const float lo = bucket_buf_[kk];
+  float hi = lo;
+  if (k + 1 < n) {
+    if (kk + 1 < m) {
+      hi = *std::min_element(bucket_buf_.begin() + kk + 1, bucket_buf_.begin() + m);
+    } else {  // rare: the successor opens a later bucket
+      hi = std::numeric_limits<float>::infinity();
+      for (size_t i = 0; i < n; ++i)
+        if (bucket_[i] > bk16) hi = std::min(hi, r_[i]);
+    }
+  }
+  const float q = static_cast<float>(lo + (pos - k) * (hi - lo));
+  TargetResult out;
   out.reward_quantile = q;
   // Pass 4: the candidate closest to the tip (strictly above Q; >= when nothing is, e.g. a flat
-  // map).
+  // map). Ties go to the first pixel in row-major order, as in reference_target.
   for (int pass = 0; pass < 2 && out.num_candidates == 0; ++pass) {
     float best = std::numeric_limits<float>::infinity();
-    for (int y = 0; y < h; ++y) {
-      const float dy2 = (y - tip_px.y) * (y - tip_px.y);
-      const float* r = &r_[static_cast<size_t>(y) * w];
-      for (int x = 0; x < w; ++x) {
-        const bool cand = pass == 0 ? r[x] > q : r[x] >= q;
-        if (!cand) continue;
-        ++out.num_candidates;
-        const float dx = x - tip_px.x;
-        const float d2 = dx * dx + dy2;
-        if (d2 < best) {
-          best = d2;
-          out.target_px = {x, y};
-          out.reward = r[x];
-        }
+    for (size_t j = 0; j < nc; ++j) {
+      const std::int32_t i = cand_[j];
+      const float ri = r_[i];
+      if (!(pass == 0 ? ri > q : ri >= q)) continue;
+      ++out.num_candidates;
+      const int y = i / w, x = i - y * w;
+      const float dx = x - tip_px.x, dy = y - tip_px.y;
+      const float d2 = dx * dx + dy * dy;
+      if (d2 < best) {
+        best = d2;
+        out.target_px = {x, y};
+        out.reward = ri;
       }
     }
   }

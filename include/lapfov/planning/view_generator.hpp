@@ -88,8 +88,9 @@ class ViewGenerator {
   float hysteresis_px_ = 0.0f, arrive_px_ = 0.0f;
   std::vector<float> w1dm_, r_;
   std::vector<float> bucket_buf_;
+  std::vector<std::uint16_t> bucket_;
+  std::vector<std::int32_t> cand_;
   std::vector<std::int32_t> bucket_count_;
-  std::vector<float> bucket_min_;
   // criterion-1 state
   bool holding_ = false;
   bool have_target_ = false;
