@@ -249,13 +249,13 @@ int run_build(const Options& o) {
   if (o.model.empty()) throw std::invalid_argument("--model is required to build from inputs");
   o.kde.validate();
   o.track.validate();
-  perception::TipMode mode;
-  if (o.tip_mode == "largest")
-    mode = perception::TipMode::kLargestComponent;
-  else if (o.tip_mode == "whole")
+  perception::TipMode mode = perception::TipMode::kLargestComponent;
+  const bool distal = o.tip_mode == "distal";
+  if (o.tip_mode == "whole")
     mode = perception::TipMode::kWholeMask;
-  else
-    throw std::invalid_argument("--tip-mode must be largest or whole, got '" + o.tip_mode + "'");
+  else if (o.tip_mode != "largest" && !distal)
+    throw std::invalid_argument("--tip-mode must be largest, whole or distal, got '" + o.tip_mode +
+                                "'");
   // Open every input before the long work so a bad path fails in the first second.
   std::vector<std::unique_ptr<FrameSource>> sources;
   long estimate = 0;
@@ -287,9 +287,13 @@ int run_build(const Options& o) {
       first = false;
       ++s.frames_total;
       if (k == 0 && (f.representative_rgb.empty() || index <= mid)) f.representative_rgb = rgb;
-      const auto tip = perception::tip_point(seg.predict_mask(rgb), mode);
+      const cv::Mat mask = seg.predict_mask(rgb);
       std::optional<planning::TipDetection> det;
-      if (tip) det = planning::TipDetection{tip->px, tip->area_px};
+      if (distal) {
+        det = planning::distal_tip_point(mask);
+      } else if (const auto tip = perception::tip_point(mask, mode)) {
+        det = planning::TipDetection{tip->px, tip->area_px};
+      }
       const planning::TipObservation obs = tracker.update(rgb, det, o.every);
       if (obs.rejected_detection) ++s.rejected;
       if (obs.source == planning::TipSource::kNone) {
@@ -382,7 +386,11 @@ int main(int argc, char** argv) {
   app.add_option("--min-bandwidth", o.kde.min_bandwidth,
                  "floor on the rule's bandwidth [normalised]")
       ->capture_default_str();
-  app.add_option("--tip-mode", o.tip_mode, "tip point from the mask: largest (component) | whole")
+  app.add_option(
+         "--tip-mode", o.tip_mode,
+         "tip point from the mask: largest (centroid of the largest component, SPEC §6) | whole "
+         "(centroid of all) | distal (farthest point of the largest component from where it "
+         "enters the image: for whole-instrument masks)")
       ->capture_default_str();
   app.add_option("--max-jump", o.track.max_jump_diag_per_frame,
                  "reject a tip farther than this from the last one [fraction of the image "

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
 #include <opencv2/tracking.hpp>
 
 namespace lapfov::planning {
@@ -17,6 +18,48 @@ void TipTrackOptions::validate() const {
   if (max_bridge_frames < 0) throw std::invalid_argument("max_bridge_frames must be >= 0");
   if (!(box_diag > 0.0) || box_diag > 0.5)
     throw std::invalid_argument("box_diag must be in (0, 0.5]");
+}
+
+std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument("distal_tip_point: need a CV_8UC1 mask");
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask != 0, labels, stats, centroids, 8, CV_32S);
+  if (n <= 1) return std::nullopt;
+  int best = 1;
+  for (int i = 2; i < n; ++i)
+    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
+  TipDetection det;
+  det.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
+  cv::Point2d entry(0, 0);
+  int on_border = 0;
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const bool edge_row = y == 0 || y == labels.rows - 1;
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x] == best && (edge_row || x == 0 || x == labels.cols - 1)) {
+        entry += cv::Point2d(x, y);
+        ++on_border;
+      }
+  }
+  if (on_border == 0) {
+    det.px = {centroids.at<double>(best, 0), centroids.at<double>(best, 1)};
+    return det;
+  }
+  entry *= 1.0 / on_border;
+  double far = -1.0;
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x] == best) {
+        const double d = std::hypot(x - entry.x, y - entry.y);
+        if (d > far) {
+          far = d;
+          det.px = {static_cast<double>(x), static_cast<double>(y)};
+        }
+      }
+  }
+  return det;
 }
 
 struct TipTracker::Impl {

@@ -107,3 +107,17 @@ TEST(TipTracker, BadInput) {
   EXPECT_THROW(t.update(cv::Mat(), std::nullopt), std::invalid_argument);
   EXPECT_THROW(t.update(cv::Mat::zeros(10, 10, CV_8UC1), std::nullopt), std::invalid_argument);
 }
+
+TEST(DistalTip, FarEndOfAnInstrumentEnteringFromTheBorder) {
+  cv::Mat mask = cv::Mat::zeros(120, 160, CV_8UC1);
+  cv::line(mask, {0, 10}, {90, 70}, cv::Scalar(1), 9);         // enters at the left border
+  cv::circle(mask, {150, 110}, 2, cv::Scalar(1), cv::FILLED);  // a stray speck
+  const auto d = distal_tip_point(mask);
+  ASSERT_TRUE(d);
+  EXPECT_LT(cv::norm(d->px - cv::Point2d(90, 70)), 6.0);
+  EXPECT_FALSE(distal_tip_point(cv::Mat::zeros(10, 10, CV_8UC1)));
+  // Not touching the border: the centroid.
+  cv::Mat blob = cv::Mat::zeros(50, 50, CV_8UC1);
+  cv::circle(blob, {25, 20}, 5, cv::Scalar(1), cv::FILLED);
+  EXPECT_LT(cv::norm(distal_tip_point(blob)->px - cv::Point2d(25, 20)), 0.5);
+}
