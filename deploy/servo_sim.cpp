@@ -27,6 +27,7 @@
 #include "lapfov/control/ur5.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/rcm.hpp"
+#include "servo_report.hpp"
 
 namespace ctl = lapfov::control;
 namespace core = lapfov::core;
@@ -139,24 +140,6 @@ struct Measurement {
   double depth_m = 0.0;
 };
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double idx = p * (v.size() - 1);
-  const size_t i = static_cast<size_t>(idx);
-  const double f = idx - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-
-void add_matrix_columns(std::vector<std::string>& cols, const std::string& name) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) cols.push_back(name + "_" + std::to_string(r) + std::to_string(c));
-}
-void add_matrix_values(std::vector<double>& row, const Mat4& T) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) row.push_back(T(r, c));
-}
-
 int run(const Options& o) {
   o.validate();
   const double dt = 1.0 / o.rate_hz;
@@ -218,53 +201,7 @@ int run(const Options& o) {
   tool.o = &o;
 
   // ---- log
-  std::vector<std::string> cols{"time"};
-  add_matrix_columns(cols, "T_base_ee");
-  add_matrix_columns(cols, "T_base_cam");
-  for (const char* c : {"tip_base_x",
-                        "tip_base_y",
-                        "tip_base_z",
-                        "measured_tip_u",
-                        "measured_tip_v",
-                        "measured_tip_depth_m",
-                        "measurement_age_s",
-                        "true_tip_u",
-                        "true_tip_v",
-                        "true_tip_depth_m",
-                        "target_tip_u",
-                        "target_tip_v",
-                        "target_depth_m",
-                        "cmd_vx",
-                        "cmd_vy",
-                        "cmd_vz",
-                        "cmd_wx",
-                        "cmd_wy",
-                        "cmd_wz",
-                        "req_vx",
-                        "req_vy",
-                        "req_vz",
-                        "req_wx",
-                        "req_wy",
-                        "req_wz",
-                        "error_u_px",
-                        "error_v_px",
-                        "error_px",
-                        "depth_error_m",
-                        "misorientation_deg",
-                        "theta_star_deg",
-                        "rcm_error_m",
-                        "lyapunov_V",
-                        "servo_status",
-                        "safety_state",
-                        "safety_flags",
-                        "q0",
-                        "q1",
-                        "q2",
-                        "q3",
-                        "q4",
-                        "q5",
-                        "tick_us"})
-    cols.push_back(c);
+  const std::vector<std::string> cols = lapfov::deploy::servo_log_columns();
   lapfov::app::CsvWriter csv(o.out_dir + "/servo_log.csv", cols);
 
   // ---- loop state
@@ -277,7 +214,8 @@ int run(const Options& o) {
   const Vec2 target_px(model.camera.cx, model.camera.cy);
   ctl::ServoData data;
 
-  std::vector<double> tick_us, t_log, eu_log, ev_log, ed_log, mis_log, rcm_log;
+  std::vector<double> tick_us;
+  lapfov::deploy::ErrorTrace trace;
   tick_us.reserve(n_ticks);
   double max_rcm = 0, mis_sum = 0, mis_max = 0, peak_v = 0, peak_w = 0, peak_v_cam = 0;
   long faults = 0, stale_ticks = 0, dropped = 0, captured = 0, mis_count = 0;
@@ -386,8 +324,8 @@ int run(const Options& o) {
     std::vector<double> row;
     row.reserve(cols.size());
     row.push_back(t);
-    add_matrix_values(row, T_base_ee);
-    add_matrix_values(row, T_base_cam);
+    lapfov::deploy::add_matrix_values(row, T_base_ee);
+    lapfov::deploy::add_matrix_values(row, T_base_cam);
     for (int i = 0; i < 3; ++i) row.push_back(p_tip(i));
     row.insert(row.end(), {latest.px.x(), latest.px.y(), latest.depth_m, age,
                            true_px ? true_px->x() : NAN, true_px ? true_px->y() : NAN,
@@ -401,14 +339,7 @@ int run(const Options& o) {
     for (int i = 0; i < 6; ++i) row.push_back(q(i));
     row.push_back(us);
     csv.row(row);
-    if (k % std::max(1, o.rate_hz / 50) == 0) {
-      t_log.push_back(t);
-      eu_log.push_back(e_px.x());
-      ev_log.push_back(e_px.y());
-      ed_log.push_back(e_d);
-      mis_log.push_back(mis_deg);
-      rcm_log.push_back(rcm * 1e3);
-    }
+    if (k % std::max(1, o.rate_hz / 50) == 0) trace.push(t, e_px.x(), e_px.y(), e_d, mis_deg, rcm);
 
     // ---- robot: integrate the joint velocities of the limited command.
     q += out.qd_radps * dt;
@@ -470,8 +401,8 @@ int run(const Options& o) {
       {"peak_linear_speed_mps", peak_v},
       {"peak_angular_speed_radps", peak_w},
       {"peak_camera_speed_mps", peak_v_cam},
-      {"tick_time_p50_us", percentile(tick_us, 0.5)},
-      {"tick_time_p99_us", percentile(tick_us, 0.99)},
+      {"tick_time_p50_us", lapfov::deploy::percentile(tick_us, 0.5)},
+      {"tick_time_p99_us", lapfov::deploy::percentile(tick_us, 0.99)},
       {"safety_fault_ticks", faults},
       {"safety_stale_ticks", stale_ticks},
       {"safety_fault", ctl::to_string(limiter.fault())},
@@ -480,26 +411,17 @@ int run(const Options& o) {
   std::ofstream(o.out_dir + "/summary.json") << summary.dump(2) << "\n";
 
   // ---- figure (paper Fig. 7: x/y image error, depth error; plus misorientation and RCM error)
-  using lapfov::app::Panel;
-  using lapfov::app::Series;
-  lapfov::app::Figure fig;
-  fig.title = "servo_sim " + o.motion + ", orientation " + o.orientation + ", " +
-              std::to_string(o.rate_hz) + " Hz";
-  fig.xlabel = "time [s]";
-  Panel p_img{"image error [px]", {{"x", t_log, eu_log, 0x1f77b4}, {"y", t_log, ev_log, 0xd62728}}};
-  Panel p_dep{"depth error [m]", {{"z", t_log, ed_log, 0x2ca02c}}};
-  p_dep.band_lo = o.depth_lo_m - o.target_depth_m;
-  p_dep.band_hi = o.depth_hi_m - o.target_depth_m;
-  Panel p_mis{"misorientation [deg]", {{"|phi|", t_log, mis_log, 0x9467bd}}};
-  Panel p_rcm{"RCM error [mm]", {{"|e_r|", t_log, rcm_log, 0xff7f0e}}};
-  fig.panels = {p_img, p_dep, p_mis, p_rcm};
+  const std::string title = "servo_sim " + o.motion + ", orientation " + o.orientation + ", " +
+                            std::to_string(o.rate_hz) + " Hz";
+  const lapfov::app::Figure fig = lapfov::deploy::error_figure(
+      title, trace, o.depth_lo_m - o.target_depth_m, o.depth_hi_m - o.target_depth_m);
   lapfov::app::save_plot(fig, o.out_dir + "/errors.png");
 
   if (!o.quiet)
     std::cout << "servo_sim: " << o.motion << "/" << o.orientation << " final " << last.end_err_px
               << " px, depth " << last.end_depth_m << " m, max RCM " << max_rcm * 1e3
               << " mm, misorientation max " << mis_max << " deg, tick p50 "
-              << percentile(tick_us, 0.5) << " us -> " << o.out_dir << "\n";
+              << lapfov::deploy::percentile(tick_us, 0.5) << " us -> " << o.out_dir << "\n";
   return 0;
 }
 
