@@ -5,6 +5,7 @@ lapfov_test(test_robot
 if(TARGET deploy)
   lapfov_test(test_deploy
     SOURCES test_deploy.cpp
-    DEPS nlohmann_json::nlohmann_json LABELS integration)
+    DEPS lapfov::data lapfov::robot nlohmann_json::nlohmann_json Threads::Threads
+    LABELS integration)
   add_dependencies(test_deploy deploy)
 endif()

@@ -2,13 +2,19 @@
 // trained weights needed), and one-line errors with a non-zero exit on bad input.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/robot/udp_bridge.hpp"
 
 namespace fs = std::filesystem;
 
@@ -104,4 +110,85 @@ TEST(Deploy, BadInputGivesOneLineAndANonZeroExit) {
     EXPECT_EQ(r.code, 2) << args << ": " << r.output;
     EXPECT_EQ(lines(r.output), 1) << args << ": " << r.output;
   }
+}
+
+TEST(Deploy, HeatmapTargetsComeFromTheViewGenerator) {
+  // A heatmap with one clear mode at (0.30 w, 0.40 h) of the 320 x 256 camera image.
+  const fs::path dir = out_dir("heatmap");
+  fs::create_directories(dir);
+  lapfov::data::HeatmapFile hf;
+  hf.image_width = 320;
+  hf.image_height = 256;
+  hf.heatmap.create(256, 320, CV_32FC1);
+  const double u0 = 0.30 * 320, v0 = 0.40 * 256, sigma = 25.0;
+  for (int r = 0; r < 256; ++r)
+    for (int c = 0; c < 320; ++c)
+      hf.heatmap.at<float>(r, c) = static_cast<float>(
+          std::exp(-((c - u0) * (c - u0) + (r - v0) * (r - v0)) / (2 * sigma * sigma)));
+  hf.heatmap /= hf.heatmap.at<float>(static_cast<int>(v0), static_cast<int>(u0));
+  cv::min(hf.heatmap, 1.0, hf.heatmap);
+  hf.tip_histogram = cv::Mat::zeros(16, 16, CV_64FC1);
+  hf.sources = {"synthetic"};
+  const fs::path h5 = dir / "heatmap.h5";
+  lapfov::data::write_heatmap_file(h5.string(), hf);
+  const Result r = run("--perception gt --motion static --duration 10 --heatmap " + h5.string() +
+                       " --out " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "report.json");
+  const auto s = nlohmann::json::parse(in);
+  EXPECT_NE(s["target"].get<std::string>().find("view generator"), std::string::npos);
+  EXPECT_GE(s["perception"]["new_targets"].get<long>(), 1);
+  // The tip was servoed onto the chosen target, and that target lies in the mode's region.
+  EXPECT_LT(s["final_measured_error_px"].get<double>(), 5.0);
+  std::ifstream csv(dir / "deploy_log.csv");
+  std::string header, line, last;
+  std::getline(csv, header);
+  while (std::getline(csv, line)) last = line;
+  auto column = [&](const std::string& name) {
+    int idx = 0;
+    std::size_t pos = 0;
+    while (header.compare(pos, name.size() + 1, name + ",") != 0) {
+      pos = header.find(',', pos) + 1;
+      ++idx;
+    }
+    std::size_t p = 0;
+    for (int i = 0; i < idx; ++i) p = last.find(',', p) + 1;
+    return std::stod(last.substr(p));
+  };
+  const double tu = column("target_tip_u"), tv = column("target_tip_v");
+  RecordProperty("final_target_px", std::to_string(tu) + " " + std::to_string(tv));
+  EXPECT_LT(std::hypot(tu - u0, tv - v0), 2.5 * sigma) << tu << " " << tv;
+}
+
+TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
+  // A stand-in for the paper's ROS-side controller on loopback.
+  lapfov::robot::UdpReceiver rx("127.0.0.1", 0);
+  const fs::path dir = out_dir("udp");
+  long good = 0, valid_tip = 0;
+  std::uint32_t last_seq = 0;
+  bool increasing = true;
+  std::thread listener([&] {
+    lapfov::robot::TipPacket p;
+    for (;;) {
+      const auto st = rx.receive(p, 8.0);
+      if (st == lapfov::robot::PacketStatus::kTimeout) break;
+      if (st != lapfov::robot::PacketStatus::kOk) continue;
+      ++good;
+      valid_tip += (p.status & lapfov::robot::kTipValid) != 0;
+      increasing = increasing && p.sequence > last_seq;
+      last_seq = p.sequence;
+      if (p.stamp_s > 2.5) break;
+    }
+  });
+  const Result r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
+                       " --duration 3 --camera-rate 15 --out " + dir.string());
+  listener.join();
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_GE(good, 30);  // ~15 Hz for > 2.5 s
+  EXPECT_EQ(valid_tip, good);
+  EXPECT_TRUE(increasing);
+  std::ifstream in(dir / "report.json");
+  const auto s = nlohmann::json::parse(in);
+  EXPECT_EQ(s["backend"].get<std::string>(), "dry");
+  EXPECT_GE(s["perception"]["udp_sent"].get<long>(), good);
 }
