@@ -145,6 +145,7 @@ json stats_json(const data::HeatmapStats& s) {
           {"rejected", s.rejected},
           {"missed", s.missed},
           {"detection_rate", s.detections / n},
+          {"segmenter_hit_rate", (s.detections + s.rejected) / n},
           {"bridged_rate", s.bridged / n},
           {"rejected_rate", s.rejected / n},
           {"coverage", s.frames_used / n}};
