@@ -163,8 +163,10 @@ struct Options {
     if (!one_of(motion, {"static", "relocate", "spiral"}))
       throw std::invalid_argument("--motion must be static|relocate|spiral");
     if (rate_hz != 125 && rate_hz != 500) throw std::invalid_argument("--rate must be 125 or 500");
-    if (!(duration_s > 0.0 && duration_s <= 3600.0))
-      throw std::invalid_argument("--duration must be in (0, 3600] s");
+    // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
+    if (!(duration_s > 0.0 && duration_s * rate_hz <= 150000.0))
+      throw std::invalid_argument(
+          "--duration must be > 0 and at most 150000 ticks (1200 s at 125 Hz, 300 s at 500 Hz)");
     if (!(camera_rate_hz > 0.0 && camera_rate_hz <= 120.0))
       throw std::invalid_argument("--camera-rate must be in (0, 120] Hz");
     if (!(time_scale > 0.0 && time_scale <= 4.0))
