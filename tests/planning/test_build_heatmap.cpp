@@ -10,6 +10,8 @@
 #include <fstream>
 #include <random>
 
+#include <unistd.h>
+
 #include <torch/torch.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -55,7 +57,8 @@ double true_density(double u, double v) {
 class BuildHeatmap : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "lapfov_test_build_heatmap";
+    // One folder per process: ctest runs each test case as its own process, in parallel.
+    dir_ = fs::temp_directory_path() / ("lapfov_test_build_heatmap_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     torch::manual_seed(0);
@@ -77,9 +80,15 @@ class BuildHeatmap : public ::testing::Test {
     write_video(dir_ / "half_a.avi", {320, 240}, 200, rng);
     write_video(dir_ / "half_b.avi", {384, 288}, 200, rng);
     write_video(dir_ / "no_tool.avi", {160, 120}, 10, rng, /*with_tip=*/false);
-    // One full run over both halves, shared by the tests below.
-    full_rc_ = tool("--model " + model_ + " --inputs " + path("half_a.avi") + " " +
-                    path("half_b.avi") + " --max-jump 0 --size 320x240 --out " + path("full.h5"));
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+
+  // One full run over both halves, shared by the tests that need it.
+  static int full_run() {
+    if (full_rc_ < 0)
+      full_rc_ = tool("--model " + model_ + " --inputs " + path("half_a.avi") + " " +
+                      path("half_b.avi") + " --max-jump 0 --size 320x240 --out " + path("full.h5"));
+    return full_rc_;
   }
 
   static void write_video(const fs::path& p, cv::Size s, int n, std::mt19937& rng,
@@ -128,7 +137,7 @@ class BuildHeatmap : public ::testing::Test {
 }  // namespace
 
 TEST_F(BuildHeatmap, KnownDensityPeakAndCorrelation) {
-  ASSERT_EQ(full_rc_, 0);
+  ASSERT_EQ(full_run(), 0);
   const data::HeatmapFile f = data::read_heatmap_file(path("full.h5"));
   ASSERT_EQ(f.heatmap.size(), cv::Size(320, 240));
   EXPECT_EQ(f.stats.frames_total, 400);
