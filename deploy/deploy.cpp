@@ -864,6 +864,17 @@ double mean_finite(const std::vector<double>& v) {
   return n ? s / n : 0.0;
 }
 
+/// Percentile as JSON; null when there is no finite value (e.g. no ground truth).
+nlohmann::json pct(const std::vector<double>& v, double p) {
+  for (double x : v)
+    if (std::isfinite(x)) return lapfov::deploy::percentile(v, p);
+  return nlohmann::json();
+}
+
+double as_double(const nlohmann::json& j) {
+  return j.is_number() ? j.get<double>() : NAN;
+}
+
 nlohmann::json nullable(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
 }
@@ -1190,7 +1201,7 @@ int run(const Options& o) {
       {"motion", o.source == "sim" ? o.motion : "recorded"},
       {"orientation", o.orientation},
       {"rate_hz", o.rate_hz},
-      {"camera_rate_hz", o.camera_rate_hz},
+      {"camera_rate_hz", o.recorded() ? source->nominal_rate_hz() : o.camera_rate_hz},
       {"time_scale", o.time_scale},
       {"duration_s", sim_time},
       {"stop_reason", cres.stop_reason},
@@ -1205,25 +1216,26 @@ int run(const Options& o) {
       {"segments_worst_final_error_px", nullable(worst_end)},
       {"max_rcm_error_m", max_rcm},
       {"misorientation_mean_deg", mean_finite(mis_all)},
-      {"misorientation_p95_deg", lapfov::deploy::percentile(mis_all, 0.95)},
-      {"misorientation_max_deg", lapfov::deploy::percentile(mis_all, 1.0)},
+      {"misorientation_p95_deg", pct(mis_all, 0.95)},
+      {"misorientation_max_deg", pct(mis_all, 1.0)},
       {"perception",
        {{"frames_processed", processed},
         {"camera_frames", pres.camera_frames},
         {"dropped_frames", pres.missed_frames},
         {"no_tip_frames", pres.no_tip_frames},
         {"rate_hz", processed / sim_time},
-        {"latency_ms_p50", lapfov::deploy::percentile(lat, 0.5)},
-        {"latency_ms_p95", lapfov::deploy::percentile(lat, 0.95)},
-        {"grab_ms_p50", lapfov::deploy::percentile(grab_ms, 0.5)},
-        {"segmentation_ms_p50", lapfov::deploy::percentile(seg_ms, 0.5)},
-        {"depth_ms_p50", lapfov::deploy::percentile(depth_ms, 0.5)},
-        {"measurement_age_s_p50", lapfov::deploy::percentile(age_all, 0.5)},
-        {"measurement_age_s_p95", lapfov::deploy::percentile(age_all, 0.95)},
-        {"tip_error_vs_gt_mask_px_p50", lapfov::deploy::percentile(tip_err, 0.5)},
-        {"tip_error_vs_gt_mask_px_p95", lapfov::deploy::percentile(tip_err, 0.95)},
-        {"depth_absrel_vs_gt_p50", lapfov::deploy::percentile(depth_rel, 0.5)},
-        {"depth_absrel_vs_gt_mean", mean_finite(depth_rel)},
+        {"latency_ms_p50", pct(lat, 0.5)},
+        {"latency_ms_p95", pct(lat, 0.95)},
+        {"grab_ms_p50", pct(grab_ms, 0.5)},
+        {"segmentation_ms_p50", pct(seg_ms, 0.5)},
+        {"depth_ms_p50", pct(depth_ms, 0.5)},
+        {"measurement_age_s_p50", pct(age_all, 0.5)},
+        {"measurement_age_s_p95", pct(age_all, 0.95)},
+        {"tip_error_vs_gt_mask_px_p50", pct(tip_err, 0.5)},
+        {"tip_error_vs_gt_mask_px_p95", pct(tip_err, 0.95)},
+        {"depth_absrel_vs_gt_p50", pct(depth_rel, 0.5)},
+        {"depth_absrel_vs_gt_mean",
+         depth_rel.empty() ? nlohmann::json() : nlohmann::json(mean_finite(depth_rel))},
         {"new_targets", pres.new_targets},
         {"udp_sent", pres.udp_sent},
         {"udp_failed", pres.udp_failed}}},
@@ -1231,8 +1243,8 @@ int run(const Options& o) {
        {{"ticks", cres.ticks},
         {"late_ticks", cres.late_ticks},
         {"backend_errors", cres.backend_errors},
-        {"tick_time_p50_us", lapfov::deploy::percentile(tick_us, 0.5)},
-        {"tick_time_p99_us", lapfov::deploy::percentile(tick_us, 0.99)}}},
+        {"tick_time_p50_us", pct(tick_us, 0.5)},
+        {"tick_time_p99_us", pct(tick_us, 0.99)}}},
       {"safety",
        {{"stale_ticks", stale},
         {"limited_ticks", limited},
@@ -1285,8 +1297,8 @@ int run(const Options& o) {
        << "| misorientation mean / p95 / max [deg] | " << num(summary["misorientation_mean_deg"])
        << " / " << num(summary["misorientation_p95_deg"]) << " / "
        << num(summary["misorientation_max_deg"]) << " |\n"
-       << "| perception rate [Hz] (camera " << o.camera_rate_hz << " Hz) | " << num(P["rate_hz"])
-       << " |\n"
+       << "| perception rate [Hz] (camera " << num(summary["camera_rate_hz"]) << " Hz) | "
+       << num(P["rate_hz"]) << " |\n"
        << "| perception latency p50 / p95 [ms] | " << num(P["latency_ms_p50"]) << " / "
        << num(P["latency_ms_p95"]) << " |\n"
        << "| segmentation / depth / frame p50 [ms] | " << num(P["segmentation_ms_p50"]) << " / "
@@ -1310,7 +1322,7 @@ int run(const Options& o) {
   if (!o.quiet)
     std::cout << "deploy: final " << last.err_px.norm() << " px, depth " << final_depth
               << " m, max RCM " << max_rcm * 1e3 << " mm, misorientation max "
-              << summary["misorientation_max_deg"].get<double>() << " deg, perception "
+              << as_double(summary["misorientation_max_deg"]) << " deg, perception "
               << summary["perception"]["rate_hz"].get<double>() << " Hz -> " << o.out_dir << "\n";
   return 0;
 }
