@@ -58,8 +58,10 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--device", device, "cpu | cuda[:N]")->capture_default_str();
   app.add_option("--threads", threads, "torch CPU threads (0 = default)")->capture_default_str();
-  app.add_option("--tip-mode", tip_mode, "largest (connected component) | whole (mask)")
-      ->check(CLI::IsMember({"largest", "whole"}))
+  app.add_option("--tip-mode", tip_mode,
+                 "tip point for ITPA: largest (centroid of the largest connected component, "
+                 "SPEC) | whole (centroid of the mask) | snapped (largest, moved onto the mask)")
+      ->check(CLI::IsMember({"largest", "whole", "snapped"}))
       ->capture_default_str();
   app.add_option("--overlays", overlays, "best and worst images (by IoU) to render per set")
       ->check(CLI::NonNegativeNumber)
@@ -88,23 +90,32 @@ int main(int argc, char** argv) {
       }
       sets.push_back(std::move(s));
     }
-    if (threads > 0) setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);
+    if (threads > 0) lp::set_inference_threads(threads);
     const lp::SegmentationModel seg = lp::SegmentationModel::load(model_path, device);
-    const lp::TipMode mode =
-        tip_mode == "whole" ? lp::TipMode::kWholeMask : lp::TipMode::kLargestComponent;
+    const lp::TipMode mode = tip_mode == "whole"     ? lp::TipMode::kWholeMask
+                             : tip_mode == "snapped" ? lp::TipMode::kSnapToMask
+                                                     : lp::TipMode::kLargestComponent;
+    // ITPA under the snapped rule, and the ceiling: ITPA of the ground-truth mask's own tip point
+    // with the chosen rule (what a perfect segmentation would score).
+    auto hit_with = [](const cv::Mat& pred, const cv::Mat& gt, lp::TipMode m) {
+      const auto t = lp::tip_point(pred, m);
+      if (cv::countNonZero(gt) == 0) return !t.has_value();
+      return t.has_value() && lp::tip_inside(t->px, gt);
+    };
     const fs::path out(out_dir);
     fs::create_directories(out / "overlays");
-    lapfov::app::CsvWriter csv((out / "per_image.csv").string(),
-                               {"set", "id", "iou", "dice", "recall", "precision", "tip_hit",
-                                "tip_x_px", "tip_y_px", "gt_px", "pred_px"});
+    lapfov::app::CsvWriter csv(
+        (out / "per_image.csv").string(),
+        {"set", "id", "iou", "dice", "recall", "precision", "tip_hit", "tip_hit_snapped",
+         "tip_hit_gt_ceiling", "tip_x_px", "tip_y_px", "gt_px", "pred_px"});
     json j = {{"model", model_path},
               {"model_sha256", seg.card().sha256},
               {"input_size", {seg.card().input_height, seg.card().input_width}},
               {"tip_mode", tip_mode},
               {"sets", json::array()}};
     std::string md =
-        "| Set | n | IoU | Dice | Recall | Precision | ITPA |\n"
-        "|---|---|---|---|---|---|---|\n";
+        "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA (snapped) | ITPA ceiling |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
     size_t total = 0;
     for (const auto& s : sets) total += s.samples.size();
     lapfov::core::Progress prog(static_cast<std::int64_t>(total), "eval_seg", "images", std::cerr);
@@ -112,13 +123,19 @@ int main(int argc, char** argv) {
     for (const auto& s : sets) {
       std::vector<lp::SegImageMetrics> per;
       std::vector<cv::Mat> preds;
+      int hits_snapped = 0, hits_ceiling = 0;
       for (const auto& smp : s.samples) {
         const auto t0 = std::chrono::steady_clock::now();
         cv::Mat pred = seg.predict_mask(smp.image);
         infer_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const lp::SegImageMetrics m = lp::seg_image_metrics(pred, smp.mask, mode);
+        const bool hit_snapped = hit_with(pred, smp.mask, lp::TipMode::kSnapToMask);
+        const bool hit_ceiling = hit_with(smp.mask, smp.mask, mode);
+        hits_snapped += hit_snapped;
+        hits_ceiling += hit_ceiling;
         csv.row_text({s.name, smp.id, std::to_string(m.iou), std::to_string(m.dice),
                       std::to_string(m.recall), std::to_string(m.precision), m.tip_hit ? "1" : "0",
+                      hit_snapped ? "1" : "0", hit_ceiling ? "1" : "0",
                       m.tip ? std::to_string(m.tip->px.x) : "",
                       m.tip ? std::to_string(m.tip->px.y) : "", std::to_string(m.tp + m.fn),
                       std::to_string(m.tp + m.fp)});
@@ -127,16 +144,21 @@ int main(int argc, char** argv) {
         prog.advance();
       }
       const lp::SegSummary sum = lp::summarize(per);
-      j["sets"].push_back({{"name", s.name},
-                           {"dir", s.dir},
-                           {"num_images", sum.num_images},
-                           {"iou", mean_std_json(sum.iou)},
-                           {"dice", mean_std_json(sum.dice)},
-                           {"recall", mean_std_json(sum.recall)},
-                           {"precision", mean_std_json(sum.precision)},
-                           {"itpa", sum.itpa}});
-      char itpa[32];
-      std::snprintf(itpa, sizeof itpa, "%.1f", 100 * sum.itpa);
+      j["sets"].push_back(
+          {{"name", s.name},
+           {"dir", s.dir},
+           {"num_images", sum.num_images},
+           {"iou", mean_std_json(sum.iou)},
+           {"dice", mean_std_json(sum.dice)},
+           {"recall", mean_std_json(sum.recall)},
+           {"precision", mean_std_json(sum.precision)},
+           {"itpa", sum.itpa},
+           {"itpa_snapped", per.empty() ? 0.0 : double(hits_snapped) / per.size()},
+           {"itpa_gt_ceiling", per.empty() ? 0.0 : double(hits_ceiling) / per.size()}});
+      char itpa[96];
+      std::snprintf(itpa, sizeof itpa, "%.1f | %.1f | %.1f", 100 * sum.itpa,
+                    per.empty() ? 0.0 : 100.0 * hits_snapped / per.size(),
+                    per.empty() ? 0.0 : 100.0 * hits_ceiling / per.size());
       md += "| " + s.name + " | " + std::to_string(sum.num_images) + " | " + pct(sum.iou) + " | " +
             pct(sum.dice) + " | " + pct(sum.recall) + " | " + pct(sum.precision) + " | " + itpa +
             " |\n";
@@ -162,8 +184,9 @@ int main(int argc, char** argv) {
     j["inference_ms_per_image"] = total ? 1000.0 * infer_s / total : 0.0;
     md += "\nUnit: percent (mean ± std over images). Model: `" + model_path + "` (sha256 " +
           seg.card().sha256.substr(0, 12) + "…), input " + std::to_string(seg.card().input_width) +
-          "x" + std::to_string(seg.card().input_height) + ", tip point: " +
-          (tip_mode == "whole" ? "whole-mask centroid" : "largest component centroid") + ".\n";
+          "x" + std::to_string(seg.card().input_height) + ", tip point: " + tip_mode +
+          ". ITPA (snapped): centroid moved onto the mask; ITPA ceiling: ITPA of the ground-truth "
+          "mask's own tip point (what a perfect segmentation scores).\n";
     std::ofstream(out / "metrics.json") << j.dump(2) << "\n";
     std::ofstream(out / "metrics.md") << md;
     std::cout << md;

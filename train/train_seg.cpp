@@ -26,7 +26,7 @@ void write_curves(const std::vector<lp::SegEpochRecord>& h, const fs::path& out)
                               "val_loss", "val_iou", "val_dice", "val_itpa", "epoch_time_s"});
   lapfov::app::Series tl{"train loss", {}, {}, 0x1f77b4}, vl{"val loss", {}, {}, 0xff7f0e};
   lapfov::app::Series iou{"val IoU", {}, {}, 0x2ca02c}, dice{"val Dice", {}, {}, 0x9467bd},
-      itpa{"val ITPA", {}, {}, 0xd62728, true};
+      itpa{"val ITPA", {}, {}, 0xd62728};
   for (const auto& r : h) {
     csv.row({double(r.epoch), r.train_loss, r.train_ce, r.train_lovasz, r.train_gdl, r.val_loss,
              r.val_iou, r.val_dice, r.val_itpa, r.epoch_time_s});
@@ -91,6 +91,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--checkpoint-every", o.checkpoint_every_batches,
                  "checkpoint every N batches (and at every epoch end)")
+      ->capture_default_str();
+  app.add_flag("--keep-best,!--keep-last", o.keep_best,
+               "export the epoch with the best validation IoU (default) or the last epoch")
       ->capture_default_str();
   app.add_option("--init-model", o.init_model,
                  "TorchScript model (with card) to start from: fine-tuning");

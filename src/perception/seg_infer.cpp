@@ -63,4 +63,9 @@ cv::Mat SegmentationModel::predict_mask(const cv::Mat& rgb) const {
   return m;
 }
 
+void set_inference_threads(int n) {
+  if (n < 1) throw std::invalid_argument("set_inference_threads: n must be >= 1");
+  torch::set_num_threads(n);
+}
+
 }  // namespace lapfov::perception

@@ -78,7 +78,9 @@ json augment_json(const AugmentOptions& a) {
           {"gamma_max", a.gamma_max},
           {"blur_p", a.blur_p},
           {"blur_sigma_max_px", a.blur_sigma_max_px},
-          {"noise_sigma_max", a.noise_sigma_max}};
+          {"noise_sigma_max", a.noise_sigma_max},
+          {"crop", {a.crop_height, a.crop_width}},
+          {"crop_tip_p", a.crop_tip_p}};
 }
 
 // Everything that changes the result (not device/threads/checkpoint cadence): a checkpoint is
@@ -95,6 +97,7 @@ json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
           {"weight_decay", o.weight_decay},
           {"loss_weights", {{"ce", o.w_ce}, {"lovasz", o.w_lovasz}, {"gdl", o.w_gdl}}},
           {"seed", o.seed},
+          {"keep_best", o.keep_best},
           {"init_model", o.init_model},
           {"data", o.data_description},
           {"augment", augment_json(o.augment)}};
@@ -403,9 +406,12 @@ SegTrainResult train_segmentation(
                   rec.val_itpa, core::format_duration(rec.epoch_time_s).c_str());
     log << line << (rec.val_iou > st.best_val_iou ? "  (best)" : "") << "\n";
 
-    if (rec.val_iou > st.best_val_iou) {
+    const bool improved = rec.val_iou > st.best_val_iou;
+    if (improved) {
       st.best_val_iou = rec.val_iou;
       st.best_epoch = rec.epoch;
+    }
+    if (improved || !opt.keep_best) {
       // Export on the CPU so the file loads on machines without a GPU.
       if (!device.is_cpu()) model->to(torch::kCPU);
       const torch::Tensor example = torch::rand({1, 3, opt.input_height, opt.input_width});
@@ -443,6 +449,7 @@ SegTrainResult train_segmentation(
             {"threads", opt.threads}}},
           {"metrics",
            {{"split", "validation"},
+            {"selection", opt.keep_best ? "best validation IoU" : "last epoch"},
             {"val_iou", rec.val_iou},
             {"val_dice", rec.val_dice},
             {"val_itpa", rec.val_itpa},

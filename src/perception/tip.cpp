@@ -1,6 +1,7 @@
 #include "lapfov/perception/tip.hpp"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
@@ -22,8 +23,31 @@ std::optional<TipPoint> tip_point(const cv::Mat& mask, TipMode mode) {
   for (int l = 2; l < n; ++l) {
     if (stats.at<int>(l, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = l;
   }
-  return TipPoint{{centroids.at<double>(best, 0), centroids.at<double>(best, 1)},
-                  stats.at<int>(best, cv::CC_STAT_AREA)};
+  TipPoint t{{centroids.at<double>(best, 0), centroids.at<double>(best, 1)},
+             stats.at<int>(best, cv::CC_STAT_AREA)};
+  if (mode == TipMode::kSnapToMask) {
+    const int cx = static_cast<int>(std::lround(t.px.x)),
+              cy = static_cast<int>(std::lround(t.px.y));
+    const bool inside = cx >= 0 && cy >= 0 && cx < labels.cols && cy < labels.rows &&
+                        labels.at<int>(cy, cx) == best;
+    if (!inside) {
+      double best_d2 = std::numeric_limits<double>::infinity();
+      cv::Point2d snapped = t.px;
+      for (int y = 0; y < labels.rows; ++y) {
+        const int* row = labels.ptr<int>(y);
+        for (int x = 0; x < labels.cols; ++x) {
+          if (row[x] != best) continue;
+          const double d2 = (x - t.px.x) * (x - t.px.x) + (y - t.px.y) * (y - t.px.y);
+          if (d2 < best_d2) {
+            best_d2 = d2;
+            snapped = cv::Point2d(x, y);
+          }
+        }
+      }
+      t.px = snapped;
+    }
+  }
+  return t;
 }
 
 bool tip_inside(const cv::Point2d& tip, const cv::Mat& gt_mask) {

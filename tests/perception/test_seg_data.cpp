@@ -229,3 +229,20 @@ TEST(ModelCard, WriteReadVerify) {
   fs::remove(d.path() / "m.json");
   EXPECT_THROW(lp::read_model_card(model), std::runtime_error);
 }
+
+TEST(TipPoint, SnapMovesAnOutsideCentroidOntoTheMask) {
+  // Open jaws: a V whose centroid lies between the arms, outside the mask.
+  cv::Mat v = cv::Mat::zeros(60, 60, CV_8UC1);
+  cv::line(v, {30, 50}, {10, 10}, cv::Scalar(255), 3);
+  cv::line(v, {30, 50}, {50, 10}, cv::Scalar(255), 3);
+  const auto c = lp::tip_point(v);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_FALSE(lp::tip_inside(c->px, v));
+  const auto s = lp::tip_point(v, lp::TipMode::kSnapToMask);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_TRUE(lp::tip_inside(s->px, v));
+  EXPECT_LT(cv::norm(s->px - c->px), 12.0);  // the nearest arm pixel, not an arbitrary one
+  // A centroid already inside is left alone.
+  cv::Mat disc = disc_mask(40, 40, {20, 20}, 6);
+  EXPECT_EQ(lp::tip_point(disc, lp::TipMode::kSnapToMask)->px, lp::tip_point(disc)->px);
+}

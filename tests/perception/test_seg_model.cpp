@@ -52,7 +52,7 @@ lp::SegTrainOptions tiny_options() {
   o.input_width = 96;
   o.batch_size = 2;
   o.seed = 11;
-  o.threads = 2;
+  o.threads = 1;
   o.augment.enabled = false;
   o.checkpoint_every_batches = 1;
   return o;
@@ -170,7 +170,7 @@ TEST(Training, OverfitsFourImages) {
   std::vector<ld::SegmentationSample> four;
   for (int k = 0; k < 4; ++k) four.push_back(toy_sample(k));
   lp::SegTrainOptions o = tiny_options();
-  o.epochs = 60;
+  o.epochs = 40;
   o.checkpoint_every_batches = 1000;
   const fs::path dir = temp_dir("overfit");
   std::ostringstream log;

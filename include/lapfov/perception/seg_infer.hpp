@@ -31,4 +31,8 @@ class SegmentationModel {
   std::shared_ptr<Impl> impl_;
 };
 
+/// LibTorch intra-op threads for this process (torch::set_num_threads), for tools that do not
+/// include torch headers. n >= 1.
+void set_inference_threads(int n);
+
 }  // namespace lapfov::perception

@@ -4,7 +4,8 @@
 //
 // Everything a run produces lives in `out_dir`:
 //   checkpoint/model.pt, checkpoint/optim.pt, checkpoint/state.json   (every N batches + epoch end)
-//   model.pt + model.json   best-so-far model (validation IoU), exported TorchScript + model card
+//   model.pt + model.json   best-so-far model (validation IoU; or the last, keep_best = false),
+//                           exported TorchScript + model card
 // Calling train_segmentation() again with the same options and out_dir resumes from the last
 // checkpoint, mid-epoch included, and reproduces the uninterrupted run: the sample order of an
 // epoch and each sample's augmentation are drawn from seeds derived from (seed, epoch, index),
@@ -33,6 +34,9 @@ struct SegTrainOptions {
   std::string device = "cpu";
   int threads = 0;  ///< torch intra-op threads, 0 = leave LibTorch's default
   int checkpoint_every_batches = 25;
+  /// true: out_dir/model.pt is the epoch with the best validation IoU. false: the last epoch
+  /// (when the validation frames are also the test frames, so they must not pick the model).
+  bool keep_best = true;
   std::string init_model;        ///< TorchScript file (with card) to start from: fine-tuning
   std::string data_description;  ///< recorded in the model card
   AugmentOptions augment;

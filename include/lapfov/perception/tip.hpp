@@ -11,6 +11,10 @@ namespace lapfov::perception {
 enum class TipMode {
   kLargestComponent,  ///< centroid of the largest 8-connected component (default)
   kWholeMask,         ///< centroid of every foreground pixel (the paper's literal wording)
+  /// kLargestComponent, then moved to the nearest pixel of that component when the centroid
+  /// falls outside it (open jaws make V shapes whose centroid lies between the jaws), so the
+  /// servo target is always on the instrument.
+  kSnapToMask,
 };
 
 struct TipPoint {

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Table I on the phantom, CPU profile (issue 3): render the segmentation sets, train UNet11 with
+# configs/seg_cpu.yaml, evaluate on Set 1 / Set 2 and publish weights/seg_phantom.pt + card.
+# Killing this script and rerunning it resumes training from the last checkpoint.
+#
+#   scripts/train_seg_phantom.sh [BUILD_DIR=build] [WORK_DIR=/tmp/lapfov_seg]
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+BUILD="${1:-$ROOT/build}"
+WORK="${2:-/tmp/lapfov_seg}"
+BIN="$BUILD/bin"
+DATA="$WORK/phantom"
+RUN="$WORK/phantom_cpu"
+mkdir -p "$WORK"
+if [ ! -f "$DATA/summary.json" ]; then
+  "$BIN/synth_phantom" segmentation --out "$DATA" --seed 1
+fi
+"$BIN/train_seg" --config "$ROOT/configs/seg_cpu.yaml" --data "$DATA" --out "$RUN"
+"$BIN/eval_seg" --model "$RUN/model.pt" --data "$DATA/set1" "$DATA/set2" --name "Set 1" "Set 2" \
+  --out "$RUN/eval" --threads 1
+"$ROOT/scripts/publish_seg_model.py" "$RUN/model.pt" "$ROOT/weights/seg_phantom.pt" \
+  --eval "$RUN/eval/metrics.json" --data "synth_phantom segmentation --seed 1 (train 800, val 100)"
