@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/data/sequence.hpp"
 #include "lapfov/robot/udp_bridge.hpp"
 
 namespace fs = std::filesystem;
@@ -191,4 +192,54 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
   const auto s = nlohmann::json::parse(in);
   EXPECT_EQ(s["backend"].get<std::string>(), "dry");
   EXPECT_GE(s["perception"]["udp_sent"].get<long>(), good);
+}
+
+TEST(Deploy, Hdf5ReplayRunsDryOnTheLoggedPosesWithGroundTruth) {
+  // 20 frames at 10 Hz: a 6x6 px tip square moving right, GT depth 0.12 m, logged poses.
+  const fs::path dir = out_dir("hdf5");
+  fs::create_directories(dir);
+  const fs::path h5 = dir / "seq.h5";
+  {
+    lapfov::data::SequenceWriter w(h5.string());
+    lapfov::data::SequenceMeta meta;
+    meta.name = "replay";
+    meta.num_frames = 20;
+    meta.width = 80;
+    meta.height = 64;
+    meta.K << 60, 0, 39.5, 0, 60, 31.5, 0, 0, 1;
+    meta.T_ee_cam(2, 3) = 0.3;
+    meta.has_depth = meta.has_tip_mask = meta.has_tool_mask = true;
+    w.begin_sequence(meta);
+    for (int i = 0; i < 20; ++i) {
+      lapfov::data::Frame f;
+      f.image = cv::Mat(64, 80, CV_8UC3, cv::Scalar(90, 40, 40));
+      f.tip_mask = cv::Mat::zeros(64, 80, CV_8UC1);
+      f.tool_mask = cv::Mat::zeros(64, 80, CV_8UC1);
+      f.depth = cv::Mat(64, 80, CV_32FC1, cv::Scalar(0.15f));
+      const cv::Rect tip(20 + i, 30, 6, 6);
+      f.tip_mask(tip).setTo(255);
+      f.tool_mask(tip).setTo(255);
+      f.depth(tip).setTo(0.12f);
+      f.T_base_ee(0, 3) = 0.4 + 0.001 * i;
+      f.T_base_ee(2, 3) = 0.3;
+      f.timestamp_s = 0.1 * i;
+      w.append(f);
+    }
+    w.end_sequence();
+    w.close();
+  }
+  const Result r =
+      run("--source hdf5 --input " + h5.string() + " --perception gt --out " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "report.json");
+  const auto s = nlohmann::json::parse(in);
+  EXPECT_EQ(s["backend"].get<std::string>(), "dry");
+  EXPECT_EQ(s["stop_reason"].get<std::string>(), "end of recording");
+  EXPECT_GE(s["perception"]["frames_processed"].get<long>(), 15);
+  EXPECT_NEAR(s["camera_rate_hz"].get<double>(), 10.0, 1e-6);
+  EXPECT_EQ(s["perception"]["tip_error_vs_gt_mask_px_p95"].get<double>(), 0.0);
+  EXPECT_NEAR(s["final_depth_m"].get<double>(), 0.12, 1e-6);
+  // Last measured tip: the centre of the last square that was processed (x 40..42.5, y 32.5).
+  EXPECT_NEAR(s["final_measured_error_px"].get<double>(), std::hypot(39.5 - 41.5, 31.5 - 32.5),
+              2.0);
 }
