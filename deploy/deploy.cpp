@@ -200,6 +200,7 @@ struct SimScene {
   Mat4 T_base_cam0 = Mat4::Identity();
   Vec6 q0 = Vec6::Zero();
   Eigen::Vector2d tip_xy0 = Eigen::Vector2d::Zero();  // phantom-local
+  std::uint64_t phantom_seed = 0;                     // same seed = same surface
 };
 
 /// Scripted instrument motion on the phantom surface (static | relocate | spiral). The tip moves
@@ -258,7 +259,8 @@ SimScene make_sim_scene(const Options& o, const Mat4& T_ee_cam, const ctl::Ur5Mo
     sim::PhantomOptions po;
     po.T_base_phantom = sim::default_T_base_phantom(rng);
     po.texture_px = 1024;
-    sc.phantom = sim::make_phantom(po, rng());
+    sc.phantom_seed = rng();
+    sc.phantom = sim::make_phantom(po, sc.phantom_seed);
     sc.tool0 = sim::random_tool_on(sc.phantom, rng, 0.015);
     sc.tool_trocar = sc.tool0.tip_base - 0.15 * sc.tool0.axis_base;
     const Vec3 local =
@@ -933,9 +935,12 @@ int run(const Options& o) {
       source = std::move(v);
     }
     if (o.source != "hdf5") {
+      // Video and image folders carry no poses: a nominal start pose (servo_sim's trocar, a
+      // 25-degree oblique view) for the dry controller and the MRC reference.
       cam = core::PinholeCamera::from_hfov(size.width, size.height, o.hfov_deg * kDeg);
-      T_base_cam0 = core::camera_through_trocar(
-          Vec3(0.40, 0.0, 0.16), Vec3(0.42, 0, -0.9).normalized(), o.insertion_m, Vec3(0, -1, 0));
+      T_base_cam0 = core::camera_through_trocar(Vec3(0.40, 0.0, 0.16),
+                                                Vec3(std::sin(25 * kDeg), 0, -std::cos(25 * kDeg)),
+                                                o.insertion_m, Vec3(0, -1, 0));
     }
     trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -o.insertion_m));
     plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, o.target_depth_m));
@@ -1032,8 +1037,7 @@ int run(const Options& o) {
     const Mat4 T_fix = s0.T_base_ee * T_ee_cam * core::inverse(T_base_cam0);
     sim::PhantomOptions po = scene->phantom.options;
     po.T_base_phantom = T_fix * scene->phantom.T_base_phantom;
-    std::mt19937_64 rng(o.seed);
-    scene->phantom = sim::make_phantom(po, rng());
+    scene->phantom = sim::make_phantom(po, scene->phantom_seed);
     scene->tool0.tip_base = core::transform_point(T_fix, scene->tool0.tip_base);
     scene->tool0.axis_base = T_fix.topLeftCorner<3, 3>() * scene->tool0.axis_base;
     scene->tool_trocar = core::transform_point(T_fix, scene->tool_trocar);
