@@ -179,10 +179,10 @@ bool UrScriptRobot::send_all(const char* data, std::size_t n) noexcept {
   return true;
 }
 
-BackendStatus UrScriptRobot::read_state(RobotState& s) noexcept {
+BackendStatus UrScriptRobot::read_one(double timeout_s) noexcept {
   if (fd_ < 0) return BackendStatus::kDisconnected;
   // Framing: the 4-byte length, then the rest of the message.
-  if (!recv_exact(buf_, 4, options_.read_timeout_s))
+  if (!recv_exact(buf_, 4, timeout_s))
     return fd_ < 0 ? BackendStatus::kDisconnected : BackendStatus::kTimeout;
   const std::uint32_t len = read_be_u32(buf_);
   if (len < kUrMinMessageBytes || len > kUrMaxMessageBytes) {
@@ -206,6 +206,20 @@ BackendStatus UrScriptRobot::read_state(RobotState& s) noexcept {
     return BackendStatus::kProtocolError;
   }
   last_ = m;
+  return BackendStatus::kOk;
+}
+
+BackendStatus UrScriptRobot::read_state(RobotState& s) noexcept {
+  BackendStatus st = read_one(options_.read_timeout_s);
+  if (st != BackendStatus::kOk) return st;
+  // Latest-state policy: messages queued while the host was busy are old news; control on the
+  // newest one (the controller keeps streaming whether or not we keep up).
+  while (fd_ >= 0 && detail::wait_readable(fd_, 0.0)) {
+    st = read_one(options_.read_timeout_s);
+    if (st != BackendStatus::kOk) return st;
+    ++skipped_;
+  }
+  const UrRealtimeState& m = last_;
   s.time_s = m.time_s;
   s.q_rad = m.q_actual_rad;
   s.qd_radps = m.qd_actual_radps;

@@ -163,7 +163,6 @@ TEST(UrScriptRobot, ReadsStatesAndStreamsSpeedlOverLoopback) {
   ASSERT_GE(ctl.conn_fd, 0);
 
   ctl.send(make_message(1116, 10.0, kQ), 500);  // split across two TCP segments
-  ctl.send(make_message(1108, 10.008, kQ));
   RobotState s;
   ASSERT_EQ(robot.read_state(s), BackendStatus::kOk);
   EXPECT_EQ(s.time_s, 10.0);
@@ -171,8 +170,13 @@ TEST(UrScriptRobot, ReadsStatesAndStreamsSpeedlOverLoopback) {
   const lapfov::control::Ur5Model ur5;
   EXPECT_LT((s.T_base_ee - lapfov::control::ur5_forward(ur5, kQ)).norm(), 1e-12);
   EXPECT_EQ(s.speed_scaling, 0.75);
+  // Two messages queued while the host was busy: control runs on the newest.
+  ctl.send(make_message(1108, 10.008, kQ));
+  ctl.send(make_message(1116, 10.016, kQ));
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_EQ(robot.read_state(s), BackendStatus::kOk);
-  EXPECT_EQ(s.time_s, 10.008);
+  EXPECT_EQ(s.time_s, 10.016);
+  EXPECT_EQ(robot.skipped_messages(), 1u);
 
   Vec6 v;
   v << 0.01, 0, 0, 0, 0, -0.1;
@@ -185,7 +189,7 @@ TEST(UrScriptRobot, ReadsStatesAndStreamsSpeedlOverLoopback) {
   EXPECT_EQ(robot.command_twist(bad), BackendStatus::kNonFinite);
 
   // Protective stop reported by the controller: commands are refused, not streamed.
-  ctl.send(make_message(1116, 10.016, kQ, 7, 3));
+  ctl.send(make_message(1116, 10.024, kQ, 7, 3));
   ASSERT_EQ(robot.read_state(s), BackendStatus::kOk);
   EXPECT_EQ(s.safety_mode, 3);
   EXPECT_EQ(robot.command_twist(v), BackendStatus::kNotRunning);

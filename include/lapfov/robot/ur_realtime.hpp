@@ -103,9 +103,10 @@ struct UrScriptOptions {
 };
 
 /// UR real-time interface client. The state stream paces the control loop (read_state blocks
-/// for the next message). T_base_ee comes from q_actual through the DH model (so it is the
-/// flange whatever TCP is configured on the pendant; speedl moves the configured TCP, so the
-/// TCP must be set to zero for the twist to be the flange's — see docs/deploy.md).
+/// for the next message; if several are queued it returns the newest). T_base_ee comes from
+/// q_actual through the DH model (so it is the flange whatever TCP is configured on the pendant;
+/// speedl moves the configured TCP, so the TCP must be set to zero for the twist to be the flange's
+/// — see docs/deploy.md).
 class UrScriptRobot final : public RobotBackend {
  public:
   /// Connects (throws std::runtime_error naming host:port on failure).
@@ -124,8 +125,11 @@ class UrScriptRobot final : public RobotBackend {
   const UrRealtimeState& last_message() const noexcept { return last_; }
   /// Messages dropped for failing the length/version check.
   std::uint64_t rejected_messages() const noexcept { return rejected_; }
+  /// Valid messages skipped because a newer one was already waiting (latest-state policy).
+  std::uint64_t skipped_messages() const noexcept { return skipped_; }
 
  private:
+  BackendStatus read_one(double timeout_s) noexcept;
   bool recv_exact(std::uint8_t* dst, std::size_t n, double timeout_s) noexcept;
   bool send_all(const char* data, std::size_t n) noexcept;
 
@@ -133,6 +137,7 @@ class UrScriptRobot final : public RobotBackend {
   int fd_ = -1;
   UrRealtimeState last_;
   std::uint64_t rejected_ = 0;
+  std::uint64_t skipped_ = 0;
   std::uint8_t buf_[kUrMaxMessageBytes]{};
 };
 
