@@ -68,6 +68,9 @@ class FrameSource {
     }
   }
   long estimate() const { return estimate_; }
+  /// Which recording the last frame came from (the sequence of an HDF5 file; 0 otherwise): the
+  /// tracker must not carry a tip across recordings.
+  size_t segment() const { return seq_i_; }
   /// Next frame (RGB) after skipping `skip` frames; false at the end. `frame_index` is the
   /// running index over the whole input.
   bool next(int skip, cv::Mat* rgb, long* frame_index) {
@@ -280,11 +283,14 @@ int run_build(const Options& o) {
     long index = 0;
     const long mid = src.estimate() / 2;
     cv::Size size0;
+    size_t segment = 0;
     bool first = true;
     while ((o.max_frames <= 0 || s.frames_total < o.max_frames) &&
            src.next(first ? 0 : o.every - 1, &rgb, &index)) {
       if (first) size0 = rgb.size();
-      if (rgb.size() != size0) tracker.reset();  // image folders may mix sizes
+      if (rgb.size() != size0 || src.segment() != segment)
+        tracker.reset();  // mixed sizes, new sequence
+      segment = src.segment();
       first = false;
       ++s.frames_total;
       if (k == 0 && (f.representative_rgb.empty() || index <= mid)) f.representative_rgb = rgb;

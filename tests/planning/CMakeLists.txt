@@ -6,7 +6,7 @@ lapfov_test(test_heatmap_io SOURCES test_heatmap_io.cpp DEPS lapfov::data HDF5::
 # The builder end to end (needs the perception layer for the segmenter).
 if(LAPFOV_WITH_TORCH AND TARGET build_heatmap AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_build_heatmap.cpp)
   lapfov_test(test_build_heatmap SOURCES test_build_heatmap.cpp
-    DEPS lapfov::perception lapfov::planning lapfov::data opencv_videoio opencv_imgproc
+    DEPS lapfov::perception lapfov::planning lapfov::data opencv_videoio opencv_imgproc opencv_imgcodecs
     nlohmann_json::nlohmann_json
     LABELS integration)
   add_dependencies(test_build_heatmap build_heatmap)

@@ -14,10 +14,12 @@
 
 #include <torch/torch.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/model_card.hpp"
 #include "lapfov/perception/model_io.hpp"
 #include "lapfov/planning/heatmap.hpp"
@@ -81,7 +83,10 @@ class BuildHeatmap : public ::testing::Test {
     write_video(dir_ / "half_b.avi", {384, 288}, 200, rng);
     write_video(dir_ / "no_tool.avi", {160, 120}, 10, rng, /*with_tip=*/false);
   }
-  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  // LAPFOV_KEEP_TEST_OUTPUT=1 keeps the videos and heatmaps (docs/figures/heatmap_synthetic.png).
+  static void TearDownTestSuite() {
+    if (!std::getenv("LAPFOV_KEEP_TEST_OUTPUT")) fs::remove_all(dir_);
+  }
 
   // One full run over both halves, shared by the tests that need it.
   static int full_run() {
@@ -181,6 +186,44 @@ TEST_F(BuildHeatmap, MergingTwoHalfRunsEqualsOneFullRun) {
   EXPECT_EQ(full.stats.detections, merged.stats.detections);
   EXPECT_EQ(full.stats.frames_total, merged.stats.frames_total);
   EXPECT_EQ(full.sources, merged.sources);
+}
+
+TEST_F(BuildHeatmap, ImageFoldersAndHdf5SequencesToo) {
+  // The same kind of frames as a folder of PNGs and as a lapfov.sequence/1 file (two sequences).
+  const fs::path folder = dir_ / "frames";
+  fs::create_directories(folder);
+  data::SequenceWriter w(path("seqs.h5"));
+  for (int sq = 0; sq < 2; ++sq) {
+    data::SequenceMeta meta;
+    meta.name = "s" + std::to_string(sq);
+    meta.num_frames = 6;
+    meta.width = 160;
+    meta.height = 120;
+    meta.K << 150, 0, 80, 0, 150, 60, 0, 0, 1;
+    w.begin_sequence(meta);
+    for (int i = 0; i < 6; ++i) {
+      data::Frame f;
+      f.image = cv::Mat(120, 160, CV_8UC3, cv::Scalar(100, 110, 120));
+      cv::circle(f.image, {40 + 10 * i, 30 + 5 * sq}, 4, cv::Scalar(235, 20, 20), cv::FILLED);
+      f.timestamp_s = i / 25.0;
+      w.append(f);
+      if (sq == 0) {
+        cv::Mat bgr;
+        cv::cvtColor(f.image, bgr, cv::COLOR_RGB2BGR);
+        cv::imwrite((folder / ("f" + std::to_string(i) + ".png")).string(), bgr);
+      }
+    }
+    w.end_sequence();
+  }
+  w.close();
+  ASSERT_EQ(tool("--model " + model_ + " --inputs " + folder.string() + " " + path("seqs.h5") +
+                 " --out " + path("mixed.h5")),
+            0);
+  const data::HeatmapFile f = data::read_heatmap_file(path("mixed.h5"));
+  EXPECT_EQ(f.stats.frames_total, 18);
+  EXPECT_EQ(f.stats.detections, 18);
+  EXPECT_EQ(f.sources.size(), 2u);
+  EXPECT_EQ(f.heatmap.size(), cv::Size(160, 120));
 }
 
 TEST_F(BuildHeatmap, EveryNSubsamples) {
