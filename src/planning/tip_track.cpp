@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
@@ -31,26 +32,34 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
     if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
   TipDetection det;
   det.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
+  // Entry: the component's pixels nearest the image border (on it, when it touches it).
+  const cv::Rect box(stats.at<int>(best, cv::CC_STAT_LEFT), stats.at<int>(best, cv::CC_STAT_TOP),
+                     stats.at<int>(best, cv::CC_STAT_WIDTH),
+                     stats.at<int>(best, cv::CC_STAT_HEIGHT));
+  int min_border = std::numeric_limits<int>::max();
   cv::Point2d entry(0, 0);
   int on_border = 0;
-  for (int y = 0; y < labels.rows; ++y) {
+  for (int y = box.y; y < box.br().y; ++y) {
     const int* l = labels.ptr<int>(y);
-    const bool edge_row = y == 0 || y == labels.rows - 1;
-    for (int x = 0; x < labels.cols; ++x)
-      if (l[x] == best && (edge_row || x == 0 || x == labels.cols - 1)) {
+    for (int x = box.x; x < box.br().x; ++x) {
+      if (l[x] != best) continue;
+      const int d = std::min({x, y, labels.cols - 1 - x, labels.rows - 1 - y});
+      if (d < min_border) {
+        min_border = d;
+        entry = {0, 0};
+        on_border = 0;
+      }
+      if (d == min_border) {
         entry += cv::Point2d(x, y);
         ++on_border;
       }
-  }
-  if (on_border == 0) {
-    det.px = {centroids.at<double>(best, 0), centroids.at<double>(best, 1)};
-    return det;
+    }
   }
   entry *= 1.0 / on_border;
   double far = -1.0;
-  for (int y = 0; y < labels.rows; ++y) {
+  for (int y = box.y; y < box.br().y; ++y) {
     const int* l = labels.ptr<int>(y);
-    for (int x = 0; x < labels.cols; ++x)
+    for (int x = box.x; x < box.br().x; ++x)
       if (l[x] == best) {
         const double d = std::hypot(x - entry.x, y - entry.y);
         if (d > far) {

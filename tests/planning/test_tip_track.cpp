@@ -116,8 +116,8 @@ TEST(DistalTip, FarEndOfAnInstrumentEnteringFromTheBorder) {
   ASSERT_TRUE(d);
   EXPECT_LT(cv::norm(d->px - cv::Point2d(90, 70)), 6.0);
   EXPECT_FALSE(distal_tip_point(cv::Mat::zeros(10, 10, CV_8UC1)));
-  // Not touching the border: the centroid.
-  cv::Mat blob = cv::Mat::zeros(50, 50, CV_8UC1);
-  cv::circle(blob, {25, 20}, 5, cv::Scalar(1), cv::FILLED);
-  EXPECT_LT(cv::norm(distal_tip_point(blob)->px - cv::Point2d(25, 20)), 0.5);
+  // Not touching the border (a partly segmented shaft): the end away from the nearest border.
+  cv::Mat shaft = cv::Mat::zeros(100, 100, CV_8UC1);
+  cv::line(shaft, {8, 30}, {60, 50}, cv::Scalar(1), 5);
+  EXPECT_LT(cv::norm(distal_tip_point(shaft)->px - cv::Point2d(60, 50)), 4.0);
 }

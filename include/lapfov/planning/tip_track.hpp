@@ -49,8 +49,9 @@ struct TipObservation {
 
 /// Tip of an instrument from a whole-instrument mask (e.g. CholecSeg8k labels, where the centroid
 /// lies mid-shaft): in the largest 8-connected component, the pixel farthest from where that
-/// component enters the image (the mean of its pixels on the image border). Falls back to the
-/// component's centroid when it does not touch the border. nullopt for an empty mask.
+/// component enters the image (the mean of its pixels nearest the image border: on it when the
+/// component touches it, else the end of a partly segmented shaft nearest the border). nullopt
+/// for an empty mask.
 /// `mask`: CV_8UC1, non-zero = instrument.
 std::optional<TipDetection> distal_tip_point(const cv::Mat& mask);
 
