@@ -100,6 +100,7 @@ struct Options {
   std::string seg_model = "weights/seg_phantom.pt";
   std::string depth_model = "weights/robodepth_phantom.pt";
   int torch_threads = 1;
+  double tip_gate_px = 40.0;
   std::string motion = "relocate";
   double duration_s = 24.0;
   int rate_hz = 125;
@@ -172,6 +173,7 @@ struct Options {
     if (!(time_scale > 0.0 && time_scale <= 4.0))
       throw std::invalid_argument("--time-scale must be in (0, 4]");
     if (torch_threads < 1) throw std::invalid_argument("--torch-threads must be >= 1");
+    if (!(tip_gate_px >= 0.0)) throw std::invalid_argument("--tip-gate must be >= 0");
     if (image_width < 32 || image_height < 32) throw std::invalid_argument("image too small");
     if (!(hfov_deg > 10.0 && hfov_deg < 150.0)) throw std::invalid_argument("--hfov-deg range");
     if (!(start_depth_m >= 0.04 && start_depth_m <= 0.2))
@@ -531,6 +533,8 @@ struct FrameStat {
   double tip_err_px = NAN;   // measured tip vs the ground-truth mask's tip point
   double depth_err_m = NAN;  // measured depth vs the GT depth median in the GT mask
   double gt_depth_m = NAN;
+  double tip_u_px = NAN, tip_v_px = NAN, depth_m = NAN;  // measured
+  double gt_tip_u_px = NAN, gt_tip_v_px = NAN;
 };
 
 /// One control tick (preallocated; the tick writes by index).
@@ -572,11 +576,58 @@ struct Perception {
   bool interval_depth = false;
   Vec2 fixed_target_px = Vec2::Zero();
   double target_depth_m = 0.1;
+  double tip_gate_px = 0.0;  // 0: largest component every frame (SPEC §6 default)
+  int gate_reset_frames = 8;
+};
+
+/// Temporal gating of the tip point: the component of the tip mask nearest to the last accepted
+/// tip, if within the gate, else none; the largest component when there is no lock (start, or
+/// after `reset_after` rejected frames). A segmenter's stray blob elsewhere in the image (a
+/// highlight, the shaft at the field stop) then cannot drag the servo away from the instrument.
+class TipGate {
+ public:
+  TipGate(double gate_px, int reset_after) : gate_px_(gate_px), reset_after_(reset_after) {}
+  std::optional<per::TipPoint> select(const cv::Mat& mask, bool* gated) {
+    *gated = false;
+    if (gate_px_ <= 0.0) return per::tip_point(mask);
+    const int n = cv::connectedComponentsWithStats(mask != 0, labels_, stats_, centroids_, 8);
+    if (n <= 1) return std::nullopt;
+    int best = -1;
+    double best_score = 0;
+    for (int i = 1; i < n; ++i) {
+      const cv::Point2d c(centroids_.at<double>(i, 0), centroids_.at<double>(i, 1));
+      const int area = stats_.at<int>(i, cv::CC_STAT_AREA);
+      const double score = locked_ ? -std::hypot(c.x - last_.x, c.y - last_.y) : area;
+      if (best < 0 || score > best_score) best = i, best_score = score;
+    }
+    const cv::Point2d c(centroids_.at<double>(best, 0), centroids_.at<double>(best, 1));
+    if (locked_ && -best_score > gate_px_) {
+      *gated = true;
+      if (++rejected_ >= reset_after_) locked_ = false;  // lost it: take the largest next time
+      return std::nullopt;
+    }
+    locked_ = true;
+    rejected_ = 0;
+    last_ = c;
+    per::TipPoint t;
+    t.px = c;
+    t.area_px = stats_.at<int>(best, cv::CC_STAT_AREA);
+    return t;
+  }
+
+ private:
+  double gate_px_;
+  int reset_after_;
+  bool locked_ = false;
+  int rejected_ = 0;
+  cv::Point2d last_;
+  cv::Mat labels_, stats_, centroids_;
 };
 
 struct PerceptionResult {
   std::vector<FrameStat> frames;
   long camera_frames = 0, missed_frames = 0, no_tip_frames = 0, new_targets = 0;
+  long gated_frames = 0;  // tip mask present, but no component inside the gate
   long udp_sent = 0, udp_failed = 0;
   double wall_s = 0;
   std::string error;
@@ -606,6 +657,7 @@ void perception_loop(Shared& sh, FrameSource& source, Perception& pc, const Opti
     RobotSnapshot snap;
     bool have_snap = false;
     std::uint64_t frame = 0;
+    TipGate gate(pc.tip_gate_px, pc.gate_reset_frames);
     Measurement m;
     m.target_px = pc.fixed_target_px;
     m.target_depth_m = pc.target_depth_m;
@@ -647,7 +699,9 @@ void perception_loop(Shared& sh, FrameSource& source, Perception& pc, const Opti
         mask = pc.seg->predict_mask(f.rgb);
       }
       st.seg_ms = ms_since(t1);
-      const auto tip = per::tip_point(mask);
+      bool gated = false;
+      const auto tip = gate.select(mask, &gated);
+      res.gated_frames += gated;
       const auto t2 = Clock::now();
       double depth_m = NAN;
       if (tip) {
@@ -660,8 +714,11 @@ void perception_loop(Shared& sh, FrameSource& source, Perception& pc, const Opti
       }
       st.depth_ms = ms_since(t2);
       st.tip_found = tip.has_value() && std::isfinite(depth_m);
+      if (tip) st.tip_u_px = tip->px.x, st.tip_v_px = tip->px.y;
+      st.depth_m = depth_m;
       if (!f.gt_tip_mask.empty()) {
         const auto gt_tip = per::tip_point(f.gt_tip_mask);
+        if (gt_tip) st.gt_tip_u_px = gt_tip->px.x, st.gt_tip_v_px = gt_tip->px.y;
         if (gt_tip && tip)
           st.tip_err_px = std::hypot(tip->px.x - gt_tip->px.x, tip->px.y - gt_tip->px.y);
         if (!f.gt_depth.empty() && gt_tip) {
@@ -966,6 +1023,7 @@ int run(const Options& o) {
   pc.fixed_target_px =
       o.target_px.empty() ? Vec2(cam.cx, cam.cy) : Vec2(o.target_px[0], o.target_px[1]);
   pc.target_depth_m = o.target_depth_m;
+  pc.tip_gate_px = o.tip_gate_px;
   pc.depth_rule.min_depth_m = o.depth_lo_m;
   pc.depth_rule.max_depth_m = o.depth_hi_m;
   pc.depth_rule.validate();
@@ -1164,6 +1222,19 @@ int run(const Options& o) {
       trace.push(r.t, r.err_px.x(), r.err_px.y(), r.depth_err, r.mis_deg, r.rcm);
   }
 
+  {
+    // Per processed frame: what perception saw against the renderer's ground truth.
+    lapfov::app::CsvWriter pcsv(
+        o.out_dir + "/perception_log.csv",
+        {"t_capture_s", "tip_found", "tip_u_px", "tip_v_px", "depth_m", "gt_tip_u_px",
+         "gt_tip_v_px", "gt_depth_m", "tip_error_px", "depth_error_m", "latency_ms", "frame_ms",
+         "segmentation_ms", "depth_ms"});
+    for (const FrameStat& f : pres.frames)
+      pcsv.row({f.t_capture_s, f.tip_found ? 1.0 : 0.0, f.tip_u_px, f.tip_v_px, f.depth_m,
+                f.gt_tip_u_px, f.gt_tip_v_px, f.gt_depth_m, f.tip_err_px, f.depth_err_m,
+                f.latency_ms, f.grab_ms, f.seg_ms, f.depth_ms});
+  }
+
   // ---- summary
   const TickRecord& last = rec.back();
   const double sim_time = last.t + dt;
@@ -1227,6 +1298,7 @@ int run(const Options& o) {
         {"camera_frames", pres.camera_frames},
         {"dropped_frames", pres.missed_frames},
         {"no_tip_frames", pres.no_tip_frames},
+        {"gated_frames", pres.gated_frames},
         {"rate_hz", processed / sim_time},
         {"latency_ms_p50", pct(lat, 0.5)},
         {"latency_ms_p95", pct(lat, 0.95)},
@@ -1309,8 +1381,9 @@ int run(const Options& o) {
        << num(P["depth_ms_p50"]) << " / " << num(P["grab_ms_p50"]) << " |\n"
        << "| measurement age p50 / p95 [s] | " << num(P["measurement_age_s_p50"]) << " / "
        << num(P["measurement_age_s_p95"]) << " |\n"
-       << "| frames processed / dropped (busy) / no tip | " << P["frames_processed"] << " / "
-       << P["dropped_frames"] << " / " << P["no_tip_frames"] << " |\n"
+       << "| frames processed / dropped (busy) / no tip (of which gated) | "
+       << P["frames_processed"] << " / " << P["dropped_frames"] << " / " << P["no_tip_frames"]
+       << " (" << P["gated_frames"] << ") |\n"
        << "| tip point vs GT-mask tip p50 / p95 [px] | " << num(P["tip_error_vs_gt_mask_px_p50"])
        << " / " << num(P["tip_error_vs_gt_mask_px_p95"]) << " |\n"
        << "| tip depth AbsRel vs GT (mean) | " << num(P["depth_absrel_vs_gt_mean"]) << " |\n"
@@ -1319,7 +1392,8 @@ int run(const Options& o) {
        << num(summary["control"]["tick_time_p99_us"]) << ", " << cres.late_ticks << " |\n"
        << "| safety: stale / limited / fault ticks, fault | " << stale << " / " << limited << " / "
        << faults << ", " << ctl::to_string(limiter.fault()) << " |\n"
-       << "\nFiles: `deploy_log.csv` (per tick), `report.json`, `errors.png` (Fig. 7 layout), "
+       << "\nFiles: `deploy_log.csv` (per tick), `perception_log.csv` (per frame), `report.json`, "
+          "`errors.png` (Fig. 7 layout), "
        << "`frames.png` (first | last annotated frame: green = measured tip, red = target)"
        << (o.video_out.empty() ? "" : ", the annotated video") << ".\n";
   }
@@ -1360,6 +1434,10 @@ int main(int argc, char** argv) {
   app.add_option("--depth-model", o.depth_model, "depth TorchScript (+ .json card)")
       ->capture_default_str();
   app.add_option("--torch-threads", o.torch_threads, "LibTorch intra-op threads")
+      ->capture_default_str();
+  app.add_option("--tip-gate", o.tip_gate_px,
+                 "tip tracking gate [px]: use the mask component nearest the last tip if within "
+                 "this distance (else reject the frame); 0 = largest component every frame")
       ->capture_default_str();
   app.add_option("--motion", o.motion, "sim tool script: static|relocate|spiral")
       ->capture_default_str();
