@@ -101,6 +101,7 @@ struct Options {
   std::string depth_model = "weights/robodepth_phantom.pt";
   int torch_threads = 1;
   double tip_gate_px = 40.0;
+  std::string depth_source = "model";
   std::string motion = "relocate";
   double duration_s = 24.0;
   int rate_hz = 125;
@@ -159,7 +160,9 @@ struct Options {
           "--backend urscript with a recorded --source: a recording must never drive a robot");
     if (!one_of(perception, {"gt", "models"}))
       throw std::invalid_argument("--perception must be gt|models");
-    if (perception == "gt" && (source == "video" || source == "folder"))
+    if (!one_of(depth_source, {"model", "gt"}))
+      throw std::invalid_argument("--depth-source must be model|gt");
+    if ((perception == "gt" || depth_source == "gt") && (source == "video" || source == "folder"))
       throw std::invalid_argument("--perception gt needs ground truth: --source sim or hdf5");
     if (!one_of(motion, {"static", "relocate", "spiral"}))
       throw std::invalid_argument("--motion must be static|relocate|spiral");
@@ -568,7 +571,8 @@ struct Shared {
 };
 
 struct Perception {
-  std::string mode;  // gt | models
+  std::string mode;       // gt | models
+  bool gt_depth = false;  // tip depth from the ground-truth depth map
   std::optional<per::SegmentationModel> seg;
   std::unique_ptr<per::DepthPredictor> depth;
   std::unique_ptr<lapfov::planning::ViewGenerator> view;
@@ -705,7 +709,7 @@ void perception_loop(Shared& sh, FrameSource& source, Perception& pc, const Opti
       const auto t2 = Clock::now();
       double depth_m = NAN;
       if (tip) {
-        if (pc.mode == "gt") {
+        if (pc.gt_depth) {
           depth = f.gt_depth;
         } else {
           depth = pc.depth->predict(f.rgb);
@@ -1009,14 +1013,17 @@ int run(const Options& o) {
   // ---- perception models (a missing file is a one-line error, exit 2)
   Perception pc;
   pc.mode = o.perception;
+  pc.gt_depth = o.perception == "gt" || o.depth_source == "gt";
   if (pc.mode == "models") {
-    for (const std::string& p : {o.seg_model, o.depth_model})
+    std::vector<std::string> files{o.seg_model};
+    if (!pc.gt_depth) files.push_back(o.depth_model);
+    for (const std::string& p : files)
       if (!fs::exists(p))
         throw std::invalid_argument("model file " + p +
                                     " not found (train/publish it, or run with --perception gt)");
     per::set_inference_threads(o.torch_threads);
     pc.seg.emplace(per::SegmentationModel::load(o.seg_model));
-    pc.depth = std::make_unique<per::DepthPredictor>(o.depth_model);
+    if (!pc.gt_depth) pc.depth = std::make_unique<per::DepthPredictor>(o.depth_model);
   }
 
   // ---- targets
@@ -1131,8 +1138,9 @@ int run(const Options& o) {
   ControlResult cres;
   if (!o.quiet) {
     std::cerr << "deploy: source " << o.source << ", backend " << backend->name() << ", perception "
-              << o.perception << ", target " << target_source << ", " << o.duration_s << " s at "
-              << o.rate_hz << " Hz";
+              << o.perception << (o.perception == "models" && pc.gt_depth ? " (GT depth)" : "")
+              << ", target " << target_source << ", " << o.duration_s << " s at " << o.rate_hz
+              << " Hz";
     if (!scene_note.empty()) std::cerr << " (" << scene_note << ")";
     std::cerr << "\n";
   }
@@ -1269,6 +1277,7 @@ int run(const Options& o) {
       {"source", o.source},
       {"backend", backend->name()},
       {"perception_mode", o.perception},
+      {"depth_source", o.perception == "gt" ? "gt" : o.depth_source},
       {"models", o.perception == "models"
                      ? nlohmann::json({{"segmentation", o.seg_model}, {"depth", o.depth_model}})
                      : nlohmann::json()},
@@ -1340,7 +1349,8 @@ int run(const Options& o) {
   // ---- figure and Markdown
   std::ostringstream title;
   title << "deploy " << o.source << (o.source == "sim" ? "/" + o.motion : "") << ", perception "
-        << o.perception << ", orientation " << o.orientation << ", " << o.rate_hz << " Hz";
+        << o.perception << (o.perception == "models" && pc.gt_depth ? " (GT depth)" : "")
+        << ", orientation " << o.orientation << ", " << o.rate_hz << " Hz";
   lapfov::app::save_plot(
       lapfov::deploy::error_figure(title.str(), trace, o.depth_lo_m - o.target_depth_m,
                                    o.depth_hi_m - o.target_depth_m),
@@ -1434,6 +1444,10 @@ int main(int argc, char** argv) {
   app.add_option("--depth-model", o.depth_model, "depth TorchScript (+ .json card)")
       ->capture_default_str();
   app.add_option("--torch-threads", o.torch_threads, "LibTorch intra-op threads")
+      ->capture_default_str();
+  app.add_option("--depth-source", o.depth_source,
+                 "with --perception models: model (RoboDepth) | gt (segmenter tip, ground-truth "
+                 "depth map: sim, hdf5)")
       ->capture_default_str();
   app.add_option("--tip-gate", o.tip_gate_px,
                  "tip tracking gate [px]: use the mask component nearest the last tip if within "

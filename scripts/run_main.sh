@@ -15,21 +15,23 @@ cmake --build "$BUILD_DIR" -j "$(nproc)" --target deploy
 
 SEG=weights/seg_phantom.pt
 DEPTH=weights/robodepth_phantom.pt
-PERCEPTION=models
-for f in "$SEG" "${SEG%.pt}.json" "$DEPTH" "${DEPTH%.pt}.json"; do
-  if [ ! -f "$f" ]; then
-    echo "[run_main] $f is missing: running with ground-truth perception (--perception gt)" \
-         "instead of the shipped models" >&2
-    PERCEPTION=gt
-    break
-  fi
-done
+have() { [ -f "$1" ] && [ -f "${1%.pt}.json" ]; }
+MODE=(--perception models)
+if ! have "$SEG"; then
+  echo "[run_main] $SEG (+ card) is missing: running with ground-truth perception" \
+       "(--perception gt) instead of the shipped models" >&2
+  MODE=(--perception gt)
+elif ! have "$DEPTH"; then
+  echo "[run_main] $DEPTH (+ card) is missing: segmenter with ground-truth depth" \
+       "(--depth-source gt) instead of RoboDepth" >&2
+  MODE=(--perception models --depth-source gt)
+fi
 EXTRA=()
 for h in weights/heatmap_phantom.h5 weights/heatmap.h5; do
   if [ -f "$h" ]; then EXTRA+=(--heatmap "$h"); echo "[run_main] targets from $h"; break; fi
 done
 mkdir -p "$OUT"
-"$BUILD_DIR/bin/deploy" --config configs/deploy.yaml --perception "$PERCEPTION" \
+"$BUILD_DIR/bin/deploy" --config configs/deploy.yaml "${MODE[@]}" \
     --seg-model "$SEG" --depth-model "$DEPTH" --out "$OUT" "${EXTRA[@]}" "$@"
 echo "[run_main] report: $OUT/report.md"
 cat "$OUT/report.md"
