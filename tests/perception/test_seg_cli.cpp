@@ -123,15 +123,15 @@ TEST_F(SegCli, KilledRunResumesWithTheSameCommand) {
   // Long enough that SIGKILL lands mid-training; checkpoints every batch.
   const std::string cmd = "--checkpoint-every 1";
   const CmdResult killed =
-      run_cmd("timeout -s KILL 6 " + kBin + "/train_seg --data " + (dir_ / "set").string() +
+      run_cmd("timeout -s KILL 10 " + kBin + "/train_seg --data " + (dir_ / "set").string() +
                   " --out " + (dir_ / "out").string() +
-                  " --holdout-last 1 --epochs 400 --width-mult 0.125 --input-height 64 "
+                  " --holdout-last 1 --epochs 2000 --width-mult 0.125 --input-height 64 "
                   "--input-width 96 --threads 1 " +
                   cmd,
               dir_);
   ASSERT_EQ(killed.code, 137) << killed.err;  // killed, not finished
   ASSERT_TRUE(fs::exists(dir_ / "out/checkpoint/state.json")) << killed.err;
-  const CmdResult again = train(cmd + " --stop-after-batches 1", "400");
+  const CmdResult again = train(cmd + " --stop-after-batches 1", "2000");
   EXPECT_EQ(again.code, 0) << again.err;
   EXPECT_NE(again.err.find("resuming"), std::string::npos) << again.err;
   EXPECT_EQ(again.err.find("at epoch 1, batch 0"), std::string::npos) << again.err;
