@@ -2,10 +2,12 @@
 // depth is the median depth inside the tip mask, for RoboDepth (network) and for the classical
 // cylinder baseline (Doignon et al. 2007), on the same frames.
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -44,7 +46,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Evaluate tool-tip depth as in the paper's Table II: AbsRel and RMSE per GT tip-depth bin\n"
       "[0.04,0.08), [0.08,0.12), [0.12,0.16] m and overall (mean ± std over frames), dense\n"
-      "AbsRel/RMSE/delta<1.25, and time per frame, for RoboDepth (--model) and the cylinder\n"
+      "AbsRel/RMSE/delta<1.25 (inside the scope's image circle), and time per frame, for RoboDepth "
+      "(--model) and the cylinder\n"
       "baseline on the same frames. Tip depth = median of the depth map inside the tip mask\n"
       "(ground-truth tip masks). Writes OUT/depth_eval.json, OUT/table2.md, OUT/per_frame.csv and\n"
       "OUT/qualitative.png.",
@@ -52,6 +55,7 @@ int main(int argc, char** argv) {
   lapfov::app::add_config_option(app);
   std::vector<std::string> data;
   std::string model, out, method = "both", device = "cpu";
+  double baseline_scale = 1.0;
   int every = 1, max_frames = 0, threads = 1, num_qualitative = 4;
   lp::CylinderOptions cyl;
   std::vector<double> edges = lp::default_depth_bin_edges();
@@ -70,6 +74,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--shaft-radius", cyl.shaft_radius_m,
                  "instrument shaft radius for the cylinder baseline [m]")
+      ->capture_default_str();
+  app.add_option("--baseline-scale", baseline_scale,
+                 "run the cylinder baseline on masks resized by this factor (0.5 = the CPU model's "
+                 "160x128)")
+      ->check(CLI::Range(0.1, 1.0))
       ->capture_default_str();
   app.add_option("--bins", edges, "tip-depth bin edges [m]")->capture_default_str();
   app.add_option("--threads", threads, "torch intra-op threads for the network")
@@ -127,6 +136,7 @@ int main(int argc, char** argv) {
     lapfov::core::Progress prog(static_cast<int64_t>(items.size()), "eval_depth", "frames",
                                 std::cout, 5.0);
     int skipped_no_tip = 0;
+    std::map<std::string, cv::Mat> fov_cache;
     for (size_t k = 0; k < items.size(); ++k) {
       const auto& it = items[k];
       const ld::Frame fr = files[it.file].read_frame(it.seq, it.frame, true);
@@ -147,7 +157,19 @@ int main(int argc, char** argv) {
         dtn = seconds_since(t0);
         tn += dtn;
         ++rn.frames;
-        dense.add(dmap, fr.depth);
+        // Dense metrics inside the scope's image circle only (the black border has GT depth but
+        // no image, and is masked out of training).
+        auto fov = fov_cache.find(std::to_string(it.file) + "/" + it.seq);
+        if (fov == fov_cache.end()) {
+          std::vector<cv::Mat> frames;
+          for (int i : {0, meta.num_frames / 2, meta.num_frames - 1})
+            frames.push_back(files[it.file].read_frame(it.seq, i, false).image);
+          fov = fov_cache
+                    .emplace(std::to_string(it.file) + "/" + it.seq,
+                             lp::scope_fov_mask(frames, meta.width, meta.height))
+                    .first;
+        }
+        dense.add(dmap, fr.depth, fov->second);
         if (std::isfinite(pn))
           sn.push_back({gt, pn});
         else
@@ -155,7 +177,23 @@ int main(int argc, char** argv) {
       }
       if (use_cyl) {
         const auto t0 = std::chrono::steady_clock::now();
-        fit = lp::estimate_tool_cylinder(fr.tool_mask, fr.tip_mask, meta.K, cyl);
+        if (baseline_scale == 1.0) {
+          fit = lp::estimate_tool_cylinder(fr.tool_mask, fr.tip_mask, meta.K, cyl);
+        } else {
+          // The baseline at another resolution (e.g. the network's): masks area-resampled and
+          // re-thresholded, intrinsics scaled about pixel centres.
+          const int w = static_cast<int>(std::lround(meta.width * baseline_scale));
+          const int h = static_cast<int>(std::lround(meta.height * baseline_scale));
+          cv::Mat tool, tip;
+          cv::resize(fr.tool_mask > 0, tool, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+          cv::resize(fr.tip_mask > 0, tip, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+          Eigen::Matrix3d Ks = meta.K;
+          Ks.row(0) *= static_cast<double>(w) / meta.width;
+          Ks.row(1) *= static_cast<double>(h) / meta.height;
+          Ks(0, 2) = (meta.K(0, 2) + 0.5) * w / meta.width - 0.5;
+          Ks(1, 2) = (meta.K(1, 2) + 0.5) * h / meta.height - 0.5;
+          fit = lp::estimate_tool_cylinder(tool > 127, tip > 127, Ks, cyl);
+        }
         dtc = seconds_since(t0);
         tcyl += dtc;
         ++rc.frames;
@@ -222,6 +260,7 @@ int main(int argc, char** argv) {
     extra["torch_threads"] = threads;
     extra["masks"] = "ground truth";
     extra["shaft_radius_m"] = cyl.shaft_radius_m;
+    extra["baseline_scale"] = baseline_scale;
     std::ofstream(out + "/depth_eval.json")
         << lp::depth_results_to_json(results, extra.dump()) << "\n";
     const std::string md = lp::depth_results_to_markdown(results);

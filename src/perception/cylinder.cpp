@@ -15,6 +15,8 @@ void CylinderOptions::validate() const {
     throw std::invalid_argument("CylinderOptions.shaft_radius_m must be > 0");
   if (tip_exclusion_px < 0.0 || border_margin_px < 0.0)
     throw std::invalid_argument("CylinderOptions: exclusion margins must be >= 0");
+  if (!(min_normal_alignment >= 0.0 && min_normal_alignment <= 1.0))
+    throw std::invalid_argument("CylinderOptions.min_normal_alignment must be in [0, 1]");
   if (min_points_per_side < 2)
     throw std::invalid_argument("CylinderOptions.min_points_per_side must be >= 2");
 }
@@ -93,8 +95,16 @@ CylinderFit estimate_tool_cylinder(const cv::Mat& tool_mask, const cv::Mat& tip_
   const cv::Moments mo = cv::moments(shaft, true);
   const cv::Point2d c(mo.m10 / mo.m00, mo.m01 / mo.m00);
   const double th = 0.5 * std::atan2(2.0 * mo.mu11, mo.mu20 - mo.mu02);
-  const cv::Point2d dir(std::cos(th), std::sin(th)), nrm(-std::sin(th), std::cos(th));
+  const cv::Point2d nrm(-std::sin(th), std::cos(th));
 
+  // Only silhouette pixels whose boundary runs along the shaft are contour samples: cuts across
+  // the shaft (at the tip exclusion, the image border or the scope's field stop) have their
+  // normal along the axis and are dropped.
+  cv::Mat shaft_f, gx, gy;
+  shaft.convertTo(shaft_f, CV_32F, 1.0 / 255.0);
+  cv::GaussianBlur(shaft_f, shaft_f, cv::Size(5, 5), 1.0);
+  cv::Sobel(shaft_f, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(shaft_f, gy, CV_32F, 0, 1, 3);
   std::vector<cv::Point2f> side[2];
   const double m = options.border_margin_px;
   for (int r = 0; r < edge.rows; ++r) {
@@ -102,6 +112,10 @@ CylinderFit estimate_tool_cylinder(const cv::Mat& tool_mask, const cv::Mat& tip_
     for (int col = 0; col < edge.cols; ++col) {
       if (!e[col]) continue;
       if (col < m || r < m || col > edge.cols - 1 - m || r > edge.rows - 1 - m) continue;
+      const double ex_ = gx.at<float>(r, col), ey_ = gy.at<float>(r, col);
+      const double gn = std::hypot(ex_, ey_);
+      if (gn < 1e-6 || std::abs(ex_ * nrm.x + ey_ * nrm.y) < options.min_normal_alignment * gn)
+        continue;
       const double off = (col - c.x) * nrm.x + (r - c.y) * nrm.y;
       side[off > 0 ? 1 : 0].emplace_back(static_cast<float>(col), static_cast<float>(r));
     }
@@ -123,7 +137,6 @@ CylinderFit estimate_tool_cylinder(const cv::Mat& tool_mask, const cv::Mat& tip_
     cc += side_sign * 0.5;
     lines[s] = cv::Vec3d(a, b, cc);
   }
-  (void)dir;
   fit.line1_px = lines[0];
   fit.line2_px = lines[1];
   if (!cylinder_from_contour_lines(lines[0], lines[1], c, K, options.shaft_radius_m,

@@ -26,6 +26,25 @@ cv::Mat rgb_to_chw_float(const cv::Mat& rgb, int width, int height) {
   return chw;
 }
 
+cv::Mat scope_fov_mask(const std::vector<cv::Mat>& rgb_frames, int width, int height) {
+  if (rgb_frames.empty()) throw std::invalid_argument("scope_fov_mask: no frames");
+  cv::Mat max_img;
+  for (const auto& rgb : rgb_frames) {
+    cv::Mat g;
+    cv::cvtColor(rgb, g, cv::COLOR_RGB2GRAY);
+    max_img = max_img.empty() ? g : cv::max(max_img, g);
+  }
+  cv::Mat small;
+  if (max_img.cols == width && max_img.rows == height)
+    small = max_img;
+  else
+    cv::resize(max_img, small, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  cv::blur(small, small, cv::Size(5, 5));
+  cv::Mat m = small > 10;
+  cv::erode(m, m, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  return m;
+}
+
 void set_torch_threads(int n) {
   if (n > 0) torch::set_num_threads(n);
 }

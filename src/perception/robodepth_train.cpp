@@ -115,26 +115,13 @@ struct SequenceInfo {
   torch::Tensor fov;      ///< [1,H,W] image circle of the scope at network resolution
 };
 
-// The scope's image circle: pixels that are dark in every one of a few frames spread over the
-// sequence are outside it (the tissue is lit wherever the optics see). Eroded by 1 px for the
-// anti-aliased rim.
-// (3 frames, not all: the circle is a property of the optics and does not move.)
+// The scope's image circle from three frames spread over the sequence (see scope_fov_mask).
 torch::Tensor fov_mask(const data::SequenceFile& file, const std::string& name, int n, int width,
                        int height) {
-  cv::Mat max_img;
-  for (int i : {0, n / 2, n - 1}) {
-    cv::Mat g;
-    cv::cvtColor(file.read_frame(name, i, false).image, g, cv::COLOR_RGB2GRAY);
-    max_img = max_img.empty() ? g : cv::max(max_img, g);
-  }
-  cv::Mat small;
-  cv::resize(max_img, small, cv::Size(width, height), 0, 0, cv::INTER_AREA);
-  // Box-filtered before the threshold so sensor noise in the black border does not punch holes.
-  cv::blur(small, small, cv::Size(5, 5));
-  cv::Mat m = small > 10;
-  cv::erode(m, m, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  std::vector<cv::Mat> frames;
+  for (int i : {0, n / 2, n - 1}) frames.push_back(file.read_frame(name, i, false).image);
   cv::Mat f;
-  m.convertTo(f, CV_32F, 1.0 / 255.0);
+  scope_fov_mask(frames, width, height).convertTo(f, CV_32F, 1.0 / 255.0);
   return torch::from_blob(f.data, {1, height, width}, torch::kFloat32).clone();
 }
 
@@ -220,6 +207,7 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
   const size_t take =
       std::min<size_t>(frames.size(), static_cast<size_t>(std::max(1, o.val_max_frames)));
   std::vector<TipDepthSample> tips;
+  std::map<std::string, cv::Mat> fovs;
   DenseDepthAccumulator dense(o.net.min_depth_m, o.net.max_depth_m);
   const bool was_training = net->is_training();
   net->eval();
@@ -233,7 +221,15 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
     cv::Mat depth(o.height, o.width, CV_32FC1, d.data_ptr<float>());
     cv::Mat up;
     cv::resize(depth, up, fr.depth.size(), 0, 0, cv::INTER_LINEAR);
-    dense.add(up, fr.depth);
+    const std::string key = std::to_string(f) + "/" + name;
+    if (!fovs.count(key)) {
+      const auto& m = files[f].meta(name);
+      std::vector<cv::Mat> fr3;
+      for (int j : {0, m.num_frames / 2, m.num_frames - 1})
+        fr3.push_back(files[f].read_frame(name, j, false).image);
+      fovs[key] = scope_fov_mask(fr3, m.width, m.height);
+    }
+    dense.add(up, fr.depth, fovs[key]);
     if (!fr.tip_mask.empty()) {
       const double gt = median_in_mask(fr.depth, fr.tip_mask);
       const double pr = median_in_mask(up, fr.tip_mask);
@@ -372,6 +368,12 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     return prior_seconds +
            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
+  res.epochs_run = start_epoch;
+  if (!curves.train.empty()) res.final_loss = curves.train.back()[2];
+  if (!curves.val.empty()) {
+    res.val_tip_abs_rel = curves.val.back()[2];
+    res.val_dense_abs_rel = curves.val.back()[3];
+  }
   const long total_steps = static_cast<long>(steps_per_epoch) * (o.epochs - start_epoch);
   log << "RoboDepth: " << seqs.size() << " sequences, " << res.num_pairs << " pairs, "
       << pairs_per_epoch << " pairs/epoch, " << steps_per_epoch << " steps/epoch, " << o.width

@@ -92,7 +92,7 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out + " --epochs 1" +
                kTiny);
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("ETA"), std::string::npos);
+  EXPECT_NE(r.out.find("steps/s"), std::string::npos) << r.out;  // progress with rate
   for (const char* f : {"robodepth.pt", "robodepth.json", "curves.csv", "val_curves.csv",
                         "curves.png", "checkpoint.pt"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;

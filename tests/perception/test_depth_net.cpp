@@ -1,5 +1,7 @@
 // DepthNet shapes, Eq. (1) range, TorchScript export -> reload equality, DepthPredictor.
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
@@ -102,6 +104,39 @@ TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
   cv::minMaxLoc(d, &lo, &hi);
   EXPECT_GE(lo, 0.01 - 1e-6);
   EXPECT_LE(hi, 1.0 + 1e-6);
+  fs::remove_all(dir);
+}
+
+// The exported file also loads in Debian's python3-torch with the same outputs (SPEC §3). Skipped
+// where no python3 with torch is installed.
+TEST(DepthNet, ExportedModelMatchesInPython) {
+  if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "no python3-torch";
+  torch::manual_seed(5);
+  DepthNet net(small_options());
+  net->eval();
+  const fs::path dir = fs::temp_directory_path() / "lapfov_test_depth_py";
+  fs::create_directories(dir);
+  const std::string path = (dir / "m.pt").string(), out = (dir / "out.txt").string();
+  export_depth_torchscript(net, 64, 96, path);
+  // The same deterministic input on both sides.
+  const auto x = (torch::sin(torch::arange(3 * 64 * 96, torch::kFloat32) * 0.37) * 0.5 + 0.5)
+                     .view({1, 3, 64, 96});
+  torch::NoGradGuard ng;
+  const auto ref = net->forward_depth(x);
+  const std::string py =
+      "/usr/bin/python3 -c \"import torch; m = torch.jit.load('" + path +
+      "'); x = (torch.sin(torch.arange(3*64*96, "
+      "dtype=torch.float32)*0.37)*0.5+0.5).view(1,3,64,96); "
+      "y = m(x); print(float(y.sum()), float(y[0,0,10,20]), float(y[0,0,50,70]))\" > " +
+      out;
+  ASSERT_EQ(std::system(py.c_str()), 0);
+  std::ifstream in(out);
+  double sum = 0, a = 0, b = 0;
+  in >> sum >> a >> b;
+  EXPECT_NEAR(sum, ref.sum().item<double>(), 1e-6 * std::abs(sum) + 1e-6);
+  EXPECT_NEAR(a, ref[0][0][10][20].item<double>(), 1e-6);
+  EXPECT_NEAR(b, ref[0][0][50][70].item<double>(), 1e-6);
   fs::remove_all(dir);
 }
 

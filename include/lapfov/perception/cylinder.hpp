@@ -26,6 +26,9 @@ struct CylinderOptions {
   /// Contour pixels closer than this to the image border are dropped (the shaft leaves the image
   /// there, not a silhouette) [px].
   double border_margin_px = 2.0;
+  /// |cos| between a contour pixel's boundary normal and the shaft's image normal below which
+  /// the pixel is not a shaft side (cuts across the shaft, jaws).
+  double min_normal_alignment = 0.9;
   int min_points_per_side = 8;  ///< fewer contour points on a side = no estimate
   void validate() const;
 };

@@ -7,6 +7,7 @@
 //   double tip_m = lapfov::perception::median_in_mask(depth_m, tip_mask);
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -34,6 +35,12 @@ class DepthPredictor {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The scope's image circle (field stop) at (width, height): pixels dark in every given frame are
+/// outside it (tissue is lit wherever the optics see; frames spread over a sequence keep the dark
+/// shaft from looking like border). Box-filtered before the threshold against sensor noise, then
+/// eroded by 1 px for the rim. CV_8UC1, 255 inside.
+cv::Mat scope_fov_mask(const std::vector<cv::Mat>& rgb_frames, int width, int height);
 
 /// Sets LibTorch's intra-op thread count (n > 0) for tools that must not include torch.
 void set_torch_threads(int n);

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Reproduces docs/results/depth.md: phantom data (train / val / held-out test placements), the
+# CPU-profile RoboDepth model, Table II against the cylinder baseline, and the scale experiment
+# (same data with every translation doubled). Usage:
+#   scripts/run_robodepth_experiments.sh [BUILD_DIR=build] [RUN_DIR=runs/depth]
+set -euo pipefail
+BUILD=${1:-build}
+RUN=${2:-runs/depth}
+BIN=$BUILD/bin
+mkdir -p "$RUN"
+
+# Held-out placements: different seeds and sequence indices from the training file.
+[ -f "$RUN/phantom_train.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train.h5" --num-sequences 24 --seed 1
+[ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 2 --seed 3 --first-index 40
+[ -f "$RUN/phantom_test.h5" ]  || $BIN/synth_phantom sequences --out "$RUN/phantom_test.h5" --num-sequences 6 --seed 2 --first-index 24
+
+# CPU profile (1 torch thread), as logged poses and with translations doubled.
+/usr/bin/time -v $BIN/train_robodepth --config configs/robodepth_cpu.yaml --data "$RUN/phantom_train.h5" \
+  --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x1" 2> "$RUN/cpu_x1.time"
+$BIN/train_robodepth --config configs/robodepth_cpu.yaml --data "$RUN/phantom_train.h5" \
+  --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x2" --translation-scale 2
+
+# Table II on the held-out file, network and cylinder baseline on the same frames.
+$BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x1" --threads 1
+$BIN/eval_depth --model "$RUN/cpu_x2/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x2" --threads 1 --method net
+
+# Scale experiment: per-frame ratio of the two models' tip depths on the same frames.
+python3 - "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv" <<'PY'
+import csv, statistics, sys
+a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
+r = [float(y["net_tip_m"]) / float(x["net_tip_m"]) for x, y in zip(a, b)
+     if x["frame"] == y["frame"] and x["net_tip_m"] not in ("nan", "") and y["net_tip_m"] not in ("nan", "")]
+print(f"scale experiment: {len(r)} frames, tip depth ratio x2/x1 median {statistics.median(r):.3f}, "
+      f"mean {statistics.mean(r):.3f}, std {statistics.pstdev(r):.3f}")
+PY
+
+# Calibration check with GT depth: logged T_ee_cam vs a 3 mm hand-eye error.
+$BIN/warp_check --data "$RUN/phantom_test.h5" -m 0 -n 8 --out "$RUN/warp_gt"
+$BIN/warp_check --data "$RUN/phantom_test.h5" -m 0 -n 8 --out "$RUN/warp_gt_ee3mm" --ee-cam-offset 0.003 0 0
