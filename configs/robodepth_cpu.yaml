@@ -1,6 +1,6 @@
 # RoboDepth, CPU profile: what trains here (2 shared cores, 1 torch thread) in well under an hour.
 # Same loss and sampler as the paper profile; a quarter-width encoder/decoder at 160x128, fewer
-# pairs per epoch (random subsets of S, all levels), a higher learning rate.
+# pairs per epoch (random subsets of S, all levels), lr 3e-4 for 3 epochs then 1e-4.
 #   train_robodepth --config configs/robodepth_cpu.yaml --data train.h5 --val val.h5 --out runs/robodepth_cpu
 width_mult: 0.25
 height: 128
@@ -11,8 +11,8 @@ init_depth: 0.1
 epochs: 5
 batch_size: 4
 lr: 3.0e-4
-lr_step_epochs: 4
-lr_gamma: 0.3
+lr_step_epochs: 3
+lr_gamma: 0.3333333
 max_pairs_per_epoch: 800
 min_level: 0
 max_level: -1
