@@ -1,6 +1,8 @@
 // End-to-end checks of train_robodepth / eval_depth / warp_check on a tiny rendered sequence:
 // outputs, resume, empty bins, and one clear error line (exit 2) for unusable input.
+#include <unistd.h>
 #include <cstdlib>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -16,7 +18,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kDir = fs::temp_directory_path() / "lapfov_test_depth_cli";
+// Per process: ctest runs the DepthCli tests in parallel processes, each clearing its folder.
+const fs::path kDir =
+    fs::temp_directory_path() / ("lapfov_test_depth_cli_" + std::to_string(::getpid()));
 constexpr int kW = 64, kH = 64;
 
 // A textured plane at 0.1 m seen while the camera slides 2 mm per frame; `pose_scale` 1000 logs

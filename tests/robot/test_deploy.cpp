@@ -39,7 +39,8 @@ struct Result {
 };
 
 Result run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / "lapfov_test_deploy_output.txt";
+  const fs::path log = fs::temp_directory_path() /
+                       ("lapfov_test_deploy_output_" + std::to_string(::getpid()) + ".txt");
   const int rc =
       std::system((kDeploy + " --quiet " + args + " > " + log.string() + " 2>&1").c_str());
   Result r;
