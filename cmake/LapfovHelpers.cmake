@@ -29,6 +29,8 @@ function(lapfov_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  # Shared fixtures live under tests/ (e.g. tests/common/malloc_guard.hpp).
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   lapfov_warnings(${name})
   target_compile_definitions(${name} PRIVATE
     LAPFOV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
