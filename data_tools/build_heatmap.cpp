@@ -14,7 +14,6 @@
 #include <optional>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -358,8 +357,7 @@ int run_build(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+  lapfov::app::silence_video_decoder_logs();
   CLI::App app{
       "build_heatmap: tool-tip frequency heatmap (the paper's domain knowledge) from surgical "
       "videos, image folders or HDF5 sequences -> HDF5 (lapfov.heatmap/1) + PNG + JSON stats",

@@ -3,7 +3,6 @@
 #include <filesystem>
 #include <iostream>
 
-#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -114,9 +113,7 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Decoder chatter would bury our one-line errors; we report failures ourselves.
-  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+  lapfov::app::silence_video_decoder_logs();
   CLI::App app{
       "import_sequence: images or video + pose log + calibration -> HDF5 sequence "
       "(lapfov.sequence/1)",

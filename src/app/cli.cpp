@@ -1,11 +1,13 @@
 #include "lapfov/app/cli.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <exception>
 #include <iostream>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
+#include <opencv2/core/utils/logger.hpp>
 
 namespace lapfov::app {
 
@@ -70,6 +72,11 @@ void add_config_option(CLI::App& app) {
   app.config_formatter(std::make_shared<YamlConfig>());
   app.set_config("--config", "", "YAML config file; command-line flags override its values");
   app.allow_config_extras(false);
+}
+
+void silence_video_decoder_logs() {
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);  // read by OpenCV's FFmpeg backend at first use
 }
 
 int run_main(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {

@@ -21,6 +21,10 @@ class YamlConfig : public CLI::Config {
 /// Adds `--config FILE` (YAML) to `app`; its values are defaults that flags override.
 void add_config_option(CLI::App& app);
 
+/// Silences OpenCV's and FFmpeg's own logging for this process, so a tool that opens videos
+/// reports failures in its one line instead of under decoder chatter. Call first in main().
+void silence_video_decoder_logs();
+
 /// Parses argv, runs `body`, and maps failures to exit codes: 0 success, 1 runtime failure,
 /// 2 bad input/usage. Errors print as a single line "<program>: error: <message>".
 int run_main(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
