@@ -88,13 +88,17 @@ struct SeqOpts {
   double step_mm = 1.0;
   double depth_min_m = 0.045, depth_max_m = 0.155;
   double pose_noise_mm = 0.0, pose_noise_deg = 0.0;
+  double noise_scale = 1.0;
   std::string contact_sheet, reference;
   CameraOpts cam;
 };
 
 int run_sequences(const SeqOpts& o) {
   if (o.out.empty()) throw std::invalid_argument("--out is required");
-  const sim::RenderOptions ro0 = o.cam.render_options();
+  sim::RenderOptions ro0 = o.cam.render_options();
+  ro0.read_noise *= o.noise_scale;
+  ro0.shot_noise *= o.noise_scale;
+  ro0.noise = o.noise_scale > 0;
   sim::SequenceProtocol pr;
   pr.frames = o.frames;
   pr.step_m = o.step_mm * 1e-3;
@@ -204,6 +208,7 @@ int run_sequences(const SeqOpts& o) {
                               {"no_tip_visible", bin_frames[5]}}},
                             {"image_size", {o.cam.width, o.cam.height}},
                             {"step_m", pr.step_m},
+                            {"noise_scale", o.noise_scale},
                             {"sequences_index", index}};
   std::ofstream(o.out + ".json") << summary.dump(2) << "\n";
   std::cerr << "[synth_phantom] wrote " << o.out << ": " << total << " frames in " << secs << " s ("
@@ -328,6 +333,10 @@ int main(int argc, char** argv) {
   seq->add_option("--depth-max", so.depth_max_m, "highest nominal tip depth [m]")
       ->capture_default_str();
   seq->add_option("--pose-noise-mm", so.pose_noise_mm, "std of noise on logged translations [mm]")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  seq->add_option("--noise-scale", so.noise_scale,
+                  "multiply the sensor's read and shot noise (1 = renderer default, 0 = none)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   seq->add_option("--pose-noise-deg", so.pose_noise_deg, "std of noise on logged rotations [deg]")

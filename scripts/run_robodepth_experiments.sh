@@ -11,14 +11,16 @@ mkdir -p "$RUN"
 
 # Held-out placements: different seeds and sequence indices from the training file.
 [ -f "$RUN/phantom_train.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train.h5" --num-sequences 24 --seed 1
-[ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 2 --seed 3 --first-index 40
+[ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 4 --seed 3 --first-index 40
 [ -f "$RUN/phantom_test.h5" ]  || $BIN/synth_phantom sequences --out "$RUN/phantom_test.h5" --num-sequences 6 --seed 2 --first-index 24
 
-# CPU profile (1 torch thread), as logged poses and with translations doubled.
+# CPU profile (1 torch thread each), as logged poses and with translations doubled, side by side
+# on the two cores. Rerunning the script resumes both from their last checkpoints.
 /usr/bin/time -v $BIN/train_robodepth --config configs/robodepth_cpu.yaml --data "$RUN/phantom_train.h5" \
-  --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x1" 2> "$RUN/cpu_x1.time"
+  --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x1" --resume > "$RUN/cpu_x1.log" 2> "$RUN/cpu_x1.time" &
 $BIN/train_robodepth --config configs/robodepth_cpu.yaml --data "$RUN/phantom_train.h5" \
-  --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x2" --translation-scale 2
+  --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x2" --translation-scale 2 --resume > "$RUN/cpu_x2.log" 2>&1 &
+wait
 
 # Table II on the held-out file, network and cylinder baseline on the same frames.
 $BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x1" --threads 1

@@ -40,7 +40,9 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Evaluate a tool-tip segmenter (TorchScript + model card) on EndoVis-style sets: IoU, Dice,\n"
       "Recall, Precision (mean ± std over images) and ITPA (share of images whose predicted tip\n"
-      "point, the centroid of the largest connected component, lies inside the GT tip mask).\n"
+      "point, the centroid of the largest connected component, lies inside the GT tip region:\n"
+      "the GT tip mask filled to its convex hull; the strict on-mask share is reported beside "
+      "it).\n"
       "Writes OUT/metrics.json, OUT/metrics.md, OUT/per_image.csv, OUT/overlays/*.png.",
       "eval_seg"};
   lapfov::app::add_config_option(app);
@@ -95,27 +97,31 @@ int main(int argc, char** argv) {
     const lp::TipMode mode = tip_mode == "whole"     ? lp::TipMode::kWholeMask
                              : tip_mode == "snapped" ? lp::TipMode::kSnapToMask
                                                      : lp::TipMode::kLargestComponent;
-    // ITPA under the snapped rule, and the ceiling: ITPA of the ground-truth mask's own tip point
-    // with the chosen rule (what a perfect segmentation would score).
-    auto hit_with = [](const cv::Mat& pred, const cv::Mat& gt, lp::TipMode m) {
-      const auto t = lp::tip_point(pred, m);
+    // Diagnostics beside ITPA: the strict on-mask hit under the snapped rule, and the ceilings
+    // (the ground-truth mask's own tip point scored like a prediction: what a perfect
+    // segmentation reaches) for the region rule and the strict rule.
+    auto gt_self = [mode](const cv::Mat& gt) { return lp::seg_image_metrics(gt, gt, mode); };
+    auto hit_snapped_on_mask = [](const cv::Mat& pred, const cv::Mat& gt) {
+      const auto t = lp::tip_point(pred, lp::TipMode::kSnapToMask);
       if (cv::countNonZero(gt) == 0) return !t.has_value();
       return t.has_value() && lp::tip_inside(t->px, gt);
     };
     const fs::path out(out_dir);
     fs::create_directories(out / "overlays");
-    lapfov::app::CsvWriter csv(
-        (out / "per_image.csv").string(),
-        {"set", "id", "iou", "dice", "recall", "precision", "tip_hit", "tip_hit_snapped",
-         "tip_hit_gt_ceiling", "tip_x_px", "tip_y_px", "gt_px", "pred_px"});
+    lapfov::app::CsvWriter csv((out / "per_image.csv").string(),
+                               {"set", "id", "iou", "dice", "recall", "precision", "tip_hit",
+                                "tip_hit_on_mask", "tip_hit_snapped_on_mask", "gt_ceiling",
+                                "gt_ceiling_on_mask", "tip_x_px", "tip_y_px", "gt_px", "pred_px"});
     json j = {{"model", model_path},
               {"model_sha256", seg.card().sha256},
               {"input_size", {seg.card().input_height, seg.card().input_width}},
               {"tip_mode", tip_mode},
               {"sets", json::array()}};
     std::string md =
-        "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA (snapped) | ITPA ceiling |\n"
-        "|---|---|---|---|---|---|---|---|---|\n";
+        "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA ceiling | ITPA on mask | "
+        "on-mask "
+        "ceiling |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
     size_t total = 0;
     for (const auto& s : sets) total += s.samples.size();
     lapfov::core::Progress prog(static_cast<std::int64_t>(total), "eval_seg", "images", std::cerr);
@@ -123,19 +129,21 @@ int main(int argc, char** argv) {
     for (const auto& s : sets) {
       std::vector<lp::SegImageMetrics> per;
       std::vector<cv::Mat> preds;
-      int hits_snapped = 0, hits_ceiling = 0;
+      int hits_snapped = 0, hits_ceiling = 0, hits_ceiling_on_mask = 0;
       for (const auto& smp : s.samples) {
         const auto t0 = std::chrono::steady_clock::now();
         cv::Mat pred = seg.predict_mask(smp.image);
         infer_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const lp::SegImageMetrics m = lp::seg_image_metrics(pred, smp.mask, mode);
-        const bool hit_snapped = hit_with(pred, smp.mask, lp::TipMode::kSnapToMask);
-        const bool hit_ceiling = hit_with(smp.mask, smp.mask, mode);
+        const bool hit_snapped = hit_snapped_on_mask(pred, smp.mask);
+        const lp::SegImageMetrics self = gt_self(smp.mask);
         hits_snapped += hit_snapped;
-        hits_ceiling += hit_ceiling;
+        hits_ceiling += self.tip_hit;
+        hits_ceiling_on_mask += self.tip_hit_on_mask;
         csv.row_text({s.name, smp.id, std::to_string(m.iou), std::to_string(m.dice),
                       std::to_string(m.recall), std::to_string(m.precision), m.tip_hit ? "1" : "0",
-                      hit_snapped ? "1" : "0", hit_ceiling ? "1" : "0",
+                      m.tip_hit_on_mask ? "1" : "0", hit_snapped ? "1" : "0",
+                      self.tip_hit ? "1" : "0", self.tip_hit_on_mask ? "1" : "0",
                       m.tip ? std::to_string(m.tip->px.x) : "",
                       m.tip ? std::to_string(m.tip->px.y) : "", std::to_string(m.tp + m.fn),
                       std::to_string(m.tp + m.fp)});
@@ -144,21 +152,23 @@ int main(int argc, char** argv) {
         prog.advance();
       }
       const lp::SegSummary sum = lp::summarize(per);
-      j["sets"].push_back(
-          {{"name", s.name},
-           {"dir", s.dir},
-           {"num_images", sum.num_images},
-           {"iou", mean_std_json(sum.iou)},
-           {"dice", mean_std_json(sum.dice)},
-           {"recall", mean_std_json(sum.recall)},
-           {"precision", mean_std_json(sum.precision)},
-           {"itpa", sum.itpa},
-           {"itpa_snapped", per.empty() ? 0.0 : double(hits_snapped) / per.size()},
-           {"itpa_gt_ceiling", per.empty() ? 0.0 : double(hits_ceiling) / per.size()}});
-      char itpa[96];
-      std::snprintf(itpa, sizeof itpa, "%.1f | %.1f | %.1f", 100 * sum.itpa,
-                    per.empty() ? 0.0 : 100.0 * hits_snapped / per.size(),
-                    per.empty() ? 0.0 : 100.0 * hits_ceiling / per.size());
+      auto rate = [&per](int hits) { return per.empty() ? 0.0 : double(hits) / per.size(); };
+      j["sets"].push_back({{"name", s.name},
+                           {"dir", s.dir},
+                           {"num_images", sum.num_images},
+                           {"iou", mean_std_json(sum.iou)},
+                           {"dice", mean_std_json(sum.dice)},
+                           {"recall", mean_std_json(sum.recall)},
+                           {"precision", mean_std_json(sum.precision)},
+                           {"itpa", sum.itpa},
+                           {"itpa_gt_ceiling", rate(hits_ceiling)},
+                           {"itpa_on_mask", sum.itpa_on_mask},
+                           {"itpa_on_mask_gt_ceiling", rate(hits_ceiling_on_mask)},
+                           {"itpa_snapped_on_mask", rate(hits_snapped)}});
+      char itpa[128];
+      std::snprintf(itpa, sizeof itpa, "%.1f | %.1f | %.1f | %.1f", 100 * sum.itpa,
+                    100 * rate(hits_ceiling), 100 * sum.itpa_on_mask,
+                    100 * rate(hits_ceiling_on_mask));
       md += "| " + s.name + " | " + std::to_string(sum.num_images) + " | " + pct(sum.iou) + " | " +
             pct(sum.dice) + " | " + pct(sum.recall) + " | " + pct(sum.precision) + " | " + itpa +
             " |\n";
@@ -185,8 +195,10 @@ int main(int argc, char** argv) {
     md += "\nUnit: percent (mean ± std over images). Model: `" + model_path + "` (sha256 " +
           seg.card().sha256.substr(0, 12) + "…), input " + std::to_string(seg.card().input_width) +
           "x" + std::to_string(seg.card().input_height) + ", tip point: " + tip_mode +
-          ". ITPA (snapped): centroid moved onto the mask; ITPA ceiling: ITPA of the ground-truth "
-          "mask's own tip point (what a perfect segmentation scores).\n";
+          ". ITPA: the tip point lies in the GT tip region (the GT tip mask filled to its convex "
+          "hull: the metal and the space between open jaws); ITPA on mask: the strict reading, "
+          "on a GT tip pixel; ceiling: the same score for the GT mask's own tip point (what a "
+          "perfect segmentation reaches).\n";
     std::ofstream(out / "metrics.json") << j.dump(2) << "\n";
     std::ofstream(out / "metrics.md") << md;
     std::cout << md;

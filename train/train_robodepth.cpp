@@ -79,12 +79,19 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation")
       ->capture_default_str();
+  std::string export_which = "best";
+  app.add_option(
+         "--export", export_which,
+         "weights to export: best (lowest validation tip AbsRel; last without --val) | last")
+      ->check(CLI::IsMember({"best", "last"}))
+      ->capture_default_str();
   app.add_option("--seed", o.seed, "random seed")->capture_default_str();
   app.add_option("--threads", o.num_threads, "torch intra-op threads (0 = LibTorch default)")
       ->capture_default_str();
   app.add_flag("--resume", o.resume, "continue from OUT/checkpoint.pt if present");
 
   return lapfov::app::run_main(app, argc, argv, [&]() {
+    o.export_best_val = export_which == "best";
     o.validate();
     auto plot = [&](const lp::RoboDepthCurves& c) {
       lapfov::app::Figure fig;
@@ -116,7 +123,10 @@ int main(int argc, char** argv) {
     std::cout << "train_robodepth: " << res.epochs_run << " epochs, " << res.steps << " steps in "
               << res.train_seconds << " s; final loss " << res.final_loss;
     if (res.val_tip_abs_rel >= 0)
-      std::cout << "; val tip AbsRel " << 100.0 * res.val_tip_abs_rel << " %";
+      std::cout << "; last val tip AbsRel " << 100.0 * res.val_tip_abs_rel << " %";
+    if (res.exported_val_tip_abs_rel >= 0)
+      std::cout << "; exported epoch " << res.exported_epoch << " (val tip AbsRel "
+                << 100.0 * res.exported_val_tip_abs_rel << " %)";
     std::cout << "\nmodel: " << res.model_path << "\n";
     return 0;
   });

@@ -221,6 +221,9 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
     cv::Mat depth(o.height, o.width, CV_32FC1, d.data_ptr<float>());
     cv::Mat up;
     cv::resize(depth, up, fr.depth.size(), 0, 0, cv::INTER_LINEAR);
+    // Ground truth in the training's length unit: with every translation scaled by s the same
+    // images show a scene s times as large, so a correct model predicts s times the logged depth.
+    const cv::Mat gt_depth = o.translation_scale == 1.0 ? fr.depth : fr.depth * o.translation_scale;
     const std::string key = std::to_string(f) + "/" + name;
     if (!fovs.count(key)) {
       const auto& m = files[f].meta(name);
@@ -229,9 +232,9 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
         fr3.push_back(files[f].read_frame(name, j, false).image);
       fovs[key] = scope_fov_mask(fr3, m.width, m.height);
     }
-    dense.add(up, fr.depth, fovs[key]);
+    dense.add(up, gt_depth, fovs[key]);
     if (!fr.tip_mask.empty()) {
-      const double gt = median_in_mask(fr.depth, fr.tip_mask);
+      const double gt = median_in_mask(gt_depth, fr.tip_mask);
       const double pr = median_in_mask(up, fr.tip_mask);
       if (std::isfinite(gt) && std::isfinite(pr)) tips.push_back({gt, pr});
     }
@@ -313,10 +316,12 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
                          torch::optim::AdamOptions(o.learning_rate).betas({0.9, 0.999}));
 
   const std::string ckpt = out_dir + "/checkpoint.pt", optim_ckpt = out_dir + "/optimizer.pt",
-                    state_path = out_dir + "/train_state.json";
+                    state_path = out_dir + "/train_state.json", best_path = out_dir + "/best.pt";
   int start_epoch = 0;
   long step = 0;
   double prior_seconds = 0.0;
+  int best_epoch = 0;  // epoch of the lowest validation tip AbsRel so far, weights in best.pt
+  double best_val = -1.0;
   if (o.resume && fs::exists(ckpt) && fs::exists(state_path)) {
     torch::load(net, ckpt);
     if (fs::exists(optim_ckpt)) torch::load(opt, optim_ckpt);
@@ -325,6 +330,9 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     start_epoch = st.at("epochs_done").get<int>();
     step = st.at("steps").get<long>();
     prior_seconds = st.value("train_seconds", 0.0);
+    best_epoch = st.value("best_val_epoch", 0);
+    best_val = st.value("best_val_tip_abs_rel", -1.0);
+    if (best_epoch > 0 && !fs::exists(best_path)) best_epoch = 0, best_val = -1.0;
     log << "resuming from " << ckpt << " after epoch " << start_epoch << " (step " << step << ")\n";
   }
 
@@ -459,16 +467,25 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
       res.val_dense_abs_rel = v.dense_abs_rel;
       std::vector<double> row{double(epoch + 1), double(step), v.tip_abs_rel, v.dense_abs_rel};
       curves.val.push_back(row);
+      const bool better = v.tip_abs_rel >= 0 && (best_val < 0 || v.tip_abs_rel < best_val);
+      if (better) {
+        best_val = v.tip_abs_rel;
+        best_epoch = epoch + 1;
+        torch::save(net, best_path);
+      }
       log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
-          << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)\n";
+          << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)"
+          << (better ? ", best so far" : "") << "\n";
     }
     torch::save(net, ckpt);
     torch::save(opt, optim_ckpt);
-    std::ofstream(state_path) << nlohmann::json{
-        {"epochs_done", epoch + 1},
-        {"steps", step},
-        {"train_seconds", elapsed()},
-        {"options", options_json(o)}}.dump(2);
+    std::ofstream(state_path) << nlohmann::json{{"epochs_done", epoch + 1},
+                                                {"steps", step},
+                                                {"train_seconds", elapsed()},
+                                                {"best_val_epoch", best_epoch},
+                                                {"best_val_tip_abs_rel", best_val},
+                                                {"options", options_json(o)}}
+                                     .dump(2);
     write_rows(curves_path, "epoch,step,loss,reconstruction,smoothness,lr,elapsed_s", curves.train);
     write_rows(vcurves_path, "epoch,step,val_tip_abs_rel,val_dense_abs_rel", curves.val);
     if (on_epoch) on_epoch(curves);
@@ -477,7 +494,17 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   res.steps = step;
   res.train_seconds = elapsed();
 
-  // Export: metric depth from raw RGB, plus the model card (SPEC §3).
+  // Export: metric depth from raw RGB, plus the model card (SPEC §3). The last epoch's weights
+  // stay in checkpoint.pt for resuming; the exported ones are the best validated epoch's.
+  res.exported_epoch = res.epochs_run;
+  res.exported_val_tip_abs_rel = res.val_tip_abs_rel;
+  if (o.export_best_val && best_epoch > 0 && best_epoch != res.epochs_run) {
+    torch::load(net, best_path);
+    res.exported_epoch = best_epoch;
+    res.exported_val_tip_abs_rel = best_val;
+    log << "exporting epoch " << best_epoch << " (best validation tip AbsRel " << 100.0 * best_val
+        << " %), not the last epoch " << res.epochs_run << "\n";
+  }
   res.model_path = out_dir + "/robodepth.pt";
   export_depth_torchscript(net, o.height, o.width, res.model_path);
   ModelCard card;
@@ -493,9 +520,11 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
                        {"config", options_json(o)},  {"epochs_run", res.epochs_run},
                        {"steps", res.steps},         {"train_seconds", res.train_seconds},
                        {"num_pairs", res.num_pairs}, {"torch_threads", torch::get_num_threads()}};
+  extra["training"]["exported_epoch"] = res.exported_epoch;
   extra["metrics"] = {{"final_train_loss", res.final_loss},
-                      {"val_tip_abs_rel", res.val_tip_abs_rel},
-                      {"val_dense_abs_rel", res.val_dense_abs_rel}};
+                      {"val_tip_abs_rel", res.exported_val_tip_abs_rel},
+                      {"last_epoch_val_tip_abs_rel", res.val_tip_abs_rel},
+                      {"last_epoch_val_dense_abs_rel", res.val_dense_abs_rel}};
   card.extra_json = extra.dump();
   write_model_card(res.model_path, card);
   log << "exported " << res.model_path << " (" << core::format_duration(res.train_seconds)

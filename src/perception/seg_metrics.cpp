@@ -23,7 +23,12 @@ SegImageMetrics seg_image_metrics(const cv::Mat& pred, const cv::Mat& gt, TipMod
   m.precision = (tp + fp) > 0 ? tp / (tp + fp) : 1.0;
   m.tip = tip_point(p, mode);
   const bool gt_has_tip = (tp + fn) > 0;
-  m.tip_hit = gt_has_tip ? (m.tip && tip_inside(m.tip->px, g)) : !m.tip.has_value();
+  if (gt_has_tip) {
+    m.tip_hit = m.tip && tip_inside(m.tip->px, tip_region(g));
+    m.tip_hit_on_mask = m.tip && tip_inside(m.tip->px, g);
+  } else {
+    m.tip_hit = m.tip_hit_on_mask = !m.tip.has_value();
+  }
   return m;
 }
 
@@ -47,9 +52,13 @@ SegSummary summarize(const std::vector<SegImageMetrics>& v) {
   s.dice = mean_std(v, [](const SegImageMetrics& m) { return m.dice; });
   s.recall = mean_std(v, [](const SegImageMetrics& m) { return m.recall; });
   s.precision = mean_std(v, [](const SegImageMetrics& m) { return m.precision; });
-  int hits = 0;
-  for (const auto& m : v) hits += m.tip_hit ? 1 : 0;
+  int hits = 0, hits_on_mask = 0;
+  for (const auto& m : v) {
+    hits += m.tip_hit ? 1 : 0;
+    hits_on_mask += m.tip_hit_on_mask ? 1 : 0;
+  }
   s.itpa = v.empty() ? 0.0 : static_cast<double>(hits) / v.size();
+  s.itpa_on_mask = v.empty() ? 0.0 : static_cast<double>(hits_on_mask) / v.size();
   return s;
 }
 
@@ -63,6 +72,12 @@ cv::Mat seg_overlay(const cv::Mat& rgb, const cv::Mat& pred, const cv::Mat& gt,
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(gt > 0, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
   cv::drawContours(out, contours, -1, cv::Scalar(0, 255, 0), 1);
+  if (cv::countNonZero(gt) > 0) {  // the ITPA region (hull), where it adds to the mask
+    std::vector<std::vector<cv::Point>> hull;
+    cv::findContours(tip_region(gt), hull, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::drawContours(out, hull, -1, cv::Scalar(0, 140, 255), 1);
+    cv::drawContours(out, contours, -1, cv::Scalar(0, 255, 0), 1);
+  }
   if (m.tip) {
     const cv::Scalar c = m.tip_hit ? cv::Scalar(255, 255, 0) : cv::Scalar(255, 0, 255);
     cv::drawMarker(out,

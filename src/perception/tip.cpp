@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -55,6 +56,26 @@ bool tip_inside(const cv::Point2d& tip, const cv::Mat& gt_mask) {
   const int y = static_cast<int>(std::lround(tip.y));
   if (x < 0 || y < 0 || x >= gt_mask.cols || y >= gt_mask.rows) return false;
   return gt_mask.at<unsigned char>(y, x) != 0;
+}
+
+cv::Mat tip_region(const cv::Mat& gt_mask) {
+  if (gt_mask.empty() || gt_mask.type() != CV_8UC1)
+    throw std::invalid_argument("tip_region: mask must be a non-empty CV_8UC1 image");
+  cv::Mat region = (gt_mask > 0);
+  std::vector<cv::Point> pts;
+  cv::findNonZero(region, pts);
+  if (pts.size() < 3) return region;
+  std::vector<cv::Point> hull;
+  cv::convexHull(pts, hull);
+  // Exactly the pixel centres inside (or on) the hull; a rasterised polygon would also take
+  // pixels its edges merely touch.
+  const cv::Rect box = cv::boundingRect(hull);
+  for (int y = box.y; y < box.y + box.height; ++y) {
+    auto* row = region.ptr<unsigned char>(y);
+    for (int x = box.x; x < box.x + box.width; ++x)
+      if (!row[x] && cv::pointPolygonTest(hull, cv::Point2f(x, y), false) >= 0) row[x] = 255;
+  }
+  return region;
 }
 
 }  // namespace lapfov::perception

@@ -1,6 +1,7 @@
 // End-to-end checks of train_robodepth / eval_depth / warp_check on a tiny rendered sequence:
 // outputs, resume, empty bins, and one clear error line (exit 2) for unusable input.
 #include <unistd.h>
+#include <cstdio>
 #include <cstdlib>
 
 #include <filesystem>
@@ -148,6 +149,47 @@ TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
   const auto r = run("eval_depth --data " + cases[0].file + " --out " + out);
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("--model"), std::string::npos);
+}
+
+
+// The exported model is the best-validated epoch's: re-measured by eval_depth on the validation
+// file it scores the lowest tip AbsRel of val_curves.csv, whichever epoch that was; --export last
+// exports the last epoch instead.
+TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
+  const std::string seq = write_sequence("best.h5", 9);
+  const std::string out = (kDir / "best").string();
+  auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
+               " --epochs 4 --lr 3e-3" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream vc(out + "/val_curves.csv");
+  std::string line;
+  std::getline(vc, line);
+  double best = 1e9;
+  int best_epoch = 0, rows = 0;
+  while (std::getline(vc, line)) {
+    int epoch = 0;
+    long step = 0;
+    double tip = 0, dense = 0;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%d,%ld,%lf,%lf", &epoch, &step, &tip, &dense), 4) << line;
+    ++rows;
+    if (tip < best) best = tip, best_epoch = epoch;
+  }
+  ASSERT_EQ(rows, 4);
+  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  EXPECT_EQ(card["training"]["exported_epoch"].get<int>(), best_epoch);
+  EXPECT_NEAR(card["metrics"]["val_tip_abs_rel"].get<double>(), best, 1e-9);
+  const std::string ev = (kDir / "best_eval").string();
+  r = run("eval_depth --method net --model " + out + "/robodepth.pt --data " + seq + " --out " +
+          ev);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+  EXPECT_NEAR(j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(), best, 1e-4);
+
+  r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
+          "_last --epochs 4 --lr 3e-3 --export last" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto last = nlohmann::json::parse(std::ifstream(out + "_last/robodepth.json"));
+  EXPECT_EQ(last["training"]["exported_epoch"].get<int>(), 4);
 }
 
 }  // namespace

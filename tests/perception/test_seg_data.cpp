@@ -246,3 +246,35 @@ TEST(TipPoint, SnapMovesAnOutsideCentroidOntoTheMask) {
   cv::Mat disc = disc_mask(40, 40, {20, 20}, 6);
   EXPECT_EQ(lp::tip_point(disc, lp::TipMode::kSnapToMask)->px, lp::tip_point(disc)->px);
 }
+
+TEST(TipRegion, OpenJawsCentroidLiesInTheRegionNotOnTheMask) {
+  cv::Mat v = cv::Mat::zeros(60, 60, CV_8UC1);
+  cv::line(v, {30, 50}, {10, 10}, cv::Scalar(255), 3);
+  cv::line(v, {30, 50}, {50, 10}, cv::Scalar(255), 3);
+  const cv::Mat region = lp::tip_region(v);
+  ASSERT_EQ(region.size(), v.size());
+  ASSERT_EQ(region.type(), CV_8UC1);
+  EXPECT_EQ(cv::countNonZero(v & ~region), 0);                   // the mask is part of its region
+  EXPECT_GT(cv::countNonZero(region), 2 * cv::countNonZero(v));  // plus the space between the jaws
+  const auto c = lp::tip_point(v);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_FALSE(lp::tip_inside(c->px, v));
+  EXPECT_TRUE(lp::tip_inside(c->px, region));
+  // A perfect segmentation of open jaws scores on the region, not on the bare pixels.
+  const lp::SegImageMetrics self = lp::seg_image_metrics(v, v);
+  EXPECT_TRUE(self.tip_hit);
+  EXPECT_FALSE(self.tip_hit_on_mask);
+  // A prediction on something else still misses, under both readings.
+  const cv::Mat elsewhere = disc_mask(60, 60, {52, 52}, 4);
+  const lp::SegImageMetrics away = lp::seg_image_metrics(elsewhere, v);
+  EXPECT_FALSE(away.tip_hit);
+  EXPECT_FALSE(away.tip_hit_on_mask);
+  const lp::SegSummary s = lp::summarize({self, away});
+  EXPECT_NEAR(s.itpa, 0.5, 1e-12);
+  EXPECT_NEAR(s.itpa_on_mask, 0.0, 1e-12);
+  // A convex blob is its own region; an empty mask has an empty region; wrong type is refused.
+  const cv::Mat disc = disc_mask(40, 40, {20, 20}, 6);
+  EXPECT_EQ(cv::countNonZero(lp::tip_region(disc) != (disc > 0)), 0);
+  EXPECT_EQ(cv::countNonZero(lp::tip_region(cv::Mat::zeros(8, 8, CV_8UC1))), 0);
+  EXPECT_THROW(lp::tip_region(cv::Mat::zeros(8, 8, CV_32FC1)), std::invalid_argument);
+}

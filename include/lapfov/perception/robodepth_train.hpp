@@ -48,6 +48,9 @@ struct RoboDepthTrainOptions {
   unsigned seed = 1;
   int num_threads = 0;  ///< torch intra-op threads, 0 = leave as is
   int val_every_epochs = 1;
+  /// Export the weights of the epoch with the lowest validation tip AbsRel (kept in best.pt)
+  /// instead of the last epoch's; without validation files the last epoch is exported.
+  bool export_best_val = true;
   int val_max_frames = 200;  ///< frames of the validation files used per evaluation
   /// Multiplies every translation (T_base_ee and T_ee_cam) before training: the scale experiment.
   double translation_scale = 1.0;
@@ -81,8 +84,10 @@ struct RoboDepthTrainResult {
   double final_loss = 0.0;
   double val_tip_abs_rel = -1.0;  ///< last validation tip-depth AbsRel (-1 = no validation)
   double val_dense_abs_rel = -1.0;
-  int num_pairs = 0;       ///< |S| over all training sequences
-  std::string model_path;  ///< exported TorchScript
+  int exported_epoch = 0;                  ///< the epoch whose weights were exported
+  double exported_val_tip_abs_rel = -1.0;  ///< its validation tip AbsRel (-1 = no validation)
+  int num_pairs = 0;                       ///< |S| over all training sequences
+  std::string model_path;                  ///< exported TorchScript
 };
 
 /// Training history: train rows (epoch, step, loss, reconstruction, smoothness, lr, elapsed_s),

@@ -1,6 +1,7 @@
 #pragma once
 // Per-image segmentation metrics for Table I (paper §III-B): IoU, Dice (= F1), Recall,
-// Precision on the tip class, and the ITPA hit (predicted tip point inside the GT tip mask).
+// Precision on the tip class, and the ITPA hit (predicted tip point inside the GT tip region, the
+// GT tip mask filled to its convex hull; the strict on-mask hit is kept beside it).
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,8 +14,12 @@ namespace lapfov::perception {
 
 struct SegImageMetrics {
   double iou = 0, dice = 0, recall = 0, precision = 0;
-  /// ITPA success. An image without GT tip counts as a success only if nothing is predicted.
+  /// ITPA success: the tip point lies in tip_region(gt). An image without GT tip counts as a
+  /// success only if nothing is predicted.
   bool tip_hit = false;
+  /// The strict reading: the tip point lies on a GT tip pixel (an open grasper's own centroid
+  /// often does not, so even a perfect segmentation can miss).
+  bool tip_hit_on_mask = false;
   std::optional<TipPoint> tip;  ///< predicted tip point, nullopt if the prediction is empty
   long tp = 0, fp = 0, fn = 0;
 };
@@ -32,7 +37,8 @@ struct MeanStd {
 struct SegSummary {
   int num_images = 0;
   MeanStd iou, dice, recall, precision;
-  double itpa = 0;  ///< share of images with tip_hit, in [0,1]
+  double itpa = 0;          ///< share of images with tip_hit, in [0,1]
+  double itpa_on_mask = 0;  ///< share of images with tip_hit_on_mask, in [0,1]
 };
 
 SegSummary summarize(const std::vector<SegImageMetrics>& per_image);

@@ -25,8 +25,15 @@ struct TipPoint {
 /// `mask`: CV_8UC1, non-zero = tip. Returns nullopt when the mask has no foreground pixel.
 std::optional<TipPoint> tip_point(const cv::Mat& mask, TipMode mode = TipMode::kLargestComponent);
 
-/// True if `tip` (rounded to the nearest pixel) lies inside the non-zero region of `gt_mask`:
-/// one ITPA success (paper §III-B).
+/// True if `tip` (rounded to the nearest pixel) lies inside the non-zero region of `gt_mask`.
 bool tip_inside(const cv::Point2d& tip, const cv::Mat& gt_mask);
+
+/// The instrument's tip *region* that ITPA scores against (docs/SPEC_NOTES.md): the GT tip mask
+/// filled to its convex hull, i.e. the metal plus the space the open jaws enclose. The centroid
+/// of any mask lies inside its own convex hull, so a perfect segmentation always scores; with
+/// the bare pixels of an open grasper it does not (its centroid falls between the jaws).
+/// `gt_mask`: CV_8UC1, non-zero = tip. Returns CV_8UC1 0/255 of the same size (all zero if the
+/// mask is empty).
+cv::Mat tip_region(const cv::Mat& gt_mask);
 
 }  // namespace lapfov::perception
