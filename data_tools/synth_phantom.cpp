@@ -226,11 +226,12 @@ struct SegOpts {
   int phantoms_per_split = 12;
   std::uint64_t seed = 1;
   std::string reference;
+  std::string mask = "tip";  // which mask the masks/ folder holds: tip | tool
   CameraOpts cam;
 };
 
 void write_split(const std::string& dir, int count, sim::TissueStyle style, std::uint64_t seed,
-                 int phantoms, const CameraOpts& cam, core::Progress& prog,
+                 int phantoms, const CameraOpts& cam, bool tool_masks, core::Progress& prog,
                  const std::string& sheet_path, const std::string& sheet_title,
                  const std::string& reference) {
   fs::create_directories(fs::path(dir) / "images");
@@ -263,7 +264,8 @@ void write_split(const std::string& dir, int count, sim::TissueStyle style, std:
     cv::Mat bgr;
     cv::cvtColor(out.image, bgr, cv::COLOR_RGB2BGR);
     if (!cv::imwrite((fs::path(dir) / "images" / (std::string(id) + ".png")).string(), bgr) ||
-        !cv::imwrite((fs::path(dir) / "masks" / (std::string(id) + ".png")).string(), out.tip_mask))
+        !cv::imwrite((fs::path(dir) / "masks" / (std::string(id) + ".png")).string(),
+                     tool_masks ? out.tool_mask : out.tip_mask))
       throw std::runtime_error("cannot write into '" + dir + "'");
     if (sheet.size() < 8) sheet.push_back({out.image, out.depth, out.tip_mask, out.tool_mask, id});
     prog.advance();
@@ -275,28 +277,31 @@ void write_split(const std::string& dir, int count, sim::TissueStyle style, std:
 int run_segmentation(const SegOpts& o) {
   if (o.out.empty()) throw std::invalid_argument("--out is required");
   const int total = o.train + o.val + 2 * o.test;
+  if (o.mask != "tip" && o.mask != "tool") throw std::invalid_argument("--mask must be tip|tool");
+  const bool tool_masks = o.mask == "tool";
   core::Progress prog(total, "synth_phantom segmentation", "images", std::cerr, 2.0);
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path out(o.out);
   // Disjoint seeds: train/val/set1 use different phantom placements of the Set 1 family;
   // set2 is the other background family.
   write_split((out / "train").string(), o.train, sim::TissueStyle::kUterusPhantom, o.seed * 4 + 0,
-              o.phantoms_per_split, o.cam, prog, "", "", "");
+              o.phantoms_per_split, o.cam, tool_masks, prog, "", "", "");
   write_split((out / "val").string(), o.val, sim::TissueStyle::kUterusPhantom, o.seed * 4 + 1,
-              std::max(2, o.phantoms_per_split / 4), o.cam, prog, "", "", "");
+              std::max(2, o.phantoms_per_split / 4), o.cam, tool_masks, prog, "", "", "");
   write_split((out / "set1").string(), o.test, sim::TissueStyle::kUterusPhantom, o.seed * 4 + 2,
-              std::max(2, o.phantoms_per_split / 2), o.cam, prog,
+              std::max(2, o.phantoms_per_split / 2), o.cam, tool_masks, prog,
               (out / "contact_set1.png").string(), "Set 1 (uterus phantom, varied lighting)",
               o.reference);
   write_split((out / "set2").string(), o.test, sim::TissueStyle::kTrainerPad, o.seed * 4 + 3,
-              std::max(2, o.phantoms_per_split / 2), o.cam, prog,
+              std::max(2, o.phantoms_per_split / 2), o.cam, tool_masks, prog,
               (out / "contact_set2.png").string(), "Set 2 (other trainer background)", o.reference);
   prog.finish();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   nlohmann::json summary = {{"dir", o.out},   {"train", o.train},
                             {"val", o.val},   {"set1", o.test},
                             {"set2", o.test}, {"seconds", secs},
-                            {"seed", o.seed}, {"image_size", {o.cam.width, o.cam.height}}};
+                            {"seed", o.seed}, {"image_size", {o.cam.width, o.cam.height}},
+                            {"mask", o.mask}};
   std::ofstream((out / "summary.json").string()) << summary.dump(2) << "\n";
   return 0;
 }
@@ -363,6 +368,11 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   seg->add_option("--seed", go.seed, "random seed")->capture_default_str();
+  seg->add_option("--mask", go.mask,
+                  "what masks/ holds: tip (clevis + jaws, the segmenter's target) | tool (whole "
+                  "instrument, for a shaft segmenter feeding the cylinder baseline)")
+      ->check(CLI::IsMember({"tip", "tool"}))
+      ->capture_default_str();
   seg->add_option("--reference-image", go.reference,
                   "a real frame shown first on the contact sheets");
   add_camera_flags(seg, go.cam);

@@ -9,10 +9,13 @@ RUN=${2:-runs/depth}
 BIN=$BUILD/bin
 mkdir -p "$RUN"
 
-# Held-out placements: different seeds and sequence indices from the training file.
-[ -f "$RUN/phantom_train.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train.h5" --num-sequences 24 --seed 1
-[ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 4 --seed 3 --first-index 40
-[ -f "$RUN/phantom_test.h5" ]  || $BIN/synth_phantom sequences --out "$RUN/phantom_test.h5" --num-sequences 6 --seed 2 --first-index 24
+# Held-out placements: different seeds and sequence indices from the training file. Sensor noise
+# at half the renderer default (--noise-scale 0.5): at 320x256 that matches the real reference
+# frames (docs/results/depth.md, "Sensor noise").
+NOISE="--noise-scale 0.5"
+[ -f "$RUN/phantom_train.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train.h5" --num-sequences 24 --seed 1 $NOISE
+[ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 4 --seed 3 --first-index 40 $NOISE
+[ -f "$RUN/phantom_test.h5" ]  || $BIN/synth_phantom sequences --out "$RUN/phantom_test.h5" --num-sequences 6 --seed 2 --first-index 24 $NOISE
 
 # CPU profile (1 torch thread each), as logged poses and with translations doubled, side by side
 # on the two cores. Rerunning the script resumes both from their last checkpoints.

@@ -8,6 +8,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -21,6 +22,7 @@
 #include "lapfov/perception/cylinder.hpp"
 #include "lapfov/perception/depth_metrics.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/seg_infer.hpp"
 
 namespace fs = std::filesystem;
 namespace lp = lapfov::perception;
@@ -49,12 +51,14 @@ int main(int argc, char** argv) {
       "AbsRel/RMSE/delta<1.25 (inside the scope's image circle), and time per frame, for RoboDepth "
       "(--model) and the cylinder\n"
       "baseline on the same frames. Tip depth = median of the depth map inside the tip mask\n"
-      "(ground-truth tip masks). Writes OUT/depth_eval.json, OUT/table2.md, OUT/per_frame.csv and\n"
+      "(ground-truth tip masks, or --tip-seg-model's; the cylinder fits the GT tool mask's edges, "
+      "or\n"
+      "--tool-seg-model's). Writes OUT/depth_eval.json, OUT/table2.md, OUT/per_frame.csv and\n"
       "OUT/qualitative.png.",
       "eval_depth"};
   lapfov::app::add_config_option(app);
   std::vector<std::string> data;
-  std::string model, out, method = "both", device = "cpu";
+  std::string model, out, method = "both", device = "cpu", tip_seg_model, tool_seg_model;
   double baseline_scale = 1.0;
   int every = 1, max_frames = 0, threads = 1, num_qualitative = 4;
   lp::CylinderOptions cyl;
@@ -80,6 +84,12 @@ int main(int argc, char** argv) {
                  "160x128)")
       ->check(CLI::Range(0.1, 1.0))
       ->capture_default_str();
+  app.add_option("--tip-seg-model", tip_seg_model,
+                 "tip segmenter (TorchScript + card): its predicted tip mask selects the pixels of "
+                 "both methods instead of the GT tip mask (the GT mask still gives the GT depth)");
+  app.add_option("--tool-seg-model", tool_seg_model,
+                 "whole-instrument segmenter: the cylinder fits its predicted mask's edges instead "
+                 "of the GT tool mask's");
   app.add_option("--bins", edges, "tip-depth bin edges [m]")->capture_default_str();
   app.add_option("--threads", threads, "torch intra-op threads for the network")
       ->capture_default_str();
@@ -98,6 +108,10 @@ int main(int argc, char** argv) {
       lp::set_torch_threads(threads);
       net = std::make_unique<lp::DepthPredictor>(model, device);
     }
+    std::optional<lp::SegmentationModel> tip_seg, tool_seg;
+    if (!tip_seg_model.empty()) tip_seg.emplace(lp::SegmentationModel::load(tip_seg_model, device));
+    if (!tool_seg_model.empty())
+      tool_seg.emplace(lp::SegmentationModel::load(tool_seg_model, device));
     std::vector<ld::SequenceFile> files;
     struct Item {
       int file;
@@ -148,12 +162,16 @@ int main(int argc, char** argv) {
         continue;
       }
       double pn = NAN, pc = NAN, dtn = 0, dtc = 0;
+      // Masks the methods work from: ground truth, or the segmenters' predictions (their time is
+      // not counted in either method's time per frame).
+      const cv::Mat tip_mask = tip_seg ? tip_seg->predict_mask(fr.image) : fr.tip_mask;
+      const cv::Mat tool_mask = tool_seg ? tool_seg->predict_mask(fr.image) : fr.tool_mask;
       cv::Mat dmap;
       lp::CylinderFit fit;
       if (use_net) {
         const auto t0 = std::chrono::steady_clock::now();
         dmap = net->predict(fr.image);
-        pn = lp::median_in_mask(dmap, fr.tip_mask);
+        pn = lp::median_in_mask(dmap, tip_mask);
         dtn = seconds_since(t0);
         tn += dtn;
         ++rn.frames;
@@ -178,15 +196,15 @@ int main(int argc, char** argv) {
       if (use_cyl) {
         const auto t0 = std::chrono::steady_clock::now();
         if (baseline_scale == 1.0) {
-          fit = lp::estimate_tool_cylinder(fr.tool_mask, fr.tip_mask, meta.K, cyl);
+          fit = lp::estimate_tool_cylinder(tool_mask, tip_mask, meta.K, cyl);
         } else {
           // The baseline at another resolution (e.g. the network's): masks area-resampled and
           // re-thresholded, intrinsics scaled about pixel centres.
           const int w = static_cast<int>(std::lround(meta.width * baseline_scale));
           const int h = static_cast<int>(std::lround(meta.height * baseline_scale));
           cv::Mat tool, tip;
-          cv::resize(fr.tool_mask > 0, tool, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-          cv::resize(fr.tip_mask > 0, tip, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+          cv::resize(tool_mask > 0, tool, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+          cv::resize(tip_mask > 0, tip, cv::Size(w, h), 0, 0, cv::INTER_AREA);
           Eigen::Matrix3d Ks = meta.K;
           Ks.row(0) *= static_cast<double>(w) / meta.width;
           Ks.row(1) *= static_cast<double>(h) / meta.height;
@@ -254,6 +272,8 @@ int main(int argc, char** argv) {
     nlohmann::json extra;
     extra["data"] = data;
     extra["model"] = model;
+    extra["tip_mask_source"] = tip_seg_model.empty() ? "ground truth" : tip_seg_model;
+    extra["tool_mask_source"] = tool_seg_model.empty() ? "ground truth" : tool_seg_model;
     extra["every"] = every;
     extra["frames_evaluated"] = items.size() - skipped_no_tip;
     extra["frames_without_tip"] = skipped_no_tip;

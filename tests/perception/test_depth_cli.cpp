@@ -151,7 +151,6 @@ TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
   EXPECT_NE(r.out.find("--model"), std::string::npos);
 }
 
-
 // The exported model is the best-validated epoch's: re-measured by eval_depth on the validation
 // file it scores the lowest tip AbsRel of val_curves.csv, whichever epoch that was; --export last
 // exports the last epoch instead.
@@ -190,6 +189,25 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   ASSERT_EQ(r.code, 0) << r.out;
   const auto last = nlohmann::json::parse(std::ifstream(out + "_last/robodepth.json"));
   EXPECT_EQ(last["training"]["exported_epoch"].get<int>(), 4);
+}
+
+// The masks can come from segmenters instead of the ground truth (the tip mask for both methods,
+// the tool mask for the cylinder); the report names its mask sources, and a missing segmenter is
+// one clear error.
+TEST_F(DepthCli, EvaluatesWithSegmenterMasks) {
+  const std::string seq = write_sequence("segmasks.h5", 5);
+  const std::string seg = std::string(LAPFOV_SOURCE_DIR) + "/weights/seg_phantom.pt";
+  const std::string ev = (kDir / "segmasks_eval").string();
+  auto r = run("eval_depth --method cylinder --data " + seq + " --out " + ev + " --tip-seg-model " +
+               seg + " --tool-seg-model " + seg);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+  EXPECT_EQ(j["tip_mask_source"].get<std::string>(), seg);
+  EXPECT_EQ(j["tool_mask_source"].get<std::string>(), seg);
+  r = run("eval_depth --method cylinder --data " + seq + " --out " + ev +
+          " --tool-seg-model /nonexistent/seg.pt");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("/nonexistent/seg"), std::string::npos) << r.out;
 }
 
 }  // namespace
