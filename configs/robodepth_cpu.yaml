@@ -1,7 +1,7 @@
 # RoboDepth, CPU profile: what trains here (2 shared cores, 1 torch thread) in well under an hour.
 # Same loss and sampler as the paper profile; a quarter-width encoder/decoder at 160x128, fewer
-# pairs per epoch (random subsets of S, all levels), lr 3e-4 divided by 3 every 3 epochs (7
-# epochs, 1400 steps); the epoch with the lowest validation tip AbsRel is exported.
+# pairs per epoch (random subsets of S, all levels), lr 3e-4 divided by 3 every 3 epochs (9
+# epochs, 1800 steps); the epoch with the lowest validation tip AbsRel is exported.
 #   train_robodepth --config configs/robodepth_cpu.yaml --data train.h5 --val val.h5 --out runs/robodepth_cpu
 width_mult: 0.25
 height: 128
@@ -9,7 +9,7 @@ width: 160
 min_depth: 0.01
 max_depth: 1.0
 init_depth: 0.1
-epochs: 7
+epochs: 9
 batch_size: 4
 lr: 3.0e-4
 lr_step_epochs: 3

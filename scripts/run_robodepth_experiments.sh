@@ -9,10 +9,10 @@ RUN=${2:-runs/depth}
 BIN=$BUILD/bin
 mkdir -p "$RUN"
 
-# Held-out placements: different seeds and sequence indices from the training file. Sensor noise
-# at half the renderer default (--noise-scale 0.5): at 320x256 that matches the real reference
-# frames (docs/results/depth.md, "Sensor noise").
-NOISE="--noise-scale 0.5"
+# Held-out placements: different seeds and sequence indices from the training file. The renderer's
+# default sensor noise, as deploy's simulator renders it; NOISE="--noise-scale 0.5" gives the
+# real reference frames' noise level instead (docs/results/depth.md, "Sensor noise").
+NOISE=${NOISE:-}
 [ -f "$RUN/phantom_train.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train.h5" --num-sequences 24 --seed 1 $NOISE
 [ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 4 --seed 3 --first-index 40 $NOISE
 [ -f "$RUN/phantom_test.h5" ]  || $BIN/synth_phantom sequences --out "$RUN/phantom_test.h5" --num-sequences 6 --seed 2 --first-index 24 $NOISE
@@ -28,6 +28,15 @@ wait
 # Table II on the held-out file, network and cylinder baseline on the same frames.
 $BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x1" --threads 1
 $BIN/eval_depth --model "$RUN/cpu_x2/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x2" --threads 1 --method net
+
+# Table II with segmenter masks (the deployment condition): the tip segmenter's mask for both
+# methods, a whole-instrument segmenter's for the cylinder. weights/seg_tool_phantom.pt came from
+#   synth_phantom segmentation --out runs/seg_tool/data --seed 1 --mask tool
+#   train_seg --config configs/seg_tool_cpu.yaml --data runs/seg_tool/data --out runs/seg_tool/cpu
+$BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --threads 1 \
+  --tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt \
+  --out "$RUN/eval_x1_segmasks"
+$BIN/eval_depth --method cylinder --baseline-scale 0.5 --data "$RUN/phantom_test.h5" --out "$RUN/eval_cyl_half"
 
 # Scale experiment: per-frame ratio of the two models' tip depths on the same frames.
 python3 - "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv" <<'PY'

@@ -25,5 +25,5 @@ fi
 FINAL="${FINAL:-${RUN}_stage3}"
 "$BIN/eval_seg" --model "$FINAL/model.pt" --data "$DATA/set1" "$DATA/set2" --name "Set 1" "Set 2" \
   --out "$FINAL/eval" --threads 1
-"$ROOT/scripts/publish_seg_model.py" "$FINAL/model.pt" "$ROOT/weights/seg_phantom.pt" \
+"$ROOT/scripts/publish_model.py" "$FINAL/model.pt" "$ROOT/weights/seg_phantom.pt" \
   --eval "$FINAL/eval/metrics.json" --data "synth_phantom segmentation --seed 1 (train 800, val 100)"

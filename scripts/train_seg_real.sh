@@ -20,6 +20,6 @@ done
 # The phantom model as is (no real training), on the same frames.
 "$BIN/eval_seg" --model "$ROOT/weights/seg_phantom.pt" --data "$REAL" --name "video01 held-out" \
   --holdout-last $HOLD --out "$WORK/real_phantom_only/eval" --threads 1
-"$ROOT/scripts/publish_seg_model.py" "$WORK/real_finetune/model.pt" "$ROOT/weights/seg_real.pt" \
+"$ROOT/scripts/publish_model.py" "$WORK/real_finetune/model.pt" "$ROOT/weights/seg_real.pt" \
   --eval "$WORK/real_finetune/eval/metrics.json" \
   --data "cholecseg8k_video01 frames 0-14 (whole-instrument masks), frames 15-19 held out"

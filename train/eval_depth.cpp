@@ -278,12 +278,15 @@ int main(int argc, char** argv) {
     extra["frames_evaluated"] = items.size() - skipped_no_tip;
     extra["frames_without_tip"] = skipped_no_tip;
     extra["torch_threads"] = threads;
-    extra["masks"] = "ground truth";
     extra["shaft_radius_m"] = cyl.shaft_radius_m;
     extra["baseline_scale"] = baseline_scale;
     std::ofstream(out + "/depth_eval.json")
         << lp::depth_results_to_json(results, extra.dump()) << "\n";
-    const std::string md = lp::depth_results_to_markdown(results);
+    const std::string md =
+        lp::depth_results_to_markdown(results) +
+        "\nTip masks: " + (tip_seg_model.empty() ? "ground truth" : tip_seg_model) +
+        "; tool masks (cylinder): " + (tool_seg_model.empty() ? "ground truth" : tool_seg_model) +
+        ".\n";
     std::ofstream(out + "/table2.md") << md;
     if (!qual.empty()) {
       cv::Mat sheet;

@@ -1,0 +1,39 @@
+#!/usr/bin/env python3
+"""Copy a trained model (TorchScript + card) to weights/ and record its test metrics.
+
+The card keeps every field the trainer wrote (sha256 included: the file is copied byte for byte);
+model_file is renamed and the evaluation is added: an eval_seg metrics.json goes under
+"test_metrics" (its per-set list), an eval_depth depth_eval.json under "metrics"/"test"
+(its methods, data and mask sources).
+"""
+import argparse, hashlib, json, os, shutil, sys
+
+ap = argparse.ArgumentParser(description=__doc__)
+ap.add_argument("src"), ap.add_argument("dst")
+ap.add_argument("--eval", help="eval_seg metrics.json or eval_depth depth_eval.json to record")
+ap.add_argument("--data", help="training data description")
+a = ap.parse_args()
+card_src = os.path.splitext(a.src)[0] + ".json"
+card = json.load(open(card_src))
+sha = hashlib.sha256(open(a.src, "rb").read()).hexdigest()
+if sha != card["sha256"]:
+    sys.exit(f"{a.src}: sha256 {sha} does not match {card_src}")
+os.makedirs(os.path.dirname(os.path.abspath(a.dst)), exist_ok=True)
+if os.path.abspath(a.src) != os.path.abspath(a.dst):
+    shutil.copyfile(a.src, a.dst)
+card["model_file"] = os.path.basename(a.dst)
+if a.data:
+    card.setdefault("training", {})["data_description"] = a.data
+if a.eval:
+    ev = json.load(open(a.eval))
+    if "sets" in ev:  # eval_seg
+        card["test_metrics"] = ev["sets"]
+    elif "methods" in ev:  # eval_depth
+        keep = ("data", "every", "frames_evaluated", "tip_mask_source", "tool_mask_source", "methods")
+        card.setdefault("metrics", {})["test"] = {k: ev[k] for k in keep if k in ev}
+    else:
+        sys.exit(f"{a.eval}: neither an eval_seg nor an eval_depth report")
+with open(os.path.splitext(a.dst)[0] + ".json", "w") as f:
+    json.dump(card, f, indent=2, sort_keys=True)
+    f.write("\n")
+print(f"{a.dst} ({os.path.getsize(a.dst)} bytes, sha256 {sha[:12]}...)")
