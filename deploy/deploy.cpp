@@ -91,7 +91,17 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-struct Options {
+struct Options : lapfov::deploy::ServoOptions {
+  // Gains, target band and safety as servo_sim (ServoOptions); deploy's own motion scripts move
+  // the tool on the phantom (metres), and its watchdog covers the CPU perception latency.
+  Options() {
+    relocate_period_s = 8.0;
+    relocate_step_m = 0.02;
+    spiral_radius_m = 0.025;
+    spiral_turns = 1.0;
+    spiral_hold_s = 4.0;
+    stale_after_s = 0.5;
+  }
   std::string source = "sim";  // sim|video|folder|hdf5
   std::string input;           // file/folder for recorded sources
   std::string sequence;        // hdf5: sequence name (default: the first)
@@ -104,7 +114,6 @@ struct Options {
   std::string depth_source = "model";
   std::string motion = "relocate";
   double duration_s = 24.0;
-  int rate_hz = 125;
   double camera_rate_hz = 15.0;
   double time_scale = 1.0;
   unsigned seed = 3;
@@ -119,22 +128,7 @@ struct Options {
   // target
   std::string heatmap;
   std::vector<double> target_px;  // empty: image centre
-  double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
   std::string depth_rule = "fixed";
-  // gains (paper defaults, as servo_sim)
-  std::string orientation = "mrc", jacobian = "full";
-  std::vector<double> K_s{3e-3, 1.0, 1.0, 1.0};
-  std::vector<double> K_r{0.5, 0.5};
-  double k_theta = 1.0, k_d = 0.1, ki_theta = 0.0, insertion_unit_m = 1e-3;
-  // motion scripts (phantom plane, metres)
-  double relocate_period_s = 8.0, relocate_step_m = 0.02;
-  double spiral_radius_m = 0.025, spiral_turns = 1.0, spiral_hold_s = 4.0;
-  double converged_px = 5.0;
-  // safety
-  double max_linear_speed_mps = 0.05, max_angular_speed_radps = 0.35;
-  double max_linear_accel_mps2 = 0.25, max_angular_accel_radps2 = 1.75;
-  double max_rcm_error_m = 0.003;
-  double stale_after_s = 0.5;
   // urscript / udp
   std::string ur_host = "127.0.0.1";
   int ur_port = 30003;
@@ -1456,8 +1450,6 @@ int main(int argc, char** argv) {
   app.add_option("--motion", o.motion, "sim tool script: static|relocate|spiral")
       ->capture_default_str();
   app.add_option("--duration", o.duration_s, "simulated/control time [s]")->capture_default_str();
-  app.add_option("--rate", o.rate_hz, "control rate [Hz]: 125 (UR CB3) or 500 (e-series)")
-      ->capture_default_str();
   app.add_option("--camera-rate", o.camera_rate_hz, "camera frame rate [Hz] (sim, folder)")
       ->capture_default_str();
   app.add_option("--time-scale", o.time_scale,
@@ -1481,51 +1473,10 @@ int main(int argc, char** argv) {
                  "heatmap HDF5 (build_heatmap): targets from the view generator");
   app.add_option("--target-px", o.target_px, "fixed target pixel u v [px] (default: image centre)")
       ->expected(2);
-  app.add_option("--target-depth", o.target_depth_m, "target tip depth [m]")->capture_default_str();
-  app.add_option("--depth-lo", o.depth_lo_m, "target depth interval low end [m]")
-      ->capture_default_str();
-  app.add_option("--depth-hi", o.depth_hi_m, "target depth interval high end [m]")
-      ->capture_default_str();
   app.add_option("--depth-rule", o.depth_rule,
                  "fixed (servo to --target-depth) | interval (no depth error inside [lo, hi])")
       ->capture_default_str();
-  app.add_option("--orientation", o.orientation, "orientation task: none|ivp|mrc")
-      ->capture_default_str();
-  app.add_option("--jacobian", o.jacobian, "image Jacobian: full|paper")->capture_default_str();
-  app.add_option("--ks", o.K_s, "K_s diagonal on [v_z, w_x, w_y, w_z]")
-      ->expected(4)
-      ->capture_default_str();
-  app.add_option("--kr", o.K_r, "K_r diagonal, RCM gain [1/s]")->expected(2)->capture_default_str();
-  app.add_option("--k-theta", o.k_theta, "roll gain [1/s]")->capture_default_str();
-  app.add_option("--k-d", o.k_d, "depth gain [1/s]")->capture_default_str();
-  app.add_option("--ki-theta", o.ki_theta, "integral roll gain [1/s^2]")->capture_default_str();
-  app.add_option("--insertion-unit", o.insertion_unit_m, "v_z length unit in the task space [m]")
-      ->capture_default_str();
-  app.add_option("--relocate-period", o.relocate_period_s, "time between tool relocations [s]")
-      ->capture_default_str();
-  app.add_option("--relocate-step", o.relocate_step_m, "relocation distance scale [m]")
-      ->capture_default_str();
-  app.add_option("--spiral-radius", o.spiral_radius_m, "final spiral radius [m]")
-      ->capture_default_str();
-  app.add_option("--spiral-turns", o.spiral_turns, "spiral turns")->capture_default_str();
-  app.add_option("--spiral-hold", o.spiral_hold_s, "still time before/after the spiral [s]")
-      ->capture_default_str();
-  app.add_option("--converged-px", o.converged_px, "convergence threshold [px] (and depth in band)")
-      ->capture_default_str();
-  app.add_option("--max-linear-speed", o.max_linear_speed_mps, "safety [m/s]")
-      ->capture_default_str();
-  app.add_option("--max-angular-speed", o.max_angular_speed_radps, "safety [rad/s]")
-      ->capture_default_str();
-  app.add_option("--max-linear-accel", o.max_linear_accel_mps2, "safety [m/s^2]")
-      ->capture_default_str();
-  app.add_option("--max-angular-accel", o.max_angular_accel_radps2, "safety [rad/s^2]")
-      ->capture_default_str();
-  app.add_option("--max-rcm-error", o.max_rcm_error_m, "safety: RCM-error stop [m]")
-      ->capture_default_str();
-  app.add_option("--stale-after", o.stale_after_s,
-                 "safety watchdog: measurement age that counts as stale [s] (covers CPU perception "
-                 "latency)")
-      ->capture_default_str();
+  lapfov::deploy::add_servo_options(app, o);
   app.add_option("--ur-host", o.ur_host, "urscript: controller IPv4 address")
       ->capture_default_str();
   app.add_option("--ur-port", o.ur_port, "urscript: real-time interface port")

@@ -1,14 +1,42 @@
 #pragma once
 // Shared by the two closed-loop executables, servo_sim and deploy (SPEC §4, §9): the per-tick log
 // columns, the error-versus-time figure (paper Fig. 7 layout) and small statistics, so both write
-// the same CSV layout and the same plot.
+// the same CSV layout and the same plot, and the controller / safety options both take.
 #include <string>
 #include <vector>
 
 #include "lapfov/app/plot.hpp"
 #include "lapfov/core/se3.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace lapfov::deploy {
+
+/// The options servo_sim and deploy share, with the same flags and meaning: controller gains and
+/// task, control rate, target depth band, motion-script shape, convergence threshold and the
+/// safety limits. Defaults are servo_sim's; an executable with other defaults sets them before
+/// add_servo_options (CLI11 captures defaults at registration).
+struct ServoOptions {
+  std::string orientation = "mrc", jacobian = "full";
+  int rate_hz = 125;
+  std::vector<double> K_s{3e-3, 1.0, 1.0, 1.0};
+  std::vector<double> K_r{0.5, 0.5};
+  double k_theta = 1.0, k_d = 0.1, ki_theta = 0.0, insertion_unit_m = 1e-3;
+  double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
+  double spiral_radius_m = 0.08, spiral_turns = 2.0, spiral_hold_s = 5.0;
+  double relocate_period_s = 15.0, relocate_step_m = 0.035;
+  double converged_px = 5.0;
+  double max_linear_speed_mps = 0.05, max_angular_speed_radps = 0.35;
+  double max_linear_accel_mps2 = 0.25, max_angular_accel_radps2 = 1.75;
+  double max_rcm_error_m = 0.003, stale_after_s = 0.2;
+};
+
+/// Registers --orientation, --jacobian, --rate, --ks, --kr, --k-theta, --k-d, --ki-theta,
+/// --insertion-unit, --target-depth, --depth-lo, --depth-hi, --spiral-*, --relocate-*,
+/// --converged-px and the --max-* / --stale-after safety limits on `app`, bound to `o`.
+void add_servo_options(CLI::App& app, ServoOptions& o);
 
 /// Linear-interpolated percentile p in [0, 1] (0 for an empty vector; NaNs are skipped).
 double percentile(std::vector<double> v, double p);

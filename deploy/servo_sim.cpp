@@ -42,20 +42,12 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
-struct Options {
+struct Options : lapfov::deploy::ServoOptions {
   std::string motion = "spiral";
-  std::string orientation = "mrc";
-  std::string jacobian = "full";
-  int rate_hz = 125;
   double duration_s = 0.0;  // 0: per-motion default
   std::string out_dir = "servo_sim_out";
   unsigned seed = 1;
   bool quiet = false;
-  // gains (paper defaults)
-  std::vector<double> K_s{3e-3, 1.0, 1.0, 1.0};
-  std::vector<double> K_r{0.5, 0.5};
-  double k_theta = 1.0, k_d = 0.1, ki_theta = 0.0;
-  double insertion_unit_m = 1e-3;
   // scene
   std::vector<double> trocar_m{0.40, 0.0, 0.16};
   double view_tilt_deg = 25.0;
@@ -63,20 +55,9 @@ struct Options {
   double scope_length_m = 0.30;
   int image_width = 640, image_height = 480;
   double hfov_deg = 70.0;
-  double target_depth_m = 0.10;
-  double depth_lo_m = 0.08, depth_hi_m = 0.12;
   // measurement
   double camera_rate_hz = 0.0;  // 0: a fresh measurement every control tick
   double noise_px = 0.0, noise_depth_m = 0.0, delay_s = 0.0, dropout = 0.0;
-  // motion scripts
-  double spiral_radius_m = 0.08, spiral_turns = 2.0, spiral_hold_s = 5.0;
-  double relocate_period_s = 15.0, relocate_step_m = 0.035;
-  // convergence thresholds
-  double converged_px = 5.0;
-  // safety
-  double max_linear_speed_mps = 0.05, max_angular_speed_radps = 0.35;
-  double max_linear_accel_mps2 = 0.25, max_angular_accel_radps2 = 1.75;
-  double max_rcm_error_m = 0.003, stale_after_s = 0.2;
 
   void validate() const {
     if (motion != "static" && motion != "relocate" && motion != "spiral")
@@ -438,31 +419,13 @@ int main(int argc, char** argv) {
   lapfov::app::add_config_option(app);
   app.add_option("--motion", o.motion, "scripted tool motion: static|relocate|spiral")
       ->capture_default_str();
-  app.add_option("--orientation", o.orientation, "orientation task: none|ivp|mrc")
-      ->capture_default_str();
-  app.add_option("--jacobian", o.jacobian,
-                 "image Jacobian: full (exact, L_p J_de) | paper (J_img J_d, translation only)")
-      ->capture_default_str();
-  app.add_option("--rate", o.rate_hz, "control rate [Hz]: 125 (UR CB3) or 500 (e-series)")
-      ->capture_default_str();
   app.add_option("--duration", o.duration_s,
                  "simulated time [s]; 0 = per motion (static 30, relocate 4 x period, spiral 70)")
       ->capture_default_str();
   app.add_option("--out", o.out_dir, "output directory")->capture_default_str();
   app.add_option("--seed", o.seed, "noise/dropout seed")->capture_default_str();
   app.add_flag("--quiet", o.quiet, "no progress output");
-  app.add_option("--ks", o.K_s, "K_s diagonal on [v_z, w_x, w_y, w_z] (paper 3e-3 1 1 1)")
-      ->expected(4)
-      ->capture_default_str();
-  app.add_option("--kr", o.K_r, "K_r diagonal, RCM gain [1/s]")->expected(2)->capture_default_str();
-  app.add_option("--k-theta", o.k_theta, "roll gain [1/s]")->capture_default_str();
-  app.add_option("--k-d", o.k_d, "depth gain [1/s]")->capture_default_str();
-  app.add_option("--ki-theta", o.ki_theta, "integral roll gain [1/s^2]; 0 = paper (P only)")
-      ->capture_default_str();
-  app.add_option("--insertion-unit", o.insertion_unit_m,
-                 "length unit of v_z in the 4-dof task space [m]: 1e-3 = mm (default, our "
-                 "reading of the paper), 1 = literal SI")
-      ->capture_default_str();
+  lapfov::deploy::add_servo_options(app, o);
   app.add_option("--trocar", o.trocar_m, "trocar point in base [m]")
       ->expected(3)
       ->capture_default_str();
@@ -475,11 +438,6 @@ int main(int argc, char** argv) {
   app.add_option("--image-width", o.image_width, "[px]")->capture_default_str();
   app.add_option("--image-height", o.image_height, "[px]")->capture_default_str();
   app.add_option("--hfov-deg", o.hfov_deg, "horizontal field of view [deg]")->capture_default_str();
-  app.add_option("--target-depth", o.target_depth_m, "target tip depth [m]")->capture_default_str();
-  app.add_option("--depth-lo", o.depth_lo_m, "target depth interval low end [m]")
-      ->capture_default_str();
-  app.add_option("--depth-hi", o.depth_hi_m, "target depth interval high end [m]")
-      ->capture_default_str();
   app.add_option("--camera-rate", o.camera_rate_hz, "measurement rate [Hz]; 0 = every control tick")
       ->capture_default_str();
   app.add_option("--noise-px", o.noise_px, "tip pixel noise std [px]")->capture_default_str();
@@ -487,30 +445,6 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--delay", o.delay_s, "measurement latency [s]")->capture_default_str();
   app.add_option("--dropout", o.dropout, "probability a capture is lost [0,1)")
-      ->capture_default_str();
-  app.add_option("--spiral-radius", o.spiral_radius_m, "final spiral radius [m]")
-      ->capture_default_str();
-  app.add_option("--spiral-turns", o.spiral_turns, "spiral turns")->capture_default_str();
-  app.add_option("--spiral-hold", o.spiral_hold_s, "still time before and after the spiral [s]")
-      ->capture_default_str();
-  app.add_option("--relocate-period", o.relocate_period_s, "time between relocations [s]")
-      ->capture_default_str();
-  app.add_option("--relocate-step", o.relocate_step_m, "relocation distance scale [m]")
-      ->capture_default_str();
-  app.add_option("--converged-px", o.converged_px,
-                 "convergence: image error below this [px] and depth in the interval")
-      ->capture_default_str();
-  app.add_option("--max-linear-speed", o.max_linear_speed_mps, "safety [m/s]")
-      ->capture_default_str();
-  app.add_option("--max-angular-speed", o.max_angular_speed_radps, "safety [rad/s]")
-      ->capture_default_str();
-  app.add_option("--max-linear-accel", o.max_linear_accel_mps2, "safety [m/s^2]")
-      ->capture_default_str();
-  app.add_option("--max-angular-accel", o.max_angular_accel_radps2, "safety [rad/s^2]")
-      ->capture_default_str();
-  app.add_option("--max-rcm-error", o.max_rcm_error_m, "safety: RCM-error stop [m]")
-      ->capture_default_str();
-  app.add_option("--stale-after", o.stale_after_s, "safety watchdog: measurement age [s]")
       ->capture_default_str();
   return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }
