@@ -71,13 +71,12 @@ cv::Mat seg_overlay(const cv::Mat& rgb, const cv::Mat& pred, const cv::Mat& gt,
   blended.copyTo(out, pred > 0);
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(gt > 0, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  cv::drawContours(out, contours, -1, cv::Scalar(0, 255, 0), 1);
-  if (cv::countNonZero(gt) > 0) {  // the ITPA region (hull), where it adds to the mask
+  if (cv::countNonZero(gt) > 0) {  // the ITPA region (hull, orange) under the GT contour (green)
     std::vector<std::vector<cv::Point>> hull;
     cv::findContours(tip_region(gt), hull, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
     cv::drawContours(out, hull, -1, cv::Scalar(0, 140, 255), 1);
-    cv::drawContours(out, contours, -1, cv::Scalar(0, 255, 0), 1);
   }
+  cv::drawContours(out, contours, -1, cv::Scalar(0, 255, 0), 1);
   if (m.tip) {
     const cv::Scalar c = m.tip_hit ? cv::Scalar(255, 255, 0) : cv::Scalar(255, 0, 255);
     cv::drawMarker(out,

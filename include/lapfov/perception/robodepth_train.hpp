@@ -49,7 +49,8 @@ struct RoboDepthTrainOptions {
   int num_threads = 0;  ///< torch intra-op threads, 0 = leave as is
   int val_every_epochs = 1;
   /// Export the weights of the epoch with the lowest validation tip AbsRel (kept in best.pt)
-  /// instead of the last epoch's; without validation files the last epoch is exported.
+  /// instead of the last epoch's. A resumed run keeps the best of all its validated epochs;
+  /// with no validated epoch at all the last epoch is exported.
   bool export_best_val = true;
   int val_max_frames = 200;  ///< frames of the validation files used per evaluation
   /// Multiplies every translation (T_base_ee and T_ee_cam) before training: the scale experiment.

@@ -43,8 +43,9 @@ struct SegSummary {
 
 SegSummary summarize(const std::vector<SegImageMetrics>& per_image);
 
-/// Overlay for reports: image (RGB) with GT contour green, prediction tinted red, tip point as a
-/// cross (yellow if inside GT, magenta otherwise). Returns RGB CV_8UC3.
+/// Overlay for reports: image (RGB) with GT contour green, the ITPA tip region's outline orange,
+/// prediction tinted red, tip point as a cross (yellow if an ITPA hit, magenta otherwise).
+/// Returns RGB CV_8UC3.
 cv::Mat seg_overlay(const cv::Mat& rgb, const cv::Mat& pred, const cv::Mat& gt,
                     const SegImageMetrics& m);
 
