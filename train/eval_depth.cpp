@@ -51,10 +51,9 @@ int main(int argc, char** argv) {
       "AbsRel/RMSE/delta<1.25 (inside the scope's image circle), and time per frame, for RoboDepth "
       "(--model) and the cylinder\n"
       "baseline on the same frames. Tip depth = median of the depth map inside the tip mask\n"
-      "(ground-truth tip masks, or --tip-seg-model's; the cylinder fits the GT tool mask's edges, "
-      "or\n"
-      "--tool-seg-model's). Writes OUT/depth_eval.json, OUT/table2.md, OUT/per_frame.csv and\n"
-      "OUT/qualitative.png.",
+      "(ground-truth tip masks, or --tip-seg-model's; the cylinder fits the GT tool mask's\n"
+      "edges, or --tool-seg-model's). Writes OUT/depth_eval.json, OUT/table2.md,\n"
+      "OUT/per_frame.csv and OUT/qualitative.png.",
       "eval_depth"};
   lapfov::app::add_config_option(app);
   std::vector<std::string> data;

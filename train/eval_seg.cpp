@@ -41,8 +41,7 @@ int main(int argc, char** argv) {
       "Evaluate a tool-tip segmenter (TorchScript + model card) on EndoVis-style sets: IoU, Dice,\n"
       "Recall, Precision (mean ± std over images) and ITPA (share of images whose predicted tip\n"
       "point, the centroid of the largest connected component, lies inside the GT tip region:\n"
-      "the GT tip mask filled to its convex hull; the strict on-mask share is reported beside "
-      "it).\n"
+      "the GT tip mask filled to its convex hull; the strict on-mask share is reported too).\n"
       "Writes OUT/metrics.json, OUT/metrics.md, OUT/per_image.csv, OUT/overlays/*.png.",
       "eval_seg"};
   lapfov::app::add_config_option(app);
@@ -118,9 +117,8 @@ int main(int argc, char** argv) {
               {"tip_mode", tip_mode},
               {"sets", json::array()}};
     std::string md =
-        "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA ceiling | ITPA on mask | "
-        "on-mask "
-        "ceiling |\n"
+        "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA ceiling | ITPA on mask "
+        "| on-mask ceiling |\n"
         "|---|---|---|---|---|---|---|---|---|---|\n";
     size_t total = 0;
     for (const auto& s : sets) total += s.samples.size();
