@@ -38,6 +38,12 @@ $BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5"
   --out "$RUN/eval_x1_segmasks"
 $BIN/eval_depth --method cylinder --baseline-scale 0.5 --data "$RUN/phantom_test.h5" --out "$RUN/eval_cyl_half"
 
+# A second, larger held-out set (12 placements, another seed): Table II's sampling error.
+[ -f "$RUN/phantom_test12.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_test12.h5" --num-sequences 12 --seed 5 --first-index 60 $NOISE
+$BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test12.h5" --every 3 --threads 1 \
+  --tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt \
+  --out "$RUN/test12_segmasks"
+
 # Scale experiment: per-frame ratio of the two models' tip depths on the same frames.
 python3 - "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv" <<'PY'
 import csv, statistics, sys
