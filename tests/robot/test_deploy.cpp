@@ -197,7 +197,25 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
                        " --duration 3 --camera-rate 15 --out " + dir.string());
   listener.join();
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_GE(good, 30);  // ~15 Hz for > 2.5 s
+  // One packet per processed frame, none lost on loopback: the listener counts every frame the
+  // perception log stamps at <= 2.5 s, plus the first one after (it stops there). How many frames
+  // the CPU manages in 2.5 s depends on the machine's load, so only a floor is asked of that.
+  long expected = 0;
+  bool later_frame = false;
+  {
+    std::ifstream plog(dir / "perception_log.csv");
+    std::string line;
+    std::getline(plog, line);  // header: t_capture_s first
+    while (std::getline(plog, line)) {
+      const double t = std::stod(line.substr(0, line.find(',')));
+      if (t <= 2.5)
+        ++expected;
+      else
+        later_frame = true;
+    }
+  }
+  EXPECT_GE(expected, 5);
+  EXPECT_EQ(good, expected + (later_frame ? 1 : 0));
   EXPECT_EQ(valid_tip, good);
   EXPECT_TRUE(increasing);
   std::ifstream in(dir / "report.json");
