@@ -1043,23 +1043,10 @@ int run(const Options& o) {
   ControlSetup cs;
   cs.ur5 = ur5;
   ctl::ServoModel& model = cs.model;
-  model.gains.K_s = Eigen::Vector4d(o.K_s[0], o.K_s[1], o.K_s[2], o.K_s[3]);
-  model.gains.K_r = Vec2(o.K_r[0], o.K_r[1]);
-  model.gains.k_theta = o.k_theta;
-  model.gains.k_d = o.k_d;
-  model.gains.ki_theta = o.ki_theta;
-  model.gains.insertion_unit_m = o.insertion_unit_m;
-  model.orientation = ctl::parse_orientation_mode(o.orientation);
-  model.jacobian = ctl::parse_image_jacobian(o.jacobian);
+  lapfov::deploy::apply_servo_options(o, model);
   model.camera = cam;
   model.T_ee_cam = T_ee_cam;
-  ctl::SafetyLimits limits;
-  limits.max_linear_speed_mps = o.max_linear_speed_mps;
-  limits.max_angular_speed_radps = o.max_angular_speed_radps;
-  limits.max_linear_accel_mps2 = o.max_linear_accel_mps2;
-  limits.max_angular_accel_radps2 = o.max_angular_accel_radps2;
-  limits.max_rcm_error_m = o.max_rcm_error_m;
-  limits.stale_after_s = o.stale_after_s;
+  const ctl::SafetyLimits limits = lapfov::deploy::safety_limits(o);
   ctl::SafetyLimiter limiter(limits);
   cs.limiter = &limiter;
 

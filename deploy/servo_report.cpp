@@ -4,8 +4,33 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace lapfov::deploy {
+
+void apply_servo_options(const ServoOptions& o, control::ServoModel& model) {
+  if (o.K_s.size() != 4) throw std::invalid_argument("--ks needs 4 values");
+  if (o.K_r.size() != 2) throw std::invalid_argument("--kr needs 2 values");
+  model.gains.K_s = Eigen::Vector4d(o.K_s[0], o.K_s[1], o.K_s[2], o.K_s[3]);
+  model.gains.K_r = Eigen::Vector2d(o.K_r[0], o.K_r[1]);
+  model.gains.k_theta = o.k_theta;
+  model.gains.k_d = o.k_d;
+  model.gains.ki_theta = o.ki_theta;
+  model.gains.insertion_unit_m = o.insertion_unit_m;
+  model.orientation = control::parse_orientation_mode(o.orientation);
+  model.jacobian = control::parse_image_jacobian(o.jacobian);
+}
+
+control::SafetyLimits safety_limits(const ServoOptions& o) {
+  control::SafetyLimits limits;
+  limits.max_linear_speed_mps = o.max_linear_speed_mps;
+  limits.max_angular_speed_radps = o.max_angular_speed_radps;
+  limits.max_linear_accel_mps2 = o.max_linear_accel_mps2;
+  limits.max_angular_accel_radps2 = o.max_angular_accel_radps2;
+  limits.max_rcm_error_m = o.max_rcm_error_m;
+  limits.stale_after_s = o.stale_after_s;
+  return limits;
+}
 
 void add_servo_options(CLI::App& app, ServoOptions& o) {
   app.add_option("--orientation", o.orientation, "orientation task: none|ivp|mrc")

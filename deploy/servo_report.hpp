@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "lapfov/app/plot.hpp"
+#include "lapfov/control/safety.hpp"
+#include "lapfov/control/servo.hpp"
 #include "lapfov/core/se3.hpp"
 
 namespace CLI {
@@ -37,6 +39,14 @@ struct ServoOptions {
 /// --insertion-unit, --target-depth, --depth-lo, --depth-hi, --spiral-*, --relocate-*,
 /// --converged-px and the --max-* / --stale-after safety limits on `app`, bound to `o`.
 void add_servo_options(CLI::App& app, ServoOptions& o);
+
+/// The controller part of `model` from the options: gains, orientation task and image Jacobian
+/// (throws std::invalid_argument on a wrong --ks/--kr size or an unknown mode). Camera, trocar,
+/// T_ee_cam and the start view stay the executable's.
+void apply_servo_options(const ServoOptions& o, control::ServoModel& model);
+
+/// The safety limiter's limits from the options (joint limits and DLS at their defaults).
+control::SafetyLimits safety_limits(const ServoOptions& o);
 
 /// Linear-interpolated percentile p in [0, 1] (0 for an empty vector; NaNs are skipped).
 double percentile(std::vector<double> v, double p);

@@ -58,3 +58,18 @@ void operator delete(void* p, size_t) noexcept {
 void operator delete[](void* p, size_t) noexcept {
   __libc_free(p);
 }
+
+/// Defines TEST(Suite, TheInterpositionCountsAllocations): every binary that includes this
+/// header proves its own interposition counts (an allocation-free test is only worth something
+/// if the guard could have failed). Needs <gtest/gtest.h> included first.
+#define LAPFOV_MALLOC_GUARD_SELF_TEST(Suite)       \
+  TEST(Suite, TheInterpositionCountsAllocations) { \
+    g_allocs = 0;                                  \
+    g_armed = true;                                \
+    void* p = std::malloc(16);                     \
+    int* q = new int(3);                           \
+    g_armed = false;                               \
+    std::free(p);                                  \
+    delete q;                                      \
+    EXPECT_EQ(g_allocs.load(), 2);                 \
+  }

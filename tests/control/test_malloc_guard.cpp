@@ -17,16 +17,7 @@ using namespace lapfov::control;
 using namespace lapfov::control::testing;
 namespace core = lapfov::core;
 
-TEST(MallocGuard, TheInterpositionCountsAllocations) {
-  g_allocs = 0;
-  g_armed = true;
-  void* p = std::malloc(16);
-  int* q = new int(3);
-  g_armed = false;
-  std::free(p);
-  delete q;
-  EXPECT_EQ(g_allocs.load(), 2);  // proves the guard can fail
-}
+LAPFOV_MALLOC_GUARD_SELF_TEST(MallocGuard)
 
 TEST(MallocGuard, TenThousandTicksAllocateNothing) {
   for (OrientationMode mode :

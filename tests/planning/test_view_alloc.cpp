@@ -14,14 +14,7 @@
 
 using namespace lapfov::planning;
 
-TEST(ViewAlloc, TheGuardCanFail) {
-  g_allocs = 0;
-  g_armed = true;
-  void* p = std::malloc(16);
-  g_armed = false;
-  std::free(p);
-  EXPECT_EQ(g_allocs.load(), 1);
-}
+LAPFOV_MALLOC_GUARD_SELF_TEST(ViewAlloc)
 
 TEST(ViewAlloc, UpdateAndComputeTargetDoNotAllocate) {
   cv::Mat m(64, 80, CV_32FC1);

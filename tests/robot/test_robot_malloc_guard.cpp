@@ -28,16 +28,7 @@ struct Meas {
 };
 }  // namespace
 
-TEST(RobotMallocGuard, TheInterpositionCountsAllocations) {
-  g_allocs = 0;
-  g_armed = true;
-  void* p = std::malloc(16);
-  int* q = new int(3);
-  g_armed = false;
-  std::free(p);
-  delete q;
-  EXPECT_EQ(g_allocs.load(), 2);  // proves the guard can fail
-}
+LAPFOV_MALLOC_GUARD_SELF_TEST(RobotMallocGuard)
 
 TEST(RobotMallocGuard, SimRobotAndBuffersAllocateNothingOver10000Ticks) {
   robot::SimRobotOptions o;
