@@ -67,6 +67,11 @@ int main(int argc, char** argv) {
   app.add_option("--smoothness-on", o.loss.smoothness_on,
                  "map the smoothness acts on: depth (paper, metres) | norm_disp (monodepth2)")
       ->capture_default_str();
+  app.add_option("--brightness", o.loss.brightness,
+                 "align the warped source's exposure before Eq. (4): none (paper) | gain (one "
+                 "factor per pair, for a light that moves with the scope)")
+      ->check(CLI::IsMember({"none", "gain"}))
+      ->capture_default_str();
   app.add_option("--translation-scale", o.translation_scale,
                  "multiply every logged translation (scale experiment; 1 = as logged)")
       ->capture_default_str();

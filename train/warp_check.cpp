@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   std::string data, seq, out, depth_src = "gt", model;
   int m = 0, n = 8;
   double max_error = 0.3, alpha = 0.85;
-  std::vector<double> ee_cam_offset_m;
+  std::vector<double> ee_cam_offset_m, sweep;
   app.add_option("--data", data, "sequence file (HDF5)")->required()->check(CLI::ExistingFile);
   app.add_option("--sequence", seq, "sequence name (default: the first)");
   app.add_option("-m,--source", m, "source frame index M")->capture_default_str();
@@ -71,6 +71,11 @@ int main(int argc, char** argv) {
          "--ee-cam-offset", ee_cam_offset_m,
          "add this translation (x y z) [m] to T_ee_cam: what a calibration error looks like")
       ->expected(3);
+  app.add_option("--scale-sweep", sweep,
+                 "LO HI STEPS: also evaluate the error with the depth multiplied by STEPS factors "
+                 "from LO to HI (OUT/scale_sweep.csv); with metric poses and a right depth the "
+                 "minimum sits at 1")
+      ->expected(3);
 
   return lapfov::app::run_main(app, argc, argv, [&]() {
     lapfov::data::SequenceFile file(data);
@@ -81,6 +86,8 @@ int main(int argc, char** argv) {
                                   std::to_string(meta.num_frames) + ")");
     if (depth_src == "model" && model.empty())
       throw std::invalid_argument("--depth model needs --model");
+    if (!sweep.empty() && !(sweep[0] > 0 && sweep[1] > sweep[0] && sweep[2] >= 2))
+      throw std::invalid_argument("--scale-sweep needs 0 < LO < HI and STEPS >= 2");
     if (depth_src == "gt" && !meta.has_depth)
       throw std::invalid_argument(data + ": " + seq + ": no GT depth; use --depth model");
     fs::create_directories(out);
@@ -115,6 +122,35 @@ int main(int argc, char** argv) {
     const double valid_share = valid.mean().item<double>();
     const double baseline_m = T_m_n.topRightCorner<3, 1>().norm();
 
+    // Error against a global depth scale: how sharply this pair's poses fix the metric scale,
+    // over the whole valid image and inside the GT tip mask (when the file has one).
+    double best_scale = 1.0;
+    if (!sweep.empty()) {
+      std::ofstream csv(out + "/scale_sweep.csv");
+      csv << "scale,mean_error_valid,mean_error_tip\n";
+      torch::Tensor tip;
+      if (!fn.tip_mask.empty()) {
+        cv::Mat tm;
+        fn.tip_mask.convertTo(tm, CV_32F, 1.0 / 255.0);
+        tip = torch::from_blob(tm.data, {1, 1, tm.rows, tm.cols}, torch::kFloat32).clone();
+      }
+      double best = 1e30;
+      const int steps = static_cast<int>(sweep[2]);
+      for (int k = 0; k < steps; ++k) {
+        const double s = sweep[0] + (sweep[1] - sweep[0]) * k / (steps - 1);
+        const auto ws = lp::warp_to_target(I_m, (D * s).clamp_min(1e-4), lp::to_tensor(meta.K),
+                                           lp::to_tensor(T_m_n));
+        const auto es = lp::photometric_error(I_n, ws.image, alpha);
+        const auto vs = ws.valid * known;
+        const double ev = ((es * vs).sum() / vs.sum().clamp_min(1.0)).item<double>();
+        double et = std::nan("");
+        if (tip.defined() && (vs * tip).sum().item<double>() > 0)
+          et = ((es * vs * tip).sum() / (vs * tip).sum()).item<double>();
+        csv << s << "," << ev << "," << et << "\n";
+        if (ev < best) best = ev, best_scale = s;
+      }
+    }
+
     cv::imwrite(out + "/target.png", tensor_rgb_to_bgr8(I_n));
     cv::imwrite(out + "/source.png", tensor_rgb_to_bgr8(I_m));
     cv::imwrite(out + "/warped.png", tensor_rgb_to_bgr8(w.image * valid));
@@ -135,10 +171,13 @@ int main(int argc, char** argv) {
                      {"valid_fraction", valid_share},
                      {"alpha", alpha},
                      {"ee_cam_offset_m", ee_cam_offset_m}};
+    if (!sweep.empty()) j["scale_sweep_best"] = best_scale;
     std::ofstream(out + "/warp_check.json") << j.dump(2) << "\n";
     std::cout << "warp_check: " << seq << " " << m << " -> " << n << " (baseline "
               << baseline_m * 1e3 << " mm): mean Eq.(4) error " << mean_err << " on "
-              << 100.0 * valid_share << " % of pixels (without warping " << no_warp << ")\n";
+              << 100.0 * valid_share << " % of pixels (without warping " << no_warp << ")";
+    if (!sweep.empty()) std::cout << "; lowest error at depth x " << best_scale;
+    std::cout << "\n";
     return 0;
   });
 }

@@ -32,10 +32,17 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
     const bool fov = fov_src.defined();
     const auto w =
         warp_to_target(fov ? torch::cat({source, fov_src}, 1) : source, d_full, K, T_src_tgt);
-    const auto recon = fov ? w.image.narrow(1, 0, 3) : w.image;
+    auto recon = fov ? w.image.narrow(1, 0, 3) : w.image;
     auto valid = w.valid;
     if (fov) valid = valid * (w.image.narrow(1, 3, 1) > 0.999).to(valid.dtype());
     if (fov_tgt.defined()) valid = valid * fov_tgt;
+    if (options.brightness == "gain") {
+      // One factor per pair, a constant for autograd (computed on detached tensors).
+      const auto v = valid.detach();
+      const auto num = (target.detach() * v).sum({1, 2, 3}, true);
+      const auto den = (recon.detach() * v).sum({1, 2, 3}, true).clamp_min(1e-6);
+      recon = recon * (num / den).clamp(0.5, 2.0);
+    }
     const auto err = photometric_error(target, recon, options.alpha);
     const auto valid_sum = valid.sum().clamp_min(1.0);
     out.reconstruction = out.reconstruction + (err * valid).sum() / valid_sum;

@@ -40,6 +40,9 @@ void RoboDepthLossOptions::validate() const {
   if (smoothness_on != "depth" && smoothness_on != "norm_disp")
     throw std::invalid_argument("loss.smoothness_on must be 'depth' or 'norm_disp', got '" +
                                 smoothness_on + "'");
+  if (brightness != "none" && brightness != "gain")
+    throw std::invalid_argument("loss.brightness must be 'none' or 'gain', got '" + brightness +
+                                "'");
 }
 
 void RoboDepthTrainOptions::validate() const {
@@ -260,7 +263,8 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
                {"mu", o.loss.mu},
                {"lambda", o.loss.lambda},
                {"num_scales", o.loss.num_scales},
-               {"smoothness_on", o.loss.smoothness_on}};
+               {"smoothness_on", o.loss.smoothness_on},
+               {"brightness", o.loss.brightness}};
   j["height"] = o.height;
   j["width"] = o.width;
   j["epochs"] = o.epochs;

@@ -146,7 +146,7 @@ TEST(DepthSmoothness, ZeroForConstantMapAndEdgeAware) {
 
 // d loss / d depth-scale at depth = s * GT: positive for s > 1 (gradient descent lowers depth),
 // negative for s < 1. All four scales and the paper's weights are used.
-double loss_slope_at(double s) {
+double loss_slope_at(double s, const std::string& brightness = "none", double source_gain = 1.0) {
   TwoViews v;
   auto scale = torch::tensor(s, torch::requires_grad());
   const auto gt = v.n.depth.unsqueeze(0);
@@ -156,7 +156,8 @@ double loss_slope_at(double s) {
     depths.push_back(d * scale);
   }
   RoboDepthLossOptions opt;
-  auto terms = robodepth_loss(depths, v.n.image.unsqueeze(0), v.m.image.unsqueeze(0),
+  opt.brightness = brightness;
+  auto terms = robodepth_loss(depths, v.n.image.unsqueeze(0), v.m.image.unsqueeze(0) * source_gain,
                               to_tensor(v.K), v.T_m_n, opt);
   terms.total.backward();
   return scale.grad().item<double>();
@@ -165,6 +166,29 @@ double loss_slope_at(double s) {
 TEST(DepthLoss, GradientPushesScaledDepthBack) {
   EXPECT_GT(loss_slope_at(1.1), 0.0);
   EXPECT_LT(loss_slope_at(0.9), 0.0);
+}
+
+// The exposure alignment (loss.brightness = gain): a source view 30 % darker (the scope's light
+// farther away) is matched at GT depth as if it were not, and the depth gradient survives it.
+TEST(DepthLoss, BrightnessGainAlignsADarkerSourceAndKeepsTheGradient) {
+  TwoViews v;
+  const auto gt = v.n.depth.unsqueeze(0);
+  auto recon = [&](const std::string& mode, double source_gain) {
+    RoboDepthLossOptions opt;
+    opt.brightness = mode;
+    opt.num_scales = 1;
+    return robodepth_loss({gt}, v.n.image.unsqueeze(0), v.m.image.unsqueeze(0) * source_gain,
+                          to_tensor(v.K), v.T_m_n, opt)
+        .reconstruction.item<double>();
+  };
+  const double same = recon("none", 1.0);
+  EXPECT_GT(recon("none", 0.7), same + 0.02);
+  EXPECT_NEAR(recon("gain", 0.7), same, 0.005);
+  EXPECT_GT(loss_slope_at(1.1, "gain", 0.7), 0.0);
+  EXPECT_LT(loss_slope_at(0.9, "gain", 0.7), 0.0);
+  RoboDepthLossOptions bad;
+  bad.brightness = "histogram";
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
 }
 
 TEST(DepthLoss, PerPixelGradientPointsTowardsTruth) {

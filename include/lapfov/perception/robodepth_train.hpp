@@ -30,6 +30,11 @@ struct RoboDepthLossOptions {
   /// Which map the edge-aware smoothness acts on: "depth" (the paper: D_k in metres) or
   /// "norm_disp" (monodepth2: disparity divided by its mean).
   std::string smoothness_on = "depth";
+  /// Photometric alignment of each warped source before Eq. (4): "none" (the paper) or "gain"
+  /// (one exposure factor per view pair, mean target / mean warped source over the valid pixels,
+  /// not differentiated). The light rides on the scope, so a point's brightness changes with
+  /// the camera's distance to it; the gain takes out the common part of that change.
+  std::string brightness = "none";
   void validate() const;
 };
 
