@@ -18,10 +18,12 @@
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
 #include "lapfov/core/progress.hpp"
+#include "lapfov/core/se3.hpp"
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/cylinder.hpp"
 #include "lapfov/perception/depth_metrics.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/motion_scale.hpp"
 #include "lapfov/perception/seg_infer.hpp"
 
 namespace fs = std::filesystem;
@@ -59,7 +61,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> data;
   std::string model, out, method = "both", device = "cpu", tip_seg_model, tool_seg_model;
   double baseline_scale = 1.0;
-  int every = 1, max_frames = 0, threads = 1, num_qualitative = 4;
+  int every = 1, max_frames = 0, threads = 1, num_qualitative = 4, ms_gap = 0, ms_window = 15,
+      ms_radius = 0;
+  lp::MotionScaleOptions ms;
   lp::CylinderOptions cyl;
   std::vector<double> edges = lp::default_depth_bin_edges();
   app.add_option("--model", model, "RoboDepth TorchScript model (card beside it)");
@@ -95,12 +99,34 @@ int main(int argc, char** argv) {
   app.add_option("--device", device, "cpu | cuda")->capture_default_str();
   app.add_option("--qualitative", num_qualitative, "frames in qualitative.png")
       ->capture_default_str();
+  app.add_option("--motion-scale-gap", ms_gap,
+                 "also report 'RoboDepth + motion scale' (beyond the paper): the network's depth "
+                 "times a scale estimated online from frame i-GAP warped into frame i with the "
+                 "logged poses (running median per sequence, causal); 0 = off")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--motion-scale-window", ms_window,
+                 "estimates in the running median of the motion scale")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--motion-scale-roi", ms_radius,
+                 "score the motion scale only on the tissue within this radius of the tip mask "
+                 "[px at the file's resolution], the instrument excluded; 0 = whole image")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--motion-scale-steps", ms.steps, "log-spaced scale candidates in [0.5, 2]")
+      ->capture_default_str();
+  app.add_option("--motion-scale-min-baseline", ms.min_baseline_m,
+                 "camera translations shorter than this give no motion-scale estimate [m]")
+      ->capture_default_str();
 
   return lapfov::app::run_main(app, argc, argv, [&]() {
     const bool use_net = method != "cylinder", use_cyl = method != "net";
     if (use_net && model.empty())
       throw std::invalid_argument("--model is required for --method net|both");
     cyl.validate();
+    ms.validate();
+    const bool use_ms = use_net && ms_gap > 0;
     fs::create_directories(out);
     std::unique_ptr<lp::DepthPredictor> net;
     if (use_net) {
@@ -134,15 +160,20 @@ int main(int argc, char** argv) {
       for (int k = 0; k < max_frames; ++k) sub.push_back(items[k * items.size() / max_frames]);
       items = sub;
     }
-    lp::DepthMethodResult rn, rc;
+    lp::DepthMethodResult rn, rc, rm;
     rn.method = "RoboDepth";
+    rm.method = "RoboDepth + motion scale (ours, beyond the paper)";
+    std::vector<lp::TipDepthSample> sm;
+    std::map<std::string, lp::MotionScaleTracker> trackers;
+    double tms = 0;
+    int ms_accepted = 0, ms_tried = 0;
     rc.method = "Cylinder (Doignon 2007)";
     std::vector<lp::TipDepthSample> sn, sc;
     lp::DenseDepthAccumulator dense(0.01, 1.0);
     double tn = 0, tcyl = 0;
-    lapfov::app::CsvWriter csv(
-        out + "/per_frame.csv",
-        {"file", "sequence", "frame", "gt_tip_m", "net_tip_m", "cyl_tip_m", "net_s", "cyl_s"});
+    lapfov::app::CsvWriter csv(out + "/per_frame.csv",
+                               {"file", "sequence", "frame", "gt_tip_m", "net_tip_m", "cyl_tip_m",
+                                "net_s", "cyl_s", "motion_scale", "net_ms_tip_m"});
     std::vector<cv::Mat> qual;
     const int qual_every =
         std::max<int>(1, static_cast<int>(items.size()) / std::max(1, num_qualitative));
@@ -160,7 +191,7 @@ int main(int argc, char** argv) {
         prog.advance();
         continue;
       }
-      double pn = NAN, pc = NAN, dtn = 0, dtc = 0;
+      double pn = NAN, pc = NAN, pm = NAN, dtn = 0, dtc = 0, scale_now = NAN;
       // Masks the methods work from: ground truth, or the segmenters' predictions (their time is
       // not counted in either method's time per frame).
       const cv::Mat tip_mask = tip_seg ? tip_seg->predict_mask(fr.image) : fr.tip_mask;
@@ -191,6 +222,32 @@ int main(int argc, char** argv) {
           sn.push_back({gt, pn});
         else
           ++rn.failures;
+        if (use_ms) {
+          // Online and causal: frame i-gap and frame i, their logged poses, this frame's depth.
+          const auto t1 = std::chrono::steady_clock::now();
+          const std::string key = std::to_string(it.file) + "/" + it.seq;
+          auto& tracker = trackers.try_emplace(key, ms_window).first->second;
+          if (it.frame >= ms_gap) {
+            const ld::Frame src = files[it.file].read_frame(it.seq, it.frame - ms_gap, false);
+            const Eigen::Matrix4d T_m_n = lapfov::core::inverse(src.T_base_ee * meta.T_ee_cam) *
+                                          (fr.T_base_ee * meta.T_ee_cam);
+            const cv::Mat roi =
+                ms_radius > 0 ? lp::tip_neighbourhood(tip_mask, tool_mask, ms_radius) : cv::Mat();
+            const auto e = lp::estimate_motion_scale(dmap, fr.image, src.image, meta.K, T_m_n,
+                                                     fov->second, ms, roi);
+            ++ms_tried;
+            if (e.ok) ++ms_accepted;
+            tracker.add(e);
+          }
+          scale_now = tracker.scale();
+          pm = pn * scale_now;
+          tms += dtn + seconds_since(t1);
+          ++rm.frames;
+          if (std::isfinite(pm))
+            sm.push_back({gt, pm});
+          else
+            ++rm.failures;
+        }
       }
       if (use_cyl) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -223,7 +280,7 @@ int main(int argc, char** argv) {
       }
       csv.row_text({data[it.file], it.seq, std::to_string(it.frame), std::to_string(gt),
                     std::to_string(pn), std::to_string(pc), std::to_string(dtn),
-                    std::to_string(dtc)});
+                    std::to_string(dtc), std::to_string(scale_now), std::to_string(pm)});
       if (num_qualitative > 0 && static_cast<int>(k) % qual_every == 0 &&
           static_cast<int>(qual.size()) < num_qualitative) {
         cv::Mat bgr;
@@ -263,6 +320,11 @@ int main(int argc, char** argv) {
       rn.time_per_frame_s = rn.frames ? tn / rn.frames : 0.0;
       results.push_back(rn);
     }
+    if (use_ms) {
+      rm.tip = lp::tip_depth_report(sm, edges);
+      rm.time_per_frame_s = rm.frames ? tms / rm.frames : 0.0;
+      results.push_back(rm);
+    }
     if (use_cyl) {
       rc.tip = lp::tip_depth_report(sc, edges);
       rc.time_per_frame_s = rc.frames ? tcyl / rc.frames : 0.0;
@@ -279,6 +341,14 @@ int main(int argc, char** argv) {
     extra["torch_threads"] = threads;
     extra["shaft_radius_m"] = cyl.shaft_radius_m;
     extra["baseline_scale"] = baseline_scale;
+    if (use_ms)
+      extra["motion_scale"] = {{"gap_frames", ms_gap},
+                               {"window", ms_window},
+                               {"roi_radius_px", ms_radius},
+                               {"steps", ms.steps},
+                               {"min_baseline_m", ms.min_baseline_m},
+                               {"estimates_tried", ms_tried},
+                               {"estimates_accepted", ms_accepted}};
     std::ofstream(out + "/depth_eval.json")
         << lp::depth_results_to_json(results, extra.dump()) << "\n";
     const std::string md =

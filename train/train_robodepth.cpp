@@ -78,6 +78,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-plausible-translation", o.max_plausible_translation_m,
                  "refuse poses with larger translations [m] (catches millimetres)")
       ->capture_default_str();
+  app.add_option("--ema-decay", o.ema_decay,
+                 "exponential moving average of the weights, validated and exported (0 = off)")
+      ->check(CLI::Range(0.0, 0.9999))
+      ->capture_default_str();
   app.add_option("--grad-clip", o.grad_clip_norm, "gradient norm clip (0 = off)")
       ->capture_default_str();
   app.add_option("--val-every", o.val_every_epochs, "validate every N epochs")

@@ -57,6 +57,8 @@ void RoboDepthTrainOptions::validate() const {
   if (!(learning_rate > 0.0)) throw std::invalid_argument("learning_rate must be > 0");
   if (!(translation_scale > 0.0)) throw std::invalid_argument("translation_scale must be > 0");
   if (max_pairs_per_epoch < 0) throw std::invalid_argument("max_pairs_per_epoch must be >= 0");
+  if (!(ema_decay >= 0.0 && ema_decay < 1.0))
+    throw std::invalid_argument("ema_decay must be in [0, 1)");
   if (max_level >= 0 && max_level < min_level)
     throw std::invalid_argument("max_level must be >= min_level (or -1)");
 }
@@ -278,7 +280,29 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
   j["seed"] = o.seed;
   j["translation_scale"] = o.translation_scale;
   j["grad_clip_norm"] = o.grad_clip_norm;
+  j["ema_decay"] = o.ema_decay;
   return j;
+}
+
+// ema <- decay * ema + (1 - decay) * net, over parameters and floating-point buffers (BatchNorm
+// running statistics); integer buffers (num_batches_tracked) are copied.
+void update_ema(DepthNet& ema, const DepthNet& net, double decay) {
+  torch::NoGradGuard ng;
+  const auto p = net->parameters();
+  auto q = ema->parameters();
+  for (size_t i = 0; i < p.size(); ++i) q[i].mul_(decay).add_(p[i].detach(), 1.0 - decay);
+  const auto b = net->buffers();
+  auto c = ema->buffers();
+  for (size_t i = 0; i < b.size(); ++i) {
+    if (b[i].is_floating_point())
+      c[i].mul_(decay).add_(b[i], 1.0 - decay);
+    else
+      c[i].copy_(b[i]);
+  }
+}
+
+void copy_weights(DepthNet& dst, const DepthNet& src) {
+  update_ema(dst, src, 0.0);
 }
 
 }  // namespace
@@ -316,13 +340,19 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
 
   DepthNet net(o.net);
   net->train();
+  // The averaged copy (ema_decay > 0) is what gets validated and exported; it never trains.
+  const bool use_ema = o.ema_decay > 0.0;
+  DepthNet ema(o.net);
+  ema->eval();
   torch::optim::Adam opt(net->parameters(),
                          torch::optim::AdamOptions(o.learning_rate).betas({0.9, 0.999}));
 
   const std::string ckpt = out_dir + "/checkpoint.pt", optim_ckpt = out_dir + "/optimizer.pt",
-                    state_path = out_dir + "/train_state.json", best_path = out_dir + "/best.pt";
+                    state_path = out_dir + "/train_state.json", best_path = out_dir + "/best.pt",
+                    ema_path = out_dir + "/ema.pt";
   int start_epoch = 0;
   long step = 0;
+  bool ema_loaded = false;
   double prior_seconds = 0.0;
   int best_epoch = 0;  // epoch of the lowest validation tip AbsRel so far, weights in best.pt
   double best_val = -1.0;
@@ -337,8 +367,14 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     best_epoch = st.value("best_val_epoch", 0);
     best_val = st.value("best_val_tip_abs_rel", -1.0);
     if (best_epoch > 0 && !fs::exists(best_path)) best_epoch = 0, best_val = -1.0;
+    if (use_ema && fs::exists(ema_path)) {
+      torch::load(ema, ema_path);
+      ema_loaded = true;
+    }
     log << "resuming from " << ckpt << " after epoch " << start_epoch << " (step " << step << ")\n";
   }
+
+  if (use_ema && !ema_loaded) copy_weights(ema, net);
 
   // Curves live in memory (a few thousand rows) and are re-written whole after every epoch, so
   // a resumed run continues the same files.
@@ -437,6 +473,8 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
         torch::nn::utils::clip_grad_norm_(net->parameters(), o.grad_clip_norm);
       opt.step();
       ++step;
+      // Warm-up (TF/timm style): early on the average follows the weights closely.
+      if (use_ema) update_ema(ema, net, std::min(o.ema_decay, (1.0 + step) / (10.0 + step)));
       const double l = terms.total.item<double>();
       if (!std::isfinite(l))
         throw std::runtime_error("train_robodepth: loss became non-finite at step " +
@@ -466,7 +504,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     res.epochs_run = epoch + 1;
     if (!vfiles.empty() && o.val_every_epochs > 0 &&
         ((epoch + 1) % o.val_every_epochs == 0 || epoch + 1 == o.epochs)) {
-      const auto v = validate_model(net, vfiles, o);
+      const auto v = validate_model(use_ema ? ema : net, vfiles, o);
       res.val_tip_abs_rel = v.tip_abs_rel;
       res.val_dense_abs_rel = v.dense_abs_rel;
       std::vector<double> row{double(epoch + 1), double(step), v.tip_abs_rel, v.dense_abs_rel};
@@ -475,7 +513,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
       if (better) {
         best_val = v.tip_abs_rel;
         best_epoch = epoch + 1;
-        torch::save(net, best_path);
+        torch::save(use_ema ? ema : net, best_path);
       }
       log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
           << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)"
@@ -483,6 +521,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     }
     torch::save(net, ckpt);
     torch::save(opt, optim_ckpt);
+    if (use_ema) torch::save(ema, ema_path);
     std::ofstream(state_path) << nlohmann::json{{"epochs_done", epoch + 1},
                                                 {"steps", step},
                                                 {"train_seconds", elapsed()},
@@ -502,6 +541,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   // stay in checkpoint.pt for resuming; the exported ones are the best validated epoch's.
   res.exported_epoch = res.epochs_run;
   res.exported_val_tip_abs_rel = res.val_tip_abs_rel;
+  if (use_ema) copy_weights(net, ema);
   if (o.export_best_val && best_epoch > 0 && best_epoch != res.epochs_run) {
     torch::load(net, best_path);
     res.exported_epoch = best_epoch;

@@ -1,6 +1,8 @@
 # RoboDepth tests (issue 4).
 lapfov_test(test_depth_warp SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_warp.cpp
   DEPS lapfov::perception LABELS unit)
+lapfov_test(test_motion_scale SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_motion_scale.cpp
+  DEPS lapfov::perception LABELS unit)
 lapfov_test(test_depth_net SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_net.cpp
   DEPS lapfov::perception LABELS unit)
 lapfov_test(test_depth_metrics SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_metrics.cpp

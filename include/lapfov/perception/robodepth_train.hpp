@@ -64,7 +64,10 @@ struct RoboDepthTrainOptions {
   double max_plausible_translation_m = 3.0;
   double min_baseline_m = 1e-4;
   double grad_clip_norm = 0.0;  ///< 0 = off
-  bool resume = false;          ///< continue from out_dir/checkpoint.pt if present
+  /// Exponential moving average of the weights (and BatchNorm statistics) after every step, with
+  /// this decay (0 = off). When on, validation, best.pt and the export use the averaged weights.
+  double ema_decay = 0.0;
+  bool resume = false;  ///< continue from out_dir/checkpoint.pt if present
   void validate() const;
 };
 
