@@ -163,4 +163,27 @@ void export_depth_torchscript(DepthNet& net, int height, int width, const std::s
   if (was_training) net->train();
 }
 
+void ema_update(torch::nn::Module& avg, const torch::nn::Module& live, double decay) {
+  torch::NoGradGuard ng;
+  auto q = avg.parameters();
+  const auto p = live.parameters();
+  auto c = avg.buffers();
+  const auto b = live.buffers();
+  if (q.size() != p.size() || c.size() != b.size())
+    throw std::invalid_argument("ema_update: modules of different structure");
+  for (size_t i = 0; i < p.size(); ++i) {
+    if (!q[i].sizes().equals(p[i].sizes()))
+      throw std::invalid_argument("ema_update: parameter shapes differ");
+    q[i].mul_(decay).add_(p[i].detach(), 1.0 - decay);
+  }
+  for (size_t i = 0; i < b.size(); ++i) {
+    if (!c[i].sizes().equals(b[i].sizes()))
+      throw std::invalid_argument("ema_update: buffer shapes differ");
+    if (b[i].is_floating_point())
+      c[i].mul_(decay).add_(b[i], 1.0 - decay);
+    else
+      c[i].copy_(b[i]);
+  }
+}
+
 }  // namespace lapfov::perception

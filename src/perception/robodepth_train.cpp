@@ -284,27 +284,6 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
   return j;
 }
 
-// ema <- decay * ema + (1 - decay) * net, over parameters and floating-point buffers (BatchNorm
-// running statistics); integer buffers (num_batches_tracked) are copied.
-void update_ema(DepthNet& ema, const DepthNet& net, double decay) {
-  torch::NoGradGuard ng;
-  const auto p = net->parameters();
-  auto q = ema->parameters();
-  for (size_t i = 0; i < p.size(); ++i) q[i].mul_(decay).add_(p[i].detach(), 1.0 - decay);
-  const auto b = net->buffers();
-  auto c = ema->buffers();
-  for (size_t i = 0; i < b.size(); ++i) {
-    if (b[i].is_floating_point())
-      c[i].mul_(decay).add_(b[i], 1.0 - decay);
-    else
-      c[i].copy_(b[i]);
-  }
-}
-
-void copy_weights(DepthNet& dst, const DepthNet& src) {
-  update_ema(dst, src, 0.0);
-}
-
 }  // namespace
 
 RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
@@ -374,7 +353,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     log << "resuming from " << ckpt << " after epoch " << start_epoch << " (step " << step << ")\n";
   }
 
-  if (use_ema && !ema_loaded) copy_weights(ema, net);
+  if (use_ema && !ema_loaded) ema_update(*ema, *net, 0.0);
 
   // Curves live in memory (a few thousand rows) and are re-written whole after every epoch, so
   // a resumed run continues the same files.
@@ -474,7 +453,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
       opt.step();
       ++step;
       // Warm-up (TF/timm style): early on the average follows the weights closely.
-      if (use_ema) update_ema(ema, net, std::min(o.ema_decay, (1.0 + step) / (10.0 + step)));
+      if (use_ema) ema_update(*ema, *net, std::min(o.ema_decay, (1.0 + step) / (10.0 + step)));
       const double l = terms.total.item<double>();
       if (!std::isfinite(l))
         throw std::runtime_error("train_robodepth: loss became non-finite at step " +
@@ -541,7 +520,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   // stay in checkpoint.pt for resuming; the exported ones are the best validated epoch's.
   res.exported_epoch = res.epochs_run;
   res.exported_val_tip_abs_rel = res.val_tip_abs_rel;
-  if (use_ema) copy_weights(net, ema);
+  if (use_ema) ema_update(*net, *ema, 0.0);
   if (o.export_best_val && best_epoch > 0 && best_epoch != res.epochs_run) {
     torch::load(net, best_path);
     res.exported_epoch = best_epoch;

@@ -189,6 +189,20 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   ASSERT_EQ(r.code, 0) << r.out;
   const auto last = nlohmann::json::parse(std::ifstream(out + "_last/robodepth.json"));
   EXPECT_EQ(last["training"]["exported_epoch"].get<int>(), 4);
+
+  // With weight averaging the averaged weights are what is validated and exported: the export,
+  // re-measured, scores what the card says (the live weights would score something else).
+  r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
+          "_ema --epochs 2 --lr 3e-3 --ema-decay 0.9" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto ema = nlohmann::json::parse(std::ifstream(out + "_ema/robodepth.json"));
+  EXPECT_DOUBLE_EQ(ema["training"]["config"]["ema_decay"].get<double>(), 0.9);
+  r = run("eval_depth --method net --model " + out + "_ema/robodepth.pt --data " + seq + " --out " +
+          ev + "_ema");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto je = nlohmann::json::parse(std::ifstream(ev + "_ema/depth_eval.json"));
+  EXPECT_NEAR(je["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(),
+              ema["metrics"]["val_tip_abs_rel"].get<double>(), 1e-4);
 }
 
 // The masks can come from segmenters instead of the ground truth (the tip mask for both methods,

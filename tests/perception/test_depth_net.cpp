@@ -140,6 +140,39 @@ TEST(DepthNet, ExportedModelMatchesInPython) {
   fs::remove_all(dir);
 }
 
+// Weight averaging: the exact blend over parameters and BatchNorm statistics, a copy at decay 0,
+// and a clear error for modules of different shape.
+TEST(DepthNet, EmaUpdateBlendsParametersAndBatchNormStatistics) {
+  DepthNetOptions o;
+  o.width_mult = 0.125;
+  torch::manual_seed(1);
+  DepthNet avg(o), live(o);
+  {
+    torch::NoGradGuard ng;
+    for (auto& b : live->buffers())
+      if (b.is_floating_point()) b.add_(0.5);  // distinct running statistics
+  }
+  std::vector<torch::Tensor> p0, b0;
+  for (const auto& p : avg->parameters()) p0.push_back(p.detach().clone());
+  for (const auto& b : avg->buffers()) b0.push_back(b.clone());
+  ema_update(*avg, *live, 0.9);
+  const auto pa = avg->parameters(), pl = live->parameters();
+  for (size_t i = 0; i < pa.size(); ++i)
+    ASSERT_TRUE(torch::allclose(pa[i], 0.9 * p0[i] + 0.1 * pl[i], 1e-5, 1e-6)) << i;
+  const auto ba = avg->buffers(), bl = live->buffers();
+  for (size_t i = 0; i < ba.size(); ++i) {
+    if (ba[i].is_floating_point()) {
+      ASSERT_TRUE(torch::allclose(ba[i], 0.9 * b0[i] + 0.1 * bl[i], 1e-5, 1e-6)) << i;
+    }
+  }
+  ema_update(*avg, *live, 0.0);
+  for (size_t i = 0; i < pa.size(); ++i) ASSERT_TRUE(torch::equal(pa[i], pl[i])) << i;
+  DepthNetOptions wider = o;
+  wider.width_mult = 0.25;
+  DepthNet other(wider);
+  EXPECT_THROW(ema_update(*avg, *other, 0.5), std::invalid_argument);
+}
+
 TEST(DepthNet, ExportRejectsSizesNotMultipleOf32) {
   DepthNet net(small_options());
   EXPECT_THROW(export_depth_torchscript(net, 60, 96, "/tmp/never.pt"), std::invalid_argument);

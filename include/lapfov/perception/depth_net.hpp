@@ -57,4 +57,9 @@ TORCH_MODULE(DepthNet);
 /// only meaningful at the training resolution recorded in the model card.
 void export_depth_torchscript(DepthNet& net, int height, int width, const std::string& path);
 
+/// Weight averaging for training: avg <- decay * avg + (1 - decay) * live over the parameters and
+/// floating-point buffers (BatchNorm running statistics); integer buffers are copied. decay 0
+/// copies live into avg. Both modules must have the same structure (throws std::invalid_argument).
+void ema_update(torch::nn::Module& avg, const torch::nn::Module& live, double decay);
+
 }  // namespace lapfov::perception
