@@ -45,14 +45,7 @@ $BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test12.h
   --out "$RUN/test12_segmasks"
 
 # Scale experiment: per-frame ratio of the two models' tip depths on the same frames.
-python3 - "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv" <<'PY'
-import csv, statistics, sys
-a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
-r = [float(y["net_tip_m"]) / float(x["net_tip_m"]) for x, y in zip(a, b)
-     if x["frame"] == y["frame"] and x["net_tip_m"] not in ("nan", "") and y["net_tip_m"] not in ("nan", "")]
-print(f"scale experiment: {len(r)} frames, tip depth ratio x2/x1 median {statistics.median(r):.3f}, "
-      f"mean {statistics.mean(r):.3f}, std {statistics.pstdev(r):.3f}")
-PY
+python3 scripts/depth_scale_ratio.py "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv"
 
 # Calibration check with GT depth: logged T_ee_cam vs a 3 mm hand-eye error.
 $BIN/warp_check --data "$RUN/phantom_test.h5" -m 0 -n 8 --out "$RUN/warp_gt"

@@ -52,14 +52,7 @@ $BIN/eval_depth --model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test.h5" 
 $BIN/eval_depth --model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test.h5" $SEG --out "$RUN/eval_p96_x1_segmasks"
 $BIN/eval_depth --model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test12.h5" --every 3 $SEG --out "$RUN/test12_p96_x1_segmasks"
 $BIN/eval_depth --model "$RUN/p96_x2/robodepth.pt" --data "$D2/phantom_test.h5" --method net --out "$RUN/eval_p96_x2"
-python3 - "$RUN/eval_p96_x1/per_frame.csv" "$RUN/eval_p96_x2/per_frame.csv" <<'PY'
-import csv, statistics, sys
-a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
-r = [float(y["net_tip_m"]) / float(x["net_tip_m"]) for x, y in zip(a, b)
-     if x["frame"] == y["frame"] and x["net_tip_m"] not in ("nan", "") and y["net_tip_m"] not in ("nan", "")]
-print(f"scale experiment: {len(r)} frames, tip depth ratio x2/x1 median {statistics.median(r):.3f}, "
-      f"mean {statistics.mean(r):.3f}, std {statistics.pstdev(r):.3f}")
-PY
+python3 scripts/depth_scale_ratio.py "$RUN/eval_p96_x1/per_frame.csv" "$RUN/eval_p96_x2/per_frame.csv"
 # Shipped with: scripts/publish_model.py "$RUN/p96_x1/robodepth.pt" weights/robodepth_phantom.pt \
 #   --eval "$RUN/eval_p96_x1/depth_eval.json" --data "..."
 

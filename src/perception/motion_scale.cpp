@@ -26,6 +26,18 @@ void MotionScaleOptions::validate() const {
     throw std::invalid_argument("motion scale: min_baseline_m >= 0, min_valid_fraction in [0, 1]");
 }
 
+namespace {
+// A CV_8UC1 mask area-resized to (w, h) and thresholded, as a 0/1 float map; all ones if empty.
+cv::Mat mask_at(const cv::Mat& mask, int w, int h, int threshold) {
+  cv::Mat out = cv::Mat::ones(h, w, CV_32F);
+  if (mask.empty()) return out;
+  cv::Mat r;
+  cv::resize(mask, r, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  cv::Mat(r > threshold).convertTo(out, CV_32F, 1.0 / 255.0);
+  return out;
+}
+}  // namespace
+
 MotionScaleEstimate estimate_motion_scale(const cv::Mat& depth_tgt_m, const cv::Mat& rgb_tgt,
                                           const cv::Mat& rgb_src, const Eigen::Matrix3d& K,
                                           const Eigen::Matrix4d& T_src_tgt, const cv::Mat& fov_mask,
@@ -56,20 +68,9 @@ MotionScaleEstimate estimate_motion_scale(const cv::Mat& depth_tgt_m, const cv::
   cv::Mat tgt = rgb_to_chw_float(rgb_tgt, w, h), src = rgb_to_chw_float(rgb_src, w, h);
   cv::Mat d;
   cv::resize(depth_tgt_m, d, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  cv::Mat fov = cv::Mat::ones(h, w, CV_32F);
-  if (!fov_mask.empty()) {
-    cv::Mat f;
-    cv::resize(fov_mask, f, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    f = f > 250;
-    f.convertTo(fov, CV_32F, 1.0 / 255.0);
-  }
-  cv::Mat roi = cv::Mat::ones(h, w, CV_32F);
-  if (!roi_mask.empty()) {
-    cv::Mat r;
-    cv::resize(roi_mask, r, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    r = r > 127;
-    r.convertTo(roi, CV_32F, 1.0 / 255.0);
-  }
+  // The image circle keeps only pixels wholly inside it after the area resize; the ROI any
+  // pixel mostly inside.
+  cv::Mat fov = mask_at(fov_mask, w, h, 250), roi = mask_at(roi_mask, w, h, 127);
 
   torch::NoGradGuard ng;
   const int S = o.steps;
