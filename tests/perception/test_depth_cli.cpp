@@ -224,5 +224,45 @@ TEST_F(DepthCli, EvaluatesWithSegmenterMasks) {
   EXPECT_NE(r.out.find("/nonexistent/seg"), std::string::npos) << r.out;
 }
 
+// The test-time motion scale is a third method on the same frames: causal (frames before the gap
+// keep x1 and get no estimate), counted in the report; a negative gap is one clear error.
+TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
+  const std::string seq = write_sequence("motion.h5", 9);
+  const std::string model = std::string(LAPFOV_SOURCE_DIR) + "/weights/robodepth_phantom.pt";
+  const std::string ev = (kDir / "motion_eval").string();
+  auto r = run("eval_depth --method net --model " + model + " --data " + seq + " --out " + ev +
+               " --motion-scale-gap 4 --motion-scale-roi 10 --motion-scale-min-baseline 0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+  ASSERT_EQ(j["methods"].size(), 2u);
+  EXPECT_NE(j["methods"][1]["method"].get<std::string>().find("motion scale"), std::string::npos);
+  EXPECT_EQ(j["methods"][1]["frames"], j["methods"][0]["frames"]);
+  EXPECT_EQ(j["motion_scale"]["estimates_tried"].get<int>(), 5);  // frames 4..8
+  std::ifstream csv(ev + "/per_frame.csv");
+  std::string line;
+  std::getline(csv, line);
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    int frame = 0;
+    char seqname[64];
+    double gt = 0, net = 0, cyl = 0, ns = 0, cs = 0, scale = 0, scaled = 0;
+    const auto c1 = line.find(',');
+    ASSERT_EQ(std::sscanf(line.c_str() + c1 + 1, "%63[^,],%d,%lf,%lf,%lf,%lf,%lf,%lf,%lf", seqname,
+                          &frame, &gt, &net, &cyl, &ns, &cs, &scale, &scaled),
+              9)
+        << line;
+    ++rows;
+    if (frame < 4) {
+      EXPECT_DOUBLE_EQ(scale, 1.0) << line;
+    }
+    EXPECT_NEAR(scaled, net * scale, 1e-5 + 1e-4 * scaled) << line;
+  }
+  EXPECT_EQ(rows, 9);
+  r = run("eval_depth --method net --model " + model + " --data " + seq + " --out " + ev +
+          " --motion-scale-gap -1");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("motion-scale-gap"), std::string::npos) << r.out;
+}
+
 }  // namespace
 }  // namespace lapfov::perception

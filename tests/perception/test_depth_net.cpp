@@ -10,6 +10,7 @@
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/model_card.hpp"
 #include "lapfov/perception/model_io.hpp"
+#include "lapfov/perception/robodepth_train.hpp"
 
 namespace lapfov::perception {
 namespace {
@@ -171,6 +172,9 @@ TEST(DepthNet, EmaUpdateBlendsParametersAndBatchNormStatistics) {
   wider.width_mult = 0.25;
   DepthNet other(wider);
   EXPECT_THROW(ema_update(*avg, *other, 0.5), std::invalid_argument);
+  RoboDepthTrainOptions t;
+  t.ema_decay = 1.0;  // would never move off the initial weights
+  EXPECT_THROW(t.validate(), std::invalid_argument);
 }
 
 TEST(DepthNet, ExportRejectsSizesNotMultipleOf32) {
