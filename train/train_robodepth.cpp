@@ -59,6 +59,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-level", o.max_level, "largest pair level l (-1 = all)")
       ->capture_default_str();
+  app.add_option("--pair-sampling", o.pair_sampling,
+                 "how an epoch's subset of S is drawn (with --max-pairs-per-epoch): uniform | "
+                 "level (an equal share per level, so long baselines are not diluted)")
+      ->check(CLI::IsMember({"uniform", "level"}))
+      ->capture_default_str();
   app.add_option("--alpha", o.loss.alpha, "SSIM weight of Eq. (4)")->capture_default_str();
   app.add_option("--mu", o.loss.mu, "reconstruction weight of Eq. (5)")->capture_default_str();
   app.add_option("--lambda", o.loss.lambda, "smoothness weight of Eq. (5)")->capture_default_str();
@@ -71,6 +76,15 @@ int main(int argc, char** argv) {
                  "align the warped source's exposure before Eq. (4): none (paper) | gain (one "
                  "factor per pair, for a light that moves with the scope)")
       ->check(CLI::IsMember({"none", "gain"}))
+      ->capture_default_str();
+  app.add_option("--hflip", o.hflip_p,
+                 "share of pairs mirrored left-right, poses and intrinsics with them (0 = off)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--color-jitter", o.color_jitter,
+                 "brightness/contrast/saturation jitter of the network input, factors in "
+                 "[1-x, 1+x] (0 = off)")
+      ->check(CLI::Range(0.0, 0.99))
       ->capture_default_str();
   app.add_option("--translation-scale", o.translation_scale,
                  "multiply every logged translation (scale experiment; 1 = as logged)")

@@ -1,6 +1,7 @@
 #include "lapfov/perception/robodepth_loss.hpp"
 
 #include <stdexcept>
+#include <string>
 
 #include "lapfov/perception/photometric.hpp"
 #include "lapfov/perception/warp.hpp"
@@ -70,6 +71,26 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
   out.smoothness = out.smoothness / options.num_scales;
   out.total = options.mu * out.reconstruction + options.lambda * out.smoothness;
   return out;
+}
+
+torch::Tensor jitter_colours(const torch::Tensor& images, double strength) {
+  if (images.dim() != 4 || images.size(1) != 3)
+    throw std::invalid_argument("jitter_colours: images must be [B,3,H,W]");
+  if (!(strength >= 0.0 && strength < 1.0))
+    throw std::invalid_argument("jitter_colours: strength must be in [0, 1), got " +
+                                std::to_string(strength));
+  if (strength == 0.0) return images;
+  const auto B = images.size(0);
+  auto draw = [&] {
+    return (1.0 - strength) + 2.0 * strength * torch::rand({B, 1, 1, 1}, images.options());
+  };
+  const auto b = draw(), c = draw(), s = draw();
+  auto x = images * b;
+  x = (x - x.mean({1, 2, 3}, true)) * c + x.mean({1, 2, 3}, true);
+  const auto grey =
+      (0.299 * x.select(1, 0) + 0.587 * x.select(1, 1) + 0.114 * x.select(1, 2)).unsqueeze(1);
+  x = grey + (x - grey) * s;
+  return x.clamp(0.0, 1.0);
 }
 
 }  // namespace lapfov::perception

@@ -19,6 +19,7 @@
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/errors.hpp"
+#include "lapfov/data/pair_sampler.hpp"
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/depth_metrics.hpp"
 #include "lapfov/perception/depth_net.hpp"
@@ -61,6 +62,12 @@ void RoboDepthTrainOptions::validate() const {
     throw std::invalid_argument("ema_decay must be in [0, 1)");
   if (max_level >= 0 && max_level < min_level)
     throw std::invalid_argument("max_level must be >= min_level (or -1)");
+  if (!(hflip_p >= 0.0 && hflip_p <= 1.0)) throw std::invalid_argument("hflip_p must be in [0, 1]");
+  if (!(color_jitter >= 0.0 && color_jitter < 1.0))
+    throw std::invalid_argument("color_jitter must be in [0, 1)");
+  if (pair_sampling != "uniform" && pair_sampling != "level")
+    throw std::invalid_argument("pair_sampling must be 'uniform' or 'level', got '" +
+                                pair_sampling + "'");
 }
 
 void validate_training_sequence(const std::string& where,
@@ -277,6 +284,9 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
   j["max_pairs_per_epoch"] = o.max_pairs_per_epoch;
   j["min_level"] = o.min_level;
   j["max_level"] = o.max_level;
+  j["pair_sampling"] = o.pair_sampling;
+  j["hflip_p"] = o.hflip_p;
+  j["color_jitter"] = o.color_jitter;
   j["seed"] = o.seed;
   j["translation_scale"] = o.translation_scale;
   j["grad_clip_norm"] = o.grad_clip_norm;
@@ -309,6 +319,9 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
         all_pairs.emplace_back(static_cast<int>(s), p);
   if (all_pairs.empty())
     throw std::invalid_argument("train_robodepth: no pairs after level filtering");
+
+  std::vector<int> pair_levels;
+  for (const auto& sp : all_pairs) pair_levels.push_back(sp.second.level);
 
   RoboDepthTrainResult res;
   res.num_pairs = static_cast<int>(all_pairs.size());
@@ -390,6 +403,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
 
   FrameCache cache(files, o.width, o.height, 512);
   std::mt19937 rng(o.seed + 7919u * static_cast<unsigned>(start_epoch));
+  std::uniform_real_distribution<double> flip_draw(0.0, 1.0);
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] {
     return prior_seconds +
@@ -413,10 +427,15 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     lr = o.learning_rate;
     if (o.lr_step_epochs > 0) lr *= std::pow(o.lr_gamma, epoch / o.lr_step_epochs);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
-    std::vector<int> order(all_pairs.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::shuffle(order.begin(), order.end(), rng);
-    order.resize(pairs_per_epoch);
+    std::vector<int> order;
+    if (o.pair_sampling == "level") {
+      order = data::level_balanced_subset(pair_levels, pairs_per_epoch, rng);
+    } else {
+      order.resize(all_pairs.size());
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), rng);
+      order.resize(pairs_per_epoch);
+    }
     for (int st = 0; st < steps_per_epoch; ++st) {
       const int b0 = st * o.batch_size, b1 = std::min(pairs_per_epoch, b0 + o.batch_size);
       std::vector<torch::Tensor> tgt, src, Ks, Ts, fovs;
@@ -425,22 +444,31 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
       for (int b = b0; b < b1; ++b) {
         const auto& [si, p] = all_pairs[order[b]];
         const auto& s = seqs[si];
-        const auto Im = cache.get(s.file, s.name, p.m), In = cache.get(s.file, s.name, p.n);
-        const Eigen::Matrix4d T_m_n = core::inverse(s.T_base_cam[p.m]) * s.T_base_cam[p.n];
+        auto Im = cache.get(s.file, s.name, p.m), In = cache.get(s.file, s.name, p.n);
+        Eigen::Matrix4d T_m_n = core::inverse(s.T_base_cam[p.m]) * s.T_base_cam[p.n];
+        Eigen::Matrix3d K_pair = s.K_net;
+        auto fov_pair = s.fov;
+        if (o.hflip_p > 0.0 && flip_draw(rng) < o.hflip_p) {  // the mirrored scene
+          Im = Im.flip({-1});
+          In = In.flip({-1});
+          fov_pair = fov_pair.flip({-1});
+          K_pair = mirror_intrinsics(K_pair, o.width);
+          T_m_n = mirror_pose(T_m_n);
+        }
         tgt.push_back(In);
         src.push_back(Im);
         Ts.push_back(to_tensor(T_m_n));
         tgt.push_back(Im);
         src.push_back(In);
         Ts.push_back(to_tensor(core::inverse(T_m_n)));
-        Ks.push_back(to_tensor(s.K_net));
-        Ks.push_back(to_tensor(s.K_net));
-        fovs.push_back(s.fov);
-        fovs.push_back(s.fov);
+        Ks.push_back(to_tensor(K_pair));
+        Ks.push_back(to_tensor(K_pair));
+        fovs.push_back(fov_pair);
+        fovs.push_back(fov_pair);
       }
       const auto target = torch::stack(tgt), source = torch::stack(src);
       const auto K = torch::stack(Ks), T = torch::stack(Ts);
-      auto disps = net->forward(target);
+      auto disps = net->forward(jitter_colours(target, o.color_jitter));
       std::vector<torch::Tensor> depths;
       for (const auto& d : disps)
         depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));

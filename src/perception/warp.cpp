@@ -81,4 +81,17 @@ Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, int width, int height
   return Ks;
 }
 
+Eigen::Matrix3d mirror_intrinsics(const Eigen::Matrix3d& K, int width) {
+  Eigen::Matrix3d Km = K;
+  Km(0, 1) = -K(0, 1);
+  Km(0, 2) = (width - 1) - K(0, 2);
+  return Km;
+}
+
+Eigen::Matrix4d mirror_pose(const Eigen::Matrix4d& T_src_tgt) {
+  Eigen::Matrix4d F = Eigen::Matrix4d::Identity();
+  F(0, 0) = -1.0;
+  return F * T_src_tgt * F;
+}
+
 }  // namespace lapfov::perception

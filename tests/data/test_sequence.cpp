@@ -3,7 +3,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
+#include <set>
 
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/pair_sampler.hpp"
@@ -188,6 +190,41 @@ TEST(PairSampler, CountsMatchTheFormula) {
   }
   // N = 120: levels 0..6 (2^6 = 64 <= 119).
   EXPECT_EQ(data::hierarchical_pairs(120).back().level, 6);
+}
+
+TEST(PairSampler, LevelBalancedSubsetGivesEveryLevelAnEqualShareUntilItRunsOut) {
+  // Two sequences of N = 30: 78 pairs each, levels 0..4 with 29/28/13/6/2 pairs.
+  std::vector<int> levels;
+  for (int s = 0; s < 2; ++s)
+    for (const auto& p : data::hierarchical_pairs(30)) levels.push_back(p.level);
+  ASSERT_EQ(levels.size(), 156u);
+  std::mt19937 rng(3);
+  auto count_levels = [&](const std::vector<int>& idx) {
+    std::map<int, int> c;
+    for (int i : idx) ++c[levels[i]];
+    return c;
+  };
+  // 20 pairs: 4 from each of the 5 levels.
+  auto a = data::level_balanced_subset(levels, 20, rng);
+  EXPECT_EQ(std::set<int>(a.begin(), a.end()).size(), 20u);
+  for (const auto& [l, n] : count_levels(a)) EXPECT_EQ(n, 4) << "level " << l;
+  // 52 pairs: level 4 runs out at 4 and level 3 at 12; levels 0-2 then fill up to 12 each.
+  auto b = data::level_balanced_subset(levels, 52, rng);
+  EXPECT_EQ(std::set<int>(b.begin(), b.end()).size(), 52u);
+  const auto cb = count_levels(b);
+  EXPECT_EQ(cb.at(4), 4);
+  for (int l = 0; l < 4; ++l) EXPECT_EQ(cb.at(l), 12) << "level " << l;
+  // Uniform subsets would give level 4 about 2.6 % of the pairs; here it is one fifth.
+  // All of them: a permutation of every index. Out of range: refused.
+  auto c = data::level_balanced_subset(levels, 156, rng);
+  EXPECT_EQ(std::set<int>(c.begin(), c.end()).size(), 156u);
+  EXPECT_THROW(data::level_balanced_subset(levels, 157, rng), std::invalid_argument);
+  EXPECT_THROW(data::level_balanced_subset(levels, -1, rng), std::invalid_argument);
+  EXPECT_TRUE(data::level_balanced_subset({}, 0, rng).empty());
+  // The order is shuffled, not grouped by level.
+  std::vector<int> first_levels;
+  for (int i = 0; i < 20; ++i) first_levels.push_back(levels[a[i]]);
+  EXPECT_FALSE(std::is_sorted(first_levels.begin(), first_levels.end()));
 }
 
 TEST(PoseImport, ReadsBothRowFormatsAndRejectsBadRows) {

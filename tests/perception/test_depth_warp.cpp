@@ -90,6 +90,58 @@ TEST(DepthWarp, ScaledIntrinsicsKeepPixelCentres) {
   EXPECT_LT((ray - ray_s).norm(), 1e-12);
 }
 
+// Mirror augmentation: flipping both views, the depth, the intrinsics (off-centre principal
+// point, with skew) and the pose gives exactly the flipped warp, and the loss of the mirrored pair
+// at GT depth is as low as the original's.
+TEST(DepthWarp, MirroredPairWarpsToTheMirroredImage) {
+  TwoViews v;
+  Eigen::Matrix3d K = v.K;
+  K(0, 2) = 37.0;
+  K(0, 1) = 0.8;
+  const Eigen::Matrix4d T = core::inverse(v.T_base_cam_m) * v.T_base_cam_n;
+  const auto src = v.m.image.unsqueeze(0), depth = v.n.depth.unsqueeze(0);
+  const auto w = warp_to_target(src, depth, to_tensor(K), to_tensor(T));
+  const auto wm = warp_to_target(src.flip({-1}), depth.flip({-1}),
+                                 to_tensor(mirror_intrinsics(K, kW)), to_tensor(mirror_pose(T)));
+  const auto both = w.valid.flip({-1}) * wm.valid;
+  EXPECT_GT(both.mean().item<double>(), 0.6);
+  EXPECT_EQ((w.valid.flip({-1}) != wm.valid).sum().item<int64_t>(), 0);
+  EXPECT_LT(((wm.image - w.image.flip({-1})).abs() * both).max().item<double>(), 1e-4);
+  // The mirrored pose is still rigid and mirroring twice is the identity.
+  EXPECT_TRUE(core::is_rigid(mirror_pose(T), 1e-9));
+  EXPECT_LT((mirror_pose(mirror_pose(T)) - T).norm(), 1e-12);
+  EXPECT_LT((mirror_intrinsics(mirror_intrinsics(K, kW), kW) - K).norm(), 1e-12);
+  RoboDepthLossOptions lo;
+  lo.num_scales = 1;
+  const double e = robodepth_loss({depth}, v.n.image.unsqueeze(0), src, to_tensor(v.K), v.T_m_n, lo)
+                       .reconstruction.item<double>();
+  const double em =
+      robodepth_loss({depth.flip({-1})}, v.n.image.unsqueeze(0).flip({-1}), src.flip({-1}),
+                     to_tensor(mirror_intrinsics(v.K, kW)), to_tensor(mirror_pose(T)), lo)
+          .reconstruction.item<double>();
+  EXPECT_NEAR(em, e, 1e-5);
+}
+
+TEST(DepthAugment, ColourJitterStaysInRangeKeepsGreyAndIsOffAtZero) {
+  torch::manual_seed(5);
+  TwoViews v;
+  const auto img = torch::stack({v.n.image, v.m.image});
+  EXPECT_TRUE(torch::equal(jitter_colours(img, 0.0), img));
+  const auto j = jitter_colours(img, 0.3);
+  EXPECT_EQ(j.sizes(), img.sizes());
+  EXPECT_GE(j.min().item<double>(), 0.0);
+  EXPECT_LE(j.max().item<double>(), 1.0);
+  EXPECT_GT((j - img).abs().mean().item<double>(), 1e-3);
+  // A grey image stays grey (saturation and contrast act per pixel on all channels alike).
+  const auto grey = torch::rand({3, 1, 8, 8}).expand({3, 3, 8, 8}).contiguous();
+  const auto jg = jitter_colours(grey, 0.3);
+  EXPECT_LT((jg.select(1, 0) - jg.select(1, 2)).abs().max().item<double>(), 1e-6);
+  EXPECT_THROW(jitter_colours(torch::rand({3, 8, 8}), 0.2), std::invalid_argument);
+  EXPECT_THROW(jitter_colours(torch::rand({1, 1, 8, 8}), 0.2), std::invalid_argument);
+  EXPECT_THROW(jitter_colours(img, 1.0), std::invalid_argument);
+  EXPECT_THROW(jitter_colours(img, -0.1), std::invalid_argument);
+}
+
 TEST(DepthSsim, IdenticalImagesGiveOne) {
   torch::manual_seed(3);
   const auto x = torch::rand({2, 3, 17, 23});

@@ -30,4 +30,11 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
                                   const torch::Tensor& fov_tgt = {},
                                   const torch::Tensor& fov_src = {});
 
+/// Photometric augmentation of the network's input only (monodepth2 practice; the loss still
+/// compares the un-jittered images): per image, brightness x b, contrast about the image mean x c
+/// and saturation about the grey value x s, with b, c, s drawn from U[1 - strength, 1 + strength]
+/// by torch's generator, then clamped to [0, 1]. images [B,3,H,W]; strength in [0, 1) (0 returns
+/// the input). Throws std::invalid_argument for other shapes or strengths.
+torch::Tensor jitter_colours(const torch::Tensor& images, double strength);
+
 }  // namespace lapfov::perception

@@ -50,6 +50,14 @@ struct RoboDepthTrainOptions {
   int max_pairs_per_epoch = 0;  ///< 0 = every pair of S each epoch; else a random subset
   int max_level = -1;           ///< keep pair levels l <= this (-1 = all)
   int min_level = 0;            ///< keep pair levels l >= this
+  /// How an epoch's subset of S is drawn when max_pairs_per_epoch < |S|: "uniform" (every pair
+  /// equally likely) or "level" (every level equally represented, data::level_balanced_subset).
+  std::string pair_sampling = "uniform";
+  /// Augmentation (0 = off, the paper): the share of pairs mirrored left-right (images, image
+  /// circle, intrinsics and relative pose together: mirror_intrinsics, mirror_pose), and the
+  /// strength of jitter_colours on the network's input.
+  double hflip_p = 0.0;
+  double color_jitter = 0.0;
   unsigned seed = 1;
   int num_threads = 0;  ///< torch intra-op threads, 0 = leave as is
   int val_every_epochs = 1;

@@ -33,4 +33,12 @@ torch::Tensor to_tensor(const Eigen::Matrix3d& K);
 Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, int width, int height, int new_width,
                                  int new_height);
 
+/// Horizontal mirroring of a pair for training augmentation. Flipping both images left-right is
+/// the view of the mirrored scene X' = F X, F = diag(-1, 1, 1), so the intrinsics become
+/// cx' = (width - 1) - cx (and the skew changes sign) and the relative pose F T F:
+///   warp(flip(I_src), flip(D), mirror_intrinsics(K), mirror_pose(T)) == flip(warp(I_src, D, K,
+///   T)).
+Eigen::Matrix3d mirror_intrinsics(const Eigen::Matrix3d& K, int width);
+Eigen::Matrix4d mirror_pose(const Eigen::Matrix4d& T_src_tgt);
+
 }  // namespace lapfov::perception
