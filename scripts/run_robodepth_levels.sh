@@ -1,31 +1,44 @@
 #!/usr/bin/env bash
-# Session-4 RoboDepth experiments (docs/results/depth.md, "Session 4"): the 192-placement run,
-# and level-balanced pair sampling (--pair-sampling level) on the 96- and 192-placement files.
-# Model selection on val12 only; the two held-out test files are scored afterwards. Needs the
-# files of scripts/run_robodepth_placements.sh (runs/depth4) and runs/depth2's test files. Usage:
-#   scripts/run_robodepth_levels.sh [BUILD_DIR=build] [DEPTH2=runs/depth2] [RUN_DIR=runs/depth4]
+# Session-4 RoboDepth experiments (docs/results/depth.md, "Session 4"): a 48-placement test set,
+# the 192-placement run finished, level-balanced pair sampling, mirror + colour augmentation, a
+# wider and a higher-resolution network. Models are chosen on val12 only; the test sets are
+# scored afterwards. Needs runs/depth2 (scripts/run_robodepth_experiments.sh) and runs/depth4
+# (scripts/run_robodepth_placements.sh). Usage:
+#   scripts/run_robodepth_levels.sh [BUILD_DIR=build] [DEPTH2=runs/depth2] [DEPTH4=runs/depth4] [RUN_DIR=runs/depth5]
 set -euo pipefail
 BUILD=${1:-build}
 D2=${2:-runs/depth2}
-RUN=${3:-runs/depth4}
+D4=${3:-runs/depth4}
+RUN=${4:-runs/depth5}
 BIN=$BUILD/bin
 CFG=configs/robodepth_cpu.yaml
-VAL="--val $RUN/phantom_val12.h5 --val-max-frames 240"
+VAL="--val $D4/phantom_val12.h5 --val-max-frames 240"
+mkdir -p "$RUN"
 
-# 192 short placements (seed 7, seq300-491), 5 760 frames.
-[ -f "$RUN/phantom_train192.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train192.h5" --num-sequences 192 --frames 30 --step-mm 2 --seed 7 --first-index 300
+# 192 short placements (seed 7, seq300-491, 5 760 frames) and the 48-placement test set (seed 9,
+# seq600-647, 120 frames each; sequence seeds disjoint from every other file).
+[ -f "$D4/phantom_train192.h5" ] || $BIN/synth_phantom sequences --out "$D4/phantom_train192.h5" --num-sequences 192 --frames 30 --step-mm 2 --seed 7 --first-index 300
+[ -f "$RUN/phantom_test48.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_test48.h5" --num-sequences 48 --seed 9 --first-index 600
 
-train() {  # name, extra flags: two at a time, one torch thread each
-  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --out "$RUN/$1" --resume "${@:2}" >> "$RUN/$1.log" 2>&1
+train() {  # out dir, extra flags: two at a time, one torch thread each
+  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
 }
-train p192_x1 --data "$RUN/phantom_train192.h5"
-train p96_lvl --data "$RUN/phantom_train96.h5" --pair-sampling level &
-train p192_lvl --data "$RUN/phantom_train192.h5" --pair-sampling level &
+train "$D4/p192_x1" --data "$D4/phantom_train192.h5" &
+train "$D4/p96_lvl" --data "$D4/phantom_train96.h5" --pair-sampling level &
 wait
+train "$D4/p96_aug" --data "$D4/phantom_train96.h5" --hflip 0.5 --color-jitter 0.2 &
+train "$RUN/p96_w05" --data "$D4/phantom_train96.h5" --width-mult 0.5 &
+wait
+train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --width 224 --height 192
 
-# Fit on the training placements (under- or over-fitting?) and the held-out sets, GT masks.
-$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_train96.h5" --every 3 --method net --out "$RUN/train96_p96"
-for m in p192_x1 p96_lvl p192_lvl; do
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D2/phantom_test.h5" --method net --out "$RUN/test_$m"
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D2/phantom_test12.h5" --every 3 --method net --out "$RUN/test12_$m"
+# The shipped model on its own training placements (under- or over-fitting?).
+$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$D4/phantom_train96.h5" --every 3 --method net --out "$D4/train96_p96"
+# test48: the shipped model with both methods, GT and segmenter masks; every run with GT masks.
+SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
+$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_test48.h5" --every 4 --out "$RUN/test48_p96"
+$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_segmasks"
+for m in "$D4/p192_x1" "$D4/p96_lvl" "$D4/p96_aug" "$RUN/p96_w05" "$RUN/p96_r224"; do
+  $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_test48.h5" --every 4 --method net --out "$RUN/test48_$(basename "$m")"
 done
+# All 66 held-out placements pooled (test file, test12, test48).
+python3 scripts/depth_pool.py "$D4/eval_p96_x1/per_frame.csv" "$D4/test12_p96_x1/per_frame.csv" "$RUN/test48_p96/per_frame.csv"
