@@ -130,6 +130,25 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   EXPECT_LT(w["mean_error_valid"].get<double>(), 0.25 * w["mean_error_without_warp"].get<double>());
 }
 
+TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
+  const std::string seq = write_sequence("aug.h5", 9);
+  const std::string out = (kDir / "train_aug").string();
+  auto r = run("train_robodepth --data " + seq + " --out " + out +
+               " --epochs 1 --pair-sampling level --hflip 1 --color-jitter 0.2" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  const auto& t = card["training"]["config"];
+  EXPECT_EQ(t["pair_sampling"].get<std::string>(), "level") << card.dump(1);
+  EXPECT_DOUBLE_EQ(t["hflip_p"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(t["color_jitter"].get<double>(), 0.2);
+  r = run("train_robodepth --data " + seq + " --out " + out + " --pair-sampling random" + kTiny);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("pair-sampling"), std::string::npos) << r.out;
+  r = run("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("color-jitter"), std::string::npos) << r.out;
+}
+
 TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
   const std::string out = (kDir / "bad").string();
   struct Case {
