@@ -19,6 +19,9 @@ mkdir -p "$RUN"
 # seq600-647, 120 frames each; sequence seeds disjoint from every other file).
 [ -f "$D4/phantom_train192.h5" ] || $BIN/synth_phantom sequences --out "$D4/phantom_train192.h5" --num-sequences 192 --frames 30 --step-mm 2 --seed 7 --first-index 300
 [ -f "$RUN/phantom_test48.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_test48.h5" --num-sequences 48 --seed 9 --first-index 600
+# val48 (seed 10, seq700-747): the shipping decision (val12 ranked models in an order that did not
+# carry over to test48; a model is shipped only if it beats the shipped one here).
+[ -f "$RUN/phantom_val48.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_val48.h5" --num-sequences 48 --seed 10 --first-index 700
 
 train() {  # out dir, extra flags: two at a time, one torch thread each
   /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
@@ -27,9 +30,9 @@ train "$D4/p192_x1" --data "$D4/phantom_train192.h5" &
 train "$D4/p96_lvl" --data "$D4/phantom_train96.h5" --pair-sampling level &
 wait
 train "$D4/p96_aug" --data "$D4/phantom_train96.h5" --hflip 0.5 --color-jitter 0.2 &
-train "$RUN/p96_w05" --data "$D4/phantom_train96.h5" --width-mult 0.5 &
+train "$RUN/p96_w05" --data "$D4/phantom_train96.h5" --width-mult 0.5 &  # session 4 stopped it after epoch 4
 wait
-train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --width 224 --height 192
+train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --width 224 --height 192  # resumed after epoch 1 with --threads 2
 
 # The shipped model on its own training placements (under- or over-fitting?).
 $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$D4/phantom_train96.h5" --every 3 --method net --out "$D4/train96_p96"
@@ -37,7 +40,9 @@ $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$D4/phantom_train96
 SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
 $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_test48.h5" --every 4 --out "$RUN/test48_p96"
 $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_segmasks"
-for m in "$D4/p192_x1" "$D4/p96_lvl" "$D4/p96_aug" "$RUN/p96_w05" "$RUN/p96_r224"; do
+$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_p96"
+for m in "$D4/p192_x1" "$D4/p96_lvl" "$D4/p96_aug" "$RUN/p96_r224"; do
+  $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_$(basename "$m")"
   $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_test48.h5" --every 4 --method net --out "$RUN/test48_$(basename "$m")"
 done
 # All 66 held-out placements pooled (test file, test12, test48).
