@@ -52,6 +52,8 @@ struct RoboDepthTrainOptions {
   int min_level = 0;            ///< keep pair levels l >= this
   /// How an epoch's subset of S is drawn when max_pairs_per_epoch < |S|: "uniform" (every pair
   /// equally likely) or "level" (every level equally represented, data::level_balanced_subset).
+  /// Level balancing and the augmentation below were worse on held-out phantom placements
+  /// (docs/results/depth.md, session 4); they stay off by default.
   std::string pair_sampling = "uniform";
   /// Augmentation (0 = off, the paper): the share of pairs mirrored left-right (images, image
   /// circle, intrinsics and relative pose together: mirror_intrinsics, mirror_pose), and the

@@ -35,9 +35,8 @@ Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, int width, int height
 
 /// Horizontal mirroring of a pair for training augmentation. Flipping both images left-right is
 /// the view of the mirrored scene X' = F X, F = diag(-1, 1, 1), so the intrinsics become
-/// cx' = (width - 1) - cx (and the skew changes sign) and the relative pose F T F:
-///   warp(flip(I_src), flip(D), mirror_intrinsics(K), mirror_pose(T)) == flip(warp(I_src, D, K,
-///   T)).
+/// cx' = (width - 1) - cx (and the skew changes sign) and the relative pose F T F, so that
+///   warp(flip(I), flip(D), mirror_intrinsics(K), mirror_pose(T)) == flip(warp(I, D, K, T)).
 Eigen::Matrix3d mirror_intrinsics(const Eigen::Matrix3d& K, int width);
 Eigen::Matrix4d mirror_pose(const Eigen::Matrix4d& T_src_tgt);
 
