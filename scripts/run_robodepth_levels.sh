@@ -30,7 +30,7 @@ train "$D4/p192_x1" --data "$D4/phantom_train192.h5" &
 train "$D4/p96_lvl" --data "$D4/phantom_train96.h5" --pair-sampling level &
 wait
 train "$D4/p96_aug" --data "$D4/phantom_train96.h5" --hflip 0.5 --color-jitter 0.2 &
-train "$RUN/p96_w05" --data "$D4/phantom_train96.h5" --width-mult 0.5 &  # session 4 stopped it after epoch 4
+train "$RUN/p96_w05" --data "$D4/phantom_train96.h5" --width-mult 0.5 &  # session 4 stopped it after epoch 4, then resumed it alone with --threads 2
 wait
 train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --width 224 --height 192  # resumed after epoch 1 with --threads 2
 
@@ -41,7 +41,7 @@ SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_ph
 $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_test48.h5" --every 4 --out "$RUN/test48_p96"
 $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_segmasks"
 $BIN/eval_depth --model weights/robodepth_phantom.pt --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_p96"
-for m in "$D4/p192_x1" "$D4/p96_lvl" "$D4/p96_aug" "$RUN/p96_r224"; do
+for m in "$D4/p192_x1" "$D4/p96_lvl" "$D4/p96_aug" "$RUN/p96_r224" "$RUN/p96_w05"; do
   $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_$(basename "$m")"
   $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_test48.h5" --every 4 --method net --out "$RUN/test48_$(basename "$m")"
 done
