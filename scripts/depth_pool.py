@@ -13,7 +13,7 @@ if args[:1] == ["--column"]:
 if not args:
     sys.exit(__doc__)
 bins = [(0.04, 0.08), (0.08, 0.12), (0.12, 0.16)]
-rel, by_bin, by_seq, missing = [], [[] for _ in bins], {}, 0
+rel, by_bin, by_seq, missing, outside = [], [[] for _ in bins], {}, 0, 0
 for path in args:
     for r in csv.DictReader(open(path)):
         g, p = float(r["gt_tip_m"]), float(r[col])
@@ -21,15 +21,18 @@ for path in args:
             missing += 1
             continue
         e = abs(p - g) / g
+        k = next((k for k, (lo, hi) in enumerate(bins)
+                  if lo <= g < hi or (k == len(bins) - 1 and g == hi)), None)
+        if k is None:  # outside [0.04, 0.16] m: not in eval_depth's overall either
+            outside += 1
+            continue
+        by_bin[k].append(e)
         rel.append(e)
-        for k, (lo, hi) in enumerate(bins):
-            if lo <= g < hi or (k == len(bins) - 1 and g == hi):
-                by_bin[k].append(e)
         by_seq.setdefault((r["file"], r["sequence"]), []).append((e, p / g))
 if not rel:
     sys.exit(f"no frames with a {col} estimate")
 pct = lambda v: f"{100 * statistics.mean(v):.2f} ± {100 * statistics.pstdev(v):.2f} % ({len(v)})" if v else "empty"
-print(f"{col}: {len(args)} file(s), {len(by_seq)} placements, {len(rel)} frames, {missing} without an estimate")
+print(f"{col}: {len(args)} file(s), {len(by_seq)} placements, {len(rel)} frames, {missing} without an estimate, {outside} outside the bins")
 for (lo, hi), v in zip(bins, by_bin):
     print(f"  [{lo:.2f}, {hi:.2f}) m: {pct(v)}")
 print(f"  overall: {pct(rel)}")
