@@ -2,37 +2,68 @@
 """Pool eval_depth per_frame.csv files (e.g. the 6-placement test file and the 12 further
 placements) into one tip-depth AbsRel table: per bin and overall over frames, and the spread over
 placements (per-sequence mean AbsRel and median pred/GT ratio). Frames without an estimate (nan)
-are counted as missing, as eval_depth does.
-usage: depth_pool.py [--column net_tip_m|cyl_tip_m|net_ms_tip_m] A/per_frame.csv [B/per_frame.csv ...]"""
-import csv, statistics, sys
+are counted as missing, and frames outside the bins apart, as eval_depth does.
+
+--ensemble treats the CSVs as different models scored on the same frames (same file, sequence,
+frame rows) and pools the geometric mean of their estimates per frame. It is a screening tool:
+a shipped ensemble must be exported and scored by eval_depth like any model.
+usage: depth_pool.py [--column net_tip_m|cyl_tip_m|net_ms_tip_m] [--bins 0.04,0.08,0.12,0.16]
+                     [--ensemble] A/per_frame.csv [B/per_frame.csv ...]"""
+import csv, math, statistics, sys
 
 args = sys.argv[1:]
-col = "net_tip_m"
-if args[:1] == ["--column"]:
-    col, args = args[1], args[2:]
-if not args:
+col, edges, ensemble = "net_tip_m", [0.04, 0.08, 0.12, 0.16], False
+while args[:1] and args[0].startswith("--"):
+    if args[0] == "--column" and len(args) > 1:
+        col, args = args[1], args[2:]
+    elif args[0] == "--bins" and len(args) > 1:
+        edges, args = [float(x) for x in args[1].split(",")], args[2:]
+    elif args[0] == "--ensemble":
+        ensemble, args = True, args[1:]
+    else:
+        sys.exit(__doc__)
+if not args or len(edges) < 2 or any(b <= a for a, b in zip(edges, edges[1:])):
     sys.exit(__doc__)
-bins = [(0.04, 0.08), (0.08, 0.12), (0.12, 0.16)]
-rel, by_bin, by_seq, missing, outside = [], [[] for _ in bins], {}, 0, 0
+bins = list(zip(edges, edges[1:]))
+
+# rows: (file, sequence, frame) -> (gt, prediction); an ensemble takes the geometric mean.
+rows = {}
 for path in args:
+    seen = {}
     for r in csv.DictReader(open(path)):
-        g, p = float(r["gt_tip_m"]), float(r[col])
-        if p != p:
-            missing += 1
-            continue
-        e = abs(p - g) / g
-        k = next((k for k, (lo, hi) in enumerate(bins)
-                  if lo <= g < hi or (k == len(bins) - 1 and g == hi)), None)
-        if k is None:  # outside [0.04, 0.16] m: not in eval_depth's overall either
-            outside += 1
-            continue
-        by_bin[k].append(e)
-        rel.append(e)
-        by_seq.setdefault((r["file"], r["sequence"]), []).append((e, p / g))
+        seen[(r["file"], r["sequence"], r["frame"])] = (float(r["gt_tip_m"]), float(r[col]))
+    if not ensemble:
+        rows.update(seen)
+    elif not rows:
+        rows = {k: (g, [p]) for k, (g, p) in seen.items()}
+    else:
+        if seen.keys() != rows.keys():
+            sys.exit(f"--ensemble: {path} does not score the same frames as {args[0]}")
+        for k, (g, p) in seen.items():
+            rows[k][1].append(p)
+if ensemble:
+    rows = {k: (g, math.exp(statistics.mean(math.log(p) for p in ps)) if all(p == p and p > 0 for p in ps) else float("nan"))
+            for k, (g, ps) in rows.items()}
+
+rel, by_bin, by_seq, missing, outside = [], [[] for _ in bins], {}, 0, 0
+for (f, seq, _), (g, p) in rows.items():
+    if p != p:
+        missing += 1
+        continue
+    e = abs(p - g) / g
+    k = next((k for k, (lo, hi) in enumerate(bins)
+              if lo <= g < hi or (k == len(bins) - 1 and g == hi)), None)
+    if k is None:  # outside the bins: not in eval_depth's overall either
+        outside += 1
+        continue
+    by_bin[k].append(e)
+    rel.append(e)
+    by_seq.setdefault((f, seq), []).append((e, p / g))
 if not rel:
     sys.exit(f"no frames with a {col} estimate")
 pct = lambda v: f"{100 * statistics.mean(v):.2f} ± {100 * statistics.pstdev(v):.2f} % ({len(v)})" if v else "empty"
-print(f"{col}: {len(args)} file(s), {len(by_seq)} placements, {len(rel)} frames, {missing} without an estimate, {outside} outside the bins")
+what = f"ensemble of {len(args)} models" if ensemble else f"{len(args)} file(s)"
+print(f"{col}: {what}, {len(by_seq)} placements, {len(rel)} frames, {missing} without an estimate, {outside} outside the bins")
 for (lo, hi), v in zip(bins, by_bin):
     print(f"  [{lo:.2f}, {hi:.2f}) m: {pct(v)}")
 print(f"  overall: {pct(rel)}")
