@@ -9,4 +9,5 @@ list(APPEND PERCEPTION_SOURCES
   ${CMAKE_CURRENT_LIST_DIR}/robodepth_loss.cpp
   ${CMAKE_CURRENT_LIST_DIR}/robodepth_train.cpp
   ${CMAKE_CURRENT_LIST_DIR}/cylinder.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/motion_scale.cpp)
+  ${CMAKE_CURRENT_LIST_DIR}/motion_scale.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/depth_ensemble.cpp)
