@@ -1,7 +1,9 @@
-# RoboDepth, CPU profile: what trains here (2 shared cores, 1 torch thread) in well under an hour.
+# RoboDepth, CPU profile: what trains here (2 shared cores, 1 torch thread) in about 75 minutes.
 # Same loss and sampler as the paper profile; a quarter-width encoder/decoder at 160x128, fewer
-# pairs per epoch (random subsets of S, all levels), lr 3e-4 divided by 3 every 3 epochs (9
-# epochs, 1800 steps); the epoch with the lowest validation tip AbsRel is exported.
+# pairs per epoch (random subsets of S, all levels), lr 3e-4 divided by 3 every 7 epochs (21
+# epochs, 4200 steps); the epoch with the lowest validation tip AbsRel is exported. Sessions 1-4
+# used 9 epochs with the lr divided every 3 (their scripts pass --epochs 9 --lr-step-epochs 3);
+# the 21-epoch schedule gave the shipped model (docs/results/depth.md, "Session 5").
 #   train_robodepth --config configs/robodepth_cpu.yaml --data train.h5 --val val.h5 --out runs/robodepth_cpu
 width_mult: 0.25
 height: 128
@@ -9,10 +11,10 @@ width: 160
 min_depth: 0.01
 max_depth: 1.0
 init_depth: 0.1
-epochs: 9
+epochs: 21
 batch_size: 4
 lr: 3.0e-4
-lr_step_epochs: 3
+lr_step_epochs: 7
 lr_gamma: 0.3333333
 max_pairs_per_epoch: 800
 min_level: 0
