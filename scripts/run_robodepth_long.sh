@@ -56,5 +56,7 @@ $BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 $SEG --out
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p96_long"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p96_long"
 python3 scripts/depth_pool.py "$RUN/testfile_p96_long/per_frame.csv" "$RUN/test12_p96_long/per_frame.csv" "$RUN/test48_p96_long/per_frame.csv"
+# The card's Table II: the same run alone on the machine (time per frame without other processes).
+$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_shipped_quiet"
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
-#   --eval "$RUN/test48_p96_long_both/depth_eval.json" --data "..."
+#   --eval "$RUN/test48_shipped_quiet/depth_eval.json" --data "..."
