@@ -32,6 +32,11 @@ std::string depth_ensemble_forward_source(int members, bool flip) {
 void export_depth_ensemble(const std::vector<std::string>& member_paths,
                            const DepthEnsembleOptions& options, const std::string& out_path) {
   if (member_paths.empty()) throw std::invalid_argument("depth ensemble: no member models given");
+  // Everything that can be refused is checked before the file is written.
+  nlohmann::json extra = nlohmann::json::parse(
+      options.extra_json.empty() ? "{}" : options.extra_json, nullptr, /*allow_exceptions=*/false);
+  if (!extra.is_object())
+    throw std::invalid_argument("depth ensemble: extra_json must be a JSON object");
   torch::jit::Module ens(c10::QualifiedName("__torch__.lapfov.RoboDepthEnsemble"));
   ModelCard first;
   nlohmann::json members = nlohmann::json::array();
@@ -76,9 +81,6 @@ void export_depth_ensemble(const std::vector<std::string>& member_paths,
   card.input_width = first.input_width;
   card.dmin_m = first.dmin_m;
   card.dmax_m = first.dmax_m;
-  auto extra = nlohmann::json::parse(options.extra_json.empty() ? "{}" : options.extra_json);
-  if (!extra.is_object())
-    throw std::invalid_argument("depth ensemble: extra_json must be an object");
   extra["ensemble"] = {{"combine", "geometric mean of the depths"},
                        {"flip", options.flip},
                        {"forwards_per_image", options.flip ? 2 * members.size() : members.size()},

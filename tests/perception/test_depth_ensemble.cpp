@@ -120,6 +120,11 @@ TEST_F(DepthEnsemble, MembersThatDoNotShareTheContractAreRefusedByName) {
   EXPECT_THROW(export_depth_ensemble({a.path, seg.path}, {}, out), std::invalid_argument);
   EXPECT_THROW(export_depth_ensemble({a.path, (dir_ / "missing.pt").string()}, {}, out),
                std::runtime_error);
+  DepthEnsembleOptions bad_extra;
+  bad_extra.extra_json = "[1, 2";  // not JSON at all
+  EXPECT_THROW(export_depth_ensemble({a.path}, bad_extra, out), std::invalid_argument);
+  bad_extra.extra_json = "[1, 2]";  // JSON, but not an object
+  EXPECT_THROW(export_depth_ensemble({a.path}, bad_extra, out), std::invalid_argument);
   EXPECT_FALSE(fs::exists(out));  // nothing half-written
   EXPECT_THROW(depth_ensemble_forward_source(0, false), std::invalid_argument);
 }
