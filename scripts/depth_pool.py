@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """Pool eval_depth per_frame.csv files (e.g. the 6-placement test file and the 12 further
 placements) into one tip-depth AbsRel table: per bin and overall over frames, and the spread over
-placements (per-sequence mean AbsRel and median pred/GT ratio). Frames without an estimate (nan)
+placements (per-sequence mean AbsRel and median pred/GT ratio), and how much of the error is a
+per-placement scale: the spread of the per-placement median ratio, the mean spread of the ratio
+inside a placement, and the AbsRel left if each placement were divided by its own median ratio
+(an oracle, not a method). Frames without an estimate (nan)
 are counted as missing, and frames outside the bins apart, as eval_depth does.
 
 --ensemble treats the CSVs as different models scored on the same frames (same file, sequence,
@@ -30,8 +33,13 @@ bins = list(zip(edges, edges[1:]))
 rows = {}
 for path in args:
     seen = {}
-    for r in csv.DictReader(open(path)):
-        seen[(r["file"], r["sequence"], r["frame"])] = (float(r["gt_tip_m"]), float(r[col]))
+    try:
+        for r in csv.DictReader(open(path)):
+            seen[(r["file"], r["sequence"], r["frame"])] = (float(r["gt_tip_m"]), float(r[col]))
+    except OSError as e:
+        sys.exit(f"depth_pool.py: cannot read {path}: {e.strerror}")
+    except (KeyError, ValueError) as e:
+        sys.exit(f"depth_pool.py: {path} is not an eval_depth per_frame.csv with column {col} ({e})")
     if not ensemble:
         rows.update(seen)
     elif not rows:
@@ -71,3 +79,8 @@ seq_rel = [statistics.mean(e for e, _ in v) for v in by_seq.values()]
 seq_ratio = [statistics.median(q for _, q in v) for v in by_seq.values()]
 print(f"  per placement: AbsRel {100 * min(seq_rel):.1f}-{100 * max(seq_rel):.1f} % "
       f"(median {100 * statistics.median(seq_rel):.1f} %), median pred/GT {min(seq_ratio):.3f}-{max(seq_ratio):.3f}")
+within = statistics.mean(statistics.pstdev([q for _, q in v]) for v in by_seq.values())
+oracle = [abs(q / statistics.median(r for _, r in v) - 1.0) for v in by_seq.values() for _, q in v]
+print(f"  scale: between-placement SD of the median ratio {statistics.pstdev(seq_ratio):.3f}, "
+      f"mean within-placement SD {within:.3f}; per-placement rescaled (oracle) AbsRel "
+      f"{100 * statistics.mean(oracle):.2f} %")
