@@ -13,12 +13,16 @@ data, every = sys.argv[1], int(sys.argv[2]); models = sys.argv[3:]
 nets = [torch.jit.load(m).eval() for m in models]
 f = h5py.File(data, 'r')['sequences']
 res = {}  # (sequence, frame) -> [[tip depth plain, tip depth mirrored] per model]
+gts = {}  # (sequence, frame) -> GT tip depth as eval_depth: median of valid GT depth in the tip mask
 t0 = time.time()
 for s in f:
     g = f[s]
     for i in range(0, g['images'].shape[0], every):
         tip = g['tip_mask'][i] > 0
-        if tip.sum() == 0: continue
+        d = g['depth'][i][tip]
+        d = d[np.isfinite(d) & (d > 0)]
+        if d.size == 0: continue
+        gts[(s, i)] = float(np.median(d))
         img = torch.from_numpy(g['images'][i]).permute(2, 0, 1)[None].float() / 255.0
         x = F.avg_pool2d(img, 2)
         xs = torch.cat([x, torch.flip(x, [3])])
@@ -29,13 +33,8 @@ for s in f:
                 d = torch.cat([d[:1], torch.flip(d[1:], [3])])
                 up = F.interpolate(d, size=tip.shape, mode='bilinear', align_corners=False)[:, 0].numpy()
                 preds.append([float(np.median(up[k][tip])) for k in range(2)])
-        res[(s, i)] = (preds)
+        res[(s, i)] = preds
     print(s, len(res), f'{time.time()-t0:.0f}s', file=sys.stderr, flush=True)
-# GT tip depth as eval_depth: median of GT depth inside tip mask (valid >0)
-gts = {}
-for (s, i) in res:
-    g = f[s]; tip = g['tip_mask'][i] > 0; d = g['depth'][i][tip]; d = d[np.isfinite(d) & (d > 0)]
-    gts[(s, i)] = float(np.median(d))
 keys = [k for k in res if 0.04 <= gts[k] <= 0.16]
 def rep(name, fn):
     e = np.array([abs(fn(res[k]) - gts[k]) / gts[k] for k in keys]); g = np.array([gts[k] for k in keys])
