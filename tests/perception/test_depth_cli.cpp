@@ -1,6 +1,7 @@
 // End-to-end checks of train_robodepth / eval_depth / warp_check on a tiny rendered sequence:
 // outputs, resume, empty bins, and one clear error line (exit 2) for unusable input.
 #include <unistd.h>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -281,6 +282,53 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
           " --motion-scale-gap -1");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("motion-scale-gap"), std::string::npos) << r.out;
+}
+
+// robodepth_ensemble end to end: a one-member ensemble scores what its member scores through
+// eval_depth, the flip variant loads and records itself in the card, and a member with another
+// input size or a missing file is one clear error that writes nothing.
+TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
+  const std::string seq = write_sequence("ensemble.h5", 5);
+  const std::string shipped = std::string(LAPFOV_SOURCE_DIR) + "/weights/robodepth_phantom.pt";
+  const std::string ens = (kDir / "ens1.pt").string();
+  auto r = run("robodepth_ensemble --model " + shipped + " --out " + ens);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto tip_abs_rel = [&](const std::string& model, const std::string& name) {
+    const std::string ev = (kDir / name).string();
+    const auto e =
+        run("eval_depth --method net --model " + model + " --data " + seq + " --out " + ev);
+    EXPECT_EQ(e.code, 0) << e.out;
+    const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+    return j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>();
+  };
+  EXPECT_NEAR(tip_abs_rel(ens, "ens1_eval"), tip_abs_rel(shipped, "shipped_eval"), 1e-5);
+
+  const std::string flip = (kDir / "ens_flip.pt").string();
+  r = run("robodepth_ensemble --model " + shipped + " " + shipped + " --flip --out " + flip);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto card = nlohmann::json::parse(std::ifstream((kDir / "ens_flip.json").string()));
+  EXPECT_EQ(card["kind"].get<std::string>(), "depth") << card.dump(1);
+  ASSERT_TRUE(card.contains("ensemble")) << card.dump(1);
+  EXPECT_TRUE(card["ensemble"]["flip"].get<bool>());
+  EXPECT_EQ(card["ensemble"]["forwards_per_image"].get<int>(), 4);
+  EXPECT_EQ(card["ensemble"]["members"].size(), 2u);
+  const double flipped = tip_abs_rel(flip, "ens_flip_eval");
+  EXPECT_TRUE(std::isfinite(flipped));
+
+  const std::string seq_tiny = write_sequence("ensemble_tiny.h5", 9);
+  const std::string tiny = (kDir / "ens_tiny").string();
+  r = run("train_robodepth --data " + seq_tiny + " --out " + tiny + " --epochs 1" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string bad = (kDir / "ens_bad.pt").string();
+  r = run("robodepth_ensemble --model " + shipped + " " + tiny + "/robodepth.pt --out " + bad);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find(tiny + "/robodepth.pt: input 64x64"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("share the input contract"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(bad));
+  r = run("robodepth_ensemble --model " + shipped + " /nonexistent/member.pt --out " + bad);
+  EXPECT_NE(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("/nonexistent/member.pt"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(bad));
 }
 
 }  // namespace
