@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Session-6 RoboDepth runs (docs/results/depth.md, "Session 6"): the x2-translation scale
+# experiment repeated on the shipped 21-epoch recipe, and one candidate with more steps and weight
+# averaging (28 epochs, lr / 3 every 9, EMA 0.998). Epochs are chosen on 240 frames of val48 as in
+# session 5; the shipping rule (runs/depth7/RULE.txt, quoted in the docs) was written before either
+# run started. Needs runs/depth4 (scripts/run_robodepth_placements.sh), runs/depth5
+# (scripts/run_robodepth_levels.sh) and runs/depth6 (scripts/run_robodepth_long.sh). Usage:
+#   scripts/run_robodepth_ema.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [DEPTH6=runs/depth6] [RUN_DIR=runs/depth7]
+set -euo pipefail
+BUILD=${1:-build}
+D4=${2:-runs/depth4}
+D5=${3:-runs/depth5}
+D6=${4:-runs/depth6}
+RUN=${5:-runs/depth7}
+BIN=$BUILD/bin
+CFG=configs/robodepth_cpu.yaml
+VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
+mkdir -p "$RUN"
+train() {  # out dir, extra flags: two at a time, one torch thread each
+  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --data "$D4/phantom_train96.h5" \
+    --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
+}
+train "$RUN/p96_long_x2" --epochs 21 --lr-step-epochs 7 --translation-scale 2 &
+train "$RUN/p96_ema28" --epochs 28 --lr-step-epochs 9 --ema-decay 0.998 &
+wait
+
+# Scale experiment: the x2 model against the shipped x1 model (runs/depth6/p96_long) on the same
+# test48 frames.
+$BIN/eval_depth --model "$RUN/p96_long_x2/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
+  --method net --out "$RUN/test48_p96_long_x2"
+python3 scripts/depth_scale_ratio.py "$D6/test48_p96_long/per_frame.csv" "$RUN/test48_p96_long_x2/per_frame.csv"
+
+# The candidate and its flip on all of val48 (the decision), then test48.
+$BIN/robodepth_ensemble --model "$RUN/p96_ema28/robodepth.pt" --flip --out "$RUN/p96_ema28_flip.pt"
+for m in p96_ema28/robodepth p96_ema28_flip; do
+  $BIN/eval_depth --model "$RUN/$m.pt" --data "$D5/phantom_val48.h5" --every 4 --method net \
+    --out "$RUN/val48_${m%/robodepth}"
+done
+for m in p96_ema28/robodepth p96_ema28_flip; do
+  $BIN/eval_depth --model "$RUN/$m.pt" --data "$D5/phantom_test48.h5" --every 4 --method net \
+    --out "$RUN/test48_${m%/robodepth}"
+done
