@@ -10,7 +10,11 @@ a = list(csv.DictReader(open(sys.argv[1])))
 b = list(csv.DictReader(open(sys.argv[2])))
 key = lambda x: (x.get("sequence", ""), x["frame"])
 ok = lambda v: v not in ("nan", "")
-rows = [(x, y) for x, y in zip(a, b) if key(x) == key(y) and ok(x["net_tip_m"]) and ok(y["net_tip_m"])]
+by_key = {key(y): y for y in b}
+if len(by_key) != len(b):
+    sys.exit(f"{sys.argv[2]}: rows are not unique by (sequence, frame)")
+rows = [(x, by_key[key(x)]) for x in a
+        if key(x) in by_key and ok(x["net_tip_m"]) and ok(by_key[key(x)]["net_tip_m"])]
 if not rows:
     sys.exit("no common frames with a network tip depth")
 r = sorted(float(y["net_tip_m"]) / float(x["net_tip_m"]) for x, y in rows)

@@ -1,4 +1,5 @@
-// End-to-end checks of train_robodepth / eval_depth / warp_check on a tiny rendered sequence:
+// End-to-end checks of train_robodepth / eval_depth / warp_check / robodepth_ensemble on tiny
+// rendered sequences:
 // outputs, resume, empty bins, and one clear error line (exit 2) for unusable input.
 #include <unistd.h>
 #include <cmath>
