@@ -30,7 +30,7 @@ def medians(spec):
         except (KeyError, ValueError):
             sys.exit(f"{path}: not an eval_depth per_frame.csv with gt_tip_m and net_tip_m")
         if 0.04 <= g <= 0.16 and p == p:
-            per.setdefault(r["sequence"], []).append((int(r["frame"]), p / g))
+            per.setdefault(r["sequence"], []).append((int(r["frame"]), p / g, g))
     return {s: v for s, v in per.items()}
 
 
@@ -38,7 +38,7 @@ models = [medians(c) for c in a.csv]
 keys = sorted(set.intersection(*(set(m) for m in models)))
 if len(keys) < 3:
     sys.exit("fewer than 3 placements in common")
-M = np.array([[statistics.median(r for _, r in m[s]) for s in keys] for m in models])
+M = np.array([[statistics.median(r for _, r, _ in m[s]) for s in keys] for m in models])
 print(f"{len(keys)} placements, {len(models)} models: {', '.join(a.csv)}")
 if len(models) > 1:
     print("correlation of the per-placement median pred/GT between models:")
@@ -50,16 +50,22 @@ if len(models) > 1:
 if a.data:
     import h5py
 
-    with h5py.File(a.data, "r") as f:
+    try:
+        f = h5py.File(a.data, "r")
+    except OSError as e:
+        sys.exit(f"{a.data}: cannot open as HDF5 ({e})")
+    missing = [s for s in keys if s not in f.get("sequences", {})]
+    if missing:
+        sys.exit(f"{a.data}: no /sequences/{missing[0]} (is it the file the CSVs were scored on?)")
+    with f:
         feats = {"brightness": [], "median scene depth": [], "mean tip depth": [], "scene/tip": []}
         for s in keys:
             g = f["sequences"][s]
-            fr = sorted(i for i, _ in models[0][s])
+            fr = sorted(i for i, _, _ in models[0][s])
             img = np.stack([g["images"][i] for i in fr]).astype(np.float32) / 255.0
             dep = np.stack([g["depth"][i] for i in fr])
-            tips = [np.median(dep[k][g["tip_mask"][i] > 0]) for k, i in enumerate(fr)]
             scene = float(np.median(dep[dep > 0]))
-            tip = float(np.nanmean(tips))
+            tip = statistics.mean(gt for _, _, gt in models[0][s])  # eval_depth's GT tip depth
             feats["brightness"].append(float(img[img.sum(-1) > 0.02].mean()))
             feats["median scene depth"].append(scene)
             feats["mean tip depth"].append(tip)
