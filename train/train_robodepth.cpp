@@ -77,6 +77,16 @@ int main(int argc, char** argv) {
                  "factor per pair, for a light that moves with the scope)")
       ->check(CLI::IsMember({"none", "gain"}))
       ->capture_default_str();
+  app.add_option("--tool-weight", o.loss.tool_weight,
+                 "extra Eq. (4) weight on pixels near the instrument: they count 1 + W times "
+                 "(needs /tool_mask in the training files; 0 = off, the paper)")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  app.add_option("--tool-dilate", o.loss.tool_dilate_px,
+                 "with --tool-weight: grow the tool mask by this many pixels at network "
+                 "resolution, so both sides of its silhouette count")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
   app.add_option("--hflip", o.hflip_p,
                  "share of pairs mirrored left-right, poses and intrinsics with them (0 = off)")
       ->check(CLI::Range(0.0, 1.0))

@@ -14,10 +14,14 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
                                   const torch::Tensor& target, const torch::Tensor& source,
                                   const torch::Tensor& K, const torch::Tensor& T_src_tgt,
                                   const RoboDepthLossOptions& options, const torch::Tensor& fov_tgt,
-                                  const torch::Tensor& fov_src) {
+                                  const torch::Tensor& fov_src, const torch::Tensor& pixel_weight) {
   if (static_cast<int>(depth_m.size()) < options.num_scales)
     throw std::invalid_argument("robodepth_loss: fewer depth scales than options.num_scales");
   const int64_t H = target.size(2), W = target.size(3);
+  if (pixel_weight.defined() &&
+      (pixel_weight.dim() != 4 || pixel_weight.size(0) != target.size(0) ||
+       pixel_weight.size(1) != 1 || pixel_weight.size(2) != H || pixel_weight.size(3) != W))
+    throw std::invalid_argument("robodepth_loss: pixel_weight must be [B,1,H,W] like the target");
   RoboDepthLossTerms out;
   out.reconstruction = torch::zeros({}, target.options());
   out.smoothness = torch::zeros({}, target.options());
@@ -45,8 +49,9 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
       recon = recon * (num / den).clamp(0.5, 2.0);
     }
     const auto err = photometric_error(target, recon, options.alpha);
-    const auto valid_sum = valid.sum().clamp_min(1.0);
-    out.reconstruction = out.reconstruction + (err * valid).sum() / valid_sum;
+    const auto weighted = pixel_weight.defined() ? valid * pixel_weight : valid;
+    out.reconstruction =
+        out.reconstruction + (err * weighted).sum() / weighted.sum().clamp_min(1.0);
     if (s == 0) {
       out.error_map = err;
       out.valid = valid;
@@ -71,6 +76,15 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
   out.smoothness = out.smoothness / options.num_scales;
   out.total = options.mu * out.reconstruction + options.lambda * out.smoothness;
   return out;
+}
+
+torch::Tensor tool_weight_map(const torch::Tensor& tool_mask, double weight, int dilate_px) {
+  if (tool_mask.dim() != 4 || tool_mask.size(1) != 1)
+    throw std::invalid_argument("tool_weight_map: tool_mask must be [B,1,H,W]");
+  auto m = (tool_mask > 0).to(torch::kFloat32);
+  if (dilate_px > 0)
+    m = F::max_pool2d(m, F::MaxPool2dFuncOptions(2 * dilate_px + 1).stride(1).padding(dilate_px));
+  return 1.0 + weight * m;
 }
 
 torch::Tensor jitter_colours(const torch::Tensor& images, double strength) {

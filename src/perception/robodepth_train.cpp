@@ -44,6 +44,10 @@ void RoboDepthLossOptions::validate() const {
   if (brightness != "none" && brightness != "gain")
     throw std::invalid_argument("loss.brightness must be 'none' or 'gain', got '" + brightness +
                                 "'");
+  if (!(tool_weight >= 0.0 && std::isfinite(tool_weight)))
+    throw std::invalid_argument("loss.tool_weight must be a finite value >= 0");
+  if (tool_dilate_px < 0 || tool_dilate_px > 16)
+    throw std::invalid_argument("loss.tool_dilate_px must be in [0, 16]");
 }
 
 void RoboDepthTrainOptions::validate() const {
@@ -139,10 +143,13 @@ torch::Tensor fov_mask(const data::SequenceFile& file, const std::string& name, 
 
 // Small LRU cache of preprocessed frames: pairs re-use frames heavily (each frame appears in up
 // to ~2*log2(N) pairs), so this saves most HDF5 reads without holding a dataset in memory.
+// Entries are [3,H,W] RGB, or [4,H,W] with the tool mask (0/1, area-resized) as a fourth channel
+// when with_tool_mask is set (loss.tool_weight).
 class FrameCache {
  public:
-  FrameCache(const std::vector<data::SequenceFile>& files, int width, int height, size_t capacity)
-      : files_(files), w_(width), h_(height), cap_(capacity) {}
+  FrameCache(const std::vector<data::SequenceFile>& files, int width, int height, size_t capacity,
+             bool with_tool_mask)
+      : files_(files), w_(width), h_(height), cap_(capacity), tool_(with_tool_mask) {}
 
   torch::Tensor get(int file, const std::string& seq, int i) {
     const std::string key = std::to_string(file) + "/" + seq + "/" + std::to_string(i);
@@ -151,9 +158,18 @@ class FrameCache {
       order_.splice(order_.begin(), order_, it->second.second);
       return it->second.first;
     }
-    const data::Frame fr = files_[file].read_frame(seq, i, /*with_labels=*/false);
+    const data::Frame fr = files_[file].read_frame(seq, i, /*with_labels=*/tool_);
     cv::Mat chw = rgb_to_chw_float(fr.image, w_, h_);
     auto t = torch::from_blob(chw.data, {3, h_, w_}, torch::kFloat32).clone();
+    if (tool_) {
+      if (fr.tool_mask.empty())  // open_sequences has checked has_tool_mask
+        throw data::DataError(files_[file].path() + ": /sequences/" + seq + ": frame " +
+                              std::to_string(i) + " has no tool_mask");
+      cv::Mat m;
+      cv::resize(fr.tool_mask, m, cv::Size(w_, h_), 0, 0, cv::INTER_AREA);
+      m.convertTo(m, CV_32F, 1.0 / 255.0);
+      t = torch::cat({t, torch::from_blob(m.data, {1, h_, w_}, torch::kFloat32).clone()});
+    }
     order_.push_front(key);
     map_[key] = {t, order_.begin()};
     if (map_.size() > cap_) {
@@ -167,6 +183,7 @@ class FrameCache {
   const std::vector<data::SequenceFile>& files_;
   int w_, h_;
   size_t cap_;
+  bool tool_;
   std::list<std::string> order_;
   std::unordered_map<std::string, std::pair<torch::Tensor, std::list<std::string>::iterator>> map_;
 };
@@ -186,6 +203,10 @@ std::vector<SequenceInfo> open_sequences(const std::vector<data::SequenceFile>& 
         T_base_ee.push_back(scaled_translation(T, o.translation_scale));
       const Eigen::Matrix4d T_ee_cam = scaled_translation(s.meta.T_ee_cam, o.translation_scale);
       if (validate_poses) validate_training_sequence(where, T_base_ee, T_ee_cam, o);
+      if (validate_poses && o.loss.tool_weight > 0.0 && !s.meta.has_tool_mask)
+        throw data::DataError(where +
+                              ": no tool_mask, which loss.tool_weight needs (set it to 0, or "
+                              "add the instrument masks, e.g. from the tool segmenter)");
       if (!s.meta.dist.empty() &&
           std::any_of(s.meta.dist.begin(), s.meta.dist.end(), [](double d) { return d != 0.0; }))
         throw data::DataError(where +
@@ -273,7 +294,9 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
                {"lambda", o.loss.lambda},
                {"num_scales", o.loss.num_scales},
                {"smoothness_on", o.loss.smoothness_on},
-               {"brightness", o.loss.brightness}};
+               {"brightness", o.loss.brightness},
+               {"tool_weight", o.loss.tool_weight},
+               {"tool_dilate_px", o.loss.tool_dilate_px}};
   j["height"] = o.height;
   j["width"] = o.width;
   j["epochs"] = o.epochs;
@@ -401,7 +424,8 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
     }
   };
 
-  FrameCache cache(files, o.width, o.height, 512);
+  const bool tool_weighted = o.loss.tool_weight > 0.0;
+  FrameCache cache(files, o.width, o.height, 512, tool_weighted);
   std::mt19937 rng(o.seed + 7919u * static_cast<unsigned>(start_epoch));
   std::uniform_real_distribution<double> flip_draw(0.0, 1.0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -466,14 +490,21 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
         fovs.push_back(fov_pair);
         fovs.push_back(fov_pair);
       }
-      const auto target = torch::stack(tgt), source = torch::stack(src);
+      auto target = torch::stack(tgt), source = torch::stack(src);
+      torch::Tensor pixel_weight;
+      if (tool_weighted) {  // the fourth channel is the view's tool mask
+        pixel_weight =
+            tool_weight_map(target.narrow(1, 3, 1), o.loss.tool_weight, o.loss.tool_dilate_px);
+        target = target.narrow(1, 0, 3);
+        source = source.narrow(1, 0, 3);
+      }
       const auto K = torch::stack(Ks), T = torch::stack(Ts);
       auto disps = net->forward(jitter_colours(target, o.color_jitter));
       std::vector<torch::Tensor> depths;
       for (const auto& d : disps)
         depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));
       const auto fov = torch::stack(fovs);
-      auto terms = robodepth_loss(depths, target, source, K, T, o.loss, fov, fov);
+      auto terms = robodepth_loss(depths, target, source, K, T, o.loss, fov, fov, pixel_weight);
       opt.zero_grad();
       terms.total.backward();
       if (o.grad_clip_norm > 0)

@@ -27,8 +27,9 @@ const fs::path kDir =
 constexpr int kW = 64, kH = 64;
 
 // A textured plane at 0.1 m seen while the camera slides 2 mm per frame; `pose_scale` 1000 logs
-// the poses in millimetres, 0 keeps the camera still.
-std::string write_sequence(const std::string& name, int frames, double pose_scale = 1.0) {
+// the poses in millimetres, 0 keeps the camera still; `tool_masks` false leaves out /tool_mask.
+std::string write_sequence(const std::string& name, int frames, double pose_scale = 1.0,
+                           bool tool_masks = true) {
   const std::string path = (kDir / name).string();
   data::SequenceWriter w(path);
   data::SequenceMeta m;
@@ -38,7 +39,8 @@ std::string write_sequence(const std::string& name, int frames, double pose_scal
   m.width = kW;
   m.K = testing::test_K(kW, kH, 60.0);
   m.T_ee_cam = core::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 0.02));
-  m.has_depth = m.has_tip_mask = m.has_tool_mask = true;
+  m.has_depth = m.has_tip_mask = true;
+  m.has_tool_mask = tool_masks;
   w.begin_sequence(m);
   for (int i = 0; i < frames; ++i) {
     Eigen::Matrix4d T_base_cam = testing::camera_motion({0.002 * i, 0.001 * i, 0}, {0, 0, 1}, 0.0);
@@ -51,8 +53,10 @@ std::string write_sequence(const std::string& name, int frames, double pose_scal
     f.depth = cv::Mat(kH, kW, CV_32FC1, v.depth.contiguous().data_ptr<float>()).clone();
     f.tip_mask = cv::Mat::zeros(kH, kW, CV_8UC1);
     f.tip_mask(cv::Rect(28, 28, 8, 8)).setTo(1);
-    f.tool_mask = cv::Mat::zeros(kH, kW, CV_8UC1);
-    f.tool_mask(cv::Rect(28, 28, 8, 36)).setTo(1);
+    if (tool_masks) {
+      f.tool_mask = cv::Mat::zeros(kH, kW, CV_8UC1);
+      f.tool_mask(cv::Rect(28, 28, 8, 36)).setTo(1);
+    }
     Eigen::Matrix4d T_base_ee = T_base_cam * core::inverse(m.T_ee_cam);
     if (pose_scale == 0.0)
       T_base_ee = core::inverse(m.T_ee_cam);
@@ -149,6 +153,28 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   r = run("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny);
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("color-jitter"), std::string::npos) << r.out;
+}
+
+// --tool-weight trains, is recorded in the card, and needs the training files' tool masks.
+TEST_F(DepthCli, ToolWeightTrainsIsRecordedAndNeedsToolMasks) {
+  const std::string seq = write_sequence("tool.h5", 9);
+  const std::string out = (kDir / "train_tool").string();
+  auto r = run("train_robodepth --data " + seq + " --out " + out +
+               " --epochs 1 --tool-weight 4 --tool-dilate 1" + kTiny);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  const auto& loss = card["training"]["config"]["loss"];
+  EXPECT_DOUBLE_EQ(loss["tool_weight"].get<double>(), 4.0) << card.dump(1);
+  EXPECT_EQ(loss["tool_dilate_px"].get<int>(), 1);
+  const std::string bare = write_sequence("no_tool.h5", 9, 1.0, /*tool_masks=*/false);
+  r = run("train_robodepth --data " + bare + " --out " + (kDir / "train_bare").string() +
+          " --epochs 1 --tool-weight 4" + kTiny);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("/sequences/s0: no tool_mask"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(kDir / "train_bare" / "robodepth.pt"));
+  r = run("train_robodepth --data " + bare + " --out " + (kDir / "train_bare").string() +
+          " --epochs 1" + kTiny);  // without the weight the masks are not needed
+  EXPECT_EQ(r.code, 0) << r.out;
 }
 
 TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {

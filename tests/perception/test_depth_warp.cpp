@@ -261,6 +261,49 @@ TEST(DepthLoss, PerPixelGradientPointsTowardsTruth) {
   }
 }
 
+// loss.tool_weight: the mask grows by dilate_px (a square), its pixels weigh 1 + w.
+TEST(DepthLoss, ToolWeightMapDilatesTheMask) {
+  auto mask = torch::zeros({1, 1, 8, 8});
+  mask[0][0][3][4] = 1.0;
+  const auto w0 = tool_weight_map(mask, 4.0, 0);
+  EXPECT_DOUBLE_EQ(w0.sum().item<double>(), 64 + 4.0);
+  EXPECT_DOUBLE_EQ(w0[0][0][3][4].item<double>(), 5.0);
+  const auto w1 = tool_weight_map(mask, 4.0, 1);
+  EXPECT_DOUBLE_EQ(w1.sum().item<double>(), 64 + 9 * 4.0);
+  EXPECT_DOUBLE_EQ(w1[0][0][2][5].item<double>(), 5.0);
+  EXPECT_DOUBLE_EQ(w1[0][0][1][4].item<double>(), 1.0);
+  EXPECT_THROW(tool_weight_map(torch::zeros({1, 8, 8}), 4.0, 1), std::invalid_argument);
+  RoboDepthLossOptions bad;
+  bad.tool_weight = -1.0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  bad.tool_weight = std::nan("");
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
+// With pixel weights L_re is the weighted mean of Eq. (4) over the valid pixels; weights of one
+// change nothing, and a wrongly shaped weight is refused.
+TEST(DepthLoss, PixelWeightsGiveTheWeightedMeanOfEq4) {
+  TwoViews v;
+  RoboDepthLossOptions lo;
+  lo.num_scales = 1;
+  const auto depth = v.n.depth.unsqueeze(0) * 1.1;  // a wrong depth: a nonzero error map
+  const auto tgt = v.n.image.unsqueeze(0), src = v.m.image.unsqueeze(0);
+  const auto plain = robodepth_loss({depth}, tgt, src, to_tensor(v.K), v.T_m_n, lo);
+  const auto ones = robodepth_loss({depth}, tgt, src, to_tensor(v.K), v.T_m_n, lo, {}, {},
+                                   torch::ones({1, 1, kH, kW}));
+  EXPECT_NEAR(ones.reconstruction.item<double>(), plain.reconstruction.item<double>(), 1e-7);
+  torch::manual_seed(3);
+  const auto w = 1.0 + 9.0 * torch::rand({1, 1, kH, kW});
+  const auto weighted = robodepth_loss({depth}, tgt, src, to_tensor(v.K), v.T_m_n, lo, {}, {}, w);
+  const double expect =
+      ((plain.error_map * plain.valid * w).sum() / (plain.valid * w).sum()).item<double>();
+  EXPECT_NEAR(weighted.reconstruction.item<double>(), expect, 1e-6);
+  EXPECT_GT(std::abs(expect - plain.reconstruction.item<double>()), 1e-5);  // the weights matter
+  EXPECT_THROW(robodepth_loss({depth}, tgt, src, to_tensor(v.K), v.T_m_n, lo, {}, {},
+                              torch::ones({1, 1, kH, kW / 2})),
+               std::invalid_argument);
+}
+
 // The scale experiment in miniature: the same images with every translation doubled must give
 // twice the depth. A coarse per-pixel log-depth field is fitted by Adam from the same start.
 double fitted_depth(double translation_scale) {

@@ -23,12 +23,20 @@ struct RoboDepthLossTerms {
 /// fov_tgt / fov_src (optional, [B,1,H,W] in {0,1}): the scope's image circle in each view;
 /// target pixels outside their circle or landing outside the source's circle are masked too
 /// (the black border does not move with the scene and would otherwise pull towards zero motion).
+/// pixel_weight (optional, [B,1,H,W] >= 0): L_re becomes the weighted mean of Eq. (4) over the
+/// valid pixels (tool_weight_map); undefined = every valid pixel counts once (the paper).
 RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
                                   const torch::Tensor& target, const torch::Tensor& source,
                                   const torch::Tensor& K, const torch::Tensor& T_src_tgt,
                                   const RoboDepthLossOptions& options,
                                   const torch::Tensor& fov_tgt = {},
-                                  const torch::Tensor& fov_src = {});
+                                  const torch::Tensor& fov_src = {},
+                                  const torch::Tensor& pixel_weight = {});
+
+/// The per-pixel weight of RoboDepthLossOptions::tool_weight: 1 + weight on pixels within
+/// dilate_px (a square of side 2*dilate_px+1) of a nonzero pixel of tool_mask [B,1,H,W], 1
+/// elsewhere. Throws std::invalid_argument for another shape.
+torch::Tensor tool_weight_map(const torch::Tensor& tool_mask, double weight, int dilate_px);
 
 /// Photometric augmentation of the network's input only (monodepth2 practice; the loss still
 /// compares the un-jittered images): per image, brightness x b, contrast about the image mean x c

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Session-7 RoboDepth runs (docs/results/depth.md, "Session 7"): the shipped 21-epoch recipe with
+# the instrument up-weighted in Eq. (4) (--tool-weight W: pixels within 2 px of the tool mask count
+# 1 + W times), W = 4 and W = 12. Epochs are chosen on 240 frames of val48 as in sessions 5-6; the
+# shipping rule (runs/depth8/RULE.txt, quoted in the docs) was written before either run started.
+# Needs runs/depth4 (scripts/run_robodepth_placements.sh) and runs/depth5
+# (scripts/run_robodepth_levels.sh). Usage:
+#   scripts/run_robodepth_tool.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [RUN_DIR=runs/depth8]
+set -euo pipefail
+BUILD=${1:-build}
+D4=${2:-runs/depth4}
+D5=${3:-runs/depth5}
+RUN=${4:-runs/depth8}
+BIN=$BUILD/bin
+CFG=configs/robodepth_cpu.yaml
+VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
+mkdir -p "$RUN"
+train() {  # out dir, extra flags: two at a time, one torch thread each
+  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --data "$D4/phantom_train96.h5" \
+    --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
+}
+train "$RUN/p96_tool4" --tool-weight 4 &
+train "$RUN/p96_tool12" --tool-weight 12 &
+wait
+
+# The decision on all of val48 (every 4th frame, GT masks), then test48 (GT masks; Table II in full
+# with both methods and segmenter masks only for a model that ships).
+for m in p96_tool4 p96_tool12; do
+  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D5/phantom_val48.h5" --every 4 \
+    --method net --out "$RUN/val48_$m"
+done
+for m in p96_tool4 p96_tool12; do
+  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
+    --method net --out "$RUN/test48_$m"
+done
