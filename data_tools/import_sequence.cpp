@@ -1,7 +1,9 @@
 // import_sequence: a lab's own recording -> HDF5 sequence (SPEC §3).
 //   import_sequence --images DIR | --video FILE --poses poses.csv --calib calib.yaml --out seq.h5
+//                   [--tool-seg-model weights/seg_tool.pt]   (writes /tool_mask, LibTorch builds)
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -11,6 +13,9 @@
 #include "lapfov/core/progress.hpp"
 #include "lapfov/data/pose_import.hpp"
 #include "lapfov/data/sequence.hpp"
+#ifdef LAPFOV_IMPORT_WITH_SEG
+#include "lapfov/perception/seg_infer.hpp"
+#endif
 
 using namespace lapfov;
 namespace fs = std::filesystem;
@@ -18,7 +23,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Options {
-  std::string images, video, poses, calib, out, name = "seq000", masks;
+  std::string images, video, poses, calib, out, name = "seq000", tool_seg_model;
   double dt_s = 1.0 / 30.0;
 };
 
@@ -72,6 +77,15 @@ int run(const Options& o) {
     throw std::invalid_argument("give exactly one of --images or --video");
   const auto poses = data::read_pose_csv(o.poses, o.dt_s);
   const auto calib = data::read_calibration_yaml(o.calib);
+#ifdef LAPFOV_IMPORT_WITH_SEG
+  std::unique_ptr<perception::SegmentationModel> tool_seg;
+  if (!o.tool_seg_model.empty())
+    tool_seg = std::make_unique<perception::SegmentationModel>(
+        perception::SegmentationModel::load(o.tool_seg_model));
+#else
+  if (!o.tool_seg_model.empty())
+    throw std::invalid_argument("--tool-seg-model needs a build with LibTorch (LAPFOV_WITH_TORCH)");
+#endif
   FrameSource src(o);
   if (static_cast<int>(poses.size()) != src.count())
     throw data::DataError(o.poses + ": frame-count mismatch: " + std::to_string(poses.size()) +
@@ -86,6 +100,7 @@ int run(const Options& o) {
   meta.K = calib.K;
   meta.dist = calib.dist;
   meta.T_ee_cam = calib.T_ee_cam;
+  meta.has_tool_mask = !o.tool_seg_model.empty();
   data::SequenceWriter w(o.out);
   w.begin_sequence(meta);
   core::Progress prog(meta.num_frames, "import_sequence", "frames", std::cerr, 2.0);
@@ -97,6 +112,9 @@ int run(const Options& o) {
                             std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) +
                             ", the first is " + std::to_string(first.cols) + "x" +
                             std::to_string(first.rows));
+#ifdef LAPFOV_IMPORT_WITH_SEG
+    if (tool_seg) f.tool_mask = tool_seg->predict_mask(f.image) * 255;  // 0/255 like synth_phantom
+#endif
     f.T_base_ee = poses[i].T_base_ee;
     f.timestamp_s = poses[i].t_s;
     w.append(f);
@@ -132,6 +150,11 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--out", o.out, "output HDF5 file")->required();
   app.add_option("--name", o.name, "sequence name inside the file")->capture_default_str();
+  app.add_option("--tool-seg-model", o.tool_seg_model,
+                 "instrument segmenter (e.g. weights/seg_tool_phantom.pt, or one trained on your "
+                 "frames): writes its masks as /tool_mask, which train_robodepth --tool-weight "
+                 "needs")
+      ->check(CLI::ExistingFile);
   app.add_option("--dt", o.dt_s, "frame period for 16-value pose rows without time [s]")
       ->capture_default_str();
   return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });

@@ -76,7 +76,31 @@ TEST_F(ImportSequence, RoundTripOfImagesAndPoses) {
   EXPECT_EQ(fr.image.at<cv::Vec3b>(0, 0), cv::Vec3b(32, 20, 20));  // RGB of BGR (20,20,32)
   EXPECT_DOUBLE_EQ(fr.T_base_ee(0, 3), 0.102);
   EXPECT_DOUBLE_EQ(fr.timestamp_s, 0.2);
+  EXPECT_FALSE(m.has_tool_mask);
+  EXPECT_TRUE(fr.tool_mask.empty());
 }
+
+#ifdef LAPFOV_TEST_IMPORT_SEG
+// --tool-seg-model writes the segmenter's instrument masks as /tool_mask (0/255, frame size),
+// what train_robodepth --tool-weight reads.
+TEST_F(ImportSequence, WritesToolMasksFromASegmenter) {
+  const std::string model = std::string(LAPFOV_SOURCE_DIR) + "/weights/seg_tool_phantom.pt";
+  const ToolRun r = run(cmd(p("poses.csv"), p("calib.yaml")) + " --tool-seg-model " + model);
+  ASSERT_EQ(r.code, 0) << r.err;
+  lapfov::data::SequenceFile f(p("out.h5"));
+  const auto& m = f.meta(f.names()[0]);
+  EXPECT_TRUE(m.has_tool_mask);
+  for (int i = 0; i < 3; ++i) {
+    const auto fr = f.read_frame(m.name, i);
+    ASSERT_EQ(fr.tool_mask.size(), fr.image.size());
+    EXPECT_EQ(cv::countNonZero((fr.tool_mask != 0) & (fr.tool_mask != 255)), 0);
+  }
+  const ToolRun bad = run(cmd(p("poses.csv"), p("calib.yaml")) + " --tool-seg-model " +
+                          p("calib.yaml"));  // not a model: refused by name
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("calib"), std::string::npos) << bad.err;
+}
+#endif
 
 TEST_F(ImportSequence, RejectsBadInputWithOneLine) {
   auto expect_error = [&](const std::string& c, const std::string& needle) {
