@@ -13,7 +13,7 @@ D5=${3:-runs/depth5}
 D6=${4:-runs/depth6}
 RUN=${5:-runs/depth7}
 BIN=$BUILD/bin
-CFG=configs/robodepth_cpu.yaml
+CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # session 5's recipe (before the tool weight)
 VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
 mkdir -p "$RUN"
 train() {  # out dir, extra flags: two at a time, one torch thread each

@@ -19,9 +19,9 @@ NOISE=${NOISE:-}
 
 # CPU profile (1 torch thread each), as logged poses and with translations doubled, side by side
 # on the two cores. Rerunning the script resumes both from their last checkpoints.
-/usr/bin/time -v $BIN/train_robodepth --config configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --data "$RUN/phantom_train.h5" \
+/usr/bin/time -v $BIN/train_robodepth --config configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --tool-weight 0 --data "$RUN/phantom_train.h5" \
   --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x1" --resume > "$RUN/cpu_x1.log" 2> "$RUN/cpu_x1.time" &
-$BIN/train_robodepth --config configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --data "$RUN/phantom_train.h5" \
+$BIN/train_robodepth --config configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --tool-weight 0 --data "$RUN/phantom_train.h5" \
   --val "$RUN/phantom_val.h5" --out "$RUN/cpu_x2" --translation-scale 2 --resume > "$RUN/cpu_x2.log" 2>&1 &
 wait
 

@@ -11,7 +11,7 @@ D2=${2:-runs/depth2}
 D4=${3:-runs/depth4}
 RUN=${4:-runs/depth5}
 BIN=$BUILD/bin
-CFG="configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3"  # the 9-epoch schedule of sessions 1-4
+CFG="configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --tool-weight 0"  # sessions 1-4's recipe
 VAL="--val $D4/phantom_val12.h5 --val-max-frames 240"
 mkdir -p "$RUN"
 

@@ -11,7 +11,7 @@ D4=${2:-runs/depth4}
 D5=${3:-runs/depth5}
 RUN=${4:-runs/depth6}
 BIN=$BUILD/bin
-CFG=configs/robodepth_cpu.yaml
+CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # session 5's recipe (before the tool weight)
 VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
 LONG="--epochs 21 --lr-step-epochs 7"  # the CPU profile since session 5: 4 200 steps; lr 3e-4, 1e-4, 3.3e-5 for 7 epochs each
 mkdir -p "$RUN"

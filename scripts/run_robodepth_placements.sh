@@ -11,7 +11,7 @@ D2=${2:-runs/depth2}
 RUN=${3:-runs/depth4}
 BIN=$BUILD/bin
 mkdir -p "$RUN"
-CFG="configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3"  # the 9-epoch schedule of sessions 1-4
+CFG="configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --tool-weight 0"  # sessions 1-4's recipe
 VAL="--val $RUN/phantom_val12.h5 --val-max-frames 240"
 
 # Model selection on 12 placements (seed 4, seq080-091); 96 short training placements (seed 6,

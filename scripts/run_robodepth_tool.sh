@@ -33,3 +33,17 @@ for m in p96_tool4 p96_tool12; do
   $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
     --method net --out "$RUN/test48_$m"
 done
+
+# The shipped model (p96_tool4, by runs/depth8/RULE.txt): Table II on test48 with both methods, GT
+# and segmenter masks, alone on the machine (time per frame); the two older test sets for the
+# 66-placement pool; the shipped model's error decomposition on test48.
+SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
+M="$RUN/p96_tool4/robodepth.pt"
+$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_p96_tool4_both"
+$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_tool4_segmasks"
+$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p96_tool4"
+$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p96_tool4"
+python3 scripts/depth_pool.py "$RUN/testfile_p96_tool4/per_frame.csv" "$RUN/test12_p96_tool4/per_frame.csv" "$RUN/test48_p96_tool4/per_frame.csv"
+python3 scripts/depth_tip_decomposition.py "$D5/phantom_test48.h5" 4 "$M"
+# Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
+#   --eval "$RUN/test48_p96_tool4_both/depth_eval.json" --data "..."

@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
                  "(needs /tool_mask in the training files; 0 = off, the paper)")
       ->check(CLI::Range(0.0, 1000.0))
       ->capture_default_str();
-  app.add_option("--tool-dilate", o.loss.tool_dilate_px,
+  app.add_option("--tool-dilate-px", o.loss.tool_dilate_px,
                  "with --tool-weight: grow the tool mask by this many pixels at network "
                  "resolution, so both sides of its silhouette count")
       ->check(CLI::Range(0, 16))

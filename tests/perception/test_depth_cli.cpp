@@ -160,7 +160,7 @@ TEST_F(DepthCli, ToolWeightTrainsIsRecordedAndNeedsToolMasks) {
   const std::string seq = write_sequence("tool.h5", 9);
   const std::string out = (kDir / "train_tool").string();
   auto r = run("train_robodepth --data " + seq + " --out " + out +
-               " --epochs 1 --tool-weight 4 --tool-dilate 1" + kTiny);
+               " --epochs 1 --tool-weight 4 --tool-dilate-px 1" + kTiny);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
   const auto& loss = card["training"]["config"]["loss"];
