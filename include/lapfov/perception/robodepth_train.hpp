@@ -37,7 +37,7 @@ struct RoboDepthLossOptions {
   std::string brightness = "none";
   /// Extra Eq. (4) weight on the instrument (beyond the paper; 0 = off): target pixels within
   /// tool_dilate_px (network resolution) of the sequence's tool_mask count 1 + tool_weight times
-  /// in L_re. The controller reads the instrument's depth, yet it is ~5 % of the pixels; its
+  /// in L_re. The controller reads the instrument's depth, yet it is ~4 % of the pixels; its
   /// silhouette edges are where the warp is most sensitive to its depth. Needs /tool_mask.
   double tool_weight = 0.0;
   int tool_dilate_px = 2;
