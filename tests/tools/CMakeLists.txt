@@ -1,5 +1,5 @@
 lapfov_test(test_tools SOURCES test_import_sequence.cpp test_inspect_sequence.cpp
-  DEPS lapfov::data opencv_imgcodecs HDF5::HDF5 LABELS integration)
+  DEPS lapfov::data opencv_imgcodecs opencv_imgproc HDF5::HDF5 LABELS integration)
 add_dependencies(test_tools import_sequence synth_phantom inspect_sequence)
 if(LAPFOV_WITH_TORCH AND TARGET lapfov::perception)
   target_compile_definitions(test_tools PRIVATE LAPFOV_TEST_IMPORT_SEG=1)  # --tool-seg-model

@@ -5,8 +5,10 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "lapfov/data/sequence.hpp"
 
@@ -82,10 +84,28 @@ TEST_F(ImportSequence, RoundTripOfImagesAndPoses) {
 
 #ifdef LAPFOV_TEST_IMPORT_SEG
 // --tool-seg-model writes the segmenter's instrument masks as /tool_mask (0/255, frame size),
-// what train_robodepth --tool-weight reads.
+// what train_robodepth --tool-weight reads. On rendered phantom frames they must match the
+// renderer's own tool masks (IoU > 0.7; the card of the shipped tool segmenter gives 0.86 ± 0.10
+// on Set 1); without `--tool-seg-model` no mask is written (RoundTrip above).
 TEST_F(ImportSequence, WritesToolMasksFromASegmenter) {
+  const std::string h5 = p("phantom.h5");
+  ASSERT_EQ(
+      run("synth_phantom sequences --out " + h5 + " --num-sequences 1 --frames 3 --seed 5").code,
+      0);
+  lapfov::data::SequenceFile src(h5);
+  const std::string name = src.names().at(0);
+  fs::create_directories(dir_ / "phantom");
+  std::vector<cv::Mat> gt;
+  for (int i = 0; i < 3; ++i) {
+    const auto fr = src.read_frame(name, i);
+    cv::Mat bgr;
+    cv::cvtColor(fr.image, bgr, cv::COLOR_RGB2BGR);
+    cv::imwrite((dir_ / "phantom" / ("f" + std::to_string(i) + ".png")).string(), bgr);
+    gt.push_back(fr.tool_mask > 0);
+  }
   const std::string model = std::string(LAPFOV_SOURCE_DIR) + "/weights/seg_tool_phantom.pt";
-  const ToolRun r = run(cmd(p("poses.csv"), p("calib.yaml")) + " --tool-seg-model " + model);
+  const ToolRun r = run(cmd(p("poses.csv"), p("calib.yaml"), "--images " + p("phantom")) +
+                        " --tool-seg-model " + model);
   ASSERT_EQ(r.code, 0) << r.err;
   lapfov::data::SequenceFile f(p("out.h5"));
   const auto& m = f.meta(f.names()[0]);
@@ -94,6 +114,10 @@ TEST_F(ImportSequence, WritesToolMasksFromASegmenter) {
     const auto fr = f.read_frame(m.name, i);
     ASSERT_EQ(fr.tool_mask.size(), fr.image.size());
     EXPECT_EQ(cv::countNonZero((fr.tool_mask != 0) & (fr.tool_mask != 255)), 0);
+    const cv::Mat pred = fr.tool_mask > 0;
+    const double inter = cv::countNonZero(pred & gt[i]), uni = cv::countNonZero(pred | gt[i]);
+    ASSERT_GT(uni, 0.0);
+    EXPECT_GT(inter / uni, 0.7) << "frame " << i;
   }
   const ToolRun bad = run(cmd(p("poses.csv"), p("calib.yaml")) + " --tool-seg-model " +
                           p("calib.yaml"));  // not a model: refused by name
