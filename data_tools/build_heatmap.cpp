@@ -105,7 +105,10 @@ class FrameSource {
         frame_in_seq_ = 0;
       }
       if (seq_i_ >= names.size()) return false;
-      if (img) *img = seq_->read_frame(names[seq_i_], frame_in_seq_, false).image;
+      if (img)
+        *img =
+            seq_->read_frame(names[seq_i_], frame_in_seq_, lapfov::data::FrameFields::image_only())
+                .image;
       ++frame_in_seq_;
     } else {
       if (img) {

@@ -460,7 +460,7 @@ class Hdf5Source final : public FrameSource {
   Mat4 first_pose() const { return file_->poses(name_).front(); }
   bool grab(double, const Mat4&, Frame& f) override {
     if (next_ >= meta_.num_frames) return false;
-    lapfov::data::Frame fr = file_->read_frame(name_, next_++, true);
+    lapfov::data::Frame fr = file_->read_frame(name_, next_++);
     f.rgb = fr.image;
     f.gt_depth = fr.depth;
     f.gt_tip_mask = fr.tip_mask;

@@ -183,7 +183,7 @@ int main(int argc, char** argv) {
     std::map<std::string, cv::Mat> fov_cache;
     for (size_t k = 0; k < items.size(); ++k) {
       const auto& it = items[k];
-      const ld::Frame fr = files[it.file].read_frame(it.seq, it.frame, true);
+      const ld::Frame fr = files[it.file].read_frame(it.seq, it.frame);
       const auto& meta = files[it.file].meta(it.seq);
       const double gt = lp::median_in_mask(fr.depth, fr.tip_mask);
       if (!std::isfinite(gt)) {  // tip out of view in this frame
@@ -211,7 +211,8 @@ int main(int argc, char** argv) {
         if (fov == fov_cache.end()) {
           std::vector<cv::Mat> frames;
           for (int i : {0, meta.num_frames / 2, meta.num_frames - 1})
-            frames.push_back(files[it.file].read_frame(it.seq, i, false).image);
+            frames.push_back(
+                files[it.file].read_frame(it.seq, i, ld::FrameFields::image_only()).image);
           fov = fov_cache
                     .emplace(std::to_string(it.file) + "/" + it.seq,
                              lp::scope_fov_mask(frames, meta.width, meta.height))
@@ -228,7 +229,8 @@ int main(int argc, char** argv) {
           const std::string key = std::to_string(it.file) + "/" + it.seq;
           auto& tracker = trackers.try_emplace(key, ms_window).first->second;
           if (it.frame >= ms_gap) {
-            const ld::Frame src = files[it.file].read_frame(it.seq, it.frame - ms_gap, false);
+            const ld::Frame src =
+                files[it.file].read_frame(it.seq, it.frame - ms_gap, ld::FrameFields::image_only());
             const Eigen::Matrix4d T_m_n = lapfov::core::inverse(src.T_base_ee * meta.T_ee_cam) *
                                           (fr.T_base_ee * meta.T_ee_cam);
             const cv::Mat roi =

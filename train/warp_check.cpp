@@ -91,7 +91,8 @@ int main(int argc, char** argv) {
     if (depth_src == "gt" && !meta.has_depth)
       throw std::invalid_argument(data + ": " + seq + ": no GT depth; use --depth model");
     fs::create_directories(out);
-    const auto fm = file.read_frame(seq, m, false), fn = file.read_frame(seq, n, true);
+    const auto fm = file.read_frame(seq, m, lapfov::data::FrameFields::image_only()),
+               fn = file.read_frame(seq, n);
     cv::Mat depth;
     if (depth_src == "gt") {
       depth = fn.depth;

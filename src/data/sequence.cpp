@@ -242,7 +242,7 @@ const std::vector<double>& SequenceFile::timestamps(const std::string& name) con
   return impl_->stamps.at(name);
 }
 
-Frame SequenceFile::read_frame(const std::string& name, int i, bool with_labels) const {
+Frame SequenceFile::read_frame(const std::string& name, int i, FrameFields fields) const {
   const SequenceMeta& m = meta(name);
   if (i < 0 || i >= m.num_frames)
     throw std::out_of_range(field_path(impl_->path, name, "images") + ": frame " +
@@ -260,11 +260,10 @@ Frame SequenceFile::read_frame(const std::string& name, int i, bool with_labels)
     }
   };
   read(ds.images, "images", Kind::kU8, f.image, CV_8UC3);
-  if (with_labels) {
-    if (ds.depth.valid()) read(ds.depth, "depth", Kind::kF32, f.depth, CV_32FC1);
-    if (ds.tip.valid()) read(ds.tip, "tip_mask", Kind::kU8, f.tip_mask, CV_8UC1);
-    if (ds.tool.valid()) read(ds.tool, "tool_mask", Kind::kU8, f.tool_mask, CV_8UC1);
-  }
+  if (fields.depth && ds.depth.valid()) read(ds.depth, "depth", Kind::kF32, f.depth, CV_32FC1);
+  if (fields.tip_mask && ds.tip.valid()) read(ds.tip, "tip_mask", Kind::kU8, f.tip_mask, CV_8UC1);
+  if (fields.tool_mask && ds.tool.valid())
+    read(ds.tool, "tool_mask", Kind::kU8, f.tool_mask, CV_8UC1);
   f.T_base_ee = impl_->poses.at(name)[i];
   f.timestamp_s = impl_->stamps.at(name)[i];
   return f;

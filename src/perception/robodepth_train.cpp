@@ -135,7 +135,8 @@ struct SequenceInfo {
 torch::Tensor fov_mask(const data::SequenceFile& file, const std::string& name, int n, int width,
                        int height) {
   std::vector<cv::Mat> frames;
-  for (int i : {0, n / 2, n - 1}) frames.push_back(file.read_frame(name, i, false).image);
+  for (int i : {0, n / 2, n - 1})
+    frames.push_back(file.read_frame(name, i, data::FrameFields::image_only()).image);
   cv::Mat f;
   scope_fov_mask(frames, width, height).convertTo(f, CV_32F, 1.0 / 255.0);
   return torch::from_blob(f.data, {1, height, width}, torch::kFloat32).clone();
@@ -158,7 +159,8 @@ class FrameCache {
       order_.splice(order_.begin(), order_, it->second.second);
       return it->second.first;
     }
-    const data::Frame fr = files_[file].read_frame(seq, i, /*with_labels=*/tool_);
+    const data::Frame fr = files_[file].read_frame(
+        seq, i, tool_ ? data::FrameFields::tool_mask_only() : data::FrameFields::image_only());
     cv::Mat chw = rgb_to_chw_float(fr.image, w_, h_);
     auto t = torch::from_blob(chw.data, {3, h_, w_}, torch::kFloat32).clone();
     if (tool_) {
@@ -247,7 +249,7 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
   torch::NoGradGuard ng;
   for (size_t k = 0; k < take; ++k) {
     const auto& [f, name, i] = frames[k * frames.size() / take];
-    const data::Frame fr = files[f].read_frame(name, i, true);
+    const data::Frame fr = files[f].read_frame(name, i, data::FrameFields::depth_and_tip());
     cv::Mat chw = rgb_to_chw_float(fr.image, o.width, o.height);
     auto x = torch::from_blob(chw.data, {1, 3, o.height, o.width}, torch::kFloat32);
     auto d = net->forward_depth(x).contiguous();
@@ -262,7 +264,7 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
       const auto& m = files[f].meta(name);
       std::vector<cv::Mat> fr3;
       for (int j : {0, m.num_frames / 2, m.num_frames - 1})
-        fr3.push_back(files[f].read_frame(name, j, false).image);
+        fr3.push_back(files[f].read_frame(name, j, data::FrameFields::image_only()).image);
       fovs[key] = scope_fov_mask(fr3, m.width, m.height);
     }
     dense.add(up, gt_depth, fovs[key]);

@@ -63,6 +63,29 @@ TEST(Sequence, RoundTripIsExact) {
   EXPECT_THROW(f.read_frame("a", 4), std::out_of_range);
 }
 
+TEST(Sequence, ReadsOnlyTheRequestedLabelFields) {
+  const fs::path p = tmp_dir() / "fields.h5";
+  std::vector<data::Frame> frames;
+  write_valid(p, &frames);
+  data::SequenceFile f(p.string());
+  const std::string name = f.names().front();
+  const auto& g = frames[2];
+  const auto tool = f.read_frame(name, 2, data::FrameFields::tool_mask_only());
+  EXPECT_EQ(cv::norm(tool.image, g.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(tool.tool_mask, g.tool_mask, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(tool.depth.empty());
+  EXPECT_TRUE(tool.tip_mask.empty());
+  EXPECT_EQ(tool.T_base_ee, g.T_base_ee);
+  const auto labels = f.read_frame(name, 2, data::FrameFields::depth_and_tip());
+  EXPECT_EQ(cv::norm(labels.depth, g.depth, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(labels.tip_mask, g.tip_mask, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(labels.tool_mask.empty());
+  const auto bare = f.read_frame(name, 2, data::FrameFields::image_only());
+  EXPECT_EQ(cv::norm(bare.image, g.image, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(bare.depth.empty() && bare.tip_mask.empty() && bare.tool_mask.empty());
+  EXPECT_EQ(bare.timestamp_s, g.timestamp_s);
+}
+
 TEST(Sequence, RejectsMissingDataset) {
   const auto file = write_valid(tmp_dir() / "missing.h5");
   replace_dataset(file, "T_ee_cam", -1, {}, nullptr);

@@ -42,6 +42,17 @@ struct SequenceMeta {
   bool has_depth = false, has_tip_mask = false, has_tool_mask = false;
 };
 
+/// Which label fields read_frame decodes; the image and the pose always come. Each field is a
+/// separate gzip-compressed dataset, so reading only what a caller uses saves its decode (the
+/// float depth alone costs about as much as the image; docs/results/depth.md, session 8).
+struct FrameFields {
+  bool depth = true, tip_mask = true, tool_mask = true;
+  static FrameFields all() { return {}; }
+  static FrameFields image_only() { return {false, false, false}; }
+  static FrameFields tool_mask_only() { return {false, false, true}; }
+  static FrameFields depth_and_tip() { return {true, true, false}; }
+};
+
 struct Frame {
   cv::Mat image;      ///< CV_8UC3, RGB order
   cv::Mat depth;      ///< CV_32FC1 [m], empty if absent
@@ -67,8 +78,9 @@ class SequenceFile {
   /// All poses of a sequence (small: N x 16 doubles), T_base_ee.
   const std::vector<Eigen::Matrix4d>& poses(const std::string& name) const;
   const std::vector<double>& timestamps(const std::string& name) const;
-  /// Reads frame i (image, and depth/masks when present and requested).
-  Frame read_frame(const std::string& name, int i, bool with_labels = true) const;
+  /// Reads frame i: the image, and those of depth/masks that are both present and requested
+  /// (a requested field the sequence lacks stays empty).
+  Frame read_frame(const std::string& name, int i, FrameFields fields = {}) const;
 
  private:
   struct Impl;

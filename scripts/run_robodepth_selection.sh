@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Session-8 RoboDepth runs (docs/results/depth.md, "Session 8"): a selection set three times
+# val48's size and a fresh 144-placement test set, so that a choice between candidates is not
+# decided by one set's sampling error (~0.9 points on 48 placements). Candidates are the models of
+# sessions 5-7 and one new run (192 placements, --tool-weight 12). The rule (runs/depth9/RULE.txt,
+# quoted in the docs) was written before the new sets existed. Needs the runs of sessions 5-7
+# (scripts/run_robodepth_long.sh, run_robodepth_ema.sh, run_robodepth_tool.sh). Usage:
+#   scripts/run_robodepth_selection.sh [BUILD_DIR=build] [RUN_DIR=runs/depth9]
+set -euo pipefail
+BUILD=${1:-build}
+RUN=${2:-runs/depth9}
+BIN=$BUILD/bin
+mkdir -p "$RUN"
+VAL96=$RUN/phantom_val96b.h5
+TEST144=$RUN/phantom_test144.h5
+[ -f "$VAL96" ] || $BIN/synth_phantom sequences --out "$VAL96" --num-sequences 96 --seed 11 --first-index 800
+[ -f "$TEST144" ] || $BIN/synth_phantom sequences --out "$TEST144" --num-sequences 144 --seed 12 --first-index 1000
+
+# The new candidate: session 7's W = 12 on session 4's 192 placements (one torch thread).
+$BIN/train_robodepth --config configs/robodepth_cpu.yaml --val runs/depth5/phantom_val48.h5 \
+  --val-max-frames 240 --data runs/depth4/phantom_train192.h5 --out "$RUN/p192_tool12" --resume \
+  --tool-weight 12 >> "$RUN/p192_tool12.log" 2>&1
+
+declare -A MODEL=(
+  [p96_tool4]=runs/depth8/p96_tool4/robodepth.pt [p96_tool12]=runs/depth8/p96_tool12/robodepth.pt
+  [p96_long]=runs/depth6/p96_long/robodepth.pt [p96_ema28]=runs/depth7/p96_ema28/robodepth.pt
+  [p192_cont]=runs/depth6/p192_cont/robodepth.pt [p192_tool12]=$RUN/p192_tool12/robodepth.pt)
+score() {  # name, model, data, out
+  [ -f "$4/per_frame.csv" ] ||
+    $BIN/eval_depth --model "$2" --data "$3" --every 4 --method net --out "$4" > "$4.log" 2>&1
+}
+# Selection set: val48 + val96b, every 4th frame, GT masks, frame-pooled.
+for m in "${!MODEL[@]}"; do
+  score "$m" "${MODEL[$m]}" runs/depth5/phantom_val48.h5 "$RUN/val48_$m"
+  score "$m" "${MODEL[$m]}" "$VAL96" "$RUN/val96b_$m"
+  echo "== $m" && python3 scripts/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
+done | tee "$RUN/selection.txt"
+# The rule's cost bar: the winner's test-time flip must gain >= 0.5 points on the same set.
+BEST=${BEST:?set BEST to the selection-set winner (runs/depth9/RULE.txt)}
+$BIN/robodepth_ensemble --model "${MODEL[$BEST]}" --flip --out "$RUN/${BEST}_flip.pt"
+score flip "$RUN/${BEST}_flip.pt" runs/depth5/phantom_val48.h5 "$RUN/val48_${BEST}_flip"
+score flip "$RUN/${BEST}_flip.pt" "$VAL96" "$RUN/val96b_${BEST}_flip"
+python3 scripts/depth_pool.py "$RUN/val48_${BEST}_flip/per_frame.csv" "$RUN/val96b_${BEST}_flip/per_frame.csv" \
+  | tee "$RUN/selection_flip.txt"
+
+# Test144, after the decision is written into RULE.txt: the choice, then the others as information.
+for m in "$BEST" "${!MODEL[@]}"; do
+  score "$m" "${MODEL[$m]}" "$TEST144" "$RUN/test144_$m"
+done
+for m in "${!MODEL[@]}"; do
+  echo "== $m" && python3 scripts/depth_pool.py "$RUN/test144_$m/per_frame.csv"
+done | tee "$RUN/test144.txt"
