@@ -7,7 +7,10 @@ A training signal that is right on the instrument has its minimum at s = 1. The 
 instrument, 4-16 cm from the light, change brightness between the two views of a pair by several
 per cent per millimetre of travel along the view axis, which Eq. (4) can only absorb by moving
 its depth. This measures how far, before any training. Needs python3-torch, -h5py, -numpy.
-usage: depth_loss_optimum.py SEQS.h5 [--sequences 24] [--strides 1,2,4,8,16] [--exponent 0.909]"""
+--downscale 2 works at train_robodepth's CPU-profile resolution (160x128 from 320x256): images,
+masks and depth area-averaged, K rescaled as the trainer does.
+usage: depth_loss_optimum.py SEQS.h5 [--sequences 24] [--strides 1,2,4,8,16] [--exponent 0.909]
+                             [--downscale 1]"""
 import argparse, sys
 
 import h5py
@@ -21,8 +24,9 @@ ap.add_argument("--sequences", type=int, default=24, help="first N sequences of 
 ap.add_argument("--strides", default="1,2,4,8,16", help="frame gaps n - m of the pairs")
 ap.add_argument("--exponent", type=float, default=2 / 2.2, help="falloff exponent in pixel values")
 ap.add_argument("--alpha", type=float, default=0.85)
+ap.add_argument("--downscale", type=int, default=1, help="area-downscale factor (2 = CPU profile)")
 a = ap.parse_args()
-torch.set_num_threads(2)
+torch.set_num_threads(1)
 scales = torch.linspace(0.7, 1.3, 31)
 
 
@@ -67,19 +71,26 @@ for name in names:
     g = seqs[name]
     if "tool_mask" not in g or "depth" not in g:
         sys.exit(f"{a.data}: /sequences/{name} lacks depth or tool_mask")
-    K = torch.from_numpy(g["K"][:])
+    K = torch.from_numpy(g["K"][:]).clone()
+    f_ = a.downscale
+    if f_ > 1:  # u' = (u + 0.5) / f - 0.5, as scale_intrinsics
+        K[:2, :] /= f_
+        K[0, 2] += 0.5 / f_ - 0.5
+        K[1, 2] += 0.5 / f_ - 0.5
+    down = (lambda t: F.avg_pool2d(t, f_)) if f_ > 1 else (lambda t: t)
     Tc = [torch.from_numpy(t @ g["T_ee_cam"][:]) for t in g["T_base_ee"][:]]
     N = len(Tc)
-    img = lambda i: torch.from_numpy(g["images"][i]).permute(2, 0, 1)[None].float() / 255
+    img = lambda i: down(torch.from_numpy(g["images"][i]).permute(2, 0, 1)[None].float() / 255)
     curves = {k: torch.zeros(len(scales)) for k in ("tool", "tool_c", "tissue", "tissue_c")}
     for st in strides:
         for m in range(0, N - st, max(st, 4)):
             n = m + st
             for t, s_ in ((m, n), (n, m)):  # both directions, as in training
                 It, Is = img(t), img(s_)
-                D = torch.from_numpy(g["depth"][t])[None, None]
-                tool = torch.from_numpy(g["tool_mask"][t] > 0)[None, None].float()
-                tool = F.max_pool2d(tool, 5, 1, 2)  # the silhouette's both sides
+                D = down(torch.from_numpy(g["depth"][t])[None, None])
+                tool = (down(torch.from_numpy(g["tool_mask"][t] > 0)[None, None].float()) > 0).float()
+                r_ = max(1, 2 // f_)  # the silhouette's both sides: 2 px at full size
+                tool = F.max_pool2d(tool, 2 * r_ + 1, 1, r_)
                 lit = (Is.sum(1, keepdim=True) > 6 / 255).float()
                 T = torch.linalg.inv(Tc[s_]) @ Tc[t]
                 for i, sc in enumerate(scales):
