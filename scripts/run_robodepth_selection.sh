@@ -35,16 +35,24 @@ for m in "${!MODEL[@]}"; do
   score "$m" "${MODEL[$m]}" "$VAL96" "$RUN/val96b_$m"
   echo "== $m" && python3 scripts/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
 done | tee "$RUN/selection.txt"
-# The rule's cost bar: the winner's test-time flip must gain >= 0.5 points on the same set.
+# The rule's cost bar: the winner's test-time flip, and the ensemble of the two best, must gain
+# >= 0.5 points over the winner on the same set.
 BEST=${BEST:?set BEST to the selection-set winner (runs/depth9/RULE.txt)}
-$BIN/robodepth_ensemble --model "${MODEL[$BEST]}" --flip --out "$RUN/${BEST}_flip.pt"
-score flip "$RUN/${BEST}_flip.pt" runs/depth5/phantom_val48.h5 "$RUN/val48_${BEST}_flip"
-score flip "$RUN/${BEST}_flip.pt" "$VAL96" "$RUN/val96b_${BEST}_flip"
-python3 scripts/depth_pool.py "$RUN/val48_${BEST}_flip/per_frame.csv" "$RUN/val96b_${BEST}_flip/per_frame.csv" \
-  | tee "$RUN/selection_flip.txt"
+SECOND=${SECOND:?set SECOND to the runner-up}
+FLIP=${BEST}_flip ENS=ens_${BEST}_${SECOND}
+$BIN/robodepth_ensemble --model "${MODEL[$BEST]}" --flip --out "$RUN/$FLIP.pt"
+$BIN/robodepth_ensemble --model "${MODEL[$BEST]}" "${MODEL[$SECOND]}" --out "$RUN/$ENS.pt"
+MODEL[$FLIP]=$RUN/$FLIP.pt
+MODEL[$ENS]=$RUN/$ENS.pt
+for m in "$FLIP" "$ENS"; do
+  score "$m" "${MODEL[$m]}" runs/depth5/phantom_val48.h5 "$RUN/val48_$m"
+  score "$m" "${MODEL[$m]}" "$VAL96" "$RUN/val96b_$m"
+  echo "== $m" && python3 scripts/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
+done | tee "$RUN/selection_costlier.txt"
 
-# Test144, after the decision is written into RULE.txt: the choice, then the others as information.
-for m in "$BEST" "${!MODEL[@]}"; do
+# Test144, after the decision is written into RULE.txt: the choice (CHOICE, default BEST), then the
+# others as information.
+for m in "${CHOICE:-$BEST}" "${!MODEL[@]}"; do
   score "$m" "${MODEL[$m]}" "$TEST144" "$RUN/test144_$m"
 done
 for m in "${!MODEL[@]}"; do
