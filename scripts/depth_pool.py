@@ -74,8 +74,15 @@ what = f"ensemble of {len(args)} models" if ensemble else f"{len(args)} file(s)"
 print(f"{col}: {what}, {len(by_seq)} placements, {len(rel)} frames, {missing} without an estimate, {outside} outside the bins")
 for (lo, hi), v in zip(bins, by_bin):
     print(f"  [{lo:.2f}, {hi:.2f}) m: {pct(v)}")
-print(f"  overall: {pct(rel)}")
 seq_rel = [statistics.mean(e for e, _ in v) for v in by_seq.values()]
+# The frames of a placement share its bias, so the overall mean's uncertainty is over placements:
+# SE of the frame-weighted mean from the spread of the placements' means (0 with one placement).
+n_seq = [len(v) for v in by_seq.values()]
+W = sum(n_seq)
+se = (math.sqrt(sum((n / W) ** 2 * (m - statistics.mean(rel)) ** 2 for m, n in zip(seq_rel, n_seq))
+                * len(n_seq) / max(1, len(n_seq) - 1)) if len(n_seq) > 1 else 0.0)
+print(f"  overall: {pct(rel)}; SE over placements {100 * se:.2f} points "
+      f"(95 % interval {100 * (statistics.mean(rel) - 1.96 * se):.2f}-{100 * (statistics.mean(rel) + 1.96 * se):.2f} %)")
 seq_ratio = [statistics.median(q for _, q in v) for v in by_seq.values()]
 print(f"  per placement: AbsRel {100 * min(seq_rel):.1f}-{100 * max(seq_rel):.1f} % "
       f"(median {100 * statistics.median(seq_rel):.1f} %), median pred/GT {min(seq_ratio):.3f}-{max(seq_ratio):.3f}")
