@@ -58,3 +58,21 @@ done
 for m in "${!MODEL[@]}"; do
   echo "== $m" && python3 scripts/depth_pool.py "$RUN/test144_$m/per_frame.csv"
 done | tee "$RUN/test144.txt"
+
+# The shipped model (p192_tool12, by the rule): Table II on test144 with both methods, GT and
+# segmenter masks, alone on the machine (time per frame); test48 and the two older sets for the
+# 192- and 66-placement pools; paired differences against the runners-up.
+SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
+M=$RUN/p192_tool12/robodepth.pt
+$BIN/eval_depth --model "$M" --data "$TEST144" --every 4 --out "$RUN/test144_p192_tool12_both"
+$BIN/eval_depth --model "$M" --data "$TEST144" --every 4 $SEG --out "$RUN/test144_p192_tool12_segmasks"
+$BIN/eval_depth --model "$M" --data runs/depth5/phantom_test48.h5 --every 4 --method net --out "$RUN/test48_p192_tool12"
+$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p192_tool12"
+$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p192_tool12"
+python3 scripts/depth_pool.py "$RUN/test48_p192_tool12/per_frame.csv" "$RUN/test144_p192_tool12_both/per_frame.csv"
+python3 scripts/depth_pool.py "$RUN/testfile_p192_tool12/per_frame.csv" "$RUN/test12_p192_tool12/per_frame.csv" "$RUN/test48_p192_tool12/per_frame.csv"
+for m in p96_tool12 p96_tool4 p96_long; do
+  python3 scripts/depth_paired.py "$RUN/test144_p192_tool12_both/per_frame.csv" "$RUN/test144_$m/per_frame.csv"
+done
+# Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
+#   --eval "$RUN/test144_p192_tool12_both/depth_eval.json" --data "..."
