@@ -43,8 +43,8 @@ struct SequenceMeta {
 };
 
 /// Which label fields read_frame decodes; the image and the pose always come. Each field is a
-/// separate gzip-compressed dataset, so reading only what a caller uses saves its decode (the
-/// float depth alone costs about as much as the image; docs/results/depth.md, session 8).
+/// separate gzip-compressed dataset, so reading only what a caller uses saves its decode (on the
+/// phantom's 320x256 frames the three labels cost 1.5x the image: bench_data).
 struct FrameFields {
   bool depth = true, tip_mask = true, tool_mask = true;
   static FrameFields all() { return {}; }
