@@ -1,6 +1,7 @@
 // Depth ensembles: the exported file's depth is the geometric mean of its members' (and of their
 // mirrored views with flip), it round-trips through save/load and DepthPredictor, its card names
 // the members, and members that do not share the input contract are refused by name.
+#include <unistd.h>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -48,7 +49,10 @@ Member export_member(const fs::path& dir, const std::string& name, int seed, int
 class DepthEnsemble : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / "lapfov_test_depth_ensemble";
+    // One folder per process and test: ctest runs each test case as its own process, in parallel.
+    dir_ = fs::temp_directory_path() /
+           ("lapfov_test_depth_ensemble_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

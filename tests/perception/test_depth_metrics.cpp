@@ -1,4 +1,5 @@
 // Table II metrics, the cylinder baseline on a rendered shaft, and RoboDepth's input checks.
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 
@@ -192,7 +193,8 @@ TEST(DepthTrainInput, ClearErrorsForUnusableSequences) {
 }
 
 TEST(DepthTrainInput, MissingHandEyeCalibrationIsNamed) {
-  const fs::path p = fs::temp_directory_path() / "lapfov_test_no_ee_cam.h5";
+  const fs::path p =
+      fs::temp_directory_path() / ("lapfov_test_no_ee_cam_" + std::to_string(::getpid()) + ".h5");
   {
     data::SequenceWriter w(p.string());
     data::SequenceMeta m;

@@ -1,4 +1,5 @@
 // DepthNet shapes, Eq. (1) range, TorchScript export -> reload equality, DepthPredictor.
+#include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -70,7 +71,8 @@ TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
   DepthNet net(small_options());
   // A few training-mode passes so BatchNorm running statistics are not the defaults.
   for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 96}));
-  const fs::path dir = fs::temp_directory_path() / "lapfov_test_depth_export";
+  const fs::path dir =
+      fs::temp_directory_path() / ("lapfov_test_depth_export_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string path = (dir / "robodepth.pt").string();
   export_depth_torchscript(net, 64, 96, path);
@@ -116,7 +118,8 @@ TEST(DepthNet, ExportedModelMatchesInPython) {
   torch::manual_seed(5);
   DepthNet net(small_options());
   net->eval();
-  const fs::path dir = fs::temp_directory_path() / "lapfov_test_depth_py";
+  const fs::path dir =
+      fs::temp_directory_path() / ("lapfov_test_depth_py_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string path = (dir / "m.pt").string(), out = (dir / "out.txt").string();
   export_depth_torchscript(net, 64, 96, path);
