@@ -66,6 +66,8 @@ SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_ph
 M=$RUN/p192_tool12/robodepth.pt
 $BIN/eval_depth --model "$M" --data "$TEST144" --every 4 --out "$RUN/test144_p192_tool12_both"
 $BIN/eval_depth --model "$M" --data "$TEST144" --every 4 $SEG --out "$RUN/test144_p192_tool12_segmasks"
+$BIN/eval_depth --model "$M" --data "$TEST144" --every 4 --method cylinder \
+  --tool-seg-model weights/seg_tool_phantom.pt --out "$RUN/test144_cyl_segtool_gttip"
 $BIN/eval_depth --model "$M" --data runs/depth5/phantom_test48.h5 --every 4 --method net --out "$RUN/test48_p192_tool12"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p192_tool12"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p192_tool12"
