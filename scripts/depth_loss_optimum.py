@@ -3,10 +3,9 @@
 on the tissue, per placement: with and without compensating the scope light's inverse-square
 falloff in the warped source (brightness x (|P_src| / |P_tgt|)^e, e = 2 / gamma).
 
-A training signal that is right on the instrument has its minimum at s = 1. The falloff makes the
-instrument, 4-16 cm from the light, change brightness between the two views of a pair by several
-per cent per millimetre of travel along the view axis, which Eq. (4) can only absorb by moving
-its depth. This measures how far, before any training. Needs python3-torch, -h5py, -numpy.
+A training signal that is right on the instrument has its minimum at s = 1. The light rides on the
+scope, so irradiance goes as 1/r^2: at 5 cm, 1 mm of travel along the view axis changes r by 2 %
+and the irradiance by 4 %, a change Eq. (4) can only absorb by moving the depth. This measures how far, before any training. Needs python3-torch, -h5py, -numpy.
 --downscale 2 works at train_robodepth's CPU-profile resolution (160x128 from 320x256): images,
 masks and depth area-averaged, K rescaled as the trainer does.
 usage: depth_loss_optimum.py SEQS.h5 [--sequences 24] [--strides 1,2,4,8,16] [--exponent 0.909]

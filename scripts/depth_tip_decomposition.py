@@ -15,6 +15,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from depth_masks import grow_disc
+
 ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
 ap.add_argument("data"), ap.add_argument("every", type=int), ap.add_argument("model")
 ap.add_argument("--save", help="write the per-frame read-outs as JSON")
@@ -25,15 +27,6 @@ try:
     f = h5py.File(a.data, "r")["sequences"]
 except (OSError, RuntimeError, KeyError) as e:
     sys.exit(f"cannot open the model or the sequences: {e}")
-
-
-def dilate(m, r):  # disc of radius r, wrap-around at the border is harmless (black field stop)
-    out = m.copy()
-    for dy in range(-r, r + 1):
-        for dx in range(-r, r + 1):
-            if dx * dx + dy * dy <= r * r:
-                out |= np.roll(np.roll(m, dy, 0), dx, 1)
-    return out
 
 
 rows, t0 = [], time.time()
@@ -49,7 +42,7 @@ for s in f:
         with torch.inference_mode():
             p = net(F.avg_pool2d(img, 2))
             up = F.interpolate(p, size=tip.shape, mode="bilinear", align_corners=False)[0, 0].numpy()
-        valid, near = dep > 0, dilate(tip, 12)
+        valid, near = dep > 0, grow_disc(tip, 12)
         ring, shaft, tissue = near & ~tool & valid, near & tool & ~tip & valid, valid & ~tool
         med = lambda x, m: float(np.median(x[m])) if m.sum() > 3 else float("nan")
         rows.append(dict(seq=s, frame=i, gt=float(np.median(d)), tip=float(np.median(up[tip])),

@@ -14,6 +14,8 @@ import argparse, csv, json, sys
 import h5py
 import numpy as np
 
+from depth_masks import grow_disc
+
 ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
 ap.add_argument("data"), ap.add_argument("csv", nargs="+")
 ap.add_argument("--json", help="write the per-frame rows here")
@@ -32,15 +34,6 @@ def load(path):
     return d
 
 
-def grow(m, r):
-    out = m.copy()
-    for dy in range(-r, r + 1):
-        for dx in range(-r, r + 1):
-            if dx * dx + dy * dy <= r * r:
-                out |= np.roll(np.roll(m, dy, 0), dx, 1)
-    return out
-
-
 models = [load(c) for c in a.csv]
 keys = sorted(set.intersection(*(set(m) for m in models)))
 try:
@@ -55,7 +48,7 @@ for s, i in keys:
     if not tip.any():
         continue
     gt = float(np.median(dep[tip]))
-    ring = grow(tip, 10) & ~tool & (dep > 0)
+    ring = grow_disc(tip, 10) & ~tool & (dep > 0)
     ys, xs = np.nonzero(tip)
     sy, sx = np.nonzero(tool & ~tip)
     z = dep[sy, sx]
@@ -69,7 +62,7 @@ for s, i in keys:
         tip_area=float(tip.sum()), tip_size=float(tip.sum() * gt * gt * 1e4),
         tool_area=float(tool.sum()),
         off_centre=float(np.hypot(xs.mean() - K[0, 2], ys.mean() - K[1, 2]) / K[0, 0]),
-        shaft_angle=ang, thin=float((~grow(~tip, 1)).sum() / tip.sum()),
+        shaft_angle=ang, thin=float((~grow_disc(~tip, 1)).sum() / tip.sum()),
         spread=float((np.percentile(dep[tip], 90) - np.percentile(dep[tip], 10)) / gt),
         ring_over_tip=float(np.median(dep[ring]) / gt) if ring.any() else np.nan,
         brightness=float(g["images"][i][tip].mean())))
