@@ -1,13 +1,13 @@
 # RoboDepth, CPU profile: what trains here (2 shared cores, 1 torch thread) in 75-90 minutes.
 # Same loss and sampler as the paper profile; a quarter-width encoder/decoder at 160x128, fewer
 # pairs per epoch (random subsets of S, all levels), lr 3e-4 divided by 3 every 7 epochs (21
-# epochs, 4200 steps); the epoch with the lowest validation tip AbsRel is exported. Sessions 1-4
-# used 9 epochs with the lr divided every 3 (their scripts pass --epochs 9 --lr-step-epochs 3);
-# the 21-epoch schedule gave session 5's model (docs/results/depth.md, "Session 5"). Session 7 added
-# the tool weight (pixels within 2 px of the instrument count 1 + W times in Eq. (4); needs
-# /tool_mask in the training files); W = 12 on 192 placements gave session 8's shipped model, and
-# W = 12 beat W = 4 on 96 (7.31 against 7.46 % on 144 selection placements). Scripts of sessions
-# 1-6 pass --tool-weight 0, session 7's passes 4 and 12.
+# epochs, 4200 steps); the epoch with the lowest validation tip AbsRel is exported. The instrument
+# is weighted in Eq. (4): pixels within tool_dilate_px of its mask count 1 + tool_weight times
+# (needs /tool_mask in the training files; import_sequence --tool-seg-model writes it). This
+# profile on 192 placements gave the shipped weights/robodepth_phantom.pt (docs/results/depth.md);
+# W = 12 beat W = 4 on 96 placements (7.31 against 7.46 % on 144 selection placements). The
+# experiment scripts that reproduce older models pin their recipe (--epochs 9 --lr-step-epochs 3,
+# --tool-weight 0 or 4; experiments/README.md).
 #   train_robodepth --config configs/robodepth_cpu.yaml --data train.h5 --val val.h5 --out runs/robodepth_cpu
 width_mult: 0.25
 height: 128

@@ -5,10 +5,36 @@ The card keeps every field the trainer wrote (sha256 included: the file is copie
 model_file is renamed and the evaluation is added: an eval_seg metrics.json goes under
 "test_metrics" (its per-set list), an eval_depth depth_eval.json under "metrics"/"test"
 (its methods, data and mask sources).
+
+Paths are recorded relative to the repository root, so a card never names a machine's folders:
+an absolute path inside the checkout becomes e.g. "runs/seg_tip/phantom", one inside the shared
+folder beside it "../shared/data/real/cholecseg8k_video01". A card that still names an absolute
+path outside both (e.g. a work folder under the system temp folder) is refused: rerun the training
+with its work folder inside the checkout (runs/ is ignored by git).
 """
 import argparse, hashlib, json, os, shutil, sys
 
-ap = argparse.ArgumentParser(description=__doc__)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def repo_relative(value, where, bad):
+    """Card value with every absolute path made relative to ROOT (a path is a string, or the
+    string's first word, that starts with '/'); paths outside ROOT and its parent go to bad."""
+    if isinstance(value, dict):
+        return {k: repo_relative(v, f"{where}/{k}", bad) for k, v in value.items()}
+    if isinstance(value, list):
+        return [repo_relative(v, f"{where}[{i}]", bad) for i, v in enumerate(value)]
+    if not isinstance(value, str) or not value.startswith("/"):
+        return value
+    path, sep, rest = value.partition(" ")
+    rel = os.path.relpath(os.path.normpath(path), ROOT)
+    if rel.startswith(os.pardir + os.sep + os.pardir) or rel == os.pardir + os.sep + os.pardir:
+        bad.append(f"{where}: {path}")
+        return value
+    return rel + sep + rest
+
+
+ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 ap.add_argument("src"), ap.add_argument("dst")
 ap.add_argument("--eval", help="eval_seg metrics.json or eval_depth depth_eval.json to record")
 ap.add_argument("--data", help="training data description")
@@ -18,9 +44,6 @@ card = json.load(open(card_src))
 sha = hashlib.sha256(open(a.src, "rb").read()).hexdigest()
 if sha != card["sha256"]:
     sys.exit(f"{a.src}: sha256 {sha} does not match {card_src}")
-os.makedirs(os.path.dirname(os.path.abspath(a.dst)), exist_ok=True)
-if os.path.abspath(a.src) != os.path.abspath(a.dst):
-    shutil.copyfile(a.src, a.dst)
 card["model_file"] = os.path.basename(a.dst)
 if a.data:
     card.setdefault("training", {})["data_description"] = a.data
@@ -33,6 +56,14 @@ if a.eval:
         card.setdefault("metrics", {})["test"] = {k: ev[k] for k in keep if k in ev}
     else:
         sys.exit(f"{a.eval}: neither an eval_seg nor an eval_depth report")
+outside = []
+card = repo_relative(card, "", outside)
+if outside:
+    sys.exit(f"{card_src}: absolute path outside the checkout, not written to a card: {outside[0]} "
+             f"(train and evaluate with work folders inside {ROOT}, e.g. runs/)")
+os.makedirs(os.path.dirname(os.path.abspath(a.dst)), exist_ok=True)
+if os.path.abspath(a.src) != os.path.abspath(a.dst):
+    shutil.copyfile(a.src, a.dst)
 with open(os.path.splitext(a.dst)[0] + ".json", "w") as f:
     json.dump(card, f, indent=2, sort_keys=True)
     f.write("\n")

@@ -3,11 +3,13 @@
 # configs/seg_cpu.yaml, evaluate on Set 1 / Set 2 and publish weights/seg_phantom.pt + card.
 # Killing this script and rerunning it resumes training from the last checkpoint.
 #
-#   scripts/train_seg_phantom.sh [BUILD_DIR=build] [WORK_DIR=/tmp/lapfov_seg]
+#   scripts/train_seg_phantom.sh [BUILD_DIR=build] [WORK_DIR=runs/seg_tip]
+# WORK_DIR lies inside the checkout: the published card records repo-relative paths
+# (scripts/publish_model.py refuses a path outside it).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 BUILD="${1:-$ROOT/build}"
-WORK="${2:-/tmp/lapfov_seg}"
+WORK="${2:-$ROOT/runs/seg_tip}"
 BIN="$BUILD/bin"
 DATA="$WORK/phantom"
 RUN="$WORK/phantom_cpu"
@@ -15,14 +17,15 @@ mkdir -p "$WORK"
 if [ ! -f "$DATA/summary.json" ]; then
   "$BIN/synth_phantom" segmentation --out "$DATA" --seed 1
 fi
-# Stage 1: 160x128 crops, lr 1e-3, 15 epochs. Stage 2: crops, lr 3e-4, 5 epochs. Stage 3: whole
-# frames, lr 1e-4, 2 epochs. Each stage starts from the previous stage's best-validation model.
+# Three phases, each from the previous phase's best-validation model: 160x128 crops at lr 1e-3 for
+# 15 epochs (seg_cpu.yaml), crops at lr 3e-4 for 5 (seg_cpu_lowlr.yaml), whole frames at lr 1e-4
+# for 2 (seg_cpu_fullframe.yaml).
 "$BIN/train_seg" --config "$ROOT/configs/seg_cpu.yaml" --data "$DATA" --out "$RUN"
-"$BIN/train_seg" --config "$ROOT/configs/seg_cpu_stage2.yaml" --init-model "$RUN/model.pt" \
-  --data "$DATA" --out "${RUN}_stage2"
-"$BIN/train_seg" --config "$ROOT/configs/seg_cpu_stage3.yaml" --init-model "${RUN}_stage2/model.pt" \
-  --data "$DATA" --out "${RUN}_stage3"
-FINAL="${FINAL:-${RUN}_stage3}"
+"$BIN/train_seg" --config "$ROOT/configs/seg_cpu_lowlr.yaml" --init-model "$RUN/model.pt" \
+  --data "$DATA" --out "${RUN}_lowlr"
+"$BIN/train_seg" --config "$ROOT/configs/seg_cpu_fullframe.yaml" --init-model "${RUN}_lowlr/model.pt" \
+  --data "$DATA" --out "${RUN}_fullframe"
+FINAL="${FINAL:-${RUN}_fullframe}"
 "$BIN/eval_seg" --model "$FINAL/model.pt" --data "$DATA/set1" "$DATA/set2" --name "Set 1" "Set 2" \
   --out "$FINAL/eval" --threads 1
 "$ROOT/scripts/publish_model.py" "$FINAL/model.pt" "$ROOT/weights/seg_phantom.pt" \

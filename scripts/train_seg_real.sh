@@ -3,11 +3,13 @@
 # frames (the last 5 of 20 held out), train the same network on those frames from scratch for
 # comparison, evaluate both on the held-out frames, publish weights/seg_real.pt + card.
 #
-#   scripts/train_seg_real.sh [BUILD_DIR=build] [WORK_DIR=/tmp/lapfov_seg] [REAL_DIR]
+#   scripts/train_seg_real.sh [BUILD_DIR=build] [WORK_DIR=runs/seg_tip] [REAL_DIR]
+# WORK_DIR lies inside the checkout: the published card records repo-relative paths
+# (scripts/publish_model.py refuses a path outside it).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 BUILD="${1:-$ROOT/build}"
-WORK="${2:-/tmp/lapfov_seg}"
+WORK="${2:-$ROOT/runs/seg_tip}"
 REAL="${3:-$ROOT/../shared/data/real/cholecseg8k_video01}"
 BIN="$BUILD/bin"
 HOLD=5

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Runs the servo_sim experiments of docs/results/control.md side by side and regenerates the
 # table between the servo-table markers there, plus the figures docs/figures/servo_*.png.
-#   scripts/run_servo_experiments.sh [BIN_DIR] [OUT_DIR]
-# BIN_DIR defaults to build/bin (falls back to build-control/bin); OUT_DIR to /tmp/servo_experiments.
+#   experiments/run_servo_experiments.sh [BIN_DIR] [OUT_DIR]
+# BIN_DIR defaults to build/bin (falls back to build-control/bin); OUT_DIR to runs/servo.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 BIN="${1:-$ROOT/build/bin}"
 [[ -x "$BIN/servo_sim" ]] || BIN="$ROOT/build-control/bin"
-OUT="${2:-/tmp/servo_experiments}"
+OUT="${2:-$ROOT/runs/servo}"
 SIM="$BIN/servo_sim"
 [[ -x "$SIM" ]] || { echo "run_servo_experiments: no servo_sim in $BIN (build target servo_sim)" >&2; exit 2; }
 CFG="$ROOT/configs/servo_sim.yaml"
@@ -69,7 +69,7 @@ for name in sorted(os.listdir(out)):
 table = "\n".join([
     "| run | motion | orientation | J_fov | rate [Hz] | misorient. max [deg] | mean [deg] | "
     "final 2-D err (worst segment) [px] | final depth [m] | max RCM err [mm] | "
-    "time to converge [s] | peak |v| [m/s] / |w| [rad/s] | tick p50/p99 [us] | fault |",
+    "time to converge [s] | peak ‖v‖ [m/s] / ‖w‖ [rad/s] | tick p50/p99 [us] | fault |",
     "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"] + rows)
 text = open(doc).read() if os.path.exists(doc) else ""
 b, e = "<!-- servo-table:begin -->", "<!-- servo-table:end -->"

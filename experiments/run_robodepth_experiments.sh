@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
-# Reproduces docs/results/depth.md: phantom data (train / val / held-out test placements), the
-# CPU-profile RoboDepth model, Table II against the cylinder baseline, and the scale experiment
-# (same data with every translation doubled). Usage:
-#   scripts/run_robodepth_experiments.sh [BUILD_DIR=build] [RUN_DIR=runs/depth]
+# The first RoboDepth data and runs (docs/experiments.md, 2026-12-13 12:04): phantom files (train /
+# val / the 6-placement test file / test12), cpu_x1 on the 9-epoch recipe, Table II against the
+# cylinder baseline with GT and segmenter masks, the scale experiment (same data with every
+# translation doubled) and the warp_check rows of docs/results/depth.md. The later experiments read
+# the files it writes to runs/depth2. Usage:
+#   experiments/run_robodepth_experiments.sh [BUILD_DIR=build] [RUN_DIR=runs/depth2]
 set -euo pipefail
 BUILD=${1:-build}
-RUN=${2:-runs/depth}
+RUN=${2:-runs/depth2}
 BIN=$BUILD/bin
 mkdir -p "$RUN"
 
 # Held-out placements: different seeds and sequence indices from the training file. The renderer's
 # default sensor noise, as deploy's simulator renders it; NOISE="--noise-scale 0.5" gives the
-# real reference frames' noise level instead (docs/results/depth.md, "Sensor noise").
+# real reference frames' noise level instead (docs/experiments.md, 2026-12-13 12:04, "Sensor noise"; written to runs/depth3).
 NOISE=${NOISE:-}
 [ -f "$RUN/phantom_train.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_train.h5" --num-sequences 24 --seed 1 $NOISE
 [ -f "$RUN/phantom_val.h5" ]   || $BIN/synth_phantom sequences --out "$RUN/phantom_val.h5" --num-sequences 4 --seed 3 --first-index 40 $NOISE
@@ -45,7 +47,7 @@ $BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test12.h
   --out "$RUN/test12_segmasks"
 
 # Scale experiment: per-frame ratio of the two models' tip depths on the same frames.
-python3 scripts/depth_scale_ratio.py "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv"
+python3 experiments/depth_scale_ratio.py "$RUN/eval_x1/per_frame.csv" "$RUN/eval_x2/per_frame.csv"
 
 # Calibration check with GT depth: logged T_ee_cam vs a 3 mm hand-eye error.
 $BIN/warp_check --data "$RUN/phantom_test.h5" -m 0 -n 8 --out "$RUN/warp_gt"

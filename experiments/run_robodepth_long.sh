@@ -1,19 +1,19 @@
 #!/usr/bin/env bash
-# Session-5 RoboDepth experiments (docs/results/depth.md, "Session 5"): longer training, chosen
-# on val48, and ensembles with test-time flip. Epochs are chosen on a 240-frame subset of val48
+# RoboDepth (docs/experiments.md, 2026-12-13 19:19): longer training (21 epochs, p96_long),
+# chosen on val48, and ensembles with test-time flip. Epochs are chosen on a 240-frame subset of val48
 # (5 frames from each of its 48 placements) instead of val12; the shipping decision is made on
 # all of val48 (every 4th frame) and test48 is scored afterwards. Needs runs/depth4
-# (scripts/run_robodepth_placements.sh) and runs/depth5 (scripts/run_robodepth_levels.sh). Usage:
-#   scripts/run_robodepth_long.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [RUN_DIR=runs/depth6]
+# (experiments/run_robodepth_placements.sh) and runs/depth5 (experiments/run_robodepth_levels.sh). Usage:
+#   experiments/run_robodepth_long.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [RUN_DIR=runs/depth6]
 set -euo pipefail
 BUILD=${1:-build}
 D4=${2:-runs/depth4}
 D5=${3:-runs/depth5}
 RUN=${4:-runs/depth6}
 BIN=$BUILD/bin
-CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # session 5's recipe (before the tool weight)
+CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # p96_long's recipe (no tool weight)
 VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
-LONG="--epochs 21 --lr-step-epochs 7"  # the CPU profile since session 5: 4 200 steps; lr 3e-4, 1e-4, 3.3e-5 for 7 epochs each
+LONG="--epochs 21 --lr-step-epochs 7"  # the CPU profile's schedule: 4 200 steps; lr 3e-4, 1e-4, 3.3e-5 for 7 epochs each
 mkdir -p "$RUN"
 
 # Continue a finished 9-epoch run to 21 epochs with the stretched schedule (epochs 10-14 at
@@ -47,7 +47,7 @@ for m in p96_cont/robodepth p96_long/robodepth p192_cont/robodepth p96_cont_flip
   done
 done
 
-# The shipped model (p96_long, by runs/depth6/RULE.txt): Table II on test48 with both methods,
+# The model the rule chose (p96_long, by runs/depth6/RULE.txt): Table II on test48 with both methods,
 # GT and segmenter masks, and on the two older test sets for the 66-placement pool.
 SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
 M="$RUN/p96_long/robodepth.pt"
@@ -55,8 +55,8 @@ $BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RU
 $BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_long_segmasks"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p96_long"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p96_long"
-python3 scripts/depth_pool.py "$RUN/testfile_p96_long/per_frame.csv" "$RUN/test12_p96_long/per_frame.csv" "$RUN/test48_p96_long/per_frame.csv"
+python3 experiments/depth_pool.py "$RUN/testfile_p96_long/per_frame.csv" "$RUN/test12_p96_long/per_frame.csv" "$RUN/test48_p96_long/per_frame.csv"
 # The card's Table II: the same run alone on the machine (time per frame without other processes).
-$BIN/eval_depth --model weights/robodepth_phantom.pt --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_shipped_quiet"
+$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_shipped_quiet"
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
 #   --eval "$RUN/test48_shipped_quiet/depth_eval.json" --data "..."

@@ -1,5 +1,5 @@
-# Tip segmentation, CPU profile, stage 3: whole 320x256 frames (no crops) at lr 1e-4 for 2 epochs,
-# from the stage-2 model (--init-model <stage-2 out>/model.pt). The crop-trained model's main
+# Tip segmentation, CPU profile, last phase: whole 320x256 frames (no crops) at lr 1e-4 for 2
+# epochs, from the configs/seg_cpu_lowlr.yaml model (--init-model <seg_cpu_lowlr.yaml run>/model.pt). The crop-trained model's main
 # error is calling the brightly lit shaft near the scope "tip"; whole frames give the context
 # (the shaft runs to the image border) that 160x128 crops lack.
 input_height: 256

@@ -5,7 +5,7 @@ of those medians between models, each model's between-placement SD, the SD of th
 their mean disagreement. With --data SEQS.h5 (the evaluated file) also the correlation of the first
 model's medians with the placement's mean brightness (inside the image circle), median scene depth,
 mean tip depth and their ratio. Needs numpy (and h5py for --data): /usr/bin/python3 on Debian.
-  scripts/depth_placement_bias.py A/per_frame.csv B/per_frame.csv X2/per_frame.csv:2 [--data test48.h5]
+  experiments/depth_placement_bias.py A/per_frame.csv B/per_frame.csv X2/per_frame.csv:2 [--data test48.h5]
 A ":F" suffix divides that model's depths by F (the x2-translation model: ":2")."""
 import argparse, csv, statistics, sys
 

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Session-8 RoboDepth runs (docs/results/depth.md, "Session 8"): a selection set three times
-# val48's size and a fresh 144-placement test set, so that a choice between candidates is not
-# decided by one set's sampling error (~0.9 points on 48 placements). Candidates are the models of
-# sessions 5-7 and one new run (192 placements, --tool-weight 12). The rule (runs/depth9/RULE.txt,
-# quoted in the docs) was written before the new sets existed. Needs the runs of sessions 5-7
-# (scripts/run_robodepth_long.sh, run_robodepth_ema.sh, run_robodepth_tool.sh). Usage:
-#   scripts/run_robodepth_selection.sh [BUILD_DIR=build] [RUN_DIR=runs/depth9]
+# RoboDepth model selection for the shipped weights/robodepth_phantom.pt (docs/results/depth.md;
+# the rule and its timeline: docs/experiments.md, 2026-12-14 02:54): a selection set of 144
+# placements (val48 + val96b) and a 144-placement test set (test144), so that a choice between
+# candidates is not decided by one set's sampling error (~0.9 points on 48 placements). Candidates:
+# p96_tool4, p96_tool12, p96_long, p96_ema28, p192_cont and p192_tool12 (192 placements,
+# --tool-weight 12, trained here). Needs the runs of experiments/run_robodepth_long.sh,
+# run_robodepth_ema.sh and run_robodepth_tool.sh (and the files they need). Usage:
+#   experiments/run_robodepth_selection.sh [BUILD_DIR=build] [RUN_DIR=runs/depth9]
 set -euo pipefail
 BUILD=${1:-build}
 RUN=${2:-runs/depth9}
@@ -16,7 +17,7 @@ TEST144=$RUN/phantom_test144.h5
 [ -f "$VAL96" ] || $BIN/synth_phantom sequences --out "$VAL96" --num-sequences 96 --seed 11 --first-index 800
 [ -f "$TEST144" ] || $BIN/synth_phantom sequences --out "$TEST144" --num-sequences 144 --seed 12 --first-index 1000
 
-# The new candidate: session 7's W = 12 on session 4's 192 placements (one torch thread).
+# p192_tool12: W = 12 on the 192 placements of runs/depth4 (one torch thread).
 $BIN/train_robodepth --config configs/robodepth_cpu.yaml --val runs/depth5/phantom_val48.h5 \
   --val-max-frames 240 --data runs/depth4/phantom_train192.h5 --out "$RUN/p192_tool12" --resume \
   --tool-weight 12 >> "$RUN/p192_tool12.log" 2>&1
@@ -33,7 +34,7 @@ score() {  # name, model, data, out
 for m in "${!MODEL[@]}"; do
   score "$m" "${MODEL[$m]}" runs/depth5/phantom_val48.h5 "$RUN/val48_$m"
   score "$m" "${MODEL[$m]}" "$VAL96" "$RUN/val96b_$m"
-  echo "== $m" && python3 scripts/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
+  echo "== $m" && python3 experiments/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
 done | tee "$RUN/selection.txt"
 # The rule's cost bar: the winner's test-time flip, and the ensemble of the two best, must gain
 # >= 0.5 points over the winner on the same set.
@@ -47,7 +48,7 @@ MODEL[$ENS]=$RUN/$ENS.pt
 for m in "$FLIP" "$ENS"; do
   score "$m" "${MODEL[$m]}" runs/depth5/phantom_val48.h5 "$RUN/val48_$m"
   score "$m" "${MODEL[$m]}" "$VAL96" "$RUN/val96b_$m"
-  echo "== $m" && python3 scripts/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
+  echo "== $m" && python3 experiments/depth_pool.py "$RUN/val48_$m/per_frame.csv" "$RUN/val96b_$m/per_frame.csv"
 done | tee "$RUN/selection_costlier.txt"
 
 # Test144, after the decision is written into RULE.txt: the choice (CHOICE, default BEST), then the
@@ -56,7 +57,7 @@ for m in "${CHOICE:-$BEST}" "${!MODEL[@]}"; do
   score "$m" "${MODEL[$m]}" "$TEST144" "$RUN/test144_$m"
 done
 for m in "${!MODEL[@]}"; do
-  echo "== $m" && python3 scripts/depth_pool.py "$RUN/test144_$m/per_frame.csv"
+  echo "== $m" && python3 experiments/depth_pool.py "$RUN/test144_$m/per_frame.csv"
 done | tee "$RUN/test144.txt"
 
 # The shipped model (p192_tool12, by the rule): Table II on test144 with both methods, GT and
@@ -71,10 +72,10 @@ $BIN/eval_depth --model "$M" --data "$TEST144" --every 4 --method cylinder \
 $BIN/eval_depth --model "$M" --data runs/depth5/phantom_test48.h5 --every 4 --method net --out "$RUN/test48_p192_tool12"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p192_tool12"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p192_tool12"
-python3 scripts/depth_pool.py "$RUN/test48_p192_tool12/per_frame.csv" "$RUN/test144_p192_tool12_both/per_frame.csv"
-python3 scripts/depth_pool.py "$RUN/testfile_p192_tool12/per_frame.csv" "$RUN/test12_p192_tool12/per_frame.csv" "$RUN/test48_p192_tool12/per_frame.csv"
+python3 experiments/depth_pool.py "$RUN/test48_p192_tool12/per_frame.csv" "$RUN/test144_p192_tool12_both/per_frame.csv"
+python3 experiments/depth_pool.py "$RUN/testfile_p192_tool12/per_frame.csv" "$RUN/test12_p192_tool12/per_frame.csv" "$RUN/test48_p192_tool12/per_frame.csv"
 for m in p96_tool12 p96_tool4 p96_long; do
-  python3 scripts/depth_paired.py "$RUN/test144_p192_tool12_both/per_frame.csv" "$RUN/test144_$m/per_frame.csv"
+  python3 experiments/depth_paired.py "$RUN/test144_p192_tool12_both/per_frame.csv" "$RUN/test144_$m/per_frame.csv"
 done
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
 #   --eval "$RUN/test144_p192_tool12_both/depth_eval.json" --data "..."

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Session-7 RoboDepth runs (docs/results/depth.md, "Session 7"): the shipped 21-epoch recipe with
+# RoboDepth (docs/experiments.md, 2026-12-14 00:24): the 21-epoch recipe on 96 placements with
 # the instrument up-weighted in Eq. (4) (--tool-weight W: pixels within 2 px of the tool mask count
-# 1 + W times), W = 4 and W = 12. Epochs are chosen on 240 frames of val48 as in sessions 5-6; the
-# shipping rule (runs/depth8/RULE.txt, quoted in the docs) was written before either run started.
-# Needs runs/depth4 (scripts/run_robodepth_placements.sh) and runs/depth5
-# (scripts/run_robodepth_levels.sh). Usage:
-#   scripts/run_robodepth_tool.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [RUN_DIR=runs/depth8]
+# 1 + W times), W = 4 (p96_tool4) and W = 12 (p96_tool12). Epochs are chosen on 240 frames of val48;
+# the shipping rule (runs/depth8/RULE.txt) is quoted in docs/experiments.md.
+# Needs runs/depth4 (experiments/run_robodepth_placements.sh) and runs/depth5
+# (experiments/run_robodepth_levels.sh). Usage:
+#   experiments/run_robodepth_tool.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [RUN_DIR=runs/depth8]
 set -euo pipefail
 BUILD=${1:-build}
 D4=${2:-runs/depth4}
@@ -34,7 +34,7 @@ for m in p96_tool4 p96_tool12; do
     --method net --out "$RUN/test48_$m"
 done
 
-# The shipped model (p96_tool4, by runs/depth8/RULE.txt): Table II on test48 with both methods, GT
+# The model the rule chose (p96_tool4, by runs/depth8/RULE.txt): Table II on test48 with both methods, GT
 # and segmenter masks, alone on the machine (time per frame); the two older test sets for the
 # 66-placement pool; the shipped model's error decomposition on test48.
 SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
@@ -43,7 +43,7 @@ $BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RU
 $BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_tool4_segmasks"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p96_tool4"
 $BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p96_tool4"
-python3 scripts/depth_pool.py "$RUN/testfile_p96_tool4/per_frame.csv" "$RUN/test12_p96_tool4/per_frame.csv" "$RUN/test48_p96_tool4/per_frame.csv"
-python3 scripts/depth_tip_decomposition.py "$D5/phantom_test48.h5" 4 "$M"
+python3 experiments/depth_pool.py "$RUN/testfile_p96_tool4/per_frame.csv" "$RUN/test12_p96_tool4/per_frame.csv" "$RUN/test48_p96_tool4/per_frame.csv"
+python3 experiments/depth_tip_decomposition.py "$D5/phantom_test48.h5" 4 "$M"
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
 #   --eval "$RUN/test48_p96_tool4_both/depth_eval.json" --data "..."

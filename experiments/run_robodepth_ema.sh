@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Session-6 RoboDepth runs (docs/results/depth.md, "Session 6"): the x2-translation scale
-# experiment repeated on the shipped 21-epoch recipe, and one candidate with more steps and weight
-# averaging (28 epochs, lr / 3 every 9, EMA 0.998). Epochs are chosen on 240 frames of val48 as in
-# session 5; the shipping rule (runs/depth7/RULE.txt, quoted in the docs) was written before either
-# run started. Needs runs/depth4 (scripts/run_robodepth_placements.sh), runs/depth5
-# (scripts/run_robodepth_levels.sh) and runs/depth6 (scripts/run_robodepth_long.sh). Usage:
-#   scripts/run_robodepth_ema.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [DEPTH6=runs/depth6] [RUN_DIR=runs/depth7]
+# RoboDepth: the x2-translation scale experiment on the 21-epoch recipe without the tool weight
+# (p96_long's), and one candidate with more steps and weight averaging (p96_ema28: 28 epochs,
+# lr / 3 every 9, EMA 0.998). Epochs are chosen on 240 frames of val48; the shipping rule
+# (runs/depth7/RULE.txt) is quoted in docs/experiments.md (2026-12-13 23:01), where the results are.
+# Needs runs/depth4 (experiments/run_robodepth_placements.sh), runs/depth5
+# (experiments/run_robodepth_levels.sh) and runs/depth6 (experiments/run_robodepth_long.sh). Usage:
+#   experiments/run_robodepth_ema.sh [BUILD_DIR=build] [DEPTH4=runs/depth4] [DEPTH5=runs/depth5] [DEPTH6=runs/depth6] [RUN_DIR=runs/depth7]
 set -euo pipefail
 BUILD=${1:-build}
 D4=${2:-runs/depth4}
@@ -13,7 +13,7 @@ D5=${3:-runs/depth5}
 D6=${4:-runs/depth6}
 RUN=${5:-runs/depth7}
 BIN=$BUILD/bin
-CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # session 5's recipe (before the tool weight)
+CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # p96_long's recipe (no tool weight)
 VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
 mkdir -p "$RUN"
 train() {  # out dir, extra flags: two at a time, one torch thread each
@@ -24,11 +24,11 @@ train "$RUN/p96_long_x2" --epochs 21 --lr-step-epochs 7 --translation-scale 2 &
 train "$RUN/p96_ema28" --epochs 28 --lr-step-epochs 9 --ema-decay 0.998 &
 wait
 
-# Scale experiment: the x2 model against the shipped x1 model (runs/depth6/p96_long) on the same
+# Scale experiment: the x2 model against the x1 model p96_long (runs/depth6/p96_long) on the same
 # test48 frames.
 $BIN/eval_depth --model "$RUN/p96_long_x2/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
   --method net --out "$RUN/test48_p96_long_x2"
-python3 scripts/depth_scale_ratio.py "$D6/test48_p96_long/per_frame.csv" "$RUN/test48_p96_long_x2/per_frame.csv"
+python3 experiments/depth_scale_ratio.py "$D6/test48_p96_long/per_frame.csv" "$RUN/test48_p96_long_x2/per_frame.csv"
 
 # The candidate and its flip on all of val48 (the decision), then test48.
 $BIN/robodepth_ensemble --model "$RUN/p96_ema28/robodepth.pt" --flip --out "$RUN/p96_ema28_flip.pt"
