@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "lapfov/control/safety.hpp"
+#include "lapfov/control/control_period.hpp"
 #include "lapfov/core/linalg.hpp"
 #include "servo_fixture.hpp"
 
@@ -142,22 +142,24 @@ void BM_SafetyStep(benchmark::State& st) {
 }
 BENCHMARK(BM_SafetyStep);
 
-// The whole control period of servo_sim/deploy: tick + J(q) + limiter (with its DLS).
+// The whole control period, the very function deploy and servo_sim run every tick:
+// control::control_period (affine fit of the reference plane, servo tick, J(q), limiter with DLS).
 void BM_ControlPeriod(benchmark::State& st) {
   Fixture f;
-  ServoData d;
-  const Ur5Model ur5;
-  SafetyLimiter lim{SafetyLimits{}};
-  SafetyInput sin;
-  sin.q_rad = Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
+  ControlModel model{f.scene.model, Ur5Model{},
+                     reference_grid(Vec3::Zero(), Vec3::UnitZ(), f.scene.T_base_cam0, 7, 0.02)};
+  ControlData data{SafetyLimits{}};
+  ControlState state{f.in.T_base_ee, Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0), 0.008};
+  TipMeasurement m;
+  m.tip_px = f.in.tip_px;
+  m.tip_depth_m = f.in.tip_depth_m;
+  m.target_px = f.in.target_px;
+  m.target_depth_m = f.in.target_depth_m;
+  m.age_s = 0.01;
   for (auto _ : st) {
-    f.in.tip_px.x() += 1e-9;
-    servo_tick(f.scene.model, d, f.in);
-    sin.twist_base_ee = d.twist_base_ee;
-    sin.J_base_ee = ur5_jacobian(ur5, sin.q_rad);
-    sin.rcm_error_m = d.e_r_m.norm();
-    const SafetyOutput out = lim.step(sin);
-    benchmark::DoNotOptimize(out.twist_base_ee.data());
+    m.tip_px.x() += 1e-9;
+    const ControlOutput out = control_period(model, data, state, m);
+    benchmark::DoNotOptimize(out.safety.twist_base_ee.data());
   }
 }
 BENCHMARK(BM_ControlPeriod);

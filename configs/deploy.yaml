@@ -6,7 +6,7 @@ backend: sim           # UR5 kinematics, scope through a fixed trocar
 perception: models     # segmenter + RoboDepth (run_main.sh falls back to gt without weights)
 seg_model: weights/seg_phantom.pt
 depth_model: weights/robodepth_phantom.pt
-torch_threads: 1       # one core for inference, one for rendering + control (2-core machine)
+threads: 1       # one core for inference, one for rendering + control (2-core machine)
 motion: relocate       # the tool jumps every relocate_period (static | relocate | spiral)
 relocate_period: 8.0   # [s]
 relocate_step: 0.02    # [m] on the phantom

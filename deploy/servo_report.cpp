@@ -21,15 +21,15 @@ void apply_servo_options(const ServoOptions& o, control::ServoModel& model) {
   model.jacobian = control::parse_image_jacobian(o.jacobian);
 }
 
-control::SafetyLimits safety_limits(const ServoOptions& o) {
-  control::SafetyLimits limits;
-  limits.max_linear_speed_mps = o.max_linear_speed_mps;
-  limits.max_angular_speed_radps = o.max_angular_speed_radps;
-  limits.max_linear_accel_mps2 = o.max_linear_accel_mps2;
-  limits.max_angular_accel_radps2 = o.max_angular_accel_radps2;
-  limits.max_rcm_error_m = o.max_rcm_error_m;
-  limits.stale_after_s = o.stale_after_s;
-  return limits;
+sim::ToolScriptOptions ServoOptions::servo_sim_script() {
+  sim::ToolScriptOptions s;
+  s.spiral_radius_m = 0.08;
+  s.spiral_turns = 2.0;
+  s.spiral_hold_s = 5.0;
+  s.relocate_period_s = 15.0;
+  s.relocate_step_m = 0.035;
+  s.jump_at_start = true;  // servo_sim starts on target: the first jump is at t = 0
+  return s;
 }
 
 void add_servo_options(CLI::App& app, ServoOptions& o) {
@@ -57,102 +57,31 @@ void add_servo_options(CLI::App& app, ServoOptions& o) {
       ->capture_default_str();
   app.add_option("--depth-hi", o.depth_hi_m, "target depth interval high end [m]")
       ->capture_default_str();
-  app.add_option("--spiral-radius", o.spiral_radius_m, "final spiral radius [m]")
+  app.add_option("--spiral-radius", o.script.spiral_radius_m, "final spiral radius [m]")
       ->capture_default_str();
-  app.add_option("--spiral-turns", o.spiral_turns, "spiral turns")->capture_default_str();
-  app.add_option("--spiral-hold", o.spiral_hold_s, "still time before and after the spiral [s]")
+  app.add_option("--spiral-turns", o.script.spiral_turns, "spiral turns")->capture_default_str();
+  app.add_option("--spiral-hold", o.script.spiral_hold_s, "still time before and after the spiral [s]")
       ->capture_default_str();
-  app.add_option("--relocate-period", o.relocate_period_s, "time between tool relocations [s]")
+  app.add_option("--relocate-period", o.script.relocate_period_s, "time between tool relocations [s]")
       ->capture_default_str();
-  app.add_option("--relocate-step", o.relocate_step_m, "relocation distance scale [m]")
+  app.add_option("--relocate-step", o.script.relocate_step_m, "relocation distance scale [m]")
       ->capture_default_str();
   app.add_option("--converged-px", o.converged_px,
                  "convergence: image error below this [px] and depth in the interval")
       ->capture_default_str();
-  app.add_option("--max-linear-speed", o.max_linear_speed_mps, "safety [m/s]")
+  app.add_option("--max-linear-speed", o.limits.max_linear_speed_mps, "safety [m/s]")
       ->capture_default_str();
-  app.add_option("--max-angular-speed", o.max_angular_speed_radps, "safety [rad/s]")
+  app.add_option("--max-angular-speed", o.limits.max_angular_speed_radps, "safety [rad/s]")
       ->capture_default_str();
-  app.add_option("--max-linear-accel", o.max_linear_accel_mps2, "safety [m/s^2]")
+  app.add_option("--max-linear-accel", o.limits.max_linear_accel_mps2, "safety [m/s^2]")
       ->capture_default_str();
-  app.add_option("--max-angular-accel", o.max_angular_accel_radps2, "safety [rad/s^2]")
+  app.add_option("--max-angular-accel", o.limits.max_angular_accel_radps2, "safety [rad/s^2]")
       ->capture_default_str();
-  app.add_option("--max-rcm-error", o.max_rcm_error_m, "safety: RCM-error stop [m]")
+  app.add_option("--max-rcm-error", o.limits.max_rcm_error_m, "safety: RCM-error stop [m]")
       ->capture_default_str();
-  app.add_option("--stale-after", o.stale_after_s,
+  app.add_option("--stale-after", o.limits.stale_after_s,
                  "safety watchdog: a measurement older than this [s] ramps the command down")
       ->capture_default_str();
-}
-
-double percentile(std::vector<double> v, double p) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double idx = p * (v.size() - 1);
-  const size_t i = static_cast<size_t>(idx);
-  const double f = idx - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-
-void add_matrix_columns(std::vector<std::string>& cols, const std::string& name) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) cols.push_back(name + "_" + std::to_string(r) + std::to_string(c));
-}
-
-void add_matrix_values(std::vector<double>& row, const core::Mat4& T) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) row.push_back(T(r, c));
-}
-
-std::vector<std::string> servo_log_columns() {
-  std::vector<std::string> cols{"time"};
-  add_matrix_columns(cols, "T_base_ee");
-  add_matrix_columns(cols, "T_base_cam");
-  for (const char* c : {"tip_base_x",
-                        "tip_base_y",
-                        "tip_base_z",
-                        "measured_tip_u",
-                        "measured_tip_v",
-                        "measured_tip_depth_m",
-                        "measurement_age_s",
-                        "true_tip_u",
-                        "true_tip_v",
-                        "true_tip_depth_m",
-                        "target_tip_u",
-                        "target_tip_v",
-                        "target_depth_m",
-                        "cmd_vx",
-                        "cmd_vy",
-                        "cmd_vz",
-                        "cmd_wx",
-                        "cmd_wy",
-                        "cmd_wz",
-                        "req_vx",
-                        "req_vy",
-                        "req_vz",
-                        "req_wx",
-                        "req_wy",
-                        "req_wz",
-                        "error_u_px",
-                        "error_v_px",
-                        "error_px",
-                        "depth_error_m",
-                        "misorientation_deg",
-                        "theta_star_deg",
-                        "rcm_error_m",
-                        "lyapunov_V",
-                        "servo_status",
-                        "safety_state",
-                        "safety_flags",
-                        "q0",
-                        "q1",
-                        "q2",
-                        "q3",
-                        "q4",
-                        "q5",
-                        "tick_us"})
-    cols.push_back(c);
-  return cols;
 }
 
 void ErrorTrace::push(double t, double eu, double ev, double ed, double mis_deg, double rcm_m) {

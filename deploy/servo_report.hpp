@@ -1,7 +1,7 @@
 #pragma once
-// Shared by the two closed-loop executables, servo_sim and deploy (SPEC §4, §9): the per-tick log
-// columns, the error-versus-time figure (paper Fig. 7 layout) and small statistics, so both write
-// the same CSV layout and the same plot, and the controller / safety options both take.
+// Shared by the two closed-loop executables, servo_sim and deploy (SPEC §4, §9): the controller,
+// motion-script and safety options both take (same flags, same meaning) and the error-versus-time
+// figure (paper Fig. 7 layout). The log layout and the report figures are runtime's (run_log.hpp).
 #include <string>
 #include <vector>
 
@@ -9,6 +9,7 @@
 #include "lapfov/control/safety.hpp"
 #include "lapfov/control/servo.hpp"
 #include "lapfov/core/se3.hpp"
+#include "lapfov/sim/tool_script.hpp"
 
 namespace CLI {
 class App;
@@ -27,12 +28,12 @@ struct ServoOptions {
   std::vector<double> K_r{0.5, 0.5};
   double k_theta = 1.0, k_d = 0.1, ki_theta = 0.0, insertion_unit_m = 1e-3;
   double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
-  double spiral_radius_m = 0.08, spiral_turns = 2.0, spiral_hold_s = 5.0;
-  double relocate_period_s = 15.0, relocate_step_m = 0.035;
+  /// The motion script's shape (its motion kind and duration are the executable's).
+  sim::ToolScriptOptions script = servo_sim_script();
   double converged_px = 5.0;
-  double max_linear_speed_mps = 0.05, max_angular_speed_radps = 0.35;
-  double max_linear_accel_mps2 = 0.25, max_angular_accel_radps2 = 1.75;
-  double max_rcm_error_m = 0.003, stale_after_s = 0.2;
+  /// Safety limits: the defaults are control::SafetyLimits' own (SPEC §9), defined there only.
+  control::SafetyLimits limits;
+  static sim::ToolScriptOptions servo_sim_script();
 };
 
 /// Registers --orientation, --jacobian, --rate, --ks, --kr, --k-theta, --k-d, --ki-theta,
@@ -44,21 +45,6 @@ void add_servo_options(CLI::App& app, ServoOptions& o);
 /// (throws std::invalid_argument on a wrong --ks/--kr size or an unknown mode). Camera, trocar,
 /// T_ee_cam and the start view stay the executable's.
 void apply_servo_options(const ServoOptions& o, control::ServoModel& model);
-
-/// The safety limiter's limits from the options (joint limits and DLS at their defaults).
-control::SafetyLimits safety_limits(const ServoOptions& o);
-
-/// Linear-interpolated percentile p in [0, 1] (0 for an empty vector; NaNs are skipped).
-double percentile(std::vector<double> v, double p);
-
-/// `name_00` ... `name_23`: the first three rows of a 4x4 matrix, row-major (SPEC §4).
-void add_matrix_columns(std::vector<std::string>& cols, const std::string& name);
-void add_matrix_values(std::vector<double>& row, const core::Mat4& T);
-
-/// The per-tick columns both executables write, in order (time, T_base_ee, T_base_cam, tip in
-/// base, measured/true/target tip pixel and depth, commanded and requested twist, errors,
-/// misorientation, RCM error, statuses, joints, tick time). Executables may append columns.
-std::vector<std::string> servo_log_columns();
 
 /// Decimated error traces for the figure.
 struct ErrorTrace {

@@ -1,6 +1,9 @@
 lapfov_test(test_core SOURCES core/test_se3.cpp DEPS lapfov::core)
-foreach(sub data sim control robot planning perception tools)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-    add_subdirectory(${sub})
-  endif()
+# Every folder is listed: a missing one is a CMake error, never a silently smaller suite.
+foreach(sub data sim control robot planning tools)
+  add_subdirectory(${sub})
 endforeach()
+if(LAPFOV_WITH_TORCH)
+  add_subdirectory(perception)
+  add_subdirectory(runtime)
+endif()

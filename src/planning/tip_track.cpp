@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/tracking.hpp>
@@ -21,28 +22,21 @@ void TipTrackOptions::validate() const {
     throw std::invalid_argument("box_diag must be in (0, 0.5]");
 }
 
-std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
-  if (mask.empty() || mask.type() != CV_8UC1)
-    throw std::invalid_argument("distal_tip_point: need a CV_8UC1 mask");
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(mask != 0, labels, stats, centroids, 8, CV_32S);
-  if (n <= 1) return std::nullopt;
-  int best = 1;
-  for (int i = 2; i < n; ++i)
-    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
-  TipDetection det;
-  det.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
-  // Entry: the component's pixels nearest the image border (on it, when it touches it).
-  const cv::Rect box(stats.at<int>(best, cv::CC_STAT_LEFT), stats.at<int>(best, cv::CC_STAT_TOP),
-                     stats.at<int>(best, cv::CC_STAT_WIDTH),
-                     stats.at<int>(best, cv::CC_STAT_HEIGHT));
+namespace {
+
+// The farthest pixel of component `label` from where it enters the image (the mean of its
+// pixels nearest the image border).
+cv::Point2d distal_point(const cv::Mat& labels, const cv::Mat& stats, int label) {
+  const cv::Rect box(stats.at<int>(label, cv::CC_STAT_LEFT), stats.at<int>(label, cv::CC_STAT_TOP),
+                     stats.at<int>(label, cv::CC_STAT_WIDTH),
+                     stats.at<int>(label, cv::CC_STAT_HEIGHT));
   int min_border = std::numeric_limits<int>::max();
   cv::Point2d entry(0, 0);
   int on_border = 0;
   for (int y = box.y; y < box.br().y; ++y) {
     const int* l = labels.ptr<int>(y);
     for (int x = box.x; x < box.br().x; ++x) {
-      if (l[x] != best) continue;
+      if (l[x] != label) continue;
       const int d = std::min({x, y, labels.cols - 1 - x, labels.rows - 1 - y});
       if (d < min_border) {
         min_border = d;
@@ -57,17 +51,44 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
   }
   entry *= 1.0 / on_border;
   double far = -1.0;
+  cv::Point2d best;
   for (int y = box.y; y < box.br().y; ++y) {
     const int* l = labels.ptr<int>(y);
     for (int x = box.x; x < box.br().x; ++x)
-      if (l[x] == best) {
+      if (l[x] == label) {
         const double d = std::hypot(x - entry.x, y - entry.y);
         if (d > far) {
           far = d;
-          det.px = {static_cast<double>(x), static_cast<double>(y)};
+          best = {static_cast<double>(x), static_cast<double>(y)};
         }
       }
   }
+  return best;
+}
+
+int largest_component(const cv::Mat& stats, int n) {
+  int best = 1;
+  for (int i = 2; i < n; ++i)
+    if (stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = i;
+  return best;
+}
+
+void check_mask(const cv::Mat& mask, const char* who) {
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument(std::string(who) + ": need a CV_8UC1 mask");
+}
+
+}  // namespace
+
+std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
+  check_mask(mask, "distal_tip_point");
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask != 0, labels, stats, centroids, 8, CV_32S);
+  if (n <= 1) return std::nullopt;
+  const int best = largest_component(stats, n);
+  TipDetection det;
+  det.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
+  det.px = distal_point(labels, stats, best);
   return det;
 }
 
@@ -82,6 +103,7 @@ struct TipTracker::Impl {
   cv::Ptr<cv::Tracker> tracker;
   cv::Point2d box_offset;  // tip - box centre at init, in box units
   bool tracker_failed = false;
+  cv::Mat labels, stats, centroids;  // update_mask's buffers, reused
 
   double allowed_jump_px(cv::Size s) const {
     const double diag = std::hypot(s.width, s.height);
@@ -98,7 +120,7 @@ struct TipTracker::Impl {
     frames_since_last = 0;
     consecutive_rejects = 0;
     bridged_run = 0;
-    frame.copyTo(last_frame);
+    if (opt.max_bridge_frames > 0) frame.copyTo(last_frame);  // the tracker starts from it
     tracker.reset();
     tracker_failed = false;
   }
@@ -172,6 +194,7 @@ TipObservation TipTracker::update(const cv::Mat& frame, const std::optional<TipD
       m.accept(frame, p);
       obs.source = TipSource::kSegmenter;
       obs.px = p;
+      obs.area_px = det->area_px;
       return obs;
     }
     obs.rejected_detection = true;
@@ -184,6 +207,36 @@ TipObservation TipTracker::update(const cv::Mat& frame, const std::optional<TipD
     obs.px = *p;
   }
   return obs;
+}
+
+TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask,
+                                       int frame_step) {
+  check_mask(mask, "TipTracker");
+  if (mask.size() != frame.size())
+    throw std::invalid_argument("TipTracker: mask and frame sizes differ");
+  Impl& m = *impl_;
+  const int n = cv::connectedComponentsWithStats(mask != 0, m.labels, m.stats, m.centroids, 8,
+                                                 CV_32S);
+  std::optional<TipDetection> det;
+  if (n > 1) {
+    auto point_of = [&](int i) {
+      return m.opt.rule == TipRule::kDistal
+                 ? distal_point(m.labels, m.stats, i)
+                 : cv::Point2d(m.centroids.at<double>(i, 0), m.centroids.at<double>(i, 1));
+    };
+    int best = largest_component(m.stats, n);
+    cv::Point2d best_px = point_of(best);
+    if (m.opt.nearest_component && m.have_last && n > 2) {
+      double best_d = std::numeric_limits<double>::infinity();
+      for (int i = 1; i < n; ++i) {
+        const cv::Point2d p = point_of(i);
+        const double d = cv::norm(p - m.last_px);
+        if (d < best_d) best = i, best_d = d, best_px = p;
+      }
+    }
+    det = TipDetection{best_px, m.stats.at<int>(best, cv::CC_STAT_AREA)};
+  }
+  return update(frame, det, frame_step);
 }
 
 }  // namespace lapfov::planning

@@ -1,6 +1,6 @@
 lapfov_test(test_control
   SOURCES test_ur5.cpp test_servo.cpp test_orientation.cpp
-          test_safety.cpp
+          test_safety.cpp test_control_period.cpp
   DEPS lapfov::control LABELS unit)
 # Separate executable: it interposes malloc/operator new for the whole process.
 lapfov_test(test_control_malloc_guard

@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "lapfov/control/safety.hpp"
+#include "lapfov/control/control_period.hpp"
 #include "servo_fixture.hpp"
 
 #include "common/malloc_guard.hpp"
@@ -19,33 +19,36 @@ namespace core = lapfov::core;
 
 LAPFOV_MALLOC_GUARD_SELF_TEST(MallocGuard)
 
-TEST(MallocGuard, TenThousandTicksAllocateNothing) {
+TEST(MallocGuard, TenThousandControlPeriodsAllocateNothing) {
   for (OrientationMode mode :
        {OrientationMode::kNone, OrientationMode::kIvp, OrientationMode::kMrc}) {
     Scene s = make_scene(0.3, -0.2, 0.13);
     s.model.orientation = mode;
-    const Ur5Model ur5;
-    SafetyLimiter limiter{SafetyLimits{}};
-    ServoData d;
-    Mat4 T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
-    ServoInput in = measure(s, T_base_ee);
-    Vec6 q(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
-    SafetyInput sin;
-    sin.dt_s = 0.002;
+    ControlModel model{s.model, Ur5Model{},
+                       reference_grid(Vec3::Zero(), Vec3::UnitZ(), s.T_base_cam0, 7, 0.02)};
+    ControlData data{SafetyLimits{}};
+    ControlState state;
+    state.T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+    state.q_rad = Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
+    state.dt_s = 0.002;
+    const ServoInput in = measure(s, state.T_base_ee);
+    TipMeasurement m;
+    m.tip_px = in.tip_px;
+    m.tip_depth_m = in.tip_depth_m;
+    m.target_px = in.target_px;
+    m.target_depth_m = in.target_depth_m;
+    m.age_s = 0.01;
     double sink = 0.0;
     g_allocs = 0;
     g_armed = true;
     Eigen::internal::set_is_malloc_allowed(false);
     for (int k = 0; k < 10000; ++k) {
-      // The control period: servo tick, Jacobian, limiter (DLS inside), all in place.
-      servo_tick(s.model, d, in);
-      sin.twist_base_ee = d.twist_base_ee;
-      sin.q_rad = q;
-      sin.J_base_ee = ur5_jacobian(ur5, q);
-      sin.rcm_error_m = d.e_r_m.norm();
-      const SafetyOutput out = limiter.step(sin);
-      sink += out.twist_base_ee(0);
-      in.tip_px.x() += 1e-3;  // keep the inputs changing
+      // The function deploy, servo_sim and bench_control run: affine fit, servo tick,
+      // Jacobian, limiter (DLS inside), all in place.
+      const ControlOutput out = control_period(model, data, state, m);
+      sink += out.safety.twist_base_ee(0) + out.misorientation_rad;
+      m.tip_px.x() += 1e-3;  // keep the inputs changing
+      if (k == 5000) m = TipMeasurement::none(s.model.camera);  // and the no-measurement path
     }
     Eigen::internal::set_is_malloc_allowed(true);
     g_armed = false;

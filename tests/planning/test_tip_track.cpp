@@ -121,3 +121,79 @@ TEST(DistalTip, FarEndOfAnInstrumentEnteringFromTheBorder) {
   cv::line(shaft, {8, 30}, {60, 50}, cv::Scalar(1), 5);
   EXPECT_LT(cv::norm(distal_tip_point(shaft)->px - cv::Point2d(60, 50)), 4.0);
 }
+
+// The mask path (what deploy and build_heatmap both run): component choice while locked, the
+// jump gate, re-acquisition, and the distal rule.
+namespace {
+cv::Mat blob_mask(cv::Size s, std::initializer_list<std::pair<cv::Point, int>> blobs) {
+  cv::Mat m = cv::Mat::zeros(s, CV_8UC1);
+  for (const auto& [c, r] : blobs) cv::circle(m, c, r, cv::Scalar(1), cv::FILLED);
+  return m;
+}
+}  // namespace
+
+TEST(TipTrackerMask, KeepsTheComponentNearTheLockAgainstALargerStrayBlob) {
+  const cv::Size s(320, 240);
+  const cv::Mat frame(s, CV_8UC3, cv::Scalar(80, 60, 50));
+  TipTrackOptions opt;
+  opt.max_bridge_frames = 0;
+  TipTracker t(opt);
+  // Lock on a lone blob at (100, 100).
+  TipObservation o = t.update_mask(frame, blob_mask(s, {{{100, 100}, 6}}));
+  ASSERT_EQ(o.source, TipSource::kSegmenter);
+  EXPECT_NEAR(o.px.x, 100, 0.5);
+  // A much larger highlight appears far away; the tool moved 5 px: the tool wins.
+  o = t.update_mask(frame, blob_mask(s, {{{105, 100}, 6}, {{260, 60}, 20}}));
+  ASSERT_EQ(o.source, TipSource::kSegmenter);
+  EXPECT_NEAR(o.px.x, 105, 0.5);
+  EXPECT_NEAR(o.px.y, 100, 0.5);
+  EXPECT_GT(o.area_px, 50);
+  EXPECT_LT(o.area_px, 200);  // the small blob's area, not the highlight's
+  // Without the component choice the largest blob is taken, and rejected as a jump.
+  opt.nearest_component = false;
+  TipTracker largest(opt);
+  largest.update_mask(frame, blob_mask(s, {{{100, 100}, 6}}));
+  o = largest.update_mask(frame, blob_mask(s, {{{105, 100}, 6}, {{260, 60}, 20}}));
+  EXPECT_EQ(o.source, TipSource::kNone);
+  EXPECT_TRUE(o.rejected_detection);
+}
+
+TEST(TipTrackerMask, RejectsAJumpThenReacquiresAfterConsecutiveRejections) {
+  const cv::Size s(320, 240);
+  const cv::Mat frame(s, CV_8UC3, cv::Scalar(80, 60, 50));
+  TipTrackOptions opt;
+  opt.max_bridge_frames = 0;
+  opt.max_jump_diag_per_frame = 40.0 / std::hypot(320.0, 240.0);  // a 40 px gate
+  opt.reacquire_after = 3;
+  TipTracker t(opt);
+  ASSERT_EQ(t.update_mask(frame, blob_mask(s, {{{100, 100}, 6}})).source, TipSource::kSegmenter);
+  const cv::Mat far = blob_mask(s, {{{220, 160}, 6}});  // 134 px away
+  EXPECT_EQ(t.update_mask(frame, far).source, TipSource::kNone);
+  EXPECT_EQ(t.update_mask(frame, far).source, TipSource::kNone);
+  const TipObservation o = t.update_mask(frame, far);  // the third in a row: the tool moved
+  EXPECT_EQ(o.source, TipSource::kSegmenter);
+  EXPECT_NEAR(o.px.x, 220, 0.5);
+  // An empty mask gives nothing and is no rejection.
+  const TipObservation e = t.update_mask(frame, cv::Mat::zeros(s, CV_8UC1));
+  EXPECT_EQ(e.source, TipSource::kNone);
+  EXPECT_FALSE(e.rejected_detection);
+}
+
+TEST(TipTrackerMask, DistalRuleGivesTheFarEndOfAShaftFromTheBorder) {
+  const cv::Size s(320, 240);
+  const cv::Mat frame(s, CV_8UC3, cv::Scalar(80, 60, 50));
+  cv::Mat mask = cv::Mat::zeros(s, CV_8UC1);
+  cv::line(mask, {0, 200}, {150, 120}, cv::Scalar(1), 9);  // a shaft entering at the left border
+  TipTrackOptions opt;
+  opt.rule = TipRule::kDistal;
+  opt.max_bridge_frames = 0;
+  TipTracker t(opt);
+  const TipObservation o = t.update_mask(frame, mask);
+  ASSERT_EQ(o.source, TipSource::kSegmenter);
+  EXPECT_NEAR(o.px.x, 152, 6);
+  EXPECT_NEAR(o.px.y, 120, 6);
+  const auto d = distal_tip_point(mask);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->px, o.px);
+  EXPECT_THROW(t.update_mask(frame, cv::Mat::zeros(10, 10, CV_8UC1)), std::invalid_argument);
+}

@@ -1,5 +1,6 @@
 lapfov_test(test_robot
   SOURCES test_udp_bridge.cpp test_ur_realtime.cpp test_sim_robot.cpp test_latest_value.cpp
+          test_dry_robot.cpp
   DEPS lapfov::robot Threads::Threads LABELS unit)
 # Separate executable: it interposes malloc/operator new for the whole process.
 lapfov_test(test_robot_malloc_guard

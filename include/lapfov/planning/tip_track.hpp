@@ -1,13 +1,15 @@
 #pragma once
-// Tip positions over the frames of one video for the heatmap builder: the segmenter's tip when it
-// is plausible, an OpenCV CSRT tracker to bridge frames where the segmenter misses (the paper
-// tracks the tool with PAWSS, §II-B.1), and rejection of implausible detections (too small or too
-// large a blob, or a jump no hand makes between two frames).
+// The one way the project finds the tool tip in a stream of segmented frames, used by the heatmap
+// builder over surgical videos and by the online pipeline (runtime::TipStep) alike: of the mask's
+// components, the one nearest the last accepted tip while locked (else the largest); its tip point
+// by the configured rule; rejection of implausible detections (too small or too large a blob, or a
+// jump no hand makes between two frames, re-acquired after a few consecutive rejections); and an
+// OpenCV CSRT tracker to bridge frames where the segmenter misses (the paper tracks the tool with
+// PAWSS, §II-B.1; off where it costs too much, e.g. online).
 //
 //   lapfov::planning::TipTracker tracker({});
 //   for (each frame) {
-//     auto det = ...;   // std::optional<TipDetection> from the segmenter
-//     auto obs = tracker.update(frame_rgb, det);
+//     auto obs = tracker.update_mask(frame_rgb, segmenter_mask);
 //     if (obs.source != lapfov::planning::TipSource::kNone) hist.add(...obs.px...);
 //   }
 #include <memory>
@@ -17,7 +19,17 @@
 
 namespace lapfov::planning {
 
+/// The point of a mask component that stands for the tool tip.
+enum class TipRule {
+  kCentroid,  ///< the component's centre of mass (tip masks: paper §II-A.1)
+  kDistal,    ///< its pixel farthest from where it enters the image (whole-instrument masks)
+};
+
 struct TipTrackOptions {
+  TipRule rule = TipRule::kCentroid;
+  /// While locked, take the mask component whose tip point is nearest the last tip (else the
+  /// largest): a stray blob elsewhere (a highlight, the shaft at the field stop) cannot win.
+  bool nearest_component = true;
   /// A detection farther than this from the last tip (fraction of the image diagonal per elapsed
   /// frame, capped at 1 diagonal) is a jump and rejected; <= 0 disables the check.
   double max_jump_diag_per_frame = 0.1;
@@ -44,6 +56,7 @@ enum class TipSource { kNone, kSegmenter, kTracker };
 struct TipObservation {
   TipSource source = TipSource::kNone;
   cv::Point2d px;                   ///< valid unless source == kNone
+  int area_px = 0;                  ///< area of the accepted detection's blob (0 if bridged)
   bool rejected_detection = false;  ///< the segmenter gave a point and it was rejected
 };
 
@@ -66,6 +79,9 @@ class TipTracker {
   /// frames since the previous call (>= 1; N with `--every N`).
   TipObservation update(const cv::Mat& frame, const std::optional<TipDetection>& det,
                         int frame_step = 1);
+  /// The same from a segmentation mask (CV_8UC1, non-zero = tip or instrument), by the options'
+  /// rule and component choice. `area_px` of the observation is the chosen component's.
+  TipObservation update_mask(const cv::Mat& frame, const cv::Mat& mask, int frame_step = 1);
   /// Forget everything (next video).
   void reset();
 

@@ -1,0 +1,108 @@
+#pragma once
+// Frame sources (SPEC §2, data layer): one interface over every place frames come from, so that
+// `deploy`, `build_heatmap` and `import_sequence` read video files, image folders and HDF5
+// sequences the same way. The rendered phantom (runtime::SimFrameSource) and a live camera are
+// further implementations of the same interface.
+//
+//   auto src = lapfov::data::open_recording("clip.mp4", {});
+//   lapfov::data::SourceFrame f;
+//   while (src->grab({}, f)) use(f.rgb);
+//
+// Every error is a data::DataError naming the path (and frame) that failed.
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "lapfov/core/se3.hpp"
+
+namespace lapfov::data {
+
+/// What the consumer knows when it asks for a frame. Recorded sources ignore it; a rendering
+/// source draws the scene from `T_base_ee` at time `t_s` (robot clock).
+struct FrameRequest {
+  double t_s = 0.0;
+  core::Mat4 T_base_ee = core::Mat4::Identity();
+};
+
+/// One frame and whatever ground truth its source has (empty / NaN where it has none).
+struct SourceFrame {
+  cv::Mat rgb;      ///< CV_8UC3, RGB order
+  long index = 0;   ///< running index over the whole source, from 0 (skipped frames count)
+  int segment = 0;  ///< which recording it belongs to (HDF5: the sequence's position)
+  double stamp_s = std::numeric_limits<double>::quiet_NaN();  ///< source clock; NaN = unknown
+  bool has_pose = false;                          ///< HDF5: the logged flange pose of the frame
+  core::Mat4 T_base_ee = core::Mat4::Identity();  ///< valid when has_pose
+  cv::Mat gt_depth;     ///< CV_32FC1 [m], 0 = unknown (HDF5 with depth, rendered)
+  cv::Mat gt_tip_mask;  ///< CV_8UC1 (HDF5 with tip masks, rendered)
+  double true_depth_m = std::numeric_limits<double>::quiet_NaN();  ///< rendered: tool depth
+
+  void clear_truth() {
+    has_pose = false;
+    gt_depth.release();
+    gt_tip_mask.release();
+    true_depth_m = std::numeric_limits<double>::quiet_NaN();
+  }
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  /// Next frame into `out` (its buffers are reused); false at the end of a recording.
+  virtual bool grab(const FrameRequest& req, SourceFrame& out) = 0;
+  /// Passes over the next frame without decoding it where the format allows; false at the end.
+  virtual bool skip();
+  /// Frames per second the source delivers (recorded: its own rate; rendered: the camera's).
+  virtual double nominal_rate_hz() const = 0;
+  /// Total frames, or -1 when unknown (a live or rendered source; a container without a count).
+  virtual long frame_count() const = 0;
+  /// Size of the frames it delivers (HDF5: of the first played sequence; later sequences may
+  /// differ, a new `segment` marks where).
+  virtual cv::Size frame_size() const = 0;
+  /// True for video files, folders and HDF5 files: such a source never drives a robot.
+  virtual bool recorded() const = 0;
+  /// The path or description of the source, for messages and reports.
+  virtual std::string describe() const = 0;
+};
+
+/// A video file (FFmpeg). The first frame is decoded at open, so a file that is not a video fails
+/// here ("PATH: cannot read a frame (not a video?)"), with the decoder's own messages silenced.
+/// Rate: the container's (25 Hz when it has none); stamp_s = index / rate. skip() demuxes without
+/// decoding. `count_frames`: decode the file once to count its frames exactly (container counts
+/// are not reliable for every codec); otherwise frame_count() is the container's estimate (-1 when
+/// it has none).
+std::unique_ptr<FrameSource> open_video(const std::string& path, bool count_frames = false);
+
+/// The images of a folder (png, jpg, jpeg, bmp, tif, tiff; sorted by name: data::list_images), at
+/// `rate_hz`; stamp_s = index / rate_hz. Every image must decode and have the first one's size,
+/// checked as it is read (the first at open); skip() does not decode.
+std::unique_ptr<FrameSource> open_image_folder(const std::string& dir, double rate_hz = 25.0);
+
+struct Hdf5SourceOptions {
+  std::vector<std::string> sequences;    ///< names to play, in order; empty = every sequence
+  bool depth = false, tip_mask = false;  ///< ground-truth fields to decode with each frame
+};
+/// The frames of an HDF5 sequence file (lapfov.sequence/1), with their logged poses, stamps and
+/// the requested ground truth; `segment` is the played sequence's position among those played.
+/// A requested field that a played sequence lacks is refused at open, naming file, sequence and
+/// field. Rate: from the first played sequence's timestamps ((n-1) / span; 10 Hz without a span).
+std::unique_ptr<FrameSource> open_hdf5_frames(const std::string& path,
+                                              const Hdf5SourceOptions& opt = {});
+
+/// True if `path` is a file that starts with the HDF5 signature.
+bool is_hdf5_file(const std::string& path);
+
+/// Any recording by what `path` is: a folder of images, an HDF5 sequence file (by its signature,
+/// or named .h5/.hdf5: then a file that is not HDF5 gets the HDF5 reader's error), or otherwise
+/// a video file. A missing path: "PATH: no such file or folder".
+struct RecordingOptions {
+  double folder_rate_hz = 25.0;
+  bool count_video_frames = false;
+  Hdf5SourceOptions hdf5;
+};
+std::unique_ptr<FrameSource> open_recording(const std::string& path,
+                                            const RecordingOptions& opt = {});
+
+}  // namespace lapfov::data

@@ -1,0 +1,94 @@
+#pragma once
+// What a `deploy` run is made of (SPEC §9), typed: the executable parses its flags into this once
+// at the CLI edge; the runtime never re-reads strings. Defaults are the product's defaults.
+#include <optional>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "lapfov/control/safety.hpp"
+#include "lapfov/control/servo.hpp"
+#include "lapfov/sim/tool_script.hpp"
+
+namespace lapfov::runtime {
+
+enum class SourceKind { kSim, kVideo, kFolder, kHdf5 };
+enum class BackendKind { kSim, kUrScript, kUdp };
+enum class MaskSource { kSegmenter, kGroundTruth };  ///< `--perception models | gt`
+enum class DepthSource { kModel, kGroundTruth };
+enum class DepthRule { kFixed, kInterval };
+
+SourceKind parse_source_kind(const std::string& s);
+BackendKind parse_backend_kind(const std::string& s);
+MaskSource parse_perception_mode(const std::string& s);
+DepthSource parse_depth_source(const std::string& s);
+DepthRule parse_depth_rule(const std::string& s);
+const char* to_string(SourceKind k) noexcept;
+const char* to_string(BackendKind k) noexcept;
+const char* to_string(MaskSource k) noexcept;  ///< "models" | "gt"
+const char* to_string(DepthSource k) noexcept;
+const char* to_string(DepthRule k) noexcept;
+
+/// deploy's watchdog default [s]: a CPU segmenter + depth network takes ~0.1-0.2 s per frame,
+/// so the limiter's 0.2 s default would stop the arm between frames.
+inline constexpr double kDeployStaleAfterS = 0.5;
+
+struct DeployConfig {
+  DeployConfig();
+
+  // camera
+  SourceKind source = SourceKind::kSim;
+  std::string input;     ///< file / folder of a recorded source
+  std::string sequence;  ///< hdf5: sequence name (empty: the first)
+  double camera_rate_hz = 15.0;  ///< sim and folder sources
+  int image_width = 320, image_height = 256;
+  double hfov_deg = 70.0;
+  double start_depth_m = 0.13;  ///< sim: tip depth of the start view [m]
+  double insertion_m = 0.08;    ///< recorded sources: trocar this far behind the lens [m]
+  unsigned seed = 3;
+  sim::ToolScriptOptions script;  ///< sim: the instrument's motion
+
+  // perception
+  MaskSource masks = MaskSource::kSegmenter;
+  DepthSource depth = DepthSource::kModel;
+  std::string seg_model = "weights/seg_phantom.pt";
+  std::string depth_model = "weights/robodepth_phantom.pt";
+  int threads = 1;           ///< LibTorch intra-op threads
+  double tip_gate_px = 40.0;  ///< largest tip jump between processed frames; 0 = no gate
+
+  // target
+  std::string heatmap;                      ///< view generator over it; empty: fixed target
+  std::optional<Eigen::Vector2d> target_px;  ///< fixed target (default: the image centre)
+  DepthRule depth_rule = DepthRule::kFixed;
+  double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
+
+  // control
+  int rate_hz = 125;
+  double duration_s = 24.0;
+  double time_scale = 1.0;  ///< simulated seconds per wall second
+  control::ServoGains gains;
+  control::OrientationMode orientation = control::OrientationMode::kMrc;
+  control::ImageJacobian jacobian = control::ImageJacobian::kFull;
+  control::SafetyLimits limits;
+  double converged_px = 5.0;
+
+  // robot
+  BackendKind backend = BackendKind::kSim;
+  std::string ur_host = "127.0.0.1";
+  int ur_port = 30003;
+  double speedl_time_s = 0.1;
+  std::string udp_host = "127.0.0.1";
+  int udp_port = 5005;
+
+  std::string video_out;  ///< annotated MJPG video; empty: none
+
+  bool recorded() const { return source != SourceKind::kSim; }
+  /// Nothing drives a robot: a recording, or the udp link (the ROS side owns the controller).
+  bool dry_run() const { return recorded() || backend == BackendKind::kUdp; }
+  bool gt_depth() const { return masks == MaskSource::kGroundTruth || depth == DepthSource::kGroundTruth; }
+  long ticks() const;
+  /// Throws std::invalid_argument naming the flag of the first inconsistent setting.
+  void validate() const;
+};
+
+}  // namespace lapfov::runtime

@@ -1,0 +1,95 @@
+#pragma once
+// The online pipeline of SPEC §9 (paper §II, Fig. 2a), shared by `deploy` and every other online
+// front end. Two threads joined by latest-value buffers (robot::LatestValue):
+//
+//   perception thread (camera rate): FrameSource -> TipStep (mask -> gated tip -> depth in the
+//     mask) -> target (view generator over a heatmap, or a fixed pixel) -> measurement buffer
+//     [-> UDP packet]
+//   control thread (robot rate, 125 or 500 Hz): backend state -> control::control_period (MRC
+//     affine map, null-space servo, Jacobian, safety limiter) -> backend, one preallocated
+//     TickRecord per tick; the tick allocates nothing.
+//
+// Recorded sources (video, folder, hdf5) never drive a robot: the controller runs on a
+// robot::DryRobot at the logged (hdf5) or start pose and its commands are logged only.
+//
+//   lapfov::runtime::Deployment dep(config);   // opens the source, loads models, connects
+//   const lapfov::runtime::RunLog log = dep.run(progress);
+//   const nlohmann::json summary = lapfov::runtime::deploy_summary_json(dep, log);
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "lapfov/runtime/deploy_config.hpp"
+#include "lapfov/runtime/run_log.hpp"
+
+namespace lapfov::runtime {
+
+/// Per processed frame (perception thread; may allocate).
+struct FrameStat {
+  double t_capture_s = 0;
+  double latency_ms = 0, grab_ms = 0, seg_ms = 0, depth_ms = 0;
+  bool tip_found = false;
+  double tip_err_px = NAN;   ///< measured tip vs the ground-truth mask's tip point
+  double depth_err_m = NAN;  ///< measured depth vs the GT depth median in the GT mask
+  double gt_depth_m = NAN;
+  double tip_u_px = NAN, tip_v_px = NAN, depth_m = NAN;  ///< measured
+  double gt_tip_u_px = NAN, gt_tip_v_px = NAN;
+};
+
+struct RunLog {
+  std::vector<TickRecord> ticks;
+  std::vector<FrameStat> frames;
+  long camera_frames = 0, missed_frames = 0, no_tip_frames = 0, gated_frames = 0;
+  long new_targets = 0, udp_sent = 0, udp_failed = 0;
+  long late_ticks = 0, backend_errors = 0;
+  std::string stop_reason = "duration";
+  std::string safety_fault = "none";
+  double wall_s = 0;
+  cv::Mat first_frame, last_frame;  ///< annotated (BGR): green = measured tip, red = target
+};
+
+class Deployment {
+ public:
+  /// Validates `config`, opens the source, loads the models, builds the scene and the controller
+  /// and connects the backend. Throws std::invalid_argument / data::DataError on bad input and
+  /// std::runtime_error when a robot does not answer.
+  explicit Deployment(const DeployConfig& config);
+  ~Deployment();
+  Deployment(const Deployment&) = delete;
+  Deployment& operator=(const Deployment&) = delete;
+
+  /// Runs both threads to the end of the duration or of the recording. `progress` (may be empty)
+  /// is called from the calling thread about every 0.1 s with the ticks done so far.
+  /// Throws std::runtime_error when perception failed or no tick ran.
+  RunLog run(const std::function<void(long ticks_done, long ticks_total)>& progress = {});
+
+  const DeployConfig& config() const;
+  const char* backend_name() const;
+  const std::string& target_description() const;
+  const std::string& scene_note() const;  ///< empty, or why the robot is not driven
+  double camera_rate_hz() const;           ///< the rate the source delivers
+  bool has_truth() const;                  ///< errors are against the simulator's ground truth
+  double period_s() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The per-frame perception CSV (perception_log.csv).
+std::vector<std::string> frame_log_columns();
+void frame_log_row(const FrameStat& f, std::vector<double>& row);
+
+/// report.json of a run: the shared loop figures (loop_summary_json) plus deploy's own.
+nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log);
+/// report.md of a run.
+std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
+                                   const nlohmann::json& summary);
+/// The figure title of a run ("deploy sim/relocate, perception models, orientation mrc, 125 Hz").
+std::string deploy_title(const Deployment& dep);
+
+}  // namespace lapfov::runtime

@@ -1,0 +1,59 @@
+#pragma once
+// The tip-perception step of the online pipeline (paper §II-A, SPEC §6/§9): a frame's tip mask
+// (the segmenter's, or the source's ground truth) -> the gated tip point (planning::TipTracker,
+// the same tracker the heatmap builder runs over videos) -> the tip depth, the median of the
+// depth map (RoboDepth's, or the ground truth) inside the mask.
+//
+//   TipStep step(opts, &segmenter, &depth);
+//   const TipResult r = step.process(frame);   // r.found, r.px, r.depth_m
+#include <optional>
+
+#include <opencv2/core.hpp>
+
+#include "lapfov/data/frame_source.hpp"
+#include "lapfov/planning/tip_track.hpp"
+
+namespace lapfov::perception {
+class SegmentationModel;
+class DepthPredictor;
+}  // namespace lapfov::perception
+
+namespace lapfov::runtime {
+
+struct TipStepOptions {
+  planning::TipTrackOptions track;  ///< component choice, tip rule, jump gate, bridging
+  bool gt_mask = false;             ///< the source's ground-truth tip mask instead of a segmenter
+  bool gt_depth = false;            ///< the source's ground-truth depth instead of a depth model
+  /// The online defaults: `gate_px` is the largest tip jump between two processed frames [px]
+  /// (0 = no gate: the largest component every frame), no area limits, no tracker bridging.
+  static TipStepOptions online(double gate_px, cv::Size image, int reacquire_after = 8);
+};
+
+struct TipResult {
+  bool found = false;      ///< a tip point and a finite depth
+  cv::Point2d px;          ///< tip point [px] (valid when found)
+  double depth_m = NAN;    ///< median depth inside the mask [m]
+  bool gated = false;      ///< the mask had a tip, but it was rejected (a jump)
+  double seg_ms = 0, depth_ms = 0;
+  cv::Mat mask;            ///< the tip mask used (CV_8UC1)
+};
+
+class TipStep {
+ public:
+  /// `seg` / `depth` may be null where the options take the ground truth; they must outlive
+  /// the step. Throws std::invalid_argument on a missing model.
+  TipStep(const TipStepOptions& options, const perception::SegmentationModel* seg,
+          const perception::DepthPredictor* depth);
+  /// One frame. Throws data::DataError when the options need ground truth the frame lacks.
+  TipResult process(const data::SourceFrame& frame);
+  /// Forget the lock (next recording).
+  void reset() { tracker_.reset(); }
+
+ private:
+  TipStepOptions opt_;
+  const perception::SegmentationModel* seg_;
+  const perception::DepthPredictor* depth_;
+  planning::TipTracker tracker_;
+};
+
+}  // namespace lapfov::runtime

@@ -1,0 +1,299 @@
+#include "lapfov/data/frame_source.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "lapfov/data/errors.hpp"
+#include "lapfov/data/pose_import.hpp"
+#include "lapfov/data/sequence.hpp"
+
+namespace lapfov::data {
+
+namespace fs = std::filesystem;
+
+bool FrameSource::skip() {
+  SourceFrame scratch;
+  return grab({}, scratch);
+}
+
+namespace {
+
+const std::string& require_exists(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw DataError(path + ": no such file or folder");
+  return path;
+}
+
+std::string size_str(cv::Size s) {
+  return std::to_string(s.width) + "x" + std::to_string(s.height);
+}
+
+/// Silences the video decoder while a file is opened or probed: OpenCV's logger is set to silent
+/// and fd 2 points at /dev/null (FFmpeg writes there directly), so that a bad file gives our
+/// one-line error and nothing else. Restores both on destruction.
+class QuietDecoder {
+ public:
+  QuietDecoder()
+      : level_(cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT)),
+        saved_(::dup(2)) {
+    const int null_fd = ::open("/dev/null", O_WRONLY);
+    if (null_fd >= 0) {
+      std::fflush(stderr);
+      ::dup2(null_fd, 2);
+      ::close(null_fd);
+    }
+  }
+  ~QuietDecoder() {
+    if (saved_ >= 0) {
+      std::fflush(stderr);
+      ::dup2(saved_, 2);
+      ::close(saved_);
+    }
+    cv::utils::logging::setLogLevel(level_);
+  }
+  QuietDecoder(const QuietDecoder&) = delete;
+  QuietDecoder& operator=(const QuietDecoder&) = delete;
+
+ private:
+  cv::utils::logging::LogLevel level_;
+  int saved_;
+};
+
+class VideoSource final : public FrameSource {
+ public:
+  VideoSource(const std::string& path, bool count_frames) : path_(path) {
+    require_exists(path);
+    {
+      QuietDecoder quiet;
+      if (count_frames) {
+        // Count by decoding (grab() decodes without the colour conversion): container counts
+        // are not reliable for every codec. Then start again from the first frame.
+        cap_.open(path, cv::CAP_FFMPEG);
+        count_ = 0;
+        while (cap_.isOpened() && cap_.grab()) ++count_;
+        cap_.release();
+      }
+      cap_.open(path, cv::CAP_FFMPEG);
+      if (!cap_.isOpened() || !cap_.read(first_) || first_.empty())
+        throw DataError(path + ": cannot read a frame (not a video?)");
+    }
+    size_ = first_.size();
+    const double fps = cap_.get(cv::CAP_PROP_FPS);
+    fps_ = std::isfinite(fps) && fps > 1.0 ? fps : 25.0;
+    if (!count_frames) {
+      const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
+      count_ = std::isfinite(n) && n >= 1.0 ? static_cast<long>(n) : -1;
+    }
+  }
+
+  bool grab(const FrameRequest&, SourceFrame& out) override {
+    if (first_.empty()) {
+      if (!cap_.read(bgr_) || bgr_.empty()) return false;
+      if (bgr_.size() != size_)
+        throw DataError(path_ + ": frame " + std::to_string(next_) + " is " +
+                        size_str(bgr_.size()) + ", the first is " + size_str(size_));
+      cv::cvtColor(bgr_, out.rgb, cv::COLOR_BGR2RGB);
+    } else {
+      cv::cvtColor(first_, out.rgb, cv::COLOR_BGR2RGB);
+      first_.release();
+    }
+    out.clear_truth();
+    out.index = next_;
+    out.segment = 0;
+    out.stamp_s = static_cast<double>(next_) / fps_;
+    ++next_;
+    return true;
+  }
+  bool skip() override {
+    if (!first_.empty()) {
+      first_.release();
+    } else if (!cap_.grab()) {
+      return false;
+    }
+    ++next_;
+    return true;
+  }
+  double nominal_rate_hz() const override { return fps_; }
+  long frame_count() const override { return count_; }
+  cv::Size frame_size() const override { return size_; }
+  bool recorded() const override { return true; }
+  std::string describe() const override { return path_; }
+
+ private:
+  std::string path_;
+  cv::VideoCapture cap_;
+  cv::Mat first_;  // decoded at open, delivered by the first grab()
+  cv::Mat bgr_;
+  cv::Size size_;
+  double fps_ = 25.0;
+  long count_ = -1, next_ = 0;
+};
+
+class FolderSource final : public FrameSource {
+ public:
+  FolderSource(const std::string& dir, double rate_hz) : dir_(dir), rate_(rate_hz) {
+    if (!(std::isfinite(rate_hz) && rate_hz > 0.0))
+      throw std::invalid_argument(dir + ": frame rate must be > 0, got " + std::to_string(rate_hz));
+    require_exists(dir);
+    files_ = list_images(dir);
+    size_ = decode(0).size();
+  }
+
+  bool grab(const FrameRequest&, SourceFrame& out) override {
+    if (next_ >= static_cast<long>(files_.size())) return false;
+    const cv::Mat& bgr = decode(next_);
+    if (bgr.size() != size_)
+      throw DataError(files_[next_] + ": image is " + size_str(bgr.size()) + ", the first (" +
+                      files_[0] + ") is " + size_str(size_));
+    cv::cvtColor(bgr, out.rgb, cv::COLOR_BGR2RGB);
+    out.clear_truth();
+    out.index = next_;
+    out.segment = 0;
+    out.stamp_s = static_cast<double>(next_) / rate_;
+    ++next_;
+    return true;
+  }
+  bool skip() override {
+    if (next_ >= static_cast<long>(files_.size())) return false;
+    ++next_;
+    return true;
+  }
+  double nominal_rate_hz() const override { return rate_; }
+  long frame_count() const override { return static_cast<long>(files_.size()); }
+  cv::Size frame_size() const override { return size_; }
+  bool recorded() const override { return true; }
+  std::string describe() const override { return dir_; }
+
+ private:
+  const cv::Mat& decode(long i) {
+    bgr_ = cv::imread(files_[i], cv::IMREAD_COLOR);
+    if (bgr_.empty()) throw DataError(files_[i] + ": cannot decode image");
+    return bgr_;
+  }
+
+  std::string dir_;
+  double rate_;
+  std::vector<std::string> files_;
+  cv::Mat bgr_;
+  cv::Size size_;
+  long next_ = 0;
+};
+
+class Hdf5Source final : public FrameSource {
+ public:
+  Hdf5Source(const std::string& path, const Hdf5SourceOptions& opt)
+      : file_(require_exists(path)), opt_(opt) {
+    names_ = opt.sequences.empty() ? file_.names() : opt.sequences;
+    for (const auto& n : names_) {
+      const SequenceMeta& m = file_.meta(n);  // throws naming an unknown sequence
+      auto require = [&](bool wanted, bool has, const char* field) {
+        if (wanted && !has)
+          throw DataError(path + ": /sequences/" + n + "/" + field +
+                          ": requested ground truth, the sequence has none");
+      };
+      require(opt.depth, m.has_depth, "depth");
+      require(opt.tip_mask, m.has_tip_mask, "tip_mask");
+      count_ += m.num_frames;
+    }
+    const SequenceMeta& m0 = file_.meta(names_.front());
+    size_ = {m0.width, m0.height};
+    const auto& ts = file_.timestamps(names_.front());
+    const double span = ts.size() > 1 ? ts.back() - ts.front() : 0.0;
+    rate_ = std::isfinite(span) && span > 0.0 ? (ts.size() - 1) / span : 10.0;
+  }
+
+  bool grab(const FrameRequest&, SourceFrame& out) override {
+    if (!advance()) return false;
+    const std::string& name = names_[seq_];
+    Frame fr = file_.read_frame(name, in_seq_, FrameFields{opt_.depth, opt_.tip_mask, false});
+    out.clear_truth();
+    out.rgb = fr.image;
+    out.index = next_;
+    out.segment = static_cast<int>(seq_);
+    out.stamp_s = fr.timestamp_s;
+    out.has_pose = true;
+    out.T_base_ee = fr.T_base_ee;
+    if (opt_.depth) out.gt_depth = fr.depth;
+    if (opt_.tip_mask) out.gt_tip_mask = fr.tip_mask;
+    ++in_seq_;
+    ++next_;
+    return true;
+  }
+  bool skip() override {
+    if (!advance()) return false;
+    ++in_seq_;
+    ++next_;
+    return true;
+  }
+  double nominal_rate_hz() const override { return rate_; }
+  long frame_count() const override { return count_; }
+  cv::Size frame_size() const override { return size_; }
+  bool recorded() const override { return true; }
+  std::string describe() const override { return file_.path(); }
+
+ private:
+  // Moves to the sequence holding the next frame; false after the last one.
+  bool advance() {
+    while (seq_ < names_.size() && in_seq_ >= file_.meta(names_[seq_]).num_frames) {
+      ++seq_;
+      in_seq_ = 0;
+    }
+    return seq_ < names_.size();
+  }
+
+  SequenceFile file_;
+  Hdf5SourceOptions opt_;
+  std::vector<std::string> names_;
+  size_t seq_ = 0;
+  int in_seq_ = 0;
+  long count_ = 0, next_ = 0;
+  double rate_ = 10.0;
+  cv::Size size_;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSource> open_video(const std::string& path, bool count_frames) {
+  return std::make_unique<VideoSource>(path, count_frames);
+}
+
+std::unique_ptr<FrameSource> open_image_folder(const std::string& dir, double rate_hz) {
+  return std::make_unique<FolderSource>(dir, rate_hz);
+}
+
+std::unique_ptr<FrameSource> open_hdf5_frames(const std::string& path,
+                                              const Hdf5SourceOptions& opt) {
+  return std::make_unique<Hdf5Source>(path, opt);
+}
+
+bool is_hdf5_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  char sig[8] = {};
+  f.read(sig, sizeof sig);
+  return f.gcount() == 8 && std::string(sig, 8) == std::string("\x89HDF\r\n\x1a\n", 8);
+}
+
+std::unique_ptr<FrameSource> open_recording(const std::string& path, const RecordingOptions& opt) {
+  require_exists(path);
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return open_image_folder(path, opt.folder_rate_hz);
+  std::string ext = fs::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  // A file named .h5 that is not HDF5 gets the HDF5 reader's error, not a video decoder's.
+  if (is_hdf5_file(path) || ext == ".h5" || ext == ".hdf5") return open_hdf5_frames(path, opt.hdf5);
+  return open_video(path, opt.count_video_frames);
+}
+
+}  // namespace lapfov::data

@@ -1,0 +1,137 @@
+// The report of a deploy run: report.json (the shared loop figures plus perception, control and
+// safety counters), report.md and the per-frame perception log layout.
+#include <sstream>
+
+#include "lapfov/runtime/deployment.hpp"
+
+namespace lapfov::runtime {
+
+std::vector<std::string> frame_log_columns() {
+  return {"t_capture_s",  "tip_found",    "tip_u_px",   "tip_v_px",    "depth_m",
+          "gt_tip_u_px",  "gt_tip_v_px",  "gt_depth_m", "tip_error_px", "depth_error_m",
+          "latency_ms",   "frame_ms",     "segmentation_ms", "depth_ms"};
+}
+
+void frame_log_row(const FrameStat& f, std::vector<double>& row) {
+  row = {f.t_capture_s, f.tip_found ? 1.0 : 0.0, f.tip_u_px, f.tip_v_px, f.depth_m,
+         f.gt_tip_u_px, f.gt_tip_v_px, f.gt_depth_m, f.tip_err_px, f.depth_err_m,
+         f.latency_ms, f.grab_ms, f.seg_ms, f.depth_ms};
+}
+
+std::string deploy_title(const Deployment& dep) {
+  const DeployConfig& c = dep.config();
+  std::ostringstream t;
+  t << "deploy " << to_string(c.source)
+    << (c.source == SourceKind::kSim ? std::string("/") + sim::to_string(c.script.motion) : "")
+    << ", perception " << to_string(c.masks)
+    << (c.masks == MaskSource::kSegmenter && c.gt_depth() ? " (GT depth)" : "")
+    << ", orientation " << control::to_string(c.orientation) << ", " << c.rate_hz << " Hz";
+  return t.str();
+}
+
+nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
+  const DeployConfig& c = dep.config();
+  ConvergenceTracker conv(c.source == SourceKind::kSim ? sim::tool_script_segment_length_s(c.script)
+                                                       : c.duration_s + 1.0,
+                          c.converged_px, c.depth_lo_m, c.depth_hi_m);
+  for (const TickRecord& r : log.ticks) conv.push(r.t, r.err_px.norm(), r.check_depth(), r.rcm);
+  nlohmann::json s = loop_summary_json(log.ticks, conv);
+  std::vector<double> lat, tip_err, depth_rel, seg_ms, depth_ms, grab_ms, age;
+  for (const FrameStat& f : log.frames) {
+    lat.push_back(f.latency_ms);
+    seg_ms.push_back(f.seg_ms);
+    depth_ms.push_back(f.depth_ms);
+    grab_ms.push_back(f.grab_ms);
+    tip_err.push_back(f.tip_err_px);
+    if (std::isfinite(f.depth_err_m) && f.gt_depth_m > 0)
+      depth_rel.push_back(std::abs(f.depth_err_m) / f.gt_depth_m);
+  }
+  for (const TickRecord& r : log.ticks) age.push_back(r.age < 1e8 ? r.age : NAN);
+  const double sim_time = log.ticks.back().t + dep.period_s();
+  const long processed = static_cast<long>(log.frames.size());
+  auto p = [](const std::vector<double>& v, double q) { return nullable(percentile(v, q)); };
+  s.update({
+      {"tool", "deploy"},
+      {"source", to_string(c.source)},
+      {"backend", dep.backend_name()},
+      {"perception_mode", to_string(c.masks)},
+      {"depth_source", c.gt_depth() ? "gt" : "model"},
+      {"models", c.masks == MaskSource::kSegmenter
+                     ? nlohmann::json({{"segmentation", c.seg_model},
+                                       {"depth", c.gt_depth() ? "" : c.depth_model}})
+                     : nlohmann::json()},
+      {"target", dep.target_description()},
+      {"motion", c.source == SourceKind::kSim ? sim::to_string(c.script.motion) : "recorded"},
+      {"orientation", control::to_string(c.orientation)},
+      {"rate_hz", c.rate_hz},
+      {"camera_rate_hz", dep.camera_rate_hz()},
+      {"time_scale", c.time_scale},
+      {"duration_s", sim_time},
+      {"stop_reason", log.stop_reason},
+      {"errors_are", dep.has_truth() ? "true tool position (simulator ground truth) vs target"
+                                     : "measured tip vs target"},
+      {"converged_px", c.converged_px},
+      {"wall_time_s", log.wall_s},
+  });
+  s["perception"] = {
+      {"frames_processed", processed},
+      {"camera_frames", log.camera_frames},
+      {"dropped_frames", log.missed_frames},
+      {"no_tip_frames", log.no_tip_frames},
+      {"gated_frames", log.gated_frames},
+      {"rate_hz", processed / sim_time},
+      {"latency_ms_p50", p(lat, 0.5)},
+      {"latency_ms_p95", p(lat, 0.95)},
+      {"grab_ms_p50", p(grab_ms, 0.5)},
+      {"segmentation_ms_p50", p(seg_ms, 0.5)},
+      {"depth_ms_p50", p(depth_ms, 0.5)},
+      {"measurement_age_s_p50", p(age, 0.5)},
+      {"measurement_age_s_p95", p(age, 0.95)},
+      {"tip_error_vs_gt_mask_px_p50", p(tip_err, 0.5)},
+      {"tip_error_vs_gt_mask_px_p95", p(tip_err, 0.95)},
+      {"depth_absrel_vs_gt_p50", p(depth_rel, 0.5)},
+      {"depth_absrel_vs_gt_mean", nullable(mean_finite(depth_rel))},
+      {"new_targets", log.new_targets},
+      {"udp_sent", log.udp_sent},
+      {"udp_failed", log.udp_failed}};
+  s["control"]["backend_errors"] = log.backend_errors;
+  s["safety"]["fault"] = log.safety_fault;
+  return s;
+}
+
+std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
+                                   const nlohmann::json& s) {
+  const DeployConfig& c = dep.config();
+  auto num = [](const nlohmann::json& j) { return report_number(j); };
+  const auto& P = s["perception"];
+  std::ostringstream md;
+  md << "# deploy report\n\n"
+     << deploy_title(dep) << ", " << num(s["duration_s"]) << " s simulated (" << log.stop_reason
+     << "), target: " << dep.target_description() << ".\n";
+  if (!dep.scene_note().empty()) md << "\n" << dep.scene_note() << ".\n";
+  md << "\nErrors are " << s["errors_are"].get<std::string>() << ".\n\n"
+     << loop_summary_markdown(s, c.target_depth_m, c.depth_lo_m, c.depth_hi_m, c.converged_px)
+     << "| perception rate [Hz] (camera " << num(s["camera_rate_hz"]) << " Hz) | "
+     << num(P["rate_hz"]) << " |\n"
+     << "| perception latency p50 / p95 [ms] | " << num(P["latency_ms_p50"]) << " / "
+     << num(P["latency_ms_p95"]) << " |\n"
+     << "| segmentation / depth / frame p50 [ms] | " << num(P["segmentation_ms_p50"]) << " / "
+     << num(P["depth_ms_p50"]) << " / " << num(P["grab_ms_p50"]) << " |\n"
+     << "| measurement age p50 / p95 [s] | " << num(P["measurement_age_s_p50"]) << " / "
+     << num(P["measurement_age_s_p95"]) << " |\n"
+     << "| frames processed / dropped (busy) / no tip (of which gated) | "
+     << P["frames_processed"] << " / " << P["dropped_frames"] << " / " << P["no_tip_frames"]
+     << " (" << P["gated_frames"] << ") |\n"
+     << "| tip point vs GT-mask tip p50 / p95 [px] | " << num(P["tip_error_vs_gt_mask_px_p50"])
+     << " / " << num(P["tip_error_vs_gt_mask_px_p95"]) << " |\n"
+     << "| tip depth AbsRel vs GT (mean) | " << num(P["depth_absrel_vs_gt_mean"]) << " |\n"
+     << "| backend errors, safety fault | " << s["control"]["backend_errors"] << ", "
+     << s["safety"]["fault"].get<std::string>() << " |\n"
+     << "\nFiles: `deploy_log.csv` (per tick), `perception_log.csv` (per frame), `report.json`, "
+        "`errors.png` (Fig. 7 layout), `frames.png` (first | last annotated frame: green = "
+        "measured tip, red = target)"
+     << (c.video_out.empty() ? "" : ", the annotated video") << ".\n";
+  return md.str();
+}
+
+}  // namespace lapfov::runtime

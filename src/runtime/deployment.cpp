@@ -1,0 +1,517 @@
+// Deployment: setup of the online pipeline (source, models, scene, controller, backend) and its
+// two threads. The report of a run is in deploy_report.cpp.
+#include "lapfov/runtime/deployment.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "lapfov/control/control_period.hpp"
+#include "lapfov/core/rcm.hpp"
+#include "lapfov/data/errors.hpp"
+#include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/data/sequence.hpp"
+#include "lapfov/perception/depth_metrics.hpp"
+#include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/seg_infer.hpp"
+#include "lapfov/perception/tip.hpp"
+#include "lapfov/planning/view_generator.hpp"
+#include "lapfov/robot/dry_robot.hpp"
+#include "lapfov/robot/latest_value.hpp"
+#include "lapfov/robot/sim_robot.hpp"
+#include "lapfov/robot/udp_bridge.hpp"
+#include "lapfov/robot/ur_realtime.hpp"
+#include "lapfov/runtime/sim_source.hpp"
+#include "lapfov/runtime/tip_step.hpp"
+#include "lapfov/sim/scenario.hpp"
+
+namespace lapfov::runtime {
+
+namespace fs = std::filesystem;
+namespace ctl = lapfov::control;
+using core::Mat4;
+using core::Vec3;
+using core::Vec6;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct RobotSnapshot {
+  double time_s = -1.0;
+  Mat4 T_base_ee = Mat4::Identity();
+};
+
+struct Measurement {
+  std::uint64_t frame = 0;
+  double t_capture_s = -1e9;  // robot clock of the pose the frame was taken at
+  Vec2 tip_px = Vec2::Zero();
+  double depth_m = 0.1;
+  Vec2 target_px = Vec2::Zero();
+  double target_depth_m = 0.1;
+  bool new_target = false;
+  bool has_pose = false;
+  Mat4 T_base_ee = Mat4::Identity();
+};
+
+struct Shared {
+  robot::LatestValue<RobotSnapshot> robot_state;
+  robot::LatestValue<Measurement> measurement;
+  std::atomic<bool> stop{false};
+  std::atomic<bool> source_ended{false};
+  std::atomic<long> ticks_done{0};
+};
+
+void draw_annotation(cv::Mat& bgr, const Measurement& m, bool found, double t, double true_depth) {
+  const cv::Point target(cvRound(m.target_px.x()), cvRound(m.target_px.y()));
+  cv::drawMarker(bgr, target, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 14, 2);
+  if (found)
+    cv::circle(bgr, cv::Point(cvRound(m.tip_px.x()), cvRound(m.tip_px.y())), 5,
+               cv::Scalar(0, 255, 0), 2);
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(2) << "t " << t << " s  d " << std::setprecision(3)
+    << (found ? m.depth_m : NAN) << " m";
+  if (std::isfinite(true_depth)) s << " (true " << true_depth << ")";
+  cv::putText(bgr, s.str(), cv::Point(6, 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+}
+
+// The frame's measurement against the source's ground truth, where it has one.
+void score_against_truth(const data::SourceFrame& f, const TipResult& tip, FrameStat& st) {
+  if (f.gt_tip_mask.empty()) return;
+  const auto gt_tip = perception::tip_point(f.gt_tip_mask);
+  if (!gt_tip) return;
+  st.gt_tip_u_px = gt_tip->px.x;
+  st.gt_tip_v_px = gt_tip->px.y;
+  if (tip.found) st.tip_err_px = std::hypot(tip.px.x - gt_tip->px.x, tip.px.y - gt_tip->px.y);
+  if (!f.gt_depth.empty()) {
+    st.gt_depth_m = perception::median_in_mask(f.gt_depth, f.gt_tip_mask);
+    if (tip.found) st.depth_err_m = tip.depth_m - st.gt_depth_m;
+  }
+}
+
+robot::TipPacket tip_packet(const Measurement& m, bool found, bool replay) {
+  robot::TipPacket p;
+  p.sequence = static_cast<std::uint32_t>(m.frame);
+  p.stamp_s = m.t_capture_s;
+  p.tip_u_px = found ? m.tip_px.x() : 0.0;
+  p.tip_v_px = found ? m.tip_px.y() : 0.0;
+  p.tip_depth_m = found ? m.depth_m : 0.0;
+  p.target_u_px = m.target_px.x();
+  p.target_v_px = m.target_px.y();
+  p.target_depth_m = m.target_depth_m;
+  p.status = robot::kTargetValid | (found ? robot::kTipValid | robot::kDepthValid : 0u) |
+             (m.new_target ? robot::kTargetChanged : 0u) | (replay ? robot::kReplay : 0u);
+  return p;
+}
+
+}  // namespace
+
+struct Deployment::Impl {
+  DeployConfig cfg;
+  ctl::Ur5Model ur5;
+  Mat4 T_ee_cam = sim::default_T_ee_cam();
+  core::PinholeCamera cam;
+  std::unique_ptr<sim::PhantomScene> scene;
+  std::unique_ptr<data::FrameSource> source;
+  Mat4 T_base_cam0 = Mat4::Identity();
+  Vec3 trocar = Vec3::Zero(), plane_p = Vec3::Zero(), plane_n = Vec3::UnitZ();
+  Vec6 q0 = Vec6::Zero();
+  std::string scene_note, target_source;
+  // perception
+  std::optional<perception::SegmentationModel> seg;
+  std::unique_ptr<perception::DepthPredictor> depth;
+  std::unique_ptr<planning::ViewGenerator> view;
+  planning::TargetDepthOptions depth_rule;
+  Vec2 fixed_target_px = Vec2::Zero();
+  // control
+  ctl::ControlModel control;
+  std::unique_ptr<robot::RobotBackend> backend;
+  robot::DryRobot* dry = nullptr;
+  std::unique_ptr<robot::UdpSender> udp;
+  cv::VideoWriter video;
+
+  void open_source();
+  void load_models();
+  void make_target();
+  void make_backend();
+  void perception_loop(Shared& sh, RunLog& log, std::string& error);
+  void process_frame(Shared& sh, TipStep& step, const data::SourceFrame& f, Measurement& m,
+                     RunLog& log);
+  void control_loop(Shared& sh, RunLog& log, ctl::ControlData& data);
+};
+
+void Deployment::Impl::open_source() {
+  cam = core::PinholeCamera::from_hfov(cfg.image_width, cfg.image_height, cfg.hfov_deg * kDeg);
+  if (cfg.source == SourceKind::kSim) {
+    sim::PhantomSceneOptions so;
+    so.seed = cfg.seed;
+    so.image_width = cfg.image_width;
+    so.image_height = cfg.image_height;
+    so.hfov_rad = cfg.hfov_deg * kDeg;
+    so.start_depth_m = cfg.start_depth_m;
+    so.T_ee_cam = T_ee_cam;
+    scene = std::make_unique<sim::PhantomScene>(sim::make_phantom_scene(so, ur5));
+    T_base_cam0 = scene->T_base_cam0;
+    trocar = scene->scope_trocar;
+    q0 = scene->q0;
+    plane_p = scene->plane_point();
+    plane_n = scene->plane_normal();
+    source = std::make_unique<SimFrameSource>(*scene, cfg.script, cam, T_ee_cam,
+                                              cfg.camera_rate_hz, cfg.seed);
+    return;
+  }
+  if (cfg.source == SourceKind::kHdf5) {
+    if (!data::is_hdf5_file(cfg.input))
+      throw data::DataError("--input " + cfg.input + ": not an HDF5 sequence file");
+    data::SequenceFile file(cfg.input);
+    if (file.names().empty()) throw data::DataError(cfg.input + ": no sequences");
+    const std::string name = cfg.sequence.empty() ? file.names().front() : cfg.sequence;
+    const data::SequenceMeta meta = file.meta(name);
+    data::Hdf5SourceOptions ho;
+    ho.sequences = {name};
+    // Ground truth where the run needs it (the source refuses a file without it), and where the
+    // file has it anyway, to score the perception against.
+    ho.depth = cfg.gt_depth() || meta.has_depth;
+    ho.tip_mask = cfg.masks == MaskSource::kGroundTruth || meta.has_tip_mask;
+    source = data::open_hdf5_frames(cfg.input, ho);
+    cam = core::PinholeCamera::from_K(meta.K, meta.width, meta.height);
+    T_ee_cam = meta.T_ee_cam;
+    T_base_cam0 = file.poses(name).front() * T_ee_cam;
+  } else {
+    source = cfg.source == SourceKind::kVideo
+                 ? data::open_video(cfg.input)
+                 : data::open_image_folder(cfg.input, cfg.camera_rate_hz);
+    // Video and image folders carry no poses: a nominal start pose (servo_sim's trocar, a
+    // 25-degree oblique view) for the dry controller and the MRC reference.
+    const cv::Size size = source->frame_size();
+    cam = core::PinholeCamera::from_hfov(size.width, size.height, cfg.hfov_deg * kDeg);
+    T_base_cam0 = core::camera_through_trocar(
+        Vec3(0.40, 0.0, 0.16), Vec3(std::sin(25 * kDeg), 0, -std::cos(25 * kDeg)), cfg.insertion_m,
+        Vec3(0, -1, 0));
+  }
+  trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
+  plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, cfg.target_depth_m));
+  plane_n = -T_base_cam0.block<3, 1>(0, 2);
+  scene_note = std::string("recorded source: the robot is not driven (dry run on the ") +
+               (cfg.source == SourceKind::kHdf5 ? "logged" : "start") + " pose)";
+}
+
+void Deployment::Impl::load_models() {
+  if (cfg.masks == MaskSource::kGroundTruth) return;
+  std::vector<std::string> files{cfg.seg_model};
+  if (!cfg.gt_depth()) files.push_back(cfg.depth_model);
+  for (const std::string& p : files)
+    if (!fs::exists(p))
+      throw std::invalid_argument("model file " + p +
+                                  " not found (train/publish it, or run with --perception gt)");
+  perception::set_inference_threads(cfg.threads);
+  seg.emplace(perception::SegmentationModel::load(cfg.seg_model));
+  if (!cfg.gt_depth()) depth = std::make_unique<perception::DepthPredictor>(cfg.depth_model);
+}
+
+void Deployment::Impl::make_target() {
+  fixed_target_px = cfg.target_px ? *cfg.target_px : Vec2(cam.cx, cam.cy);
+  depth_rule.min_depth_m = cfg.depth_lo_m;
+  depth_rule.max_depth_m = cfg.depth_hi_m;
+  depth_rule.validate();
+  target_source = cfg.target_px ? "fixed: --target-px" : "fixed: image centre";
+  if (cfg.heatmap.empty()) return;
+  if (!fs::exists(cfg.heatmap))
+    throw std::invalid_argument("--heatmap " + cfg.heatmap + ": no such file");
+  view = std::make_unique<planning::ViewGenerator>(data::read_heatmap(cfg.heatmap),
+                                                   cv::Size(cam.width, cam.height));
+  target_source = "view generator over " + cfg.heatmap;
+}
+
+void Deployment::Impl::make_backend() {
+  const double dt = 1.0 / cfg.rate_hz;
+  if (cfg.dry_run()) {
+    auto d = std::make_unique<robot::DryRobot>(T_base_cam0 * core::inverse(T_ee_cam), dt);
+    dry = d.get();
+    backend = std::move(d);
+    if (cfg.backend == BackendKind::kUdp)
+      udp = std::make_unique<robot::UdpSender>(cfg.udp_host, cfg.udp_port);
+  } else if (cfg.backend == BackendKind::kSim) {
+    robot::SimRobotOptions so;
+    so.ur5 = ur5;
+    so.q0_rad = q0;
+    so.period_s = dt;
+    so.T_ee_cam = T_ee_cam;
+    so.p_base_trocar = trocar;
+    backend = std::make_unique<robot::SimRobot>(so);
+  } else {
+    robot::UrScriptOptions uo;
+    uo.host = cfg.ur_host;
+    uo.port = cfg.ur_port;
+    uo.period_s = dt;
+    uo.read_timeout_s = std::max(0.1, 4 * dt);
+    uo.speedl_time_s = cfg.speedl_time_s;
+    uo.ur5 = ur5;
+    auto ur = std::make_unique<robot::UrScriptRobot>(uo);
+    // The scene is built around the arm's actual pose: move it rigidly onto the real camera.
+    robot::RobotState s0;
+    if (ur->read_state(s0) != robot::BackendStatus::kOk)
+      throw std::runtime_error("no state from the UR controller at " + cfg.ur_host);
+    const Mat4 T_fix = s0.T_base_ee * T_ee_cam * core::inverse(T_base_cam0);
+    sim::move_scene(*scene, T_fix);
+    trocar = scene->scope_trocar;
+    T_base_cam0 = scene->T_base_cam0;
+    plane_p = core::transform_point(T_fix, plane_p);
+    plane_n = T_fix.topLeftCorner<3, 3>() * plane_n;
+    backend = std::move(ur);
+  }
+}
+
+Deployment::Deployment(const DeployConfig& config) : impl_(std::make_unique<Impl>()) {
+  Impl& d = *impl_;
+  d.cfg = config;
+  d.cfg.script.duration_s = config.duration_s;
+  d.cfg.validate();
+  d.ur5.validate();
+  d.open_source();
+  d.load_models();
+  d.make_target();
+  d.make_backend();
+  ctl::ServoModel& m = d.control.servo;
+  m.gains = d.cfg.gains;
+  m.orientation = d.cfg.orientation;
+  m.jacobian = d.cfg.jacobian;
+  m.camera = d.cam;
+  m.T_ee_cam = d.T_ee_cam;
+  m.p_base_trocar = d.trocar;
+  m.T_base_nls = d.T_base_cam0;
+  m.validate();
+  d.control.ur5 = d.ur5;
+  d.control.ref = ctl::reference_grid(d.plane_p, d.plane_n, d.T_base_cam0, 7, 0.01);
+  if (!d.cfg.video_out.empty()) {
+    d.video.open(d.cfg.video_out, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), camera_rate_hz(),
+                 cv::Size(d.cam.width, d.cam.height));
+    if (!d.video.isOpened())
+      throw std::invalid_argument("--video " + d.cfg.video_out + ": cannot open for writing");
+  }
+}
+
+Deployment::~Deployment() = default;
+
+const DeployConfig& Deployment::config() const { return impl_->cfg; }
+const char* Deployment::backend_name() const { return impl_->backend->name(); }
+const std::string& Deployment::target_description() const { return impl_->target_source; }
+const std::string& Deployment::scene_note() const { return impl_->scene_note; }
+double Deployment::camera_rate_hz() const {
+  return impl_->cfg.recorded() ? impl_->source->nominal_rate_hz() : impl_->cfg.camera_rate_hz;
+}
+bool Deployment::has_truth() const { return impl_->cfg.source == SourceKind::kSim; }
+double Deployment::period_s() const { return impl_->backend->period_s(); }
+
+
+void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::SourceFrame& f,
+                                     Measurement& m, RunLog& log) {
+  FrameStat st;
+  st.t_capture_s = m.t_capture_s;
+  const TipResult tip = step.process(f);
+  log.gated_frames += tip.gated;
+  st.seg_ms = tip.seg_ms;
+  st.depth_ms = tip.depth_ms;
+  st.tip_found = tip.found;
+  if (tip.found) st.tip_u_px = tip.px.x, st.tip_v_px = tip.px.y;
+  st.depth_m = tip.depth_m;
+  score_against_truth(f, tip, st);
+  m.has_pose = f.has_pose;
+  m.T_base_ee = f.T_base_ee;
+  m.new_target = false;
+  if (tip.found) {
+    m.tip_px = Vec2(tip.px.x, tip.px.y);
+    m.depth_m = tip.depth_m;
+    if (view) {
+      const auto d = view->update(
+          cv::Point2f(static_cast<float>(tip.px.x), static_cast<float>(tip.px.y)));
+      if (d.valid) {
+        m.target_px = Vec2(d.target_px.x, d.target_px.y);
+        m.new_target = d.new_target;
+        log.new_targets += d.new_target;
+      }
+    }
+    m.target_depth_m = cfg.depth_rule == DepthRule::kInterval
+                           ? planning::target_depth_m(tip.depth_m, depth_rule)
+                           : cfg.target_depth_m;
+    sh.measurement.write(m);
+  } else {
+    ++log.no_tip_frames;  // nothing published: the control side sees the age grow
+  }
+  if (udp) udp->send(tip_packet(m, tip.found, cfg.recorded())) ? ++log.udp_sent : ++log.udp_failed;
+  // Annotated frames: the video (optional), the first and the latest (report figures).
+  cv::Mat bgr;
+  cv::cvtColor(f.rgb, bgr, cv::COLOR_RGB2BGR);
+  draw_annotation(bgr, m, tip.found, m.t_capture_s, f.true_depth_m);
+  if (video.isOpened()) video.write(bgr);
+  if (log.first_frame.empty()) log.first_frame = bgr;
+  log.last_frame = bgr;
+  log.frames.push_back(st);
+}
+
+void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& error) {
+  try {
+    TipStepOptions to = TipStepOptions::online(cfg.tip_gate_px, {cam.width, cam.height});
+    to.gt_mask = cfg.masks == MaskSource::kGroundTruth;
+    to.gt_depth = cfg.gt_depth();
+    TipStep step(to, seg ? &*seg : nullptr, depth.get());
+    const double rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
+    double next_t = 0.0;
+    RobotSnapshot snap;
+    bool have_snap = false;
+    Measurement m;
+    m.target_px = fixed_target_px;
+    m.target_depth_m = cfg.target_depth_m;
+    data::SourceFrame f;
+    while (!sh.stop.load()) {
+      if (sh.robot_state.read(snap)) have_snap = true;
+      if (!have_snap || snap.time_s + 1e-9 < next_t) {
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+        continue;
+      }
+      // Latest-frame policy: camera frames that arrived while we were busy are skipped.
+      const long behind = static_cast<long>(std::floor((snap.time_s - next_t) * rate + 1e-9));
+      log.camera_frames += behind + 1;
+      log.missed_frames += behind;
+      next_t += (behind + 1) / rate;
+      bool ended = false;
+      if (cfg.recorded())  // a recording has every frame: pass over the ones we are behind on
+        for (long i = 0; i < behind && !ended; ++i) ended = !source->skip();
+      const auto t0 = Clock::now();
+      ended = ended || !source->grab({snap.time_s, snap.T_base_ee}, f);
+      if (ended) {
+        sh.source_ended = true;
+        break;
+      }
+      const double grab_ms = ms_since(t0);
+      m.frame += 1;
+      m.t_capture_s = snap.time_s;
+      process_frame(sh, step, f, m, log);
+      log.frames.back().grab_ms = grab_ms;
+      log.frames.back().latency_ms = ms_since(t0);
+    }
+  } catch (const std::exception& e) {
+    error = e.what();
+    sh.stop = true;
+  }
+}
+
+void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& data) {
+  const double dt = backend->period_s();
+  const auto wall_period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(dt / cfg.time_scale));
+  auto next_wall = Clock::now();
+  Measurement latest;
+  bool have = false;
+  robot::RobotState st;
+  long consecutive_errors = 0;
+  long k = 0;
+  const long n = static_cast<long>(log.ticks.size());
+  for (; k < n && !sh.stop.load(std::memory_order_relaxed); ++k) {
+    if (sh.source_ended.load(std::memory_order_relaxed)) {
+      log.stop_reason = "end of recording";
+      break;
+    }
+    const robot::BackendStatus bs = backend->read_state(st);
+    if (bs != robot::BackendStatus::kOk) {
+      ++log.backend_errors;
+      if (++consecutive_errors > 25 || bs == robot::BackendStatus::kDisconnected) {
+        log.stop_reason = std::string("backend: ") + robot::to_string(bs);
+        break;
+      }
+      continue;
+    }
+    consecutive_errors = 0;
+    sh.robot_state.write({st.time_s, st.T_base_ee});
+    if (sh.measurement.read(latest)) {
+      have = true;
+      if (dry && latest.has_pose) dry->set_pose(latest.T_base_ee);
+    }
+    const auto t0 = Clock::now();
+    ctl::TipMeasurement tm = ctl::TipMeasurement::none(control.servo.camera);
+    if (have) {
+      tm.tip_px = latest.tip_px;
+      tm.tip_depth_m = latest.depth_m;
+      tm.target_px = latest.target_px;
+      tm.target_depth_m = latest.target_depth_m;
+      tm.age_s = st.time_s - latest.t_capture_s;
+    }
+    const ctl::ControlOutput out = ctl::control_period(control, data, {st.T_base_ee, st.q_rad, dt}, tm);
+    const robot::BackendStatus cb = backend->command_twist(out.safety.twist_base_ee);
+    TickRecord& r = log.ticks[static_cast<std::size_t>(k)];
+    r.tick_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+    // The simulator's ground truth of the tool (closed-form script: no allocation).
+    const Vec3 truth = scene ? sim::tool_reference_point(sim::phantom_tool_at(*scene, cfg.script, st.time_s))
+                             : Vec3::Constant(NAN);
+    record_control_period(control, out, data, tm, st.time_s, st.q_rad, st.T_base_ee, truth, r);
+    r.backend_status = static_cast<int>(cb);
+    r.frame = have ? latest.frame : 0;
+    sh.ticks_done.store(k + 1, std::memory_order_relaxed);
+    if (!backend->paces_itself()) {
+      next_wall += wall_period;
+      const auto now = Clock::now();
+      if (now > next_wall + wall_period) {
+        r.late = true;  // more than a period behind: do not try to catch up in a burst
+        ++log.late_ticks;
+        next_wall = now;
+      }
+      std::this_thread::sleep_until(next_wall);
+    }
+  }
+  log.ticks.resize(static_cast<std::size_t>(k));
+  backend->stop();
+  sh.stop = true;
+}
+
+RunLog Deployment::run(const std::function<void(long, long)>& progress) {
+  Impl& d = *impl_;
+  const auto wall0 = Clock::now();
+  RunLog log;
+  log.ticks.resize(static_cast<std::size_t>(d.cfg.ticks()));
+  const long total = static_cast<long>(log.ticks.size());
+  Shared sh;
+  ctl::ControlData data(d.cfg.limits);
+  std::string error;
+  RunLog plog;  // the perception thread's half, merged after the join
+  std::thread perception([&] { d.perception_loop(sh, plog, error); });
+  std::thread control([&] { d.control_loop(sh, log, data); });
+  while (!sh.stop.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (progress) progress(sh.ticks_done.load(), total);
+  }
+  control.join();
+  sh.stop = true;
+  perception.join();
+  if (!error.empty()) throw std::runtime_error("perception: " + error);
+  if (log.ticks.empty()) throw std::runtime_error("no control tick ran (" + log.stop_reason + ")");
+  log.frames = std::move(plog.frames);
+  log.camera_frames = plog.camera_frames;
+  log.missed_frames = plog.missed_frames;
+  log.no_tip_frames = plog.no_tip_frames;
+  log.gated_frames = plog.gated_frames;
+  log.new_targets = plog.new_targets;
+  log.udp_sent = plog.udp_sent;
+  log.udp_failed = plog.udp_failed;
+  log.first_frame = plog.first_frame;
+  log.last_frame = plog.last_frame;
+  log.safety_fault = ctl::to_string(data.limiter.fault());
+  log.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  return log;
+}
+
+}  // namespace lapfov::runtime

@@ -1,0 +1,69 @@
+#include "lapfov/sim/tool_script.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace lapfov::sim {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+// Directions of the successive relocate jumps, in units of relocate_step_m.
+constexpr double kRelocateOffsets[5][2] = {
+    {0.8, 0.5}, {0.0, -1.0}, {-0.9, 0.3}, {-0.3, -0.8}, {0.6, -0.5}};
+}  // namespace
+
+ToolMotion parse_tool_motion(const std::string& s) {
+  if (s == "static") return ToolMotion::kStatic;
+  if (s == "relocate") return ToolMotion::kRelocate;
+  if (s == "spiral") return ToolMotion::kSpiral;
+  throw std::invalid_argument("--motion must be static|relocate|spiral, got '" + s + "'");
+}
+
+const char* to_string(ToolMotion m) noexcept {
+  switch (m) {
+    case ToolMotion::kStatic: return "static";
+    case ToolMotion::kRelocate: return "relocate";
+    case ToolMotion::kSpiral: return "spiral";
+  }
+  return "?";
+}
+
+void ToolScriptOptions::validate() const {
+  if (!(duration_s > 0.0)) throw std::invalid_argument("motion script: duration must be > 0");
+  if (!(relocate_period_s > 0.0)) throw std::invalid_argument("--relocate-period must be > 0");
+  if (!(relocate_step_m >= 0.0)) throw std::invalid_argument("--relocate-step must be >= 0");
+  if (!(spiral_radius_m >= 0.0)) throw std::invalid_argument("--spiral-radius must be >= 0");
+  if (!(spiral_hold_s >= 0.0)) throw std::invalid_argument("--spiral-hold must be >= 0");
+  if (!std::isfinite(spiral_turns)) throw std::invalid_argument("--spiral-turns must be finite");
+}
+
+int tool_script_segment(const ToolScriptOptions& o, double t) noexcept {
+  if (o.motion != ToolMotion::kRelocate) return 0;
+  return static_cast<int>(std::max(0.0, t) / o.relocate_period_s) + (o.jump_at_start ? 1 : 0);
+}
+
+double tool_script_segment_length_s(const ToolScriptOptions& o) noexcept {
+  return o.motion == ToolMotion::kRelocate ? o.relocate_period_s : o.duration_s + 1.0;
+}
+
+Eigen::Vector2d tool_script_offset(const ToolScriptOptions& o, double t) noexcept {
+  switch (o.motion) {
+    case ToolMotion::kStatic: return Eigen::Vector2d::Zero();
+    case ToolMotion::kRelocate: {
+      const int seg = tool_script_segment(o, t);
+      if (seg == 0) return Eigen::Vector2d::Zero();
+      const double* off = kRelocateOffsets[(seg - 1) % 5];
+      return o.relocate_step_m * Eigen::Vector2d(off[0], off[1]);
+    }
+    case ToolMotion::kSpiral: {
+      const double T = std::max(1e-6, o.duration_s - 2.0 * o.spiral_hold_s);
+      const double s = std::clamp((t - o.spiral_hold_s) / T, 0.0, 1.0);
+      const double ang = 2.0 * kPi * o.spiral_turns * s;
+      return o.spiral_radius_m * s * Eigen::Vector2d(std::cos(ang), std::sin(ang));
+    }
+  }
+  return Eigen::Vector2d::Zero();
+}
+
+}  // namespace lapfov::sim

@@ -1,0 +1,95 @@
+// Deployment end to end in-process: the rendered source with ground-truth perception on the
+// simulated UR5 (no models needed), the typed config's parsing and refusals, the sim source.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "lapfov/control/ur5.hpp"
+#include "lapfov/runtime/deployment.hpp"
+#include "lapfov/runtime/sim_source.hpp"
+#include "lapfov/sim/scenario.hpp"
+
+using namespace lapfov;
+
+TEST(DeployConfig, ParsesOnceAndRefusesInconsistentRuns) {
+  EXPECT_EQ(runtime::parse_source_kind("hdf5"), runtime::SourceKind::kHdf5);
+  EXPECT_EQ(runtime::parse_backend_kind("udp"), runtime::BackendKind::kUdp);
+  EXPECT_EQ(runtime::parse_perception_mode("gt"), runtime::MaskSource::kGroundTruth);
+  EXPECT_THROW(runtime::parse_source_kind("camera0"), std::invalid_argument);
+  EXPECT_STREQ(runtime::to_string(runtime::SourceKind::kFolder), "folder");
+  runtime::DeployConfig c;
+  EXPECT_NO_THROW(c.validate());
+  EXPECT_EQ(c.limits.stale_after_s, runtime::kDeployStaleAfterS);
+  c.source = runtime::SourceKind::kVideo;
+  EXPECT_THROW(c.validate(), std::invalid_argument);  // no --input
+  c.input = "clip.mp4";
+  c.backend = runtime::BackendKind::kUrScript;
+  EXPECT_THROW(c.validate(), std::invalid_argument);  // a recording never drives a robot
+  c.backend = runtime::BackendKind::kSim;
+  c.masks = runtime::MaskSource::kGroundTruth;
+  EXPECT_THROW(c.validate(), std::invalid_argument);  // a video has no ground truth
+  runtime::DeployConfig r;
+  r.rate_hz = 200;
+  EXPECT_THROW(r.validate(), std::invalid_argument);
+}
+
+TEST(SimFrameSource, RendersFromTheRequestedPoseWithTruth) {
+  sim::PhantomSceneOptions so;
+  so.T_ee_cam = sim::default_T_ee_cam();
+  const control::Ur5Model ur5;
+  const sim::PhantomScene scene = sim::make_phantom_scene(so, ur5);
+  runtime::SimFrameSource src(scene, {}, so.camera(), so.T_ee_cam, 15.0, 1);
+  EXPECT_FALSE(src.recorded());
+  EXPECT_EQ(src.frame_size(), cv::Size(320, 256));
+  data::SourceFrame f;
+  data::FrameRequest req{0.0, scene.T_base_cam0 * core::inverse(so.T_ee_cam)};
+  ASSERT_TRUE(src.grab(req, f));
+  EXPECT_EQ(f.rgb.type(), CV_8UC3);
+  EXPECT_GT(cv::countNonZero(f.gt_tip_mask), 20);
+  EXPECT_NEAR(f.true_depth_m, so.start_depth_m, 0.01);  // the start view's tip depth
+  EXPECT_EQ(f.index, 0);
+  ASSERT_TRUE(src.grab(req, f));
+  EXPECT_EQ(f.index, 1);
+}
+
+TEST(Deployment, ClosesTheLoopOnTheSimulatorWithGroundTruthPerception) {
+  runtime::DeployConfig c;
+  c.masks = runtime::MaskSource::kGroundTruth;
+  c.script.motion = sim::ToolMotion::kStatic;
+  c.duration_s = 6.0;
+  runtime::Deployment dep(c);
+  EXPECT_STREQ(dep.backend_name(), "sim");
+  EXPECT_TRUE(dep.has_truth());
+  long calls = 0;
+  const runtime::RunLog log = dep.run([&](long, long total) {
+    ++calls;
+    EXPECT_EQ(total, c.ticks());
+  });
+  ASSERT_EQ(static_cast<long>(log.ticks.size()), c.ticks());
+  EXPECT_GT(calls, 0);
+  EXPECT_GT(log.frames.size(), 10u);
+  EXPECT_EQ(log.stop_reason, "duration");
+  EXPECT_EQ(log.safety_fault, "none");
+  // The errors are the simulator's truth, and the loop closes: the error falls.
+  const double e0 = log.ticks.front().err_px.norm(), e1 = log.ticks.back().err_px.norm();
+  EXPECT_TRUE(std::isfinite(log.ticks.back().true_depth));
+  EXPECT_LT(e1, std::max(0.5 * e0, 5.0)) << e0 << " -> " << e1;
+  const nlohmann::json s = runtime::deploy_summary_json(dep, log);
+  EXPECT_EQ(s["source"], "sim");
+  EXPECT_EQ(s["control"]["ticks"].get<long>(), c.ticks());
+  EXPECT_LT(s["max_rcm_error_m"].get<double>(), 1e-3);
+  const std::string md = runtime::deploy_report_markdown(dep, log, s);
+  EXPECT_NE(md.find("# deploy report"), std::string::npos);
+}
+
+TEST(Deployment, MissingModelIsAOneLineError) {
+  runtime::DeployConfig c;
+  c.seg_model = "no/such/model.pt";
+  try {
+    runtime::Deployment dep(c);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no/such/model.pt"), std::string::npos);
+  }
+}
