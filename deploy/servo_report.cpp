@@ -29,6 +29,10 @@ sim::ToolScriptOptions ServoOptions::servo_sim_script() {
   s.relocate_period_s = 15.0;
   s.relocate_step_m = 0.035;
   s.jump_at_start = true;  // servo_sim starts on target: the first jump is at t = 0
+  // Jumps of ~150 px at 0.1 m that stay inside the oblique scope's view.
+  s.relocate_offsets = {Eigen::Vector2d(0.8, 0.5), Eigen::Vector2d(0.0, 1.0),
+                        Eigen::Vector2d(-0.8, 0.3), Eigen::Vector2d(-0.3, -0.7),
+                        Eigen::Vector2d(0.5, -0.5)};
   return s;
 }
 

@@ -65,7 +65,7 @@ for name in sorted(os.listdir(out)):
         fmt(s["segments_worst_final_error_px"], 3), f"{lo:.4f}..{hi:.4f}",
         fmt(s["max_rcm_error_m"] * 1e3, 3), fmt(s["time_to_converge_s"]),
         f'{s["peak_linear_speed_mps"]:.3f} / {s["peak_angular_speed_radps"]:.3f}',
-        f'{s["tick_time_p50_us"]:.1f} / {s["tick_time_p99_us"]:.1f}', s["safety_fault"]))
+        f'{s["control"]["tick_time_p50_us"]:.1f} / {s["control"]["tick_time_p99_us"]:.1f}', s["safety_fault"]))
 table = "\n".join([
     "| run | motion | orientation | J_fov | rate [Hz] | misorient. max [deg] | mean [deg] | "
     "final 2-D err (worst segment) [px] | final depth [m] | max RCM err [mm] | "

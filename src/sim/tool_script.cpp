@@ -8,9 +8,6 @@ namespace lapfov::sim {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-// Directions of the successive relocate jumps, in units of relocate_step_m.
-constexpr double kRelocateOffsets[5][2] = {
-    {0.8, 0.5}, {0.0, -1.0}, {-0.9, 0.3}, {-0.3, -0.8}, {0.6, -0.5}};
 }  // namespace
 
 ToolMotion parse_tool_motion(const std::string& s) {
@@ -36,6 +33,8 @@ void ToolScriptOptions::validate() const {
   if (!(spiral_radius_m >= 0.0)) throw std::invalid_argument("--spiral-radius must be >= 0");
   if (!(spiral_hold_s >= 0.0)) throw std::invalid_argument("--spiral-hold must be >= 0");
   if (!std::isfinite(spiral_turns)) throw std::invalid_argument("--spiral-turns must be finite");
+  for (const Eigen::Vector2d& d : relocate_offsets)
+    if (!d.allFinite()) throw std::invalid_argument("motion script: non-finite relocate offset");
 }
 
 int tool_script_segment(const ToolScriptOptions& o, double t) noexcept {
@@ -53,8 +52,7 @@ Eigen::Vector2d tool_script_offset(const ToolScriptOptions& o, double t) noexcep
     case ToolMotion::kRelocate: {
       const int seg = tool_script_segment(o, t);
       if (seg == 0) return Eigen::Vector2d::Zero();
-      const double* off = kRelocateOffsets[(seg - 1) % 5];
-      return o.relocate_step_m * Eigen::Vector2d(off[0], off[1]);
+      return o.relocate_step_m * o.relocate_offsets[static_cast<std::size_t>((seg - 1) % 5)];
     }
     case ToolMotion::kSpiral: {
       const double T = std::max(1e-6, o.duration_s - 2.0 * o.spiral_hold_s);

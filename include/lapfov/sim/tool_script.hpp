@@ -5,9 +5,11 @@
 //
 //   static    the tool does not move
 //   relocate  the tool jumps every `relocate_period_s` by `relocate_step_m` times the next entry of
-//             a fixed table of five directions (each jump lands inside the view)
+//             a table of five directions, cycling (each scene's table keeps every jump inside its
+//             view: the phantom's is the default, servo_sim's oblique scope sets its own)
 //   spiral    hold for `spiral_hold_s`, then a spiral whose radius grows linearly to
 //             `spiral_radius_m` over `spiral_turns` turns, then hold again to the end
+#include <array>
 #include <string>
 
 #include <Eigen/Core>
@@ -28,6 +30,10 @@ struct ToolScriptOptions {
   /// relocate: the first jump happens at t = 0 (the start view is on target) instead of after
   /// the first period (the start view is already off target).
   bool jump_at_start = false;
+  /// The directions of the successive jumps, in units of relocate_step_m (plane x, y).
+  std::array<Eigen::Vector2d, 5> relocate_offsets{
+      Eigen::Vector2d(0.8, 0.5), Eigen::Vector2d(0.0, -1.0), Eigen::Vector2d(-0.9, 0.3),
+      Eigen::Vector2d(-0.3, -0.8), Eigen::Vector2d(0.6, -0.5)};
   double spiral_radius_m = 0.025;
   double spiral_turns = 1.0;
   double spiral_hold_s = 4.0;
