@@ -129,26 +129,18 @@ ctl::ControlModel make_model(const Options& o, Vec6& q0) {
   return m;
 }
 
-int run(const Options& o) {
-  o.validate();
-  const double dt = 1.0 / o.rate_hz;
-  const double duration = o.duration();
-  const long n_ticks = std::lround(duration * o.rate_hz);
-  std::filesystem::create_directories(o.out_dir);
-  Vec6 q;
-  const ctl::ControlModel model = make_model(o, q);
-  ctl::ControlData data(o.limits);
-  TipScript tool;
-  tool.script = o.script;
-  tool.script.motion = lapfov::sim::parse_tool_motion(o.motion);
-  tool.script.duration_s = duration;
-  const Mat4& T_base_cam0 = model.servo.T_base_nls;
-  tool.p0 = core::transform_point(T_base_cam0, Vec3(0, 0, o.target_depth_m));
-  Vec3 e1 = T_base_cam0.block<3, 1>(0, 0);
-  e1.z() = 0.0;
-  tool.e1 = e1.normalized();
-  tool.e2 = Vec3::UnitZ().cross(tool.e1);
+struct LoopStats {
+  double peak_v = 0, peak_w = 0, peak_v_cam = 0;
+  long dropped = 0, captured = 0;
+  std::string fault;
+};
 
+/// The closed loop, tick by tick: ideal (noisy, delayed) measurement, control period, robot.
+std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& model, Vec6 q,
+                                     const TipScript& tool, LoopStats& st) {
+  const double dt = 1.0 / o.rate_hz;
+  const long n_ticks = std::lround(tool.script.duration_s * o.rate_hz);
+  ctl::ControlData data(o.limits);
   std::mt19937 rng(o.seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -157,8 +149,6 @@ int run(const Options& o) {
   double next_capture_t = 0.0;
   const Vec2 target_px(model.servo.camera.cx, model.servo.camera.cy);
   std::vector<rt::TickRecord> ticks(static_cast<std::size_t>(n_ticks));
-  double peak_v = 0, peak_w = 0, peak_v_cam = 0;
-  long dropped = 0, captured = 0;
   lapfov::core::Progress progress(n_ticks, "servo_sim " + o.motion + "/" + o.orientation, "ticks",
                                   std::cerr, o.quiet ? 1e9 : 2.0);
   for (long k = 0; k < n_ticks; ++k) {
@@ -171,9 +161,9 @@ int run(const Options& o) {
     // Perception: capture at the camera rate; drop, delay, add noise.
     if (o.camera_rate_hz <= 0.0 || t + 1e-12 >= next_capture_t) {
       if (o.camera_rate_hz > 0.0) next_capture_t += 1.0 / o.camera_rate_hz;
-      ++captured;
+      ++st.captured;
       if (!(true_px && model.servo.camera.in_image(*true_px)) || uni(rng) < o.dropout) {
-        ++dropped;
+        ++st.dropped;
       } else {
         Measurement m;
         m.t_capture = t;
@@ -198,17 +188,24 @@ int run(const Options& o) {
     r.tick_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
                     .count();
     rt::record_control_period(model, out, data, tm, t, q, T_base_ee, p_tip, r);
-    peak_v = std::max(peak_v, r.cmd.head<3>().norm());
-    peak_w = std::max(peak_w, r.cmd.tail<3>().norm());
+    st.peak_v = std::max(st.peak_v, r.cmd.head<3>().norm());
+    st.peak_w = std::max(st.peak_w, r.cmd.tail<3>().norm());
     // Camera-origin speed of the commanded motion.
     const Vec3 v_cam = r.cmd.head<3>() + r.cmd.tail<3>().cross(out.T_base_cam.topRightCorner<3, 1>() -
                                                                T_base_ee.topRightCorner<3, 1>());
-    peak_v_cam = std::max(peak_v_cam, v_cam.norm());
+    st.peak_v_cam = std::max(st.peak_v_cam, v_cam.norm());
     q += out.safety.qd_radps * dt;  // the robot: integrate the limited command's joint rates
     progress.advance(1);
   }
   progress.finish();
 
+  st.fault = ctl::to_string(data.limiter.fault());
+  return ticks;
+}
+
+void write_outputs(const Options& o, const TipScript& tool, const std::vector<rt::TickRecord>& ticks,
+                   const LoopStats& st) {
+  const double duration = tool.script.duration_s;
   std::vector<double> row;
   lapfov::app::CsvWriter csv(o.out_dir + "/servo_log.csv", rt::tick_log_columns(false));
   lapfov::deploy::ErrorTrace trace;
@@ -235,27 +232,17 @@ int run(const Options& o) {
       {"image_jacobian", o.jacobian},
       {"rate_hz", o.rate_hz},
       {"duration_s", duration},
-      {"gains",
-       {{"K_s", o.K_s},
-        {"K_r", o.K_r},
-        {"k_theta", o.k_theta},
-        {"k_d", o.k_d},
-        {"ki_theta", o.ki_theta},
-        {"insertion_unit_m", o.insertion_unit_m}}},
-      {"measurement",
-       {{"camera_rate_hz", o.camera_rate_hz},
-        {"noise_px", o.noise_px},
-        {"noise_depth_m", o.noise_depth_m},
-        {"delay_s", o.delay_s},
-        {"dropout", o.dropout},
-        {"captured", captured},
-        {"dropped", dropped}}},
+      {"gains", {{"K_s", o.K_s}, {"K_r", o.K_r}, {"k_theta", o.k_theta}, {"k_d", o.k_d},
+                 {"ki_theta", o.ki_theta}, {"insertion_unit_m", o.insertion_unit_m}}},
+      {"measurement", {{"camera_rate_hz", o.camera_rate_hz}, {"noise_px", o.noise_px},
+                       {"noise_depth_m", o.noise_depth_m}, {"delay_s", o.delay_s},
+                       {"dropout", o.dropout}, {"captured", st.captured}, {"dropped", st.dropped}}},
       {"converged_px", o.converged_px},
       {"segments_final_depth_range_m", {depth_min, depth_max}},
-      {"peak_linear_speed_mps", peak_v},
-      {"peak_angular_speed_radps", peak_w},
-      {"peak_camera_speed_mps", peak_v_cam},
-      {"safety_fault", ctl::to_string(data.limiter.fault())},
+      {"peak_linear_speed_mps", st.peak_v},
+      {"peak_angular_speed_radps", st.peak_w},
+      {"peak_camera_speed_mps", st.peak_v_cam},
+      {"safety_fault", st.fault},
   });
   std::ofstream(o.out_dir + "/summary.json") << summary.dump(2) << "\n";
   const std::string title = "servo_sim " + o.motion + ", orientation " + o.orientation + ", " +
@@ -275,6 +262,27 @@ int run(const Options& o) {
               << rt::report_number(summary["misorientation_max_deg"]) << " deg, tick p50 "
               << rt::report_number(summary["control"]["tick_time_p50_us"]) << " us -> "
               << o.out_dir << "\n";
+}
+
+int run(const Options& o) {
+  o.validate();
+  const double duration = o.duration();
+  std::filesystem::create_directories(o.out_dir);
+  Vec6 q;
+  const ctl::ControlModel model = make_model(o, q);
+  TipScript tool;
+  tool.script = o.script;
+  tool.script.motion = lapfov::sim::parse_tool_motion(o.motion);
+  tool.script.duration_s = duration;
+  const Mat4& T_base_cam0 = model.servo.T_base_nls;
+  tool.p0 = core::transform_point(T_base_cam0, Vec3(0, 0, o.target_depth_m));
+  Vec3 e1 = T_base_cam0.block<3, 1>(0, 0);
+  e1.z() = 0.0;
+  tool.e1 = e1.normalized();
+  tool.e2 = Vec3::UnitZ().cross(tool.e1);
+
+  LoopStats stats;
+  write_outputs(o, tool, simulate(o, model, q, tool, stats), stats);
   return 0;
 }
 
