@@ -1,7 +1,7 @@
 // Frame reads from a sequence file as train_robodepth makes them: random frames across all
 // sequences (its 512-frame cache rarely hits on 96 x 30 frames). Each label field is its own
 // gzip-compressed dataset, so read_frame's cost depends on which fields it decodes:
-//   all            every field (what --tool-weight training read until session 8)
+//   all            every field (what --tool-weight training read before data::FrameFields)
 //   tool_mask_only the image and the tool mask (what it reads now, data::FrameFields)
 //   image_only     the image alone (training without the tool weight)
 // measured in the same run on the same frames. The file is a real sequence file, e.g. one that
