@@ -16,13 +16,11 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "lapfov/app/cli.hpp"
 #include "lapfov/core/progress.hpp"
+#include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/heatmap_io.hpp"
-#include "lapfov/data/pose_import.hpp"
-#include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/seg_infer.hpp"
 #include "lapfov/perception/tip.hpp"
 #include "lapfov/planning/heatmap.hpp"
@@ -47,90 +45,20 @@ std::string with_extension(const std::string& path, const std::string& ext) {
   return fs::path(path).replace_extension(ext).string();
 }
 
-// Frames of one input: a video file, a folder of images, or every sequence of an HDF5 file.
-class FrameSource {
- public:
-  explicit FrameSource(const std::string& path) : path_(path) {
-    if (!fs::exists(path)) throw data::DataError(path + ": no such file or folder");
-    if (fs::is_directory(path)) {
-      files_ = data::list_images(path);
-      estimate_ = static_cast<long>(files_.size());
-    } else if (is_hdf5(path)) {
-      seq_.emplace(path);
-      for (const auto& n : seq_->names()) estimate_ += seq_->meta(n).num_frames;
-      if (estimate_ == 0) throw data::DataError(path + ": no frames in any sequence");
-    } else {
-      cap_.open(path, cv::CAP_FFMPEG);
-      if (!cap_.isOpened())
-        throw data::DataError(path + ": cannot open video (unsupported format or corrupt file)");
-      estimate_ = std::max(0L, static_cast<long>(cap_.get(cv::CAP_PROP_FRAME_COUNT)));
-    }
-  }
-  long estimate() const { return estimate_; }
-  /// Which recording the last frame came from (the sequence of an HDF5 file; 0 otherwise): the
-  /// tracker must not carry a tip across recordings.
-  size_t segment() const { return seq_i_; }
-  /// Next frame (RGB) after skipping `skip` frames; false at the end. `frame_index` is the
-  /// running index over the whole input.
-  bool next(int skip, cv::Mat* rgb, long* frame_index) {
-    for (int s = 0; s < skip; ++s)
-      if (!advance(nullptr)) return false;
-    cv::Mat img;
-    if (!advance(&img)) return false;
-    *frame_index = index_ - 1;
-    *rgb = img;
-    return true;
-  }
+// --out (and --png / --stats) go into folders that must exist: a typo fails before any work.
+void require_parent_folder(const std::string& flag, const std::string& path) {
+  if (path.empty()) return;
+  const fs::path parent = fs::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty() && !fs::is_directory(parent, ec))
+    throw std::invalid_argument(flag + " " + path + ": no such folder " + parent.string());
+}
 
- private:
-  static bool is_hdf5(const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    char sig[8] = {};
-    f.read(sig, 8);
-    return f.gcount() == 8 && std::string(sig, 8) == std::string("\x89HDF\r\n\x1a\n", 8);
-  }
-  // Reads (img != nullptr) or skips one frame.
-  bool advance(cv::Mat* img) {
-    if (!files_.empty()) {
-      if (index_ >= static_cast<long>(files_.size())) return false;
-      if (img) {
-        cv::Mat bgr = cv::imread(files_[index_], cv::IMREAD_COLOR);
-        if (bgr.empty()) throw data::DataError(files_[index_] + ": cannot decode image");
-        cv::cvtColor(bgr, *img, cv::COLOR_BGR2RGB);
-      }
-    } else if (seq_) {
-      const auto& names = seq_->names();
-      while (seq_i_ < names.size() && frame_in_seq_ >= seq_->meta(names[seq_i_]).num_frames) {
-        ++seq_i_;
-        frame_in_seq_ = 0;
-      }
-      if (seq_i_ >= names.size()) return false;
-      if (img)
-        *img =
-            seq_->read_frame(names[seq_i_], frame_in_seq_, lapfov::data::FrameFields::image_only())
-                .image;
-      ++frame_in_seq_;
-    } else {
-      if (img) {
-        cv::Mat bgr;
-        if (!cap_.read(bgr)) return false;
-        cv::cvtColor(bgr, *img, cv::COLOR_BGR2RGB);
-      } else if (!cap_.grab()) {
-        return false;
-      }
-    }
-    ++index_;
-    return true;
-  }
-
-  std::string path_;
-  std::vector<std::string> files_;
-  std::optional<data::SequenceFile> seq_;
-  size_t seq_i_ = 0;
-  int frame_in_seq_ = 0;
-  cv::VideoCapture cap_;
-  long estimate_ = 0, index_ = 0;
-};
+void require_output_folders(const Options& o) {
+  require_parent_folder("--out", o.out);
+  require_parent_folder("--png", o.png);
+  require_parent_folder("--stats", o.stats);
+}
 
 cv::Size parse_size(const std::string& s) {
   int w = 0, h = 0;
@@ -220,6 +148,7 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
 }
 
 int run_merge(const Options& o) {
+  require_output_folders(o);
   data::HeatmapFile acc;
   std::vector<cv::Mat> points;
   for (const auto& p : o.merge) {
@@ -262,12 +191,13 @@ int run_build(const Options& o) {
   else if (o.tip_mode != "largest" && !distal)
     throw std::invalid_argument("--tip-mode must be largest, whole or distal, got '" + o.tip_mode +
                                 "'");
+  require_output_folders(o);
   // Open every input before the long work so a bad path fails in the first second.
-  std::vector<std::unique_ptr<FrameSource>> sources;
+  std::vector<std::unique_ptr<data::FrameSource>> sources;
   long estimate = 0;
   for (const auto& in : o.inputs) {
-    sources.push_back(std::make_unique<FrameSource>(in));
-    estimate += (sources.back()->estimate() + o.every - 1) / o.every;
+    sources.push_back(data::open_recording(in));
+    estimate += (std::max(0L, sources.back()->frame_count()) + o.every - 1) / o.every;
   }
   perception::set_inference_threads(o.threads);
   const auto seg = perception::SegmentationModel::load(o.model, o.device);
@@ -278,24 +208,31 @@ int run_build(const Options& o) {
   json per_input = json::array();
   core::Progress prog(std::max(1L, estimate), "build_heatmap", "frames", std::cerr, 2.0);
   for (size_t k = 0; k < sources.size(); ++k) {
-    FrameSource& src = *sources[k];
+    data::FrameSource& src = *sources[k];
     planning::TipTracker tracker(o.track);
     data::HeatmapStats s;
-    cv::Mat rgb;
-    long index = 0;
-    const long mid = src.estimate() / 2;
+    data::SourceFrame frame;
+    const cv::Mat& rgb = frame.rgb;
+    const long mid = std::max(0L, src.frame_count()) / 2;
     cv::Size size0;
-    size_t segment = 0;
+    int segment = 0;
     bool first = true;
-    while ((o.max_frames <= 0 || s.frames_total < o.max_frames) &&
-           src.next(first ? 0 : o.every - 1, &rgb, &index)) {
+    auto next = [&] {
+      for (int i = 0; !first && i < o.every - 1; ++i)
+        if (!src.skip()) return false;
+      return src.grab({}, frame);
+    };
+    while ((o.max_frames <= 0 || s.frames_total < o.max_frames) && next()) {
       if (first) size0 = rgb.size();
-      if (rgb.size() != size0 || src.segment() != segment)
+      if (rgb.size() != size0 || frame.segment != segment)
         tracker.reset();  // mixed sizes, new sequence
-      segment = src.segment();
+      segment = frame.segment;
       first = false;
       ++s.frames_total;
-      if (k == 0 && (f.representative_rgb.empty() || index <= mid)) f.representative_rgb = rgb;
+      const long index = frame.index;
+      // A copy: the source reuses its frame buffer.
+      if (k == 0 && (f.representative_rgb.empty() || index <= mid))
+        rgb.copyTo(f.representative_rgb);
       const cv::Mat mask = seg.predict_mask(rgb);
       std::optional<planning::TipDetection> det;
       if (distal) {

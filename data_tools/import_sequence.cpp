@@ -1,16 +1,12 @@
 // import_sequence: a lab's own recording -> HDF5 sequence (SPEC §3).
 //   import_sequence --images DIR | --video FILE --poses poses.csv --calib calib.yaml --out seq.h5
 //                   [--tool-seg-model weights/seg_tool.pt]   (writes /tool_mask, LibTorch builds)
-#include <filesystem>
 #include <iostream>
 #include <memory>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
-
 #include "lapfov/app/cli.hpp"
 #include "lapfov/core/progress.hpp"
+#include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/pose_import.hpp"
 #include "lapfov/data/sequence.hpp"
 #ifdef LAPFOV_IMPORT_WITH_SEG
@@ -18,58 +14,12 @@
 #endif
 
 using namespace lapfov;
-namespace fs = std::filesystem;
 
 namespace {
 
 struct Options {
   std::string images, video, poses, calib, out, name = "seq000", tool_seg_model;
   double dt_s = 1.0 / 30.0;
-};
-
-// Frame source over either an image folder or a video file.
-class FrameSource {
- public:
-  explicit FrameSource(const Options& o) {
-    if (!o.images.empty()) {
-      files_ = data::list_images(o.images);
-      count_ = static_cast<int>(files_.size());
-    } else {
-      if (!fs::exists(o.video))
-        throw data::DataError(o.video + ": cannot open video (no such file)");
-      cap_.open(o.video, cv::CAP_FFMPEG);
-      if (!cap_.isOpened())
-        throw data::DataError(o.video + ": cannot open video (unsupported or corrupt)");
-      // Count by decoding: container frame counts are not reliable for every codec.
-      cv::Mat f;
-      count_ = 0;
-      while (cap_.read(f)) ++count_;
-      cap_.release();
-      cap_.open(o.video, cv::CAP_FFMPEG);
-      if (count_ == 0) throw data::DataError(o.video + ": video has no decodable frames");
-    }
-    source_ = o.images.empty() ? o.video : o.images;
-  }
-  int count() const { return count_; }
-  const std::string& source() const { return source_; }
-  cv::Mat next_rgb(int i) {
-    cv::Mat bgr;
-    if (!files_.empty()) {
-      bgr = cv::imread(files_[i], cv::IMREAD_COLOR);
-      if (bgr.empty()) throw data::DataError(files_[i] + ": cannot decode image");
-    } else if (!cap_.read(bgr)) {
-      throw data::DataError(source_ + ": frame " + std::to_string(i) + ": decode failed");
-    }
-    cv::Mat rgb;
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    return rgb;
-  }
-
- private:
-  std::vector<std::string> files_;
-  cv::VideoCapture cap_;
-  int count_ = 0;
-  std::string source_;
 };
 
 int run(const Options& o) {
@@ -86,17 +36,20 @@ int run(const Options& o) {
   if (!o.tool_seg_model.empty())
     throw std::invalid_argument("--tool-seg-model needs a build with LibTorch (LAPFOV_WITH_TORCH)");
 #endif
-  FrameSource src(o);
-  if (static_cast<int>(poses.size()) != src.count())
+  // A video is decoded once to count its frames: container counts are not reliable.
+  const std::unique_ptr<data::FrameSource> src =
+      o.images.empty() ? data::open_video(o.video, true) : data::open_image_folder(o.images);
+  const std::string source = src->describe();
+  if (static_cast<long>(poses.size()) != src->frame_count())
     throw data::DataError(o.poses + ": frame-count mismatch: " + std::to_string(poses.size()) +
-                          " poses for " + std::to_string(src.count()) + " frames in " +
-                          src.source());
-  cv::Mat first = src.next_rgb(0);
+                          " poses for " + std::to_string(src->frame_count()) + " frames in " +
+                          source);
+  const cv::Size size = src->frame_size();
   data::SequenceMeta meta;
   meta.name = o.name;
-  meta.num_frames = src.count();
-  meta.height = first.rows;
-  meta.width = first.cols;
+  meta.num_frames = static_cast<int>(src->frame_count());
+  meta.height = size.height;
+  meta.width = size.width;
   meta.K = calib.K;
   meta.dist = calib.dist;
   meta.T_ee_cam = calib.T_ee_cam;
@@ -104,14 +57,13 @@ int run(const Options& o) {
   data::SequenceWriter w(o.out);
   w.begin_sequence(meta);
   core::Progress prog(meta.num_frames, "import_sequence", "frames", std::cerr, 2.0);
+  data::SourceFrame sf;
   for (int i = 0; i < meta.num_frames; ++i) {
+    // Sizes are checked by the source: every frame has the first one's.
+    if (!src->grab({}, sf))
+      throw data::DataError(source + ": frame " + std::to_string(i) + ": decode failed");
     data::Frame f;
-    f.image = i == 0 ? first : src.next_rgb(i);
-    if (f.image.size() != first.size())
-      throw data::DataError(src.source() + ": frame " + std::to_string(i) + " is " +
-                            std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) +
-                            ", the first is " + std::to_string(first.cols) + "x" +
-                            std::to_string(first.rows));
+    f.image = sf.rgb;
 #ifdef LAPFOV_IMPORT_WITH_SEG
     if (tool_seg) f.tool_mask = tool_seg->predict_mask(f.image) * 255;  // 0/255 like synth_phantom
 #endif

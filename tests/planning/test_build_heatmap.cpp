@@ -247,7 +247,8 @@ TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
   EXPECT_NE(
       tool("--model " + model_ + " --inputs " + path("junk.mp4") + " --out " + path("x.h5"), &err),
       0);
-  EXPECT_NE(err.find("junk.mp4: cannot open video"), std::string::npos) << err;
+  EXPECT_NE(err.find("junk.mp4: cannot read a frame (not a video?)"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;  // no decoder chatter
   EXPECT_EQ(
       tool("--model " + model_ + " --inputs " + path("no_tool.avi") + " --out " + path("x.h5"),
            &err),
@@ -263,4 +264,31 @@ TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
   // Not a heatmap file handed to --merge (NaN / wrong size at load: test_heatmap_io).
   EXPECT_EQ(tool("--merge " + path("junk.mp4") + " --out " + path("x.h5"), &err), 2);
   EXPECT_NE(err.find("junk.mp4: not an HDF5 file"), std::string::npos) << err;
+}
+
+TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
+  const std::string nowhere = path("no_such_folder");
+  std::string err;
+  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") + " --out " + nowhere +
+                     "/heatmap.h5",
+                 &err),
+            2);
+  EXPECT_NE(err.find("--out " + nowhere + "/heatmap.h5: no such folder " + nowhere),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  // Checked before the inputs are opened: a bad input is not even reached.
+  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("missing.mp4") + " --out " + nowhere +
+                     "/heatmap.h5",
+                 &err),
+            2);
+  EXPECT_NE(err.find("no such folder " + nowhere), std::string::npos) << err;
+  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") + " --png " + nowhere +
+                     "/h.png --out " + path("x.h5"),
+                 &err),
+            2);
+  EXPECT_NE(err.find("--png " + nowhere + "/h.png: no such folder"), std::string::npos) << err;
+  EXPECT_EQ(tool("--merge " + path("x.h5") + " --out " + nowhere + "/merged.h5", &err), 2);
+  EXPECT_NE(err.find("no such folder " + nowhere), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(nowhere));
 }

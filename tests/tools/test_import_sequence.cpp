@@ -146,9 +146,10 @@ TEST_F(ImportSequence, RejectsBadInputWithOneLine) {
   expect_error(cmd(p("poses.csv"), p("nohandeye.yaml")), "T_ee_cam: missing");
   expect_error(cmd(p("missing.csv"), p("calib.yaml")), "missing.csv: cannot open pose file");
   write("broken.mp4", "this is not a video");
-  expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--video " + p("broken.mp4")), "broken.mp4");
+  expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--video " + p("broken.mp4")),
+               "broken.mp4: cannot read a frame (not a video?)");
   expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--video " + p("nope.mp4")),
-               "nope.mp4: cannot open video");
+               "nope.mp4: no such file or folder");
   fs::create_directories(dir_ / "empty");
   expect_error(cmd(p("poses.csv"), p("calib.yaml"), "--images " + p("empty")), "no images found");
 }
