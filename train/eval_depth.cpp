@@ -94,9 +94,9 @@ int main(int argc, char** argv) {
                  "whole-instrument segmenter: the cylinder fits its predicted mask's edges instead "
                  "of the GT tool mask's");
   app.add_option("--bins", edges, "tip-depth bin edges [m]")->capture_default_str();
-  app.add_option("--threads", threads, "torch intra-op threads for the network")
+  app.add_option("--threads", threads, "LibTorch intra-op threads (0 = LibTorch default)")
       ->capture_default_str();
-  app.add_option("--device", device, "cpu | cuda")->capture_default_str();
+  app.add_option("--device", device, "cpu | cuda[:N]")->capture_default_str();
   app.add_option("--qualitative", num_qualitative, "frames in qualitative.png")
       ->capture_default_str();
   app.add_option("--motion-scale-gap", ms_gap,
@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
     fs::create_directories(out);
     std::unique_ptr<lp::DepthPredictor> net;
     if (use_net) {
-      lp::set_torch_threads(threads);
+      if (threads > 0) lp::set_inference_threads(threads);
       net = std::make_unique<lp::DepthPredictor>(model, device);
     }
     std::optional<lp::SegmentationModel> tip_seg, tool_seg;

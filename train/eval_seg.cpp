@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
                  "--holdout-last N held out")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--device", device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--threads", threads, "torch CPU threads (0 = default)")->capture_default_str();
+  app.add_option("--threads", threads, "LibTorch intra-op threads (0 = LibTorch default)")
+      ->capture_default_str();
   app.add_option("--tip-mode", tip_mode,
                  "tip point for ITPA: largest (centroid of the largest connected component, "
                  "SPEC) | whole (centroid of the mask) | snapped (largest, moved onto the mask)")

@@ -1,7 +1,8 @@
 // train_robodepth: self-supervised, scale-aware monocular depth from pose-logged sequences
 // (RoboDepth, paper §II-A.2, SPEC §7). The metric scale comes from the logged robot poses
 // T_base_cam = T_base_ee * T_ee_cam; no depth labels are used for training (only for the optional
-// validation curve). Rerunning with --resume continues from OUT/checkpoint.pt.
+// validation curve). Rerunning the same command continues from OUT/checkpoint/ after its last
+// finished epoch (--no-resume starts over).
 #include <iostream>
 #include <sstream>
 
@@ -17,7 +18,8 @@ int main(int argc, char** argv) {
       "robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scales and\n"
       "edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).\n"
       "Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),\n"
-      "OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, checkpoint.pt.\n"
+      "OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, best.pt and\n"
+      "OUT/checkpoint/. Rerunning the same command resumes.\n"
       "Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.",
       "train_robodepth"};
   lapfov::app::add_config_option(app);
@@ -39,9 +41,10 @@ int main(int argc, char** argv) {
   app.add_option("--init-depth", o.net.init_depth_m,
                  "depth the untrained net starts at [m] (disparity-head bias; 0 = bias 0)")
       ->capture_default_str();
-  app.add_option("--height", o.height, "network input height [px], multiple of 32")
+  // --height/--width: the former names of --input-height/--input-width (train_seg's).
+  app.add_option("--input-height,--height", o.height, "network input height [px], multiple of 32")
       ->capture_default_str();
-  app.add_option("--width", o.width, "network input width [px], multiple of 32")
+  app.add_option("--input-width,--width", o.width, "network input width [px], multiple of 32")
       ->capture_default_str();
   app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
   app.add_option("--batch-size", o.batch_size, "pairs per step (each gives 2 target views)")
@@ -87,7 +90,8 @@ int main(int argc, char** argv) {
                  "resolution, so both sides of its silhouette count")
       ->check(CLI::Range(0, 16))
       ->capture_default_str();
-  app.add_option("--hflip", o.hflip_p,
+  // --hflip: the former name of --aug-hflip (train_seg's).
+  app.add_option("--aug-hflip,--hflip", o.hflip_p,
                  "share of pairs mirrored left-right, poses and intrinsics with them (0 = off)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
@@ -112,19 +116,25 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation")
       ->capture_default_str();
-  std::string export_which = "best";
-  app.add_option(
-         "--export", export_which,
-         "weights to export: best (lowest validation tip AbsRel; last without --val) | last")
+  auto* keep = app.add_flag("--keep-best,!--keep-last", o.export_best_val,
+                            "export the epoch with the lowest validation tip AbsRel (default; the "
+                            "last without --val) or the last epoch")
+                   ->capture_default_str();
+  // --export best|last: the former form of --keep-best/--keep-last (train_seg's).
+  app.add_option_function<std::string>(
+         "--export", [&](const std::string& v) { o.export_best_val = v == "best"; },
+         "best | last: same as --keep-best | --keep-last")
       ->check(CLI::IsMember({"best", "last"}))
-      ->capture_default_str();
+      ->excludes(keep);
   app.add_option("--seed", o.seed, "random seed")->capture_default_str();
-  app.add_option("--threads", o.num_threads, "torch intra-op threads (0 = LibTorch default)")
+  app.add_option("--threads", o.num_threads, "LibTorch intra-op threads (0 = LibTorch default)")
       ->capture_default_str();
-  app.add_flag("--resume", o.resume, "continue from OUT/checkpoint.pt if present");
+  app.add_flag("--resume,!--no-resume", o.resume,
+               "continue from the checkpoint in OUT if there is one (default); --no-resume "
+               "deletes it and starts over")
+      ->capture_default_str();
 
   return lapfov::app::run_main(app, argc, argv, [&]() {
-    o.export_best_val = export_which == "best";
     o.validate();
     auto plot = [&](const lp::RoboDepthCurves& c) {
       lapfov::app::Figure fig;

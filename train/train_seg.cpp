@@ -1,6 +1,6 @@
 // train_seg: trains the UNet11 tool-tip segmenter (paper §II-A.1, §III-A) on an EndoVis-style
 // folder and exports the best model as TorchScript + model card. Rerunning the same command
-// resumes an interrupted run from its last checkpoint.
+// resumes an interrupted run from its last checkpoint (--no-resume starts over).
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -58,7 +58,6 @@ int main(int argc, char** argv) {
   lapfov::app::add_config_option(app);
   std::string data_dir, out_dir;
   int holdout_last = 0, max_train = 0;
-  bool fresh = false;
   lp::SegTrainOptions o;
   app.add_option("--data", data_dir, "dataset folder (train/ + val/, or one set)")->required();
   app.add_option("--out", out_dir, "output folder")->required();
@@ -87,7 +86,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", o.seed, "random seed (init, order, augmentation)")
       ->capture_default_str();
   app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--threads", o.threads, "torch CPU threads (0 = LibTorch default)")
+  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)")
       ->capture_default_str();
   app.add_option("--checkpoint-every", o.checkpoint_every_batches,
                  "checkpoint every N batches (and at every epoch end)")
@@ -99,7 +98,10 @@ int main(int argc, char** argv) {
                  "TorchScript model (with card) to start from: fine-tuning");
   app.add_option("--stop-after-batches", o.stop_after_batches,
                  "stop after N batches in this call, as if killed (for testing resume)");
-  app.add_flag("--fresh", fresh, "discard an existing checkpoint in OUT instead of resuming");
+  app.add_flag("--resume,!--no-resume", o.resume,
+               "continue from the checkpoint in OUT if there is one (default); --no-resume "
+               "deletes it and starts over")
+      ->capture_default_str();
   auto& a = o.augment;
   app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation")
       ->capture_default_str();
@@ -165,7 +167,6 @@ int main(int argc, char** argv) {
     std::cerr << "train_seg: " << train.size() << " training, " << val.size()
               << " validation images from " << description << "\n";
     const fs::path out(out_dir);
-    if (fresh) fs::remove_all(out / "checkpoint");
     fs::create_directories(out);
     const lp::SegTrainResult r = lp::train_segmentation(
         o, train, val, out_dir, std::cerr,

@@ -15,20 +15,13 @@
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/photometric.hpp"
+#include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/warp.hpp"
 
 namespace fs = std::filesystem;
 namespace lp = lapfov::perception;
 
 namespace {
-
-torch::Tensor image_tensor(const cv::Mat& rgb) {
-  cv::Mat f;
-  rgb.convertTo(f, CV_32FC3, 1.0 / 255.0);
-  return torch::from_blob(f.data, {1, rgb.rows, rgb.cols, 3}, torch::kFloat32)
-      .permute({0, 3, 1, 2})
-      .clone();
-}
 
 cv::Mat tensor_rgb_to_bgr8(const torch::Tensor& t) {
   auto hwc = (t[0].permute({1, 2, 0}).clamp(0, 1) * 255.0).to(torch::kUInt8).contiguous();
@@ -109,7 +102,8 @@ int main(int argc, char** argv) {
     const Eigen::Matrix4d T_m_n = lapfov::core::inverse(T_base_cam_m) * T_base_cam_n;
 
     torch::NoGradGuard ng;
-    const auto I_m = image_tensor(fm.image), I_n = image_tensor(fn.image);
+    const auto I_m = lp::rgb_to_tensor(fm.image, fm.image.cols, fm.image.rows),
+               I_n = lp::rgb_to_tensor(fn.image, fn.image.cols, fn.image.rows);
     cv::Mat d = depth.clone();
     const auto D = torch::from_blob(d.data, {1, 1, d.rows, d.cols}, torch::kFloat32).clone();
     // GT depth 0 = unknown: those pixels are excluded.

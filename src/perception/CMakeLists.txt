@@ -1,6 +1,9 @@
 # The perception layer is assembled from per-part source lists so the segmentation and depth
 # parts can grow independently: seg.cmake and depth.cmake each append to PERCEPTION_SOURCES.
-set(PERCEPTION_SOURCES "")
+# The checkpoint and the input conversion are shared by both trainers and both models.
+set(PERCEPTION_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/preprocess.cpp)
 foreach(part seg depth)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)

@@ -6,6 +6,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "lapfov/perception/preprocess.hpp"
+
 namespace lapfov::perception {
 
 void AugmentOptions::validate() const {
@@ -40,9 +42,7 @@ AugmentedSample augment_sample(const cv::Mat& rgb, const cv::Mat& mask, int out_
   AugmentedSample out;
   const cv::Size out_size(out_w, out_h);
   if (!opt.enabled) {
-    cv::Mat r;
-    cv::resize(rgb, r, out_size, 0, 0, cv::INTER_AREA);
-    r.convertTo(out.image, CV_32FC3, 1.0 / 255.0);
+    out.image = rgb_to_float(rgb, out_w, out_h);
     cv::resize(mask, out.mask, out_size, 0, 0, cv::INTER_NEAREST);
     return out;
   }
@@ -91,8 +91,7 @@ AugmentedSample augment_sample(const cv::Mat& rgb, const cv::Mat& mask, int out_
   cv::warpAffine(rgb, warped, A, warp_size, cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
   cv::warpAffine(mask, out.mask, A, warp_size, cv::INTER_NEAREST, cv::BORDER_REFLECT_101);
 
-  cv::Mat img;
-  warped.convertTo(img, CV_32FC3, 1.0 / 255.0);
+  cv::Mat img = rgb_to_float(warped, warped.cols, warped.rows);
   // Hue in HSV (float HSV has H in degrees).
   const double dh = uni(-opt.hue_deg, opt.hue_deg);
   if (dh != 0.0) {

@@ -7,24 +7,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/perception/model_io.hpp"
+#include "lapfov/perception/preprocess.hpp"
 
 namespace lapfov::perception {
-
-cv::Mat rgb_to_chw_float(const cv::Mat& rgb, int width, int height) {
-  if (rgb.type() != CV_8UC3) throw std::invalid_argument("rgb_to_chw_float: need CV_8UC3 RGB");
-  cv::Mat resized;
-  if (rgb.cols == width && rgb.rows == height)
-    resized = rgb;
-  else
-    cv::resize(rgb, resized, cv::Size(width, height), 0, 0, cv::INTER_AREA);
-  cv::Mat f;
-  resized.convertTo(f, CV_32FC3, 1.0 / 255.0);
-  cv::Mat chw(3 * height, width, CV_32FC1);
-  std::vector<cv::Mat> planes{chw.rowRange(0, height), chw.rowRange(height, 2 * height),
-                              chw.rowRange(2 * height, 3 * height)};
-  cv::split(f, planes);
-  return chw;
-}
 
 cv::Mat scope_fov_mask(const std::vector<cv::Mat>& rgb_frames, int width, int height) {
   if (rgb_frames.empty()) throw std::invalid_argument("scope_fov_mask: no frames");
@@ -43,10 +28,6 @@ cv::Mat scope_fov_mask(const std::vector<cv::Mat>& rgb_frames, int width, int he
   cv::Mat m = small > 10;
   cv::erode(m, m, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
   return m;
-}
-
-void set_torch_threads(int n) {
-  if (n > 0) torch::set_num_threads(n);
 }
 
 struct DepthPredictor::Impl {
@@ -72,9 +53,8 @@ DepthPredictor& DepthPredictor::operator=(DepthPredictor&&) noexcept = default;
 
 cv::Mat DepthPredictor::predict(const cv::Mat& rgb) const {
   const int h = impl_->card.input_height, w = impl_->card.input_width;
-  cv::Mat chw = rgb_to_chw_float(rgb, w, h);
   torch::InferenceMode guard;
-  auto x = torch::from_blob(chw.data, {1, 3, h, w}, torch::kFloat32).to(impl_->device);
+  auto x = rgb_to_tensor(rgb, w, h).to(impl_->device);
   auto y = impl_->module.forward({x}).toTensor().to(torch::kCPU).contiguous();
   cv::Mat depth(h, w, CV_32FC1);
   std::memcpy(depth.data, y.data_ptr<float>(), sizeof(float) * h * w);

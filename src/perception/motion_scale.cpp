@@ -10,6 +10,7 @@
 
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/photometric.hpp"
+#include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/warp.hpp"
 
 namespace lapfov::perception {
@@ -65,7 +66,6 @@ MotionScaleEstimate estimate_motion_scale(const cv::Mat& depth_tgt_m, const cv::
   }
   const int w = o.work_width, h = o.work_height;
   const Eigen::Matrix3d Kw = scale_intrinsics(K, rgb_tgt.cols, rgb_tgt.rows, w, h);
-  cv::Mat tgt = rgb_to_chw_float(rgb_tgt, w, h), src = rgb_to_chw_float(rgb_src, w, h);
   cv::Mat d;
   cv::resize(depth_tgt_m, d, cv::Size(w, h), 0, 0, cv::INTER_AREA);
   // The image circle keeps only pixels wholly inside it after the area resize; the ROI any
@@ -77,12 +77,11 @@ MotionScaleEstimate estimate_motion_scale(const cv::Mat& depth_tgt_m, const cv::
   std::vector<double> scales(S);
   for (int k = 0; k < S; ++k)
     scales[k] = o.min_scale * std::pow(o.max_scale / o.min_scale, k / double(S - 1));
-  const auto T = torch::from_blob(tgt.data, {1, 3, h, w}, torch::kFloat32).clone();
+  const auto T = rgb_to_tensor(rgb_tgt, w, h);
   const auto fov_t = torch::from_blob(fov.data, {1, 1, h, w}, torch::kFloat32).clone();
   const auto scored = fov_t * torch::from_blob(roi.data, {1, 1, h, w}, torch::kFloat32);
   // The source's image circle travels through the warp as a fourth channel (as in training).
-  const auto Sx = torch::cat({torch::from_blob(src.data, {1, 3, h, w}, torch::kFloat32), fov_t}, 1)
-                      .expand({S, 4, h, w});
+  const auto Sx = torch::cat({rgb_to_tensor(rgb_src, w, h), fov_t}, 1).expand({S, 4, h, w});
   const auto D = torch::from_blob(d.data, {1, 1, h, w}, torch::kFloat32).clamp_min(1e-4);
   const auto s_t =
       torch::tensor(std::vector<float>(scales.begin(), scales.end())).view({S, 1, 1, 1});

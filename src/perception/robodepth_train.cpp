@@ -21,10 +21,12 @@
 #include "lapfov/data/errors.hpp"
 #include "lapfov/data/pair_sampler.hpp"
 #include "lapfov/data/sequence.hpp"
+#include "lapfov/perception/checkpoint.hpp"
 #include "lapfov/perception/depth_metrics.hpp"
 #include "lapfov/perception/depth_net.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/model_card.hpp"
+#include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/robodepth_loss.hpp"
 #include "lapfov/perception/warp.hpp"
 
@@ -161,8 +163,7 @@ class FrameCache {
     }
     const data::Frame fr = files_[file].read_frame(
         seq, i, tool_ ? data::FrameFields::tool_mask_only() : data::FrameFields::image_only());
-    cv::Mat chw = rgb_to_chw_float(fr.image, w_, h_);
-    auto t = torch::from_blob(chw.data, {3, h_, w_}, torch::kFloat32).clone();
+    auto t = rgb_to_tensor(fr.image, w_, h_)[0];
     if (tool_) {
       if (fr.tool_mask.empty())  // open_sequences has checked has_tool_mask
         throw data::DataError(files_[file].path() + ": /sequences/" + seq + ": frame " +
@@ -250,8 +251,7 @@ ValResult validate_model(DepthNet& net, const std::vector<data::SequenceFile>& f
   for (size_t k = 0; k < take; ++k) {
     const auto& [f, name, i] = frames[k * frames.size() / take];
     const data::Frame fr = files[f].read_frame(name, i, data::FrameFields::depth_and_tip());
-    cv::Mat chw = rgb_to_chw_float(fr.image, o.width, o.height);
-    auto x = torch::from_blob(chw.data, {1, 3, o.height, o.width}, torch::kFloat32);
+    auto x = rgb_to_tensor(fr.image, o.width, o.height);
     auto d = net->forward_depth(x).contiguous();
     cv::Mat depth(o.height, o.width, CV_32FC1, d.data_ptr<float>());
     cv::Mat up;
@@ -319,6 +319,17 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
   return j;
 }
 
+// What a resumed run must share with the checkpoint: the options that change the weights and the
+// training files. The epochs already trained are a prefix of a longer run (the lr schedule
+// depends on the epoch, not the total), so `epochs` may differ.
+nlohmann::json checkpoint_config(const RoboDepthTrainOptions& o,
+                                 const std::vector<std::string>& train_files) {
+  nlohmann::json j = options_json(o);
+  j.erase("epochs");
+  j["data"] = train_files;
+  return j;
+}
+
 }  // namespace
 
 RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
@@ -364,41 +375,45 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   torch::optim::Adam opt(net->parameters(),
                          torch::optim::AdamOptions(o.learning_rate).betas({0.9, 0.999}));
 
-  const std::string ckpt = out_dir + "/checkpoint.pt", optim_ckpt = out_dir + "/optimizer.pt",
-                    state_path = out_dir + "/train_state.json", best_path = out_dir + "/best.pt",
-                    ema_path = out_dir + "/ema.pt";
+  // The sample order (pair subsets, mirroring) comes from `rng`, the colour jitter from
+  // LibTorch's generator; the checkpoint keeps both, so a resumed run continues the same draws.
+  std::mt19937 rng(o.seed);
+  const Checkpoint ckpt(out_dir + "/checkpoint");
+  std::vector<CheckpointModule> ckpt_modules{{"model", net.get()}};
+  if (use_ema) ckpt_modules.push_back({"ema", ema.get()});
+  const nlohmann::json ckpt_config = checkpoint_config(o, train_files);
+  const std::string best_path = out_dir + "/best.pt";
   int start_epoch = 0;
   long step = 0;
-  bool ema_loaded = false;
   double prior_seconds = 0.0;
   int best_epoch = 0;  // epoch of the lowest validation tip AbsRel so far, weights in best.pt
   double best_val = -1.0;
-  if (o.resume && fs::exists(ckpt) && fs::exists(state_path)) {
-    torch::load(net, ckpt);
-    if (fs::exists(optim_ckpt)) torch::load(opt, optim_ckpt);
-    std::ifstream in(state_path);
-    const auto st = nlohmann::json::parse(in);
+  if (!o.resume) {
+    ckpt.remove();
+    fs::remove(best_path);
+  }
+  if (use_ema) ema_update(*ema, *net, 0.0);
+  if (ckpt.exists()) {
+    const auto st = ckpt.load(ckpt_config, ckpt_modules, opt);
     start_epoch = st.at("epochs_done").get<int>();
     step = st.at("steps").get<long>();
-    prior_seconds = st.value("train_seconds", 0.0);
-    best_epoch = st.value("best_val_epoch", 0);
-    best_val = st.value("best_val_tip_abs_rel", -1.0);
+    prior_seconds = st.at("train_seconds").get<double>();
+    best_epoch = st.at("best_val_epoch").get<int>();
+    best_val = st.at("best_val_tip_abs_rel").get<double>();
     if (best_epoch > 0 && !fs::exists(best_path)) best_epoch = 0, best_val = -1.0;
-    if (use_ema && fs::exists(ema_path)) {
-      torch::load(ema, ema_path);
-      ema_loaded = true;
-    }
-    log << "resuming from " << ckpt << " after epoch " << start_epoch << " (step " << step << ")\n";
+    std::istringstream rng_state(st.at("rng").get<std::string>());
+    if (!(rng_state >> rng)) throw std::runtime_error(ckpt.dir() + ": unreadable sampler state");
+    log << "resuming from " << ckpt.dir() << " after epoch " << start_epoch << " (step " << step
+        << ")" << (start_epoch >= o.epochs ? ", training already complete" : "") << "\n";
   }
-
-  if (use_ema && !ema_loaded) ema_update(*ema, *net, 0.0);
 
   // Curves live in memory (a few thousand rows) and are re-written whole after every epoch, so
   // a resumed run continues the same files.
   RoboDepthCurves curves;
   const std::string curves_path = out_dir + "/curves.csv",
                     vcurves_path = out_dir + "/val_curves.csv";
-  auto read_rows = [](const std::string& p, std::vector<std::vector<double>>& rows) {
+  // Rows of epochs after the checkpoint's (written before a save that did not complete) go.
+  auto read_rows = [&](const std::string& p, std::vector<std::vector<double>>& rows) {
     std::ifstream in(p);
     std::string line;
     std::getline(in, line);
@@ -407,28 +422,27 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
       std::stringstream ss(line);
       std::string cell;
       while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
-      rows.push_back(row);
+      if (!row.empty() && row[0] <= start_epoch) rows.push_back(row);
     }
   };
-  if (o.resume && start_epoch > 0) {
+  if (start_epoch > 0) {
     read_rows(curves_path, curves.train);
     read_rows(vcurves_path, curves.val);
   }
   auto write_rows = [](const std::string& p, const std::string& header,
                        const std::vector<std::vector<double>>& rows) {
-    std::ofstream out(p);
-    if (!out) throw std::runtime_error("cannot write " + p);
+    std::ostringstream out;
     out << header << "\n";
     out.precision(8);
     for (const auto& r : rows) {
       for (size_t i = 0; i < r.size(); ++i) out << (i ? "," : "") << r[i];
       out << "\n";
     }
+    write_file_atomic(p, out.str());
   };
 
   const bool tool_weighted = o.loss.tool_weight > 0.0;
   FrameCache cache(files, o.width, o.height, 512, tool_weighted);
-  std::mt19937 rng(o.seed + 7919u * static_cast<unsigned>(start_epoch));
   std::uniform_real_distribution<double> flip_draw(0.0, 1.0);
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] {
@@ -553,24 +567,25 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
       if (better) {
         best_val = v.tip_abs_rel;
         best_epoch = epoch + 1;
-        torch::save(use_ema ? ema : net, best_path);
+        save_module_atomic(use_ema ? *ema : *net, best_path);
       }
       log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
           << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)"
           << (better ? ", best so far" : "") << "\n";
     }
-    torch::save(net, ckpt);
-    torch::save(opt, optim_ckpt);
-    if (use_ema) torch::save(ema, ema_path);
-    std::ofstream(state_path) << nlohmann::json{{"epochs_done", epoch + 1},
-                                                {"steps", step},
-                                                {"train_seconds", elapsed()},
-                                                {"best_val_epoch", best_epoch},
-                                                {"best_val_tip_abs_rel", best_val},
-                                                {"options", options_json(o)}}
-                                     .dump(2);
+    // Curves first: a resume drops rows past the checkpoint's epoch.
     write_rows(curves_path, "epoch,step,loss,reconstruction,smoothness,lr,elapsed_s", curves.train);
     write_rows(vcurves_path, "epoch,step,val_tip_abs_rel,val_dense_abs_rel", curves.val);
+    std::ostringstream rng_state;
+    rng_state << rng;
+    ckpt.save(ckpt_config,
+              {{"epochs_done", epoch + 1},
+               {"steps", step},
+               {"train_seconds", elapsed()},
+               {"best_val_epoch", best_epoch},
+               {"best_val_tip_abs_rel", best_val},
+               {"rng", rng_state.str()}},
+              ckpt_modules, opt);
     if (on_epoch) on_epoch(curves);
   }
   progress.finish();
@@ -578,12 +593,12 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   res.train_seconds = elapsed();
 
   // Export: metric depth from raw RGB, plus the model card (SPEC §3). The last epoch's weights
-  // stay in checkpoint.pt for resuming; the exported ones are the best validated epoch's.
+  // stay in checkpoint/ for resuming; the exported ones are the best validated epoch's.
   res.exported_epoch = res.epochs_run;
   res.exported_val_tip_abs_rel = res.val_tip_abs_rel;
   if (use_ema) ema_update(*net, *ema, 0.0);
   if (o.export_best_val && best_epoch > 0 && best_epoch != res.epochs_run) {
-    torch::load(net, best_path);
+    load_module(*net, best_path);
     res.exported_epoch = best_epoch;
     res.exported_val_tip_abs_rel = best_val;
     log << "exporting epoch " << best_epoch << " (best validation tip AbsRel " << 100.0 * best_val

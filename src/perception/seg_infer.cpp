@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/perception/model_io.hpp"
+#include "lapfov/perception/preprocess.hpp"
 
 namespace lapfov::perception {
 
@@ -35,15 +36,8 @@ cv::Mat SegmentationModel::predict_prob(const cv::Mat& rgb) const {
   if (rgb.empty() || rgb.type() != CV_8UC3)
     throw std::invalid_argument("SegmentationModel: need a CV_8UC3 RGB image");
   torch::InferenceMode guard;
-  cv::Mat small;
-  cv::resize(rgb, small, cv::Size(impl_->card.input_width, impl_->card.input_height), 0, 0,
-             cv::INTER_AREA);
-  cv::Mat f;
-  small.convertTo(f, CV_32FC3, 1.0 / 255.0);
-  torch::Tensor x = torch::from_blob(f.data, {1, f.rows, f.cols, 3}, torch::kFloat)
-                        .permute({0, 3, 1, 2})
-                        .contiguous()
-                        .to(impl_->device);
+  torch::Tensor x =
+      rgb_to_tensor(rgb, impl_->card.input_width, impl_->card.input_height).to(impl_->device);
   torch::Tensor logits = impl_->module.forward({x}).toTensor();
   logits =
       torch::nn::functional::interpolate(logits, torch::nn::functional::InterpolateFuncOptions()

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <numeric>
 #include <ostream>
 #include <random>
@@ -13,7 +12,9 @@
 #include <nlohmann/json.hpp>
 
 #include "lapfov/core/progress.hpp"
+#include "lapfov/perception/checkpoint.hpp"
 #include "lapfov/perception/model_io.hpp"
+#include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/seg_loss.hpp"
 #include "lapfov/perception/seg_metrics.hpp"
 #include "lapfov/perception/unet11.hpp"
@@ -83,8 +84,8 @@ json augment_json(const AugmentOptions& a) {
           {"crop_tip_p", a.crop_tip_p}};
 }
 
-// Everything that changes the result (not device/threads/checkpoint cadence): a checkpoint is
-// resumed only by a run with the same configuration.
+// Everything that changes the result (not device/threads/checkpoint cadence), as recorded in
+// the model card; checkpoint_config() is what a resumed run must share.
 json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
   return {{"width_mult", arch.width_mult()},
           {"batch_norm", arch.batch_norm()},
@@ -101,6 +102,13 @@ json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
           {"init_model", o.init_model},
           {"data", o.data_description},
           {"augment", augment_json(o.augment)}};
+}
+
+// The epochs already trained are a prefix of a longer run (nothing depends on the total), so a
+// checkpoint may be continued with another `epochs`.
+json checkpoint_config(json config) {
+  config.erase("epochs");
+  return config;
 }
 
 json record_json(const SegEpochRecord& r) {
@@ -133,24 +141,14 @@ struct Batch {
 
 Batch make_batch(const std::vector<AugmentedSample>& s, const torch::Device& dev) {
   const int64_t B = s.size(), H = s[0].image.rows, W = s[0].image.cols;
-  torch::Tensor img = torch::empty({B, H, W, 3}, torch::kFloat);
+  std::vector<torch::Tensor> img;
   torch::Tensor msk = torch::empty({B, H, W}, torch::kUInt8);
   for (int64_t b = 0; b < B; ++b) {
-    CV_Assert(s[b].image.isContinuous() && s[b].mask.isContinuous());
-    std::memcpy(img[b].data_ptr<float>(), s[b].image.data, sizeof(float) * H * W * 3);
+    CV_Assert(s[b].mask.isContinuous());
+    img.push_back(float_rgb_to_tensor(s[b].image));
     std::memcpy(msk[b].data_ptr<uint8_t>(), s[b].mask.data, H * W);
   }
-  return {img.permute({0, 3, 1, 2}).contiguous().to(dev), msk.to(torch::kLong).to(dev)};
-}
-
-void atomic_write_text(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw std::runtime_error(tmp.string() + ": cannot write");
-    out << text;
-  }
-  fs::rename(tmp, path);
+  return {torch::cat(img).to(dev), msk.to(torch::kLong).to(dev)};
 }
 
 struct RunState {
@@ -162,27 +160,18 @@ struct RunState {
   double elapsed_s = 0;
   int best_epoch = 0;
   double best_val_iou = -1;
-  bool complete = false;
+  bool complete = false;  // epoch == epochs: not stored, a resumed run may train longer
   std::vector<SegEpochRecord> history;
 };
 
-json state_json(const RunState& s, const json& config) {
+json state_json(const RunState& s) {
   json h = json::array();
   for (const auto& r : s.history) h.push_back(record_json(r));
-  return {{"config", config},
-          {"epoch", s.epoch},
-          {"next_batch", s.next_batch},
-          {"sum_loss", s.sum_loss},
-          {"sum_ce", s.sum_ce},
-          {"sum_lovasz", s.sum_lovasz},
-          {"sum_gdl", s.sum_gdl},
-          {"sum_count", s.sum_count},
-          {"epoch_time_s", s.epoch_time_s},
-          {"elapsed_s", s.elapsed_s},
-          {"best_epoch", s.best_epoch},
-          {"best_val_iou", s.best_val_iou},
-          {"complete", s.complete},
-          {"history", h}};
+  return {
+      {"epoch", s.epoch},           {"next_batch", s.next_batch},     {"sum_loss", s.sum_loss},
+      {"sum_ce", s.sum_ce},         {"sum_lovasz", s.sum_lovasz},     {"sum_gdl", s.sum_gdl},
+      {"sum_count", s.sum_count},   {"epoch_time_s", s.epoch_time_s}, {"elapsed_s", s.elapsed_s},
+      {"best_epoch", s.best_epoch}, {"best_val_iou", s.best_val_iou}, {"history", h}};
 }
 
 RunState state_from(const json& j) {
@@ -198,17 +187,8 @@ RunState state_from(const json& j) {
   s.elapsed_s = j.at("elapsed_s");
   s.best_epoch = j.at("best_epoch");
   s.best_val_iou = j.at("best_val_iou");
-  s.complete = j.at("complete");
   for (const auto& r : j.at("history")) s.history.push_back(record_from(r));
   return s;
-}
-
-std::string first_difference(const json& a, const json& b) {
-  for (auto it = a.begin(); it != a.end(); ++it)
-    if (!b.contains(it.key()) || b.at(it.key()) != it.value()) return it.key();
-  for (auto it = b.begin(); it != b.end(); ++it)
-    if (!a.contains(it.key())) return it.key();
-  return "?";
 }
 
 }  // namespace
@@ -246,29 +226,20 @@ SegTrainResult train_segmentation(
   if (!opt.init_model.empty()) load_parameters_from(init, *model);
   model->to(device);
 
-  const fs::path out(out_dir), ckpt = out / "checkpoint";
-  fs::create_directories(ckpt);
-  const fs::path state_path = ckpt / "state.json", model_ckpt = ckpt / "model.pt",
-                 optim_ckpt = ckpt / "optim.pt";
-  RunState st;
-  SegTrainResult res;
-  if (fs::exists(state_path)) {
-    std::ifstream in(state_path);
-    json j = json::parse(in);
-    if (j.at("config") != config)
-      throw std::invalid_argument(
-          out_dir + " holds a checkpoint of a different configuration (field '" +
-          first_difference(j.at("config"), config) +
-          "' differs): use the original settings, another --out, or --fresh");
-    st = state_from(j);
-    torch::load(model, model_ckpt.string());
-    res.resumed = true;
-  }
   torch::optim::Adam optim(model->parameters(), torch::optim::AdamOptions(opt.lr)
                                                     .betas({opt.beta1, opt.beta2})
                                                     .weight_decay(opt.weight_decay));
-  if (res.resumed) {
-    torch::load(optim, optim_ckpt.string());
+  const fs::path out(out_dir);
+  fs::create_directories(out);
+  const Checkpoint ckpt((out / "checkpoint").string());
+  const std::vector<CheckpointModule> ckpt_modules{{"model", model.get()}};
+  if (!opt.resume) ckpt.remove();
+  RunState st;
+  SegTrainResult res;
+  if (ckpt.exists()) {
+    st = state_from(ckpt.load(checkpoint_config(config), ckpt_modules, optim));
+    st.complete = st.epoch >= opt.epochs;
+    res.resumed = true;
     log << "resuming " << out_dir << " at epoch " << st.epoch + 1 << ", batch " << st.next_batch
         << (st.complete ? " (training already complete)" : "") << "\n";
   }
@@ -279,12 +250,7 @@ SegTrainResult train_segmentation(
   };
   auto save_checkpoint = [&] {
     st.elapsed_s = elapsed_before + call_elapsed();
-    torch::save(model, (model_ckpt.string() + ".tmp"));
-    fs::rename(model_ckpt.string() + ".tmp", model_ckpt);
-    torch::save(optim, (optim_ckpt.string() + ".tmp"));
-    fs::rename(optim_ckpt.string() + ".tmp", optim_ckpt);
-    // state.json last: it only ever points at weights that are already on disk.
-    atomic_write_text(state_path, state_json(st, config).dump(1));
+    ckpt.save(checkpoint_config(config), state_json(st), ckpt_modules, optim);
   };
   auto fill_result = [&] {
     res.history = st.history;

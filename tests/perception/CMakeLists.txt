@@ -5,4 +5,9 @@ if(LAPFOV_WITH_TORCH)
       include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
     endif()
   endforeach()
+  # Shared by both parts: the trainers' checkpoint and the network input conversion.
+  lapfov_test(test_checkpoint SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_checkpoint.cpp
+    DEPS lapfov::perception nlohmann_json::nlohmann_json LABELS unit)
+  lapfov_test(test_preprocess SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_preprocess.cpp
+    DEPS lapfov::perception LABELS unit)
 endif()

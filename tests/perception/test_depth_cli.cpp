@@ -95,7 +95,8 @@ class DepthCli : public ::testing::Test {
 };
 
 constexpr const char* kTiny =
-    " --width-mult 0.125 --height 64 --width 64 --batch-size 2 --max-pairs-per-epoch 4 --threads 1";
+    " --width-mult 0.125 --input-height 64 --input-width 64 --batch-size 2 --max-pairs-per-epoch 4 "
+    "--threads 1";
 
 TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   const std::string seq = write_sequence("ok.h5", 9);
@@ -105,9 +106,9 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("steps/s"), std::string::npos) << r.out;  // progress with rate
   for (const char* f : {"robodepth.pt", "robodepth.json", "curves.csv", "val_curves.csv",
-                        "curves.png", "checkpoint.pt"})
+                        "curves.png", "best.pt", "checkpoint/state.json"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
-  r = run("train_robodepth --data " + seq + " --out " + out + " --epochs 2 --resume" + kTiny);
+  r = run("train_robodepth --data " + seq + " --out " + out + " --epochs 2" + kTiny);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("resuming"), std::string::npos) << r.out;
   const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
@@ -140,7 +141,7 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   const std::string seq = write_sequence("aug.h5", 9);
   const std::string out = (kDir / "train_aug").string();
   auto r = run("train_robodepth --data " + seq + " --out " + out +
-               " --epochs 1 --pair-sampling level --hflip 1 --color-jitter 0.2" + kTiny);
+               " --epochs 1 --pair-sampling level --aug-hflip 1 --color-jitter 0.2" + kTiny);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
   const auto& t = card["training"]["config"];
@@ -153,6 +154,40 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   r = run("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny);
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("color-jitter"), std::string::npos) << r.out;
+}
+
+// A run stopped after an epoch and started again trains the later epochs exactly as the
+// uninterrupted run does (pair order, mirroring and colour jitter included); a changed setting is
+// refused by name, and --no-resume starts over.
+TEST_F(DepthCli, ResumeIsEpochExactAndChecksTheConfiguration) {
+  const std::string seq = write_sequence("resume.h5", 9);
+  const std::string clean = (kDir / "clean").string(), split = (kDir / "split").string();
+  const std::string aug = std::string(" --aug-hflip 0.5 --color-jitter 0.2") + kTiny;
+  auto r = run("train_robodepth --data " + seq + " --out " + clean + " --epochs 3" + aug);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 1" + aug);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 3" + aug);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("resuming"), std::string::npos) << r.out;
+  // curves.csv rows without the elapsed time: epoch, step, loss, its terms, lr.
+  auto curves = [](const std::string& dir) {
+    std::ifstream in(dir + "/curves.csv");
+    std::vector<std::string> rows;
+    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',')));
+    return rows;
+  };
+  const auto a = curves(clean), b = curves(split);
+  ASSERT_EQ(a.size(), 4u);  // header + one row per epoch
+  EXPECT_EQ(a, b);
+
+  r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 3 --lr 0.001" + aug);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("'learning_rate'"), std::string::npos) << r.out;
+  r = run("train_robodepth --data " + seq + " --out " + split +
+          " --epochs 1 --lr 0.001 --no-resume" + aug);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out.find("resuming"), std::string::npos) << r.out;
 }
 
 // --tool-weight trains, is recorded in the card, and needs the training files' tool masks.

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "lapfov/perception/checkpoint.hpp"
 #include "lapfov/perception/model_io.hpp"
 #include "lapfov/perception/seg_infer.hpp"
 #include "lapfov/perception/seg_metrics.hpp"
@@ -196,7 +197,9 @@ TEST(Training, ResumeAfterInterruptionReproducesCleanRun) {
   o.augment.enabled = true;
   const fs::path clean = temp_dir("clean"), broken = temp_dir("broken");
   std::ostringstream log;
-  const lp::SegTrainResult a = lp::train_segmentation(o, train, val, clean.string(), log);
+  lp::SegTrainOptions longer = o;
+  longer.epochs = 3;
+  const lp::SegTrainResult a = lp::train_segmentation(longer, train, val, clean.string(), log);
   // Interrupted mid-epoch 1 (after 2 of 3 batches), then mid-epoch 2, then run to the end.
   lp::SegTrainOptions stop = o;
   stop.stop_after_batches = 2;
@@ -204,7 +207,14 @@ TEST(Training, ResumeAfterInterruptionReproducesCleanRun) {
   const lp::SegTrainResult b1 = lp::train_segmentation(stop, train, val, broken.string(), log);
   EXPECT_TRUE(b1.resumed);
   EXPECT_TRUE(b1.stopped_early);
-  const lp::SegTrainResult b = lp::train_segmentation(o, train, val, broken.string(), log);
+  const lp::SegTrainResult b2 = lp::train_segmentation(o, train, val, broken.string(), log);
+  EXPECT_TRUE(b2.resumed);
+  ASSERT_TRUE(b2.complete);
+  // A finished run is not retrained; with more epochs it trains on as one longer run would.
+  const lp::SegTrainResult again = lp::train_segmentation(o, train, val, broken.string(), log);
+  EXPECT_TRUE(again.complete);
+  EXPECT_EQ(again.history.size(), 2u);
+  const lp::SegTrainResult b = lp::train_segmentation(longer, train, val, broken.string(), log);
   EXPECT_TRUE(b.resumed);
   ASSERT_TRUE(b.complete);
   ASSERT_EQ(a.history.size(), b.history.size());
@@ -212,14 +222,21 @@ TEST(Training, ResumeAfterInterruptionReproducesCleanRun) {
     EXPECT_NEAR(a.history[e].train_loss, b.history[e].train_loss, 1e-5) << "epoch " << e;
     EXPECT_NEAR(a.history[e].val_loss, b.history[e].val_loss, 1e-5) << "epoch " << e;
   }
-  // A finished run is not retrained; a different configuration is refused.
-  const lp::SegTrainResult again = lp::train_segmentation(o, train, val, broken.string(), log);
-  EXPECT_TRUE(again.complete);
-  EXPECT_EQ(again.history.size(), 2u);
-  lp::SegTrainOptions other = o;
+  // A different configuration is refused, by name.
+  lp::SegTrainOptions other = longer;
   other.lr = 5e-4;
-  EXPECT_THROW(lp::train_segmentation(other, train, val, broken.string(), log),
-               std::invalid_argument);
+  try {
+    lp::train_segmentation(other, train, val, broken.string(), log);
+    ADD_FAILURE() << "a different lr was resumed";
+  } catch (const lp::CheckpointMismatch& e) {
+    EXPECT_EQ(e.field(), "lr") << e.what();
+  }
+  // resume = false starts over.
+  lp::SegTrainOptions fresh = o;
+  fresh.resume = false;
+  fresh.epochs = 1;
+  fresh.stop_after_batches = 1;
+  EXPECT_FALSE(lp::train_segmentation(fresh, train, val, broken.string(), log).resumed);
   fs::remove_all(clean);
   fs::remove_all(broken);
 }

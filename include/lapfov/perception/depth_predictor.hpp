@@ -42,12 +42,4 @@ class DepthPredictor {
 /// eroded by 1 px for the rim. CV_8UC1, 255 inside.
 cv::Mat scope_fov_mask(const std::vector<cv::Mat>& rgb_frames, int width, int height);
 
-/// Sets LibTorch's intra-op thread count (n > 0) for tools that must not include torch.
-void set_torch_threads(int n);
-
-/// RGB u8 image (any size) -> resized to (width, height) with area interpolation, as float [0,1]
-/// values in CHW order (the layout of a [3,H,W] tensor). Shared by training and inference so both
-/// see identically preprocessed pixels.
-cv::Mat rgb_to_chw_float(const cv::Mat& rgb, int width, int height);
-
 }  // namespace lapfov::perception

@@ -59,7 +59,7 @@ struct RoboDepthTrainOptions {
   /// How an epoch's subset of S is drawn when max_pairs_per_epoch < |S|: "uniform" (every pair
   /// equally likely) or "level" (every level equally represented, data::level_balanced_subset).
   /// Level balancing and the augmentation below were worse on held-out phantom placements
-  /// (docs/results/depth.md, session 4); they stay off by default.
+  /// (docs/experiments.md, 2026-12-13); they stay off by default.
   std::string pair_sampling = "uniform";
   /// Augmentation (0 = off, the paper): the share of pairs mirrored left-right (images, image
   /// circle, intrinsics and relative pose together: mirror_intrinsics, mirror_pose), and the
@@ -83,7 +83,9 @@ struct RoboDepthTrainOptions {
   /// Exponential moving average of the weights (and BatchNorm statistics) after every step, with
   /// this decay (0 = off). When on, validation, best.pt and the export use the averaged weights.
   double ema_decay = 0.0;
-  bool resume = false;  ///< continue from out_dir/checkpoint.pt if present
+  /// true: continue from the checkpoint in out_dir/checkpoint after its last finished epoch
+  /// (refused if its configuration differs). false: delete it and start over.
+  bool resume = true;
   void validate() const;
 };
 
@@ -121,10 +123,16 @@ struct RoboDepthCurves {
   std::vector<std::vector<double>> train, val;
 };
 
-/// Trains, writes into out_dir: curves.csv, val_curves.csv, checkpoint.pt (+ optimizer, state
-/// JSON), robodepth.pt (TorchScript, metric depth) and robodepth.json (model card). `log` gets
-/// progress lines with rate and ETA; `on_epoch` (optional) sees the curves after every epoch
-/// (the tool plots them).
+/// Trains, writes into out_dir: curves.csv, val_curves.csv, checkpoint/ (lapfov::perception::
+/// Checkpoint, after every epoch), best.pt (the best validated epoch's weights), robodepth.pt
+/// (TorchScript, metric depth) and robodepth.json (model card). `log` gets progress lines with
+/// rate and ETA; `on_epoch` (optional) sees the curves after every epoch (the tool plots them).
+///
+/// A resumed run continues after the checkpoint's last finished epoch and trains the epochs
+/// after it exactly as the uninterrupted run would (weights, optimizer, EMA, sample order and
+/// LibTorch's generator are restored). Options that change the weights, and the training files,
+/// must match the checkpoint's (the error names the field); threads, validation and export
+/// settings may differ, and a larger `epochs` trains on as one longer run would.
 RoboDepthTrainResult train_robodepth(
     const RoboDepthTrainOptions& options, const std::vector<std::string>& train_files,
     const std::vector<std::string>& val_files, const std::string& out_dir, std::ostream& log,

@@ -3,13 +3,15 @@
 // 50 epochs), free of LibTorch in its interface so the thin executables compile fast.
 //
 // Everything a run produces lives in `out_dir`:
-//   checkpoint/model.pt, checkpoint/optim.pt, checkpoint/state.json   (every N batches + epoch end)
+//   checkpoint/             lapfov::perception::Checkpoint (every N batches + epoch end)
 //   model.pt + model.json   best-so-far model (validation IoU; or the last, keep_best = false),
 //                           exported TorchScript + model card
 // Calling train_segmentation() again with the same options and out_dir resumes from the last
 // checkpoint, mid-epoch included, and reproduces the uninterrupted run: the sample order of an
 // epoch and each sample's augmentation are drawn from seeds derived from (seed, epoch, index),
-// not from a generator whose state would have to be saved.
+// not from a generator whose state would have to be saved. A checkpoint of other options is
+// refused (the error names the field); device, threads, checkpoint_every_batches and epochs may
+// differ (a larger `epochs` trains on as one longer run would).
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
@@ -34,6 +36,9 @@ struct SegTrainOptions {
   std::string device = "cpu";
   int threads = 0;  ///< torch intra-op threads, 0 = leave LibTorch's default
   int checkpoint_every_batches = 25;
+  /// true: continue from a checkpoint in out_dir (refused if its configuration differs).
+  /// false: delete it and start over.
+  bool resume = true;
   /// true: out_dir/model.pt is the epoch with the best validation IoU. false: the last epoch
   /// (when the validation frames are also the test frames, so they must not pick the model).
   bool keep_best = true;
