@@ -10,8 +10,8 @@
 # --tool-weight 0 or 4; experiments/README.md).
 #   train_robodepth --config configs/robodepth_cpu.yaml --data train.h5 --val val.h5 --out runs/robodepth_cpu
 width_mult: 0.25
-height: 128
-width: 160
+input_height: 128
+input_width: 160
 min_depth: 0.01
 max_depth: 1.0
 init_depth: 0.1
@@ -33,4 +33,4 @@ tool_dilate_px: 2
 threads: 1
 val_every: 1
 val_max_frames: 120
-export: best
+keep_best: true

@@ -4,8 +4,8 @@
 # Needs a GPU-class machine (about 10k pairs per epoch).
 #   train_robodepth --config configs/robodepth_paper.yaml --data train.h5 --val val.h5 --out runs/robodepth_paper
 width_mult: 1.0
-height: 256
-width: 320
+input_height: 256
+input_width: 320
 min_depth: 0.01
 max_depth: 1.0
 init_depth: 0.1

@@ -12,16 +12,13 @@ D4=${2:-runs/depth4}
 D5=${3:-runs/depth5}
 D6=${4:-runs/depth6}
 RUN=${5:-runs/depth7}
-BIN=$BUILD/bin
-CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # p96_long's recipe (no tool weight)
-VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
+. "$(dirname "$0")/lib.sh"  # BIN, VAL48, CFG_NO_TOOL, train
+CFG=$CFG_NO_TOOL  # p96_long's recipe (no tool weight)
+VAL=$VAL48
 mkdir -p "$RUN"
-train() {  # out dir, extra flags: two at a time, one torch thread each
-  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --data "$D4/phantom_train96.h5" \
-    --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
-}
-train "$RUN/p96_long_x2" --epochs 21 --lr-step-epochs 7 --translation-scale 2 &
-train "$RUN/p96_ema28" --epochs 28 --lr-step-epochs 9 --ema-decay 0.998 &
+TRAIN96="$D4/phantom_train96.h5"
+train "$RUN/p96_long_x2" --data "$TRAIN96" --epochs 21 --lr-step-epochs 7 --translation-scale 2 &
+train "$RUN/p96_ema28" --data "$TRAIN96" --epochs 28 --lr-step-epochs 9 --ema-decay 0.998 &
 wait
 
 # Scale experiment: the x2 model against the x1 model p96_long (runs/depth6/p96_long) on the same

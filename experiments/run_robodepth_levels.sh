@@ -12,7 +12,7 @@ BUILD=${1:-build}
 D2=${2:-runs/depth2}
 D4=${3:-runs/depth4}
 RUN=${4:-runs/depth5}
-BIN=$BUILD/bin
+. "$(dirname "$0")/lib.sh"  # BIN, SEG, train
 SHIPPED=${MODEL:-$D4/p96_x1/robodepth.pt}
 CFG="configs/robodepth_cpu.yaml --epochs 9 --lr-step-epochs 3 --tool-weight 0"  # the 9-epoch recipe (the CPU profile before 8036241)
 VAL="--val $D4/phantom_val12.h5 --val-max-frames 240"
@@ -26,21 +26,17 @@ mkdir -p "$RUN"
 # carry over to test48; a model is shipped only if it beats the shipped one here).
 [ -f "$RUN/phantom_val48.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_val48.h5" --num-sequences 48 --seed 10 --first-index 700
 
-train() {  # out dir, extra flags: two at a time, one torch thread each
-  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
-}
 train "$D4/p192_x1" --data "$D4/phantom_train192.h5" &
 train "$D4/p96_lvl" --data "$D4/phantom_train96.h5" --pair-sampling level &
 wait
-train "$D4/p96_aug" --data "$D4/phantom_train96.h5" --hflip 0.5 --color-jitter 0.2 &
+train "$D4/p96_aug" --data "$D4/phantom_train96.h5" --aug-hflip 0.5 --color-jitter 0.2 &
 train "$RUN/p96_w05" --data "$D4/phantom_train96.h5" --width-mult 0.5 &  # the logged run was stopped after epoch 4, then resumed alone with --threads 2
 wait
-train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --width 224 --height 192  # resumed after epoch 1 with --threads 2
+train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --input-width 224 --input-height 192  # resumed after epoch 1 with --threads 2
 
 # p96_x1 on its own training placements (under- or over-fitting?).
 $BIN/eval_depth --model "$SHIPPED" --data "$D4/phantom_train96.h5" --every 3 --method net --out "$D4/train96_p96"
 # test48: p96_x1 with both methods, GT and segmenter masks; every run with GT masks.
-SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
 $BIN/eval_depth --model "$SHIPPED" --data "$RUN/phantom_test48.h5" --every 4 --out "$RUN/test48_p96"
 $BIN/eval_depth --model "$SHIPPED" --data "$RUN/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_segmasks"
 $BIN/eval_depth --model "$SHIPPED" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_p96"

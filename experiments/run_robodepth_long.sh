@@ -10,30 +10,30 @@ BUILD=${1:-build}
 D4=${2:-runs/depth4}
 D5=${3:-runs/depth5}
 RUN=${4:-runs/depth6}
-BIN=$BUILD/bin
-CFG="configs/robodepth_cpu.yaml --tool-weight 0"  # p96_long's recipe (no tool weight)
-VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
-LONG="--epochs 21 --lr-step-epochs 7"  # the CPU profile's schedule: 4 200 steps; lr 3e-4, 1e-4, 3.3e-5 for 7 epochs each
+. "$(dirname "$0")/lib.sh"  # BIN, VAL48, CFG_NO_TOOL, SEG, train, table2_and_pools
+# The CPU profile's schedule: 4 200 steps; lr 3e-4, 1e-4, 3.3e-5 for 7 epochs each.
+CFG="$CFG_NO_TOOL --epochs 21 --lr-step-epochs 7"
+VAL=$VAL48
 mkdir -p "$RUN"
 
-# Continue a finished 9-epoch run to 21 epochs with the stretched schedule (epochs 10-14 at
-# 1e-4, 15-21 at 3.3e-5). Its best-epoch record is reset, since the validation set changed.
-continue_run() {  # source run dir, new run dir
-  [ -d "$2" ] || {
-    cp -r "$1" "$2"
-    rm -f "$2/best.pt"
-    python3 -c "import json,sys; p=sys.argv[1]; s=json.load(open(p)); s['best_val_epoch']=0; s['best_val_tip_abs_rel']=-1.0; json.dump(s, open(p, 'w'), indent=2)" "$2/train_state.json"
-  }
-}
-train() {  # out dir, extra flags: two at a time, one torch thread each
-  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL $LONG --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
+# p96_cont and p192_cont continue the finished 9-epoch runs p96_x1 and p192_x1 (lr / 3 every 3
+# epochs) to 21 epochs with the stretched schedule (epochs 10-14 at 1e-4, 15-21 at 3.3e-5), their
+# best-epoch record reset since the validation set changed. The logged runs were made with the
+# trainer of 8036241: a copy of the run folder, its train_state.json edited, then resumed with
+# --epochs 21 --lr-step-epochs 7. Since 9063b58 the trainer keeps one checkpoint (OUT/checkpoint/),
+# refuses to resume under a changed --lr-step-epochs and draws a resumed run's pairs on from the
+# saved sampler state, so it cannot make these runs. Make them with the trainer of c5c46c4 (the last
+# commit with the former resume; experiments/README.md); this script then uses them as they are.
+continue_run() {  # source run dir, continued run dir
+  [ -f "$2/robodepth.pt" ] && return
+  echo "run_robodepth_long.sh: $2 (a continuation of $1) is missing; the trainer since 9063b58 cannot" \
+    "resume a finished run under a changed --lr-step-epochs. Make it with the trainer of c5c46c4" \
+    "(see experiments/README.md), then rerun this script." >&2
+  exit 2
 }
 continue_run "$D4/p96_x1" "$RUN/p96_cont"
 continue_run "$D4/p192_x1" "$RUN/p192_cont"
-train "$RUN/p96_long" --data "$D4/phantom_train96.h5" &   # from scratch, 21 epochs
-train "$RUN/p96_cont" --data "$D4/phantom_train96.h5" &   # the shipped run, continued
-wait
-train "$RUN/p192_cont" --data "$D4/phantom_train192.h5"   # the 192-placement run, continued
+train "$RUN/p96_long" --data "$D4/phantom_train96.h5"   # from scratch, 21 epochs
 
 # Single models on val48 (the decision) and test48; test-time flip of each, and the flip ensemble
 # of the two 96-placement runs (p192_cont left the candidate set: it finished after the decision).
@@ -49,13 +49,8 @@ done
 
 # The model the rule chose (p96_long, by runs/depth6/RULE.txt): Table II on test48 with both methods,
 # GT and segmenter masks, and on the two older test sets for the 66-placement pool.
-SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
 M="$RUN/p96_long/robodepth.pt"
-$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_p96_long_both"
-$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_long_segmasks"
-$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p96_long"
-$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p96_long"
-python3 experiments/depth_pool.py "$RUN/testfile_p96_long/per_frame.csv" "$RUN/test12_p96_long/per_frame.csv" "$RUN/test48_p96_long/per_frame.csv"
+table2_and_pools p96_long "$M" "$RUN"
 # The card's Table II: the same run alone on the machine (time per frame without other processes).
 $BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_shipped_quiet"
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \

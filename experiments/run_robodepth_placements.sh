@@ -35,7 +35,7 @@ wait
 # placements.
 rm -rf "$RUN/ema995_last" && cp -r "$RUN/ema995" "$RUN/ema995_last"
 $BIN/train_robodepth --config $CFG $VAL --data "$D2/phantom_train.h5" --ema-decay 0.995 \
-  --out "$RUN/ema995_last" --resume --export last
+  --out "$RUN/ema995_last" --resume --keep-last
 for m in ema995 ema995_last; do
   $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D2/phantom_train.h5" --every 6 --method net --out "$RUN/train_$m"
 done

@@ -11,16 +11,12 @@ BUILD=${1:-build}
 D4=${2:-runs/depth4}
 D5=${3:-runs/depth5}
 RUN=${4:-runs/depth8}
-BIN=$BUILD/bin
+. "$(dirname "$0")/lib.sh"  # BIN, VAL48, SEG, train, table2_and_pools
 CFG=configs/robodepth_cpu.yaml
-VAL="--val $D5/phantom_val48.h5 --val-max-frames 240"
+VAL=$VAL48
 mkdir -p "$RUN"
-train() {  # out dir, extra flags: two at a time, one torch thread each
-  /usr/bin/time -v $BIN/train_robodepth --config $CFG $VAL --data "$D4/phantom_train96.h5" \
-    --out "$1" --resume "${@:2}" >> "$1.log" 2>&1
-}
-train "$RUN/p96_tool4" --tool-weight 4 &
-train "$RUN/p96_tool12" --tool-weight 12 &
+train "$RUN/p96_tool4" --data "$D4/phantom_train96.h5" --tool-weight 4 &
+train "$RUN/p96_tool12" --data "$D4/phantom_train96.h5" --tool-weight 12 &
 wait
 
 # The decision on all of val48 (every 4th frame, GT masks), then test48 (GT masks; Table II in full
@@ -37,13 +33,8 @@ done
 # The model the rule chose (p96_tool4, by runs/depth8/RULE.txt): Table II on test48 with both methods, GT
 # and segmenter masks, alone on the machine (time per frame); the two older test sets for the
 # 66-placement pool; the shipped model's error decomposition on test48.
-SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
 M="$RUN/p96_tool4/robodepth.pt"
-$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_p96_tool4_both"
-$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_tool4_segmasks"
-$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p96_tool4"
-$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p96_tool4"
-python3 experiments/depth_pool.py "$RUN/testfile_p96_tool4/per_frame.csv" "$RUN/test12_p96_tool4/per_frame.csv" "$RUN/test48_p96_tool4/per_frame.csv"
+table2_and_pools p96_tool4 "$M" "$RUN"
 python3 experiments/depth_tip_decomposition.py "$D5/phantom_test48.h5" 4 "$M"
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
 #   --eval "$RUN/test48_p96_tool4_both/depth_eval.json" --data "..."

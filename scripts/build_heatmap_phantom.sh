@@ -4,13 +4,10 @@
 # merged, as a lab would over many machines. Output under runs/heatmap/phantom/.
 #
 #   scripts/build_heatmap_phantom.sh [BUILD_DIR=build] [OUT_DIR=runs/heatmap/phantom] [SEQUENCES=10] [FRAMES=40]
-set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="${1:-$ROOT/build}"
+. "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 OUT="${2:-$ROOT/runs/heatmap/phantom}"
 NSEQ="${3:-10}"
 FRAMES="${4:-40}"
-BIN="$BUILD/bin"
 mkdir -p "$OUT"
 HALF=$((NSEQ / 2))
 "$BIN/synth_phantom" sequences --out "$OUT/part_a_seqs.h5" --num-sequences "$HALF" --frames "$FRAMES" --seed 11

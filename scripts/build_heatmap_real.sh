@@ -5,9 +5,7 @@
 # into the repository).
 #
 #   scripts/build_heatmap_real.sh [BUILD_DIR=build] [MODEL=weights/seg_real.pt] [OUT_DIR=runs/heatmap/video3]
-set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="${1:-$ROOT/build}"
+. "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 MODEL="${2:-$ROOT/weights/seg_real.pt}"
 OUT="${3:-$ROOT/runs/heatmap/video3}"
 VIDEO="$ROOT/../shared/data/real/video3.mp4"
@@ -18,12 +16,12 @@ fi
 mkdir -p "$OUT"
 # Distal tip (the model was trained on whole-instrument masks) and, for comparison, the SPEC's
 # centroid of the largest component.
-"$BUILD/bin/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
+"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
   --inputs "$VIDEO" --out "$OUT/heatmap.h5"
-"$BUILD/bin/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
+"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
   --inputs "$VIDEO" --tip-mode largest --out "$OUT/heatmap_centroid.h5"
 # Without the tracker: what the segmenter alone gives.
-"$BUILD/bin/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
+"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
   --inputs "$VIDEO" --max-bridge 0 --out "$OUT/heatmap_no_tracker.h5"
 cp "$OUT/heatmap.png" "$ROOT/docs/figures/heatmap_video3.png"
 cp "$OUT/heatmap_centroid.png" "$ROOT/docs/figures/heatmap_video3_centroid.png"

@@ -6,11 +6,8 @@
 #   scripts/train_seg_phantom.sh [BUILD_DIR=build] [WORK_DIR=runs/seg_tip]
 # WORK_DIR lies inside the checkout: the published card records repo-relative paths
 # (scripts/publish_model.py refuses a path outside it).
-set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="${1:-$ROOT/build}"
+. "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 WORK="${2:-$ROOT/runs/seg_tip}"
-BIN="$BUILD/bin"
 DATA="$WORK/phantom"
 RUN="$WORK/phantom_cpu"
 mkdir -p "$WORK"

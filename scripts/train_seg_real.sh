@@ -6,12 +6,9 @@
 #   scripts/train_seg_real.sh [BUILD_DIR=build] [WORK_DIR=runs/seg_tip] [REAL_DIR]
 # WORK_DIR lies inside the checkout: the published card records repo-relative paths
 # (scripts/publish_model.py refuses a path outside it).
-set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="${1:-$ROOT/build}"
+. "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 WORK="${2:-$ROOT/runs/seg_tip}"
 REAL="${3:-$ROOT/../shared/data/real/cholecseg8k_video01}"
-BIN="$BUILD/bin"
 HOLD=5
 for prof in finetune scratch; do
   "$BIN/train_seg" --config "$ROOT/configs/seg_real_$prof.yaml" --data "$REAL" \
