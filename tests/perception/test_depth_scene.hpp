@@ -11,6 +11,11 @@
 
 namespace lapfov::perception::testing {
 
+/// The camera and plane the warp and motion-scale tests share: 96x64 px, f = 80 px, the plane
+/// 10 cm in front of the identity pose.
+constexpr int kW = 96, kH = 64;
+constexpr double kF = 80.0, kZ0 = 0.10;
+
 inline Eigen::Matrix3d test_K(int width, int height, double f) {
   Eigen::Matrix3d K;
   K << f, 0, (width - 1) / 2.0, 0, f, (height - 1) / 2.0, 0, 0, 1;

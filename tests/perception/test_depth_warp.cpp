@@ -10,12 +10,7 @@
 namespace lapfov::perception {
 namespace {
 
-using testing::camera_motion;
-using testing::render_plane;
-using testing::test_K;
-
-constexpr int kW = 96, kH = 64;
-constexpr double kF = 80.0, kZ0 = 0.10;
+using namespace testing;  // the shared scene (kW, kH, kF, kZ0) and its renderer
 
 struct TwoViews {
   Eigen::Matrix3d K = test_K(kW, kH, kF);

@@ -10,11 +10,7 @@
 namespace lapfov::perception {
 namespace {
 
-using testing::camera_motion;
-using testing::render_plane;
-using testing::test_K;
-
-constexpr int kW = 96, kH = 64;
+using namespace testing;  // the shared scene (kW, kH, kF, kZ0) and its renderer
 
 cv::Mat to_rgb8(const torch::Tensor& chw) {
   auto hwc = (chw.permute({1, 2, 0}).clamp(0, 1) * 255.0).round().to(torch::kUInt8).contiguous();
@@ -27,13 +23,13 @@ cv::Mat to_depth(const torch::Tensor& d) {
 }
 
 struct Scene {
-  Eigen::Matrix3d K = test_K(kW, kH, 80.0);
+  Eigen::Matrix3d K = test_K(kW, kH, kF);
   Eigen::Matrix4d T_tgt = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d T_src = camera_motion({0.006, -0.003, 0.004}, {0.3, 1.0, 0.2}, 0.02);
   cv::Mat rgb_tgt, rgb_src, depth_tgt;
   Eigen::Matrix4d T_src_tgt;
   Scene() {
-    const auto n = render_plane(T_tgt, K, kW, kH, 0.10), m = render_plane(T_src, K, kW, kH, 0.10);
+    const auto n = render_plane(T_tgt, K, kW, kH, kZ0), m = render_plane(T_src, K, kW, kH, kZ0);
     rgb_tgt = to_rgb8(n.image);
     rgb_src = to_rgb8(m.image);
     depth_tgt = to_depth(n.depth);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "common/seg_model_card.hpp"
 #include "lapfov/perception/checkpoint.hpp"
 #include "lapfov/perception/model_io.hpp"
 #include "lapfov/perception/seg_infer.hpp"
@@ -98,12 +99,7 @@ TEST(Export, TorchScriptReloadMatchesEagerAtAnotherSize) {
       lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 96}),
                                [&](const torch::Tensor& x) { return net->forward(x); });
   jm.save(path);
-  lp::ModelCard card;
-  card.kind = "segmentation";
-  card.architecture = "unet11";
-  card.input_height = 64;
-  card.input_width = 96;
-  lp::write_model_card(path, card);
+  lp::testing::write_segmentation_card(path, "unet11", 64, 96);
 
   // Plain torch::jit::load (no card, no classes of ours involved in the module).
   torch::jit::Module back = torch::jit::load(path);

@@ -18,9 +18,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "common/seg_model_card.hpp"
+#include "known_mixture.hpp"
 #include "lapfov/data/heatmap_io.hpp"
 #include "lapfov/data/sequence.hpp"
-#include "lapfov/perception/model_card.hpp"
 #include "lapfov/perception/model_io.hpp"
 #include "lapfov/planning/heatmap.hpp"
 
@@ -42,19 +43,10 @@ struct RedTipImpl : torch::nn::Module {
 };
 TORCH_MODULE(RedTip);
 
-struct Component {
-  double w, mu_u, mu_v, s_u, s_v;
-};
-const Component kMix[] = {{0.6, 0.38, 0.60, 0.10, 0.08}, {0.4, 0.68, 0.36, 0.07, 0.09}};
+using planning::testing::Component;
+using planning::testing::mixture_map;
 
-double true_density(double u, double v) {
-  double p = 0.0;
-  for (const auto& c : kMix) {
-    const double a = (u - c.mu_u) / c.s_u, b = (v - c.mu_v) / c.s_v;
-    p += c.w / (c.s_u * c.s_v) * std::exp(-0.5 * (a * a + b * b));
-  }
-  return p;
-}
+const Component kMix[] = {{0.6, 0.38, 0.60, 0.10, 0.08}, {0.4, 0.68, 0.36, 0.07, 0.09}};
 
 class BuildHeatmap : public ::testing::Test {
  protected:
@@ -71,12 +63,7 @@ class BuildHeatmap : public ::testing::Test {
         *net, "RedTip", example, [&](const torch::Tensor& x) { return net->forward(x); });
     model_ = (dir_ / "redtip.pt").string();
     jm.save(model_);
-    perception::ModelCard card;
-    card.kind = "segmentation";
-    card.architecture = "red-threshold (test stand-in)";
-    card.input_height = 64;
-    card.input_width = 80;
-    perception::write_model_card(model_, card);
+    perception::testing::write_segmentation_card(model_, "red-threshold (test stand-in)", 64, 80);
     // Two half "procedures" at different resolutions (same 4:3 framing), tips i.i.d. from kMix.
     std::mt19937 rng(5);
     write_video(dir_ / "half_a.avi", {320, 240}, 200, rng);
@@ -147,10 +134,7 @@ TEST_F(BuildHeatmap, KnownDensityPeakAndCorrelation) {
   ASSERT_EQ(f.heatmap.size(), cv::Size(320, 240));
   EXPECT_EQ(f.stats.frames_total, 400);
   EXPECT_GE(f.stats.detections, 396);  // every frame shows the tip
-  cv::Mat truth(f.heatmap.size(), CV_64FC1);
-  for (int y = 0; y < truth.rows; ++y)
-    for (int x = 0; x < truth.cols; ++x)
-      truth.at<double>(y, x) = true_density((x + 0.5) / truth.cols, (y + 0.5) / truth.rows);
+  const cv::Mat truth = mixture_map(kMix, f.heatmap.size());
   cv::Point mode, peak;
   cv::minMaxLoc(truth, nullptr, nullptr, nullptr, &mode);
   cv::minMaxLoc(f.heatmap, nullptr, nullptr, nullptr, &peak);

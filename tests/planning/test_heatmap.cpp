@@ -6,40 +6,24 @@
 #include <cmath>
 #include <random>
 
+#include "known_mixture.hpp"
 #include "lapfov/planning/heatmap.hpp"
 
 using namespace lapfov::planning;
 
 namespace {
 
-// A known, asymmetric two-component Gaussian mixture in normalised coordinates.
-struct Component {
-  double w, mu_u, mu_v, s_u, s_v;
-};
-const Component kMix[] = {{0.65, 0.42, 0.58, 0.09, 0.07}, {0.35, 0.70, 0.35, 0.06, 0.08}};
+using lapfov::planning::testing::Component;
+using lapfov::planning::testing::mixture_map;
 
-double true_density(double u, double v) {
-  double p = 0.0;
-  for (const auto& c : kMix) {
-    const double a = (u - c.mu_u) / c.s_u, b = (v - c.mu_v) / c.s_v;
-    p += c.w / (2 * M_PI * c.s_u * c.s_v) * std::exp(-0.5 * (a * a + b * b));
-  }
-  return p;
-}
+// A known, asymmetric two-component Gaussian mixture in normalised coordinates.
+const Component kMix[] = {{0.65, 0.42, 0.58, 0.09, 0.07}, {0.35, 0.70, 0.35, 0.06, 0.08}};
 
 cv::Point2d sample(std::mt19937& rng) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   std::normal_distribution<double> n01(0.0, 1.0);
   const Component& c = uni(rng) < kMix[0].w ? kMix[0] : kMix[1];
   return {c.mu_u + c.s_u * n01(rng), c.mu_v + c.s_v * n01(rng)};
-}
-
-cv::Mat true_map(cv::Size s) {
-  cv::Mat m(s, CV_64FC1);
-  for (int y = 0; y < s.height; ++y)
-    for (int x = 0; x < s.width; ++x)
-      m.at<double>(y, x) = true_density((x + 0.5) / s.width, (y + 0.5) / s.height);
-  return m;
 }
 
 }  // namespace
@@ -52,7 +36,7 @@ TEST(Heatmap, PeakAndShapeMatchKnownDensity) {
   for (int i = 0; i < 3500; ++i) added += hist.add(sample(rng));  // the paper used 3506 frames
   ASSERT_GT(added, 3400);
   const DensityFit fit = fit_density(hist, size, {});
-  const cv::Mat truth = true_map(size);
+  const cv::Mat truth = mixture_map(kMix, size);
   cv::Point true_mode;
   cv::minMaxLoc(truth, nullptr, nullptr, nullptr, &true_mode);
   const double diag = std::hypot(size.width, size.height);
