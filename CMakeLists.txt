@@ -30,10 +30,13 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
 if(LAPFOV_WITH_TORCH)
+  # Perception, the runtime, deploy and about half the tests need LibTorch: without it the build
+  # stops here rather than quietly building a smaller product (configure with
+  # -DLAPFOV_WITH_TORCH=OFF to build the rest on purpose).
   find_package(Torch QUIET)
   if(NOT Torch_FOUND)
-    message(WARNING "LibTorch not found: perception layer disabled")
-    set(LAPFOV_WITH_TORCH OFF)
+    message(FATAL_ERROR "LibTorch not found (Debian: libtorch-dev, installed by "
+                        "scripts/install_deps.sh); or configure with -DLAPFOV_WITH_TORCH=OFF")
   endif()
 endif()
 
@@ -50,8 +53,6 @@ if(LAPFOV_BUILD_TESTS)
 endif()
 
 if(LAPFOV_BUILD_BENCH)
-  find_package(benchmark QUIET)
-  if(benchmark_FOUND)
-    add_subdirectory(bench)
-  endif()
+  find_package(benchmark REQUIRED)  # Debian: libbenchmark-dev (scripts/install_deps.sh)
+  add_subdirectory(bench)
 endif()

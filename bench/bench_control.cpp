@@ -145,20 +145,11 @@ BENCHMARK(BM_SafetyStep);
 // The whole control period, the very function deploy and servo_sim run every tick:
 // control::control_period (affine fit of the reference plane, servo tick, J(q), limiter with DLS).
 void BM_ControlPeriod(benchmark::State& st) {
-  Fixture f;
-  ControlModel model{f.scene.model, Ur5Model{},
-                     reference_grid(Vec3::Zero(), Vec3::UnitZ(), f.scene.T_base_cam0, 7, 0.02)};
+  PeriodFixture p;
   ControlData data{SafetyLimits{}};
-  ControlState state{f.in.T_base_ee, Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0), 0.008};
-  TipMeasurement m;
-  m.tip_px = f.in.tip_px;
-  m.tip_depth_m = f.in.tip_depth_m;
-  m.target_px = f.in.target_px;
-  m.target_depth_m = f.in.target_depth_m;
-  m.age_s = 0.01;
   for (auto _ : st) {
-    m.tip_px.x() += 1e-9;
-    const ControlOutput out = control_period(model, data, state, m);
+    p.m.tip_px.x() += 1e-9;
+    const ControlOutput out = control_period(p.model, data, p.state, p.m);
     benchmark::DoNotOptimize(out.safety.twist_base_ee.data());
   }
 }

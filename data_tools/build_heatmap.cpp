@@ -184,11 +184,13 @@ int run_build(const Options& o) {
   if (o.model.empty()) throw std::invalid_argument("--model is required to build from inputs");
   o.kde.validate();
   o.track.validate();
-  perception::TipMode mode = perception::TipMode::kLargestComponent;
-  const bool distal = o.tip_mode == "distal";
-  if (o.tip_mode == "whole")
-    mode = perception::TipMode::kWholeMask;
-  else if (o.tip_mode != "largest" && !distal)
+  // largest | distal: the tracker picks the mask component (the one nearest the lock, else the
+  // largest), exactly as deploy's tip step does; whole: the centroid of every mask pixel.
+  const bool whole = o.tip_mode == "whole";
+  planning::TipTrackOptions track = o.track;
+  if (o.tip_mode == "distal")
+    track.rule = planning::TipRule::kDistal;
+  else if (o.tip_mode != "largest" && !whole)
     throw std::invalid_argument("--tip-mode must be largest, whole or distal, got '" + o.tip_mode +
                                 "'");
   require_output_folders(o);
@@ -209,7 +211,7 @@ int run_build(const Options& o) {
   core::Progress prog(std::max(1L, estimate), "build_heatmap", "frames", std::cerr, 2.0);
   for (size_t k = 0; k < sources.size(); ++k) {
     data::FrameSource& src = *sources[k];
-    planning::TipTracker tracker(o.track);
+    planning::TipTracker tracker(track);
     data::HeatmapStats s;
     data::SourceFrame frame;
     const cv::Mat& rgb = frame.rgb;
@@ -234,13 +236,14 @@ int run_build(const Options& o) {
       if (k == 0 && (f.representative_rgb.empty() || index <= mid))
         rgb.copyTo(f.representative_rgb);
       const cv::Mat mask = seg.predict_mask(rgb);
-      std::optional<planning::TipDetection> det;
-      if (distal) {
-        det = planning::distal_tip_point(mask);
-      } else if (const auto tip = perception::tip_point(mask, mode)) {
-        det = planning::TipDetection{tip->px, tip->area_px};
+      planning::TipObservation obs;
+      if (whole) {
+        const auto tip = perception::tip_point(mask, perception::TipMode::kWholeMask);
+        obs = tracker.update(rgb, tip ? std::optional(planning::TipDetection{tip->px, tip->area_px})
+                                      : std::nullopt, o.every);
+      } else {
+        obs = tracker.update_mask(rgb, mask, o.every);
       }
-      const planning::TipObservation obs = tracker.update(rgb, det, o.every);
       if (obs.rejected_detection) ++s.rejected;
       if (obs.source == planning::TipSource::kNone) {
         ++s.missed;
@@ -333,9 +336,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option(
          "--tip-mode", o.tip_mode,
-         "tip point from the mask: largest (centroid of the largest component, SPEC §6) | whole "
-         "(centroid of all) | distal (farthest point of the largest component from where it "
-         "enters the image: for whole-instrument masks)")
+         "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
+         "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
+         "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)")
       ->capture_default_str();
   app.add_option("--max-jump", o.track.max_jump_diag_per_frame,
                  "reject a tip farther than this from the last one [fraction of the image "

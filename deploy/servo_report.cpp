@@ -8,9 +8,19 @@
 
 namespace lapfov::deploy {
 
+void ServoOptions::validate() const {
+  if (rate_hz != 125 && rate_hz != 500) throw std::invalid_argument("--rate must be 125 or 500");
+  if (K_s.size() != 4) throw std::invalid_argument("--ks needs 4 values");
+  if (K_r.size() != 2) throw std::invalid_argument("--kr needs 2 values");
+  if (!(depth_lo_m > 0 && depth_lo_m <= target_depth_m && target_depth_m <= depth_hi_m))
+    throw std::invalid_argument("need 0 < --depth-lo <= --target-depth <= --depth-hi");
+  if (!(converged_px > 0.0)) throw std::invalid_argument("--converged-px must be > 0");
+  script.validate();
+  limits.validate();
+}
+
 void apply_servo_options(const ServoOptions& o, control::ServoModel& model) {
-  if (o.K_s.size() != 4) throw std::invalid_argument("--ks needs 4 values");
-  if (o.K_r.size() != 2) throw std::invalid_argument("--kr needs 2 values");
+  o.validate();
   model.gains.K_s = Eigen::Vector4d(o.K_s[0], o.K_s[1], o.K_s[2], o.K_s[3]);
   model.gains.K_r = Eigen::Vector2d(o.K_r[0], o.K_r[1]);
   model.gains.k_theta = o.k_theta;

@@ -34,6 +34,8 @@ struct ServoOptions {
   /// Safety limits: the defaults are control::SafetyLimits' own (SPEC §9), defined there only.
   control::SafetyLimits limits;
   static sim::ToolScriptOptions servo_sim_script();
+  /// Rate, gain sizes, target depth band and script (std::invalid_argument naming the flag).
+  void validate() const;
 };
 
 /// Registers --orientation, --jacobian, --rate, --ks, --kr, --k-theta, --k-d, --ki-theta,

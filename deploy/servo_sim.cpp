@@ -39,8 +39,7 @@ using Vec2 = Eigen::Vector2d;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 struct Options : lapfov::deploy::ServoOptions {
   std::string motion = "spiral";
@@ -60,9 +59,7 @@ struct Options : lapfov::deploy::ServoOptions {
   double noise_px = 0.0, noise_depth_m = 0.0, delay_s = 0.0, dropout = 0.0;
 
   void validate() const {
-    if (rate_hz != 125 && rate_hz != 500) throw std::invalid_argument("--rate must be 125 or 500");
-    if (K_s.size() != 4) throw std::invalid_argument("--ks needs 4 values");
-    if (K_r.size() != 2) throw std::invalid_argument("--kr needs 2 values");
+    ServoOptions::validate();
     if (trocar_m.size() != 3) throw std::invalid_argument("--trocar needs 3 values");
     if (!(duration_s >= 0.0)) throw std::invalid_argument("--duration must be >= 0");
     if (!(insertion_m > 0.0)) throw std::invalid_argument("--insertion must be > 0");
@@ -72,30 +69,10 @@ struct Options : lapfov::deploy::ServoOptions {
     if (!(dropout >= 0.0 && dropout < 1.0)) throw std::invalid_argument("--dropout in [0, 1)");
     if (!(noise_px >= 0.0 && noise_depth_m >= 0.0 && delay_s >= 0.0 && camera_rate_hz >= 0.0))
       throw std::invalid_argument("noise, delay and camera rate must be >= 0");
-    if (!(target_depth_m > 0.0)) throw std::invalid_argument("--target-depth must be > 0");
   }
-  double duration() const {
+  double duration() const {  // per motion: static 30 s, relocate 4 periods, spiral 70 s
     if (duration_s > 0.0) return duration_s;
-    if (motion == "static") return 30.0;
-    if (motion == "relocate") return 4.0 * script.relocate_period_s;
-    return 70.0;
-  }
-};
-
-/// The ideal tip in base at time t: the script's offset in the horizontal plane of the start
-/// view (relocate also alternates the depth), or a fixed off-target point (static).
-struct TipScript {
-  lapfov::sim::ToolScriptOptions script;
-  Vec3 p0, e1, e2;  // start on the nls axis at the target depth; horizontal directions
-  Vec3 at(double t) const {
-    using lapfov::sim::ToolMotion;
-    // Static: off the image centre and too far, so every error is non-zero at the start.
-    if (script.motion == ToolMotion::kStatic) return p0 + 0.03 * e1 - 0.02 * e2 + Vec3(0, 0, -0.02);
-    const Eigen::Vector2d off = lapfov::sim::tool_script_offset(script, t);
-    Vec3 p = p0 + off.x() * e1 + off.y() * e2;
-    if (script.motion == ToolMotion::kRelocate)
-      p.z() += lapfov::sim::tool_script_segment(script, t) % 2 == 1 ? -0.015 : 0.012;
-    return p;
+    return motion == "static" ? 30.0 : motion == "relocate" ? 4.0 * script.relocate_period_s : 70.0;
   }
 };
 
@@ -137,7 +114,7 @@ struct LoopStats {
 
 /// The closed loop, tick by tick: ideal (noisy, delayed) measurement, control period, robot.
 std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& model, Vec6 q,
-                                     const TipScript& tool, LoopStats& st) {
+                                     const lapfov::sim::PlanarToolScript& tool, LoopStats& st) {
   const double dt = 1.0 / o.rate_hz;
   const long n_ticks = std::lround(tool.script.duration_s * o.rate_hz);
   ctl::ControlData data(o.limits);
@@ -203,7 +180,7 @@ std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& 
   return ticks;
 }
 
-void write_outputs(const Options& o, const TipScript& tool, const std::vector<rt::TickRecord>& ticks,
+void write_outputs(const Options& o, const lapfov::sim::PlanarToolScript& tool, const std::vector<rt::TickRecord>& ticks,
                    const LoopStats& st) {
   const double duration = tool.script.duration_s;
   std::vector<double> row;
@@ -270,17 +247,10 @@ int run(const Options& o) {
   std::filesystem::create_directories(o.out_dir);
   Vec6 q;
   const ctl::ControlModel model = make_model(o, q);
-  TipScript tool;
-  tool.script = o.script;
-  tool.script.motion = lapfov::sim::parse_tool_motion(o.motion);
-  tool.script.duration_s = duration;
-  const Mat4& T_base_cam0 = model.servo.T_base_nls;
-  tool.p0 = core::transform_point(T_base_cam0, Vec3(0, 0, o.target_depth_m));
-  Vec3 e1 = T_base_cam0.block<3, 1>(0, 0);
-  e1.z() = 0.0;
-  tool.e1 = e1.normalized();
-  tool.e2 = Vec3::UnitZ().cross(tool.e1);
-
+  lapfov::sim::ToolScriptOptions script = o.script;
+  script.motion = lapfov::sim::parse_tool_motion(o.motion);
+  script.duration_s = duration;
+  const lapfov::sim::PlanarToolScript tool(script, model.servo.T_base_nls, o.target_depth_m);
   LoopStats stats;
   write_outputs(o, tool, simulate(o, model, q, tool, stats), stats);
   return 0;

@@ -4,14 +4,9 @@
 set(PERCEPTION_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/preprocess.cpp)
-foreach(part seg depth)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
-    include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
-  endif()
-endforeach()
-if(PERCEPTION_SOURCES)
-  lapfov_library(perception
-    SOURCES ${PERCEPTION_SOURCES}
-    PUBLIC_DEPS lapfov::core lapfov::data ${TORCH_LIBRARIES} opencv_core opencv_imgproc
-    PRIVATE_DEPS nlohmann_json::nlohmann_json)
-endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/seg.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/depth.cmake)
+lapfov_library(perception
+  SOURCES ${PERCEPTION_SOURCES}
+  PUBLIC_DEPS lapfov::core lapfov::data ${TORCH_LIBRARIES} opencv_core opencv_imgproc
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -64,4 +64,23 @@ Eigen::Vector2d tool_script_offset(const ToolScriptOptions& o, double t) noexcep
   return Eigen::Vector2d::Zero();
 }
 
+PlanarToolScript::PlanarToolScript(const ToolScriptOptions& s, const core::Mat4& T_base_view,
+                                   double depth_m)
+    : script(s) {
+  p0 = core::transform_point(T_base_view, core::Vec3(0, 0, depth_m));
+  core::Vec3 x = T_base_view.block<3, 1>(0, 0);
+  x.z() = 0.0;
+  e1 = x.normalized();
+  e2 = core::Vec3::UnitZ().cross(e1);
+}
+
+core::Vec3 PlanarToolScript::at(double t) const noexcept {
+  if (script.motion == ToolMotion::kStatic) return p0 + 0.03 * e1 - 0.02 * e2 + core::Vec3(0, 0, -0.02);
+  const Eigen::Vector2d off = tool_script_offset(script, t);
+  core::Vec3 p = p0 + off.x() * e1 + off.y() * e2;
+  if (script.motion == ToolMotion::kRelocate)
+    p.z() += tool_script_segment(script, t) % 2 == 1 ? -0.015 : 0.012;
+  return p;
+}
+
 }  // namespace lapfov::sim

@@ -1,6 +1,7 @@
 #pragma once
 // A small geometric scene shared by the control tests: trocar, scope, camera looking obliquely
 // at a floor plane, a static tool tip. Kinematic integration of the servo's flange twist.
+#include "lapfov/control/control_period.hpp"
 #include "lapfov/control/orientation.hpp"
 #include "lapfov/control/servo.hpp"
 #include "lapfov/core/rcm.hpp"
@@ -56,5 +57,28 @@ inline Mat4 integrate_flange(const Mat4& T_base_ee, const Vec6& twist_base_ee, d
   xi.tail<3>() = w;
   return core::exp_se3(dt * xi) * T_base_ee;
 }
+
+/// One control period's inputs on make_scene(0.3, -0.2, 0.13): the model (7 x 7 reference grid
+/// on the floor), the start pose at the UR5's usual start joints, and the ideal measurement.
+struct PeriodFixture {
+  Scene s = make_scene(0.3, -0.2, 0.13);
+  ControlModel model;
+  ControlState state;
+  TipMeasurement m;
+  explicit PeriodFixture(OrientationMode mode = OrientationMode::kMrc, double dt_s = 0.008) {
+    s.model.orientation = mode;
+    model = ControlModel{s.model, Ur5Model{},
+                         reference_grid(Vec3::Zero(), Vec3::UnitZ(), s.T_base_cam0, 7, 0.02)};
+    state.T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+    state.q_rad = Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
+    state.dt_s = dt_s;
+    const ServoInput in = measure(s, state.T_base_ee);
+    m.tip_px = in.tip_px;
+    m.tip_depth_m = in.tip_depth_m;
+    m.target_px = in.target_px;
+    m.target_depth_m = in.target_depth_m;
+    m.age_s = 0.05;
+  }
+};
 
 }  // namespace lapfov::control::testing

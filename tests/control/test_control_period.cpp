@@ -11,30 +11,7 @@ using namespace lapfov::control;
 using namespace lapfov::control::testing;
 namespace core = lapfov::core;
 
-namespace {
-
-struct Period {
-  Scene s = make_scene(0.3, -0.2, 0.13);
-  ControlModel model;
-  ControlState state;
-  TipMeasurement m;
-  Period() {
-    s.model.orientation = OrientationMode::kMrc;
-    model = ControlModel{s.model, Ur5Model{},
-                         reference_grid(Vec3::Zero(), Vec3::UnitZ(), s.T_base_cam0, 7, 0.02)};
-    state.T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
-    state.q_rad = Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
-    state.dt_s = 0.008;
-    const ServoInput in = measure(s, state.T_base_ee);
-    m.tip_px = in.tip_px;
-    m.tip_depth_m = in.tip_depth_m;
-    m.target_px = in.target_px;
-    m.target_depth_m = in.target_depth_m;
-    m.age_s = 0.05;
-  }
-};
-
-}  // namespace
+using Period = PeriodFixture;
 
 TEST(ControlPeriod, EqualsThePeriodAssembledByHand) {
   Period p;

@@ -22,22 +22,13 @@ LAPFOV_MALLOC_GUARD_SELF_TEST(MallocGuard)
 TEST(MallocGuard, TenThousandControlPeriodsAllocateNothing) {
   for (OrientationMode mode :
        {OrientationMode::kNone, OrientationMode::kIvp, OrientationMode::kMrc}) {
-    Scene s = make_scene(0.3, -0.2, 0.13);
-    s.model.orientation = mode;
-    ControlModel model{s.model, Ur5Model{},
-                       reference_grid(Vec3::Zero(), Vec3::UnitZ(), s.T_base_cam0, 7, 0.02)};
-    ControlData data{SafetyLimits{}};
-    ControlState state;
-    state.T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
-    state.q_rad = Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
-    state.dt_s = 0.002;
-    const ServoInput in = measure(s, state.T_base_ee);
-    TipMeasurement m;
-    m.tip_px = in.tip_px;
-    m.tip_depth_m = in.tip_depth_m;
-    m.target_px = in.target_px;
-    m.target_depth_m = in.target_depth_m;
+    PeriodFixture p(mode, 0.002);
+    const ControlModel& model = p.model;
+    const ControlState& state = p.state;
+    const Scene& s = p.s;
+    TipMeasurement m = p.m;
     m.age_s = 0.01;
+    ControlData data{SafetyLimits{}};
     double sink = 0.0;
     g_allocs = 0;
     g_armed = true;

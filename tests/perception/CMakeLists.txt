@@ -1,10 +1,7 @@
 # Training/evaluation executables, per part (seg.cmake: segmentation, depth.cmake: RoboDepth).
 if(LAPFOV_WITH_TORCH)
-  foreach(part seg depth)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
-      include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
-    endif()
-  endforeach()
+  include(${CMAKE_CURRENT_SOURCE_DIR}/seg.cmake)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/depth.cmake)
   # Shared by both parts: the trainers' checkpoint and the network input conversion.
   lapfov_test(test_checkpoint SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_checkpoint.cpp
     DEPS lapfov::perception nlohmann_json::nlohmann_json LABELS unit)

@@ -26,16 +26,10 @@
 #include <Eigen/Core>
 
 #include "lapfov/core/camera.hpp"
+#include "lapfov/control/types.hpp"
 #include "lapfov/core/se3.hpp"
 
 namespace lapfov::control {
-
-using core::Mat3;
-using core::Mat4;
-using core::Vec3;
-using core::Vec6;
-using Vec4 = Eigen::Vector4d;
-using Vec2 = Eigen::Vector2d;
 
 enum class OrientationMode : std::uint8_t { kNone, kIvp, kMrc };
 /// kFull: J_fov = L_p J_de, the exact image Jacobian of the 4-dof RCM motion (translation *and*

@@ -19,15 +19,10 @@
 
 #include <Eigen/Core>
 
+#include "lapfov/control/types.hpp"
 #include "lapfov/core/se3.hpp"
 
 namespace lapfov::control {
-
-using core::Mat3;
-using core::Mat4;
-using core::Vec3;
-using core::Vec6;
-using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 /// Standard DH parameters of one arm: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
 struct DhParameters {

@@ -14,6 +14,8 @@
 
 #include <Eigen/Core>
 
+#include "lapfov/core/se3.hpp"
+
 namespace lapfov::sim {
 
 enum class ToolMotion { kStatic, kRelocate, kSpiral };
@@ -48,5 +50,16 @@ int tool_script_segment(const ToolScriptOptions& o, double t) noexcept;
 
 /// Length of one convergence segment [s]: a relocate period, or the whole run.
 double tool_script_segment_length_s(const ToolScriptOptions& o) noexcept;
+
+/// The script applied to a point tool in a horizontal plane (servo_sim's ideal tip): it starts
+/// on the optical axis of `T_base_view` at `depth_m`, and moves along the view's x axis projected
+/// onto the horizontal and its normal. Relocate jumps also alternate the depth (-15 / +12 mm);
+/// static holds a fixed point off the image centre and too far, so every error starts non-zero.
+struct PlanarToolScript {
+  ToolScriptOptions script;
+  core::Vec3 p0 = core::Vec3::Zero(), e1 = core::Vec3::UnitX(), e2 = core::Vec3::UnitY();
+  PlanarToolScript(const ToolScriptOptions& s, const core::Mat4& T_base_view, double depth_m);
+  core::Vec3 at(double t) const noexcept;
+};
 
 }  // namespace lapfov::sim
