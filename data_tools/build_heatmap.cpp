@@ -104,7 +104,7 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
     if (hist.total() <= 0.0)
       throw std::invalid_argument("zero detections: no tip position in " +
                                   std::to_string(f.stats.frames_total) +
-                                  " frames, nothing to build a heatmap from (check --model and "
+                                  " frames, nothing to build a heatmap from (check --seg-model and "
                                   "--inputs)");
     if (!o.size.empty()) {
       const cv::Size s = parse_size(o.size);
@@ -181,7 +181,7 @@ int run_merge(const Options& o) {
 int run_build(const Options& o) {
   if (o.every < 1) throw std::invalid_argument("--every must be >= 1");
   if (o.bins < 2 || o.bins > 4096) throw std::invalid_argument("--bins must be in [2, 4096]");
-  if (o.model.empty()) throw std::invalid_argument("--model is required to build from inputs");
+  if (o.model.empty()) throw std::invalid_argument("--seg-model is required to build from inputs");
   o.kde.validate();
   o.track.validate();
   // largest | distal: the tracker picks the mask component (the one nearest the lock, else the
@@ -307,7 +307,7 @@ int main(int argc, char** argv) {
       "build_heatmap"};
   lapfov::app::add_config_option(app);
   Options o;
-  app.add_option("--model", o.model,
+  app.add_option("--seg-model,--model", o.model,
                  "segmenter (TorchScript + .json card), e.g. weights/seg_real.pt");
   app.add_option("--inputs", o.inputs,
                  "videos, image folders and/or HDF5 sequence files (all their sequences)");

@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -37,10 +38,10 @@ struct CameraOpts {
 };
 
 void add_camera_flags(CLI::App* app, CameraOpts& c) {
-  app->add_option("--width", c.width, "image width [px]")
+  app->add_option("--image-width,--width", c.width, "image width [px]")
       ->capture_default_str()
       ->check(CLI::Range(32, 4096));
-  app->add_option("--height", c.height, "image height [px]")
+  app->add_option("--image-height,--height", c.height, "image height [px]")
       ->capture_default_str()
       ->check(CLI::Range(32, 4096));
   app->add_option("--hfov-deg", c.hfov_deg, "horizontal field of view [deg]")
@@ -92,6 +93,43 @@ struct SeqOpts {
   std::string contact_sheet, reference;
   CameraOpts cam;
 };
+
+// Tip depth of a rendered frame: the median GT depth inside the tip mask (what eval_depth calls
+// tool depth); NaN when no tip is visible.
+double tip_depth_m(const sim::RenderOutput& out) {
+  std::vector<float> d;
+  for (int y = 0; y < out.depth.rows; ++y)
+    for (int x = 0; x < out.depth.cols; ++x)
+      if (out.tip_mask.at<uint8_t>(y, x)) d.push_back(out.depth.at<float>(y, x));
+  if (d.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
+nlohmann::json sequences_summary(const SeqOpts& o, const sim::SequenceProtocol& pr, double secs,
+                                 double tip_min, double tip_max,
+                                 const std::array<long, 6>& bin_frames,
+                                 const nlohmann::json& index) {
+  const long total = static_cast<long>(o.num_sequences) * o.frames;
+  return {{"file", o.out},
+                            {"sequences", o.num_sequences},
+                            {"frames_total", total},
+                            {"seconds", secs},
+                            {"frames_per_second", total / secs},
+                            {"tip_depth_min_m", tip_min},
+                            {"tip_depth_max_m", tip_max},
+                            {"frames_per_tip_depth_bin",
+                             {{"below_0.04", bin_frames[0]},
+                              {"0.04-0.08", bin_frames[1]},
+                              {"0.08-0.12", bin_frames[2]},
+                              {"0.12-0.16", bin_frames[3]},
+                              {"above_0.16", bin_frames[4]},
+                              {"no_tip_visible", bin_frames[5]}}},
+                            {"image_size", {o.cam.width, o.cam.height}},
+                            {"step_m", pr.step_m},
+                            {"noise_scale", o.noise_scale},
+                            {"sequences_index", index}};
+}
 
 int run_sequences(const SeqOpts& o) {
   if (o.out.empty()) throw std::invalid_argument("--out is required");
@@ -146,16 +184,10 @@ int run_sequences(const SeqOpts& o) {
     for (int i = 0; i < meta.num_frames; ++i) {
       sim::RenderOutput out;
       renderer.render(sc.phantom, &sc.tool, sc.T_base_cam[i], seq_seed * 1000 + i, out);
-      // Tip depth: median GT depth inside the tip mask (what eval_depth calls tool depth).
-      std::vector<float> d;
-      for (int y = 0; y < out.depth.rows; ++y)
-        for (int x = 0; x < out.depth.cols; ++x)
-          if (out.tip_mask.at<uint8_t>(y, x)) d.push_back(out.depth.at<float>(y, x));
-      if (!d.empty()) {
-        std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-        seq_tip_min = std::min<double>(seq_tip_min, d[d.size() / 2]);
-        seq_tip_max = std::max<double>(seq_tip_max, d[d.size() / 2]);
-        const double z = d[d.size() / 2];
+      const double z = tip_depth_m(out);
+      if (std::isfinite(z)) {
+        seq_tip_min = std::min(seq_tip_min, z);
+        seq_tip_max = std::max(seq_tip_max, z);
         ++bin_frames[z < 0.04 ? 0 : z < 0.08 ? 1 : z < 0.12 ? 2 : z <= 0.16 ? 3 : 4];
       } else {
         ++bin_frames[5];
@@ -192,25 +224,8 @@ int run_sequences(const SeqOpts& o) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const long total = static_cast<long>(o.num_sequences) * o.frames;
   prog.finish();
-  nlohmann::json summary = {{"file", o.out},
-                            {"sequences", o.num_sequences},
-                            {"frames_total", total},
-                            {"seconds", secs},
-                            {"frames_per_second", total / secs},
-                            {"tip_depth_min_m", tip_min},
-                            {"tip_depth_max_m", tip_max},
-                            {"frames_per_tip_depth_bin",
-                             {{"below_0.04", bin_frames[0]},
-                              {"0.04-0.08", bin_frames[1]},
-                              {"0.08-0.12", bin_frames[2]},
-                              {"0.12-0.16", bin_frames[3]},
-                              {"above_0.16", bin_frames[4]},
-                              {"no_tip_visible", bin_frames[5]}}},
-                            {"image_size", {o.cam.width, o.cam.height}},
-                            {"step_m", pr.step_m},
-                            {"noise_scale", o.noise_scale},
-                            {"sequences_index", index}};
-  std::ofstream(o.out + ".json") << summary.dump(2) << "\n";
+  std::ofstream(o.out + ".json")
+      << sequences_summary(o, pr, secs, tip_min, tip_max, bin_frames, index).dump(2) << "\n";
   std::cerr << "[synth_phantom] wrote " << o.out << ": " << total << " frames in " << secs << " s ("
             << total / secs << " frames/s), tip depth " << tip_min << ".." << tip_max << " m\n";
   if (!o.contact_sheet.empty())

@@ -14,7 +14,7 @@ HALF=$((NSEQ / 2))
 "$BIN/synth_phantom" sequences --out "$OUT/part_b_seqs.h5" --num-sequences $((NSEQ - HALF)) \
   --first-index "$HALF" --frames "$FRAMES" --seed 11
 for p in a b; do
-  "$BIN/build_heatmap" --config "$ROOT/configs/heatmap.yaml" --model "$ROOT/weights/seg_phantom.pt" \
+  "$BIN/build_heatmap" --config "$ROOT/configs/heatmap.yaml" --seg-model "$ROOT/weights/seg_phantom.pt" \
     --inputs "$OUT/part_${p}_seqs.h5" --partial --out "$OUT/part_$p.h5"
 done
 "$BIN/build_heatmap" --merge "$OUT/part_a.h5" "$OUT/part_b.h5" --out "$OUT/heatmap.h5"

@@ -16,12 +16,12 @@ fi
 mkdir -p "$OUT"
 # Distal tip (the model was trained on whole-instrument masks) and, for comparison, the SPEC's
 # centroid of the largest component.
-"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
+"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
   --inputs "$VIDEO" --out "$OUT/heatmap.h5"
-"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
+"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
   --inputs "$VIDEO" --tip-mode largest --out "$OUT/heatmap_centroid.h5"
 # Without the tracker: what the segmenter alone gives.
-"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --model "$MODEL" \
+"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
   --inputs "$VIDEO" --max-bridge 0 --out "$OUT/heatmap_no_tracker.h5"
 cp "$OUT/heatmap.png" "$ROOT/docs/figures/heatmap_video3.png"
 cp "$OUT/heatmap_centroid.png" "$ROOT/docs/figures/heatmap_video3_centroid.png"

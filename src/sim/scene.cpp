@@ -51,17 +51,13 @@ double smoothstep(double e0, double e1, double x) {
 
 }  // namespace
 
-Phantom make_phantom(const PhantomOptions& opt, std::uint64_t seed) {
-  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
+namespace {
+
+// The height field (phantom z, metres): undulation, folds, lobes, the rim.
+void make_heights(const PhantomOptions& opt, std::mt19937_64& rng, Phantom& ph) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  Phantom ph;
-  ph.options = opt;
-  ph.grid = opt.grid;
-  ph.T_base_phantom = opt.T_base_phantom;
   const int G = opt.grid;
   const double E = opt.extent_m;
-
-  // ---- Height field (phantom z, metres).
   ph.heights.assign(static_cast<size_t>(G) * G, 0.f);
   if (!opt.flat) {
     cv::Mat undul = fbm(G, 4, 3, 0.5, rng);  // broad undulation of the base, +-4 mm
@@ -98,7 +94,12 @@ Phantom make_phantom(const PhantomOptions& opt, std::uint64_t seed) {
       }
   }
 
-  // ---- Mesh in base.
+}
+
+// The mesh in base: vertices, normals, uv and triangles of the height field.
+void make_mesh(const PhantomOptions& opt, Phantom& ph) {
+  const int G = opt.grid;
+  const double E = opt.extent_m;
   const Eigen::Matrix3d R = opt.T_base_phantom.topLeftCorner<3, 3>();
   const Eigen::Vector3d t = opt.T_base_phantom.topRightCorner<3, 1>();
   ph.vertices_base.resize(static_cast<size_t>(G) * G);
@@ -129,7 +130,11 @@ Phantom make_phantom(const PhantomOptions& opt, std::uint64_t seed) {
       ph.triangles.emplace_back(a, d, c);
     }
 
-  // ---- Textures (in uv space, so they stick to the surface in every view).
+}
+
+// The textures, in uv space so they stick to the surface in every view: albedo, specular, bump.
+void make_textures(const PhantomOptions& opt, std::mt19937_64& rng, Phantom& ph) {
+  const int G = opt.grid;
   const int T = opt.texture_px;
   const Palette pal = palette_for(opt.style, rng);
   const double tex_scale = opt.style == TissueStyle::kUterusPhantom ? 1.0 : 1.7;
@@ -186,6 +191,19 @@ Phantom make_phantom(const PhantomOptions& opt, std::uint64_t seed) {
   const float bump_gain = 6.0f;
   std::vector<cv::Mat> ch{gx * bump_gain, gy * bump_gain};
   cv::merge(ch, ph.bump);
+}
+
+}  // namespace
+
+Phantom make_phantom(const PhantomOptions& opt, std::uint64_t seed) {
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
+  Phantom ph;
+  ph.options = opt;
+  ph.grid = opt.grid;
+  ph.T_base_phantom = opt.T_base_phantom;
+  make_heights(opt, rng, ph);
+  make_mesh(opt, ph);
+  make_textures(opt, rng, ph);
   return ph;
 }
 

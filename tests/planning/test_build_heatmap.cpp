@@ -78,7 +78,7 @@ class BuildHeatmap : public ::testing::Test {
   // One full run over both halves, shared by the tests that need it.
   static int full_run() {
     if (full_rc_ < 0)
-      full_rc_ = tool("--model " + model_ + " --inputs " + path("half_a.avi") + " " +
+      full_rc_ = tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") + " " +
                       path("half_b.avi") + " --max-jump 0 --size 320x240 --out " + path("full.h5"));
     return full_rc_;
   }
@@ -151,7 +151,7 @@ TEST_F(BuildHeatmap, KnownDensityPeakAndCorrelation) {
 }
 
 TEST_F(BuildHeatmap, MergingTwoHalfRunsEqualsOneFullRun) {
-  const std::string common = "--model " + model_ + " --max-jump 0 --size 320x240 ";
+  const std::string common = "--seg-model " + model_ + " --max-jump 0 --size 320x240 ";
   ASSERT_EQ(tool(common + "--inputs " + path("half_a.avi") + " " + path("half_b.avi") + " --out " +
                  path("full.h5")),
             0);
@@ -200,7 +200,7 @@ TEST_F(BuildHeatmap, ImageFoldersAndHdf5SequencesToo) {
     w.end_sequence();
   }
   w.close();
-  ASSERT_EQ(tool("--model " + model_ + " --inputs " + folder.string() + " " + path("seqs.h5") +
+  ASSERT_EQ(tool("--seg-model " + model_ + " --inputs " + folder.string() + " " + path("seqs.h5") +
                  " --out " + path("mixed.h5")),
             0);
   const data::HeatmapFile f = data::read_heatmap_file(path("mixed.h5"));
@@ -211,7 +211,7 @@ TEST_F(BuildHeatmap, ImageFoldersAndHdf5SequencesToo) {
 }
 
 TEST_F(BuildHeatmap, EveryNSubsamples) {
-  ASSERT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") +
+  ASSERT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
                  " --every 4 --max-jump 0 --out " + path("every4.h5")),
             0);
   EXPECT_EQ(data::read_heatmap_file(path("every4.h5")).stats.frames_total, 50);
@@ -220,7 +220,7 @@ TEST_F(BuildHeatmap, EveryNSubsamples) {
 TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
   std::string err;
   EXPECT_EQ(
-      tool("--model " + model_ + " --inputs " + path("missing.mp4") + " --out " + path("x.h5"),
+      tool("--seg-model " + model_ + " --inputs " + path("missing.mp4") + " --out " + path("x.h5"),
            &err),
       2);
   EXPECT_NE(err.find("missing.mp4: no such file"), std::string::npos) << err;
@@ -229,19 +229,19 @@ TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
     junk << "this is not a video";
   }
   EXPECT_NE(
-      tool("--model " + model_ + " --inputs " + path("junk.mp4") + " --out " + path("x.h5"), &err),
+      tool("--seg-model " + model_ + " --inputs " + path("junk.mp4") + " --out " + path("x.h5"), &err),
       0);
   EXPECT_NE(err.find("junk.mp4: cannot read a frame (not a video?)"), std::string::npos) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;  // no decoder chatter
   EXPECT_EQ(
-      tool("--model " + model_ + " --inputs " + path("no_tool.avi") + " --out " + path("x.h5"),
+      tool("--seg-model " + model_ + " --inputs " + path("no_tool.avi") + " --out " + path("x.h5"),
            &err),
       2);
   EXPECT_NE(err.find("zero detections"), std::string::npos) << err;
-  EXPECT_EQ(tool("--model " + model_ + " --out " + path("x.h5"), &err), 2);
+  EXPECT_EQ(tool("--seg-model " + model_ + " --out " + path("x.h5"), &err), 2);
   EXPECT_NE(err.find("empty input list"), std::string::npos) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
-  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") + " --every 0 --out " +
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") + " --every 0 --out " +
                      path("x.h5"),
                  &err),
             2);
@@ -253,7 +253,7 @@ TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
 TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
   const std::string nowhere = path("no_such_folder");
   std::string err;
-  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") + " --out " + nowhere +
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") + " --out " + nowhere +
                      "/heatmap.h5",
                  &err),
             2);
@@ -262,12 +262,12 @@ TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
       << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   // Checked before the inputs are opened: a bad input is not even reached.
-  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("missing.mp4") + " --out " + nowhere +
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("missing.mp4") + " --out " + nowhere +
                      "/heatmap.h5",
                  &err),
             2);
   EXPECT_NE(err.find("no such folder " + nowhere), std::string::npos) << err;
-  EXPECT_EQ(tool("--model " + model_ + " --inputs " + path("half_a.avi") + " --png " + nowhere +
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") + " --png " + nowhere +
                      "/h.png --out " + path("x.h5"),
                  &err),
             2);
