@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "lapfov/core/enum_names.hpp"
+
 namespace lapfov::control {
 
 namespace {
@@ -24,32 +26,18 @@ void SafetyLimits::validate() const {
   dls.validate();
 }
 
+namespace {
+constexpr const char* kSafetyStateNames[] = {"ok", "limited", "stale", "fault"};
+constexpr const char* kSafetyFaultNames[] = {"none", "non-finite input", "RCM error",
+                                             "joint limit"};
+}  // namespace
+
 const char* to_string(SafetyState s) noexcept {
-  switch (s) {
-    case SafetyState::kOk:
-      return "ok";
-    case SafetyState::kLimited:
-      return "limited";
-    case SafetyState::kStale:
-      return "stale";
-    case SafetyState::kFault:
-      return "fault";
-  }
-  return "?";
+  return core::enum_name(s, kSafetyStateNames);
 }
 
 const char* to_string(SafetyFault f) noexcept {
-  switch (f) {
-    case SafetyFault::kNone:
-      return "none";
-    case SafetyFault::kNonFinite:
-      return "non-finite input";
-    case SafetyFault::kRcmError:
-      return "RCM error";
-    case SafetyFault::kJointLimit:
-      return "joint limit";
-  }
-  return "?";
+  return core::enum_name(f, kSafetyFaultNames);
 }
 
 SafetyLimiter::SafetyLimiter(const SafetyLimits& limits) : limits_(limits) {

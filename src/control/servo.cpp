@@ -5,37 +5,28 @@
 #include <stdexcept>
 
 #include "lapfov/control/orientation.hpp"
+#include "lapfov/core/enum_names.hpp"
 #include "lapfov/core/linalg.hpp"
 
 namespace lapfov::control {
 
-const char* to_string(OrientationMode m) noexcept {
-  switch (m) {
-    case OrientationMode::kNone:
-      return "none";
-    case OrientationMode::kIvp:
-      return "ivp";
-    case OrientationMode::kMrc:
-      return "mrc";
-  }
-  return "?";
-}
+namespace {
+constexpr const char* kOrientationNames[] = {"none", "ivp", "mrc"};
+constexpr const char* kJacobianNames[] = {"full", "paper"};
+}  // namespace
 
+const char* to_string(OrientationMode m) noexcept {
+  return core::enum_name(m, kOrientationNames);
+}
 const char* to_string(ImageJacobian j) noexcept {
-  return j == ImageJacobian::kFull ? "full" : "paper";
+  return core::enum_name(j, kJacobianNames);
 }
 
 OrientationMode parse_orientation_mode(const std::string& s) {
-  if (s == "none") return OrientationMode::kNone;
-  if (s == "ivp") return OrientationMode::kIvp;
-  if (s == "mrc") return OrientationMode::kMrc;
-  throw std::invalid_argument("orientation mode must be none|ivp|mrc, got '" + s + "'");
+  return core::enum_parse<OrientationMode>(s, kOrientationNames, "orientation mode");
 }
-
 ImageJacobian parse_image_jacobian(const std::string& s) {
-  if (s == "full") return ImageJacobian::kFull;
-  if (s == "paper") return ImageJacobian::kPaper;
-  throw std::invalid_argument("image jacobian must be full|paper, got '" + s + "'");
+  return core::enum_parse<ImageJacobian>(s, kJacobianNames, "image jacobian");
 }
 
 void ServoGains::validate() const {

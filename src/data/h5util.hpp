@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "lapfov/core/enum_names.hpp"
 #include "lapfov/data/errors.hpp"
 
 namespace lapfov::data::h5 {
@@ -57,15 +58,8 @@ class QuietErrors {
 enum class Kind { kU8, kF32, kF64 };
 
 inline const char* kind_name(Kind k) {
-  switch (k) {
-    case Kind::kU8:
-      return "uint8";
-    case Kind::kF32:
-      return "float32";
-    case Kind::kF64:
-      return "float64";
-  }
-  return "?";
+  static constexpr const char* kNames[] = {"uint8", "float32", "float64"};
+  return core::enum_name(k, kNames);
 }
 
 inline hid_t native_type(Kind k) {

@@ -1,25 +1,16 @@
 #include "lapfov/robot/backend.hpp"
 
+#include "lapfov/core/enum_names.hpp"
+
 namespace lapfov::robot {
 
+namespace {
+constexpr const char* kBackendStatusNames[] = {
+    "ok", "timeout", "disconnected", "protocol_error", "not_running", "joint_limit", "non_finite"};
+}  // namespace
+
 const char* to_string(BackendStatus s) noexcept {
-  switch (s) {
-    case BackendStatus::kOk:
-      return "ok";
-    case BackendStatus::kTimeout:
-      return "timeout";
-    case BackendStatus::kDisconnected:
-      return "disconnected";
-    case BackendStatus::kProtocolError:
-      return "protocol_error";
-    case BackendStatus::kNotRunning:
-      return "not_running";
-    case BackendStatus::kJointLimit:
-      return "joint_limit";
-    case BackendStatus::kNonFinite:
-      return "non_finite";
-  }
-  return "?";
+  return core::enum_name(s, kBackendStatusNames);
 }
 
 }  // namespace lapfov::robot

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "lapfov/core/enum_names.hpp"
 #include "socket_util.hpp"
 
 namespace lapfov::robot {
@@ -58,27 +59,10 @@ constexpr CrcTable kCrc;
 }  // namespace
 
 const char* to_string(PacketStatus s) noexcept {
-  switch (s) {
-    case PacketStatus::kOk:
-      return "ok";
-    case PacketStatus::kTruncated:
-      return "truncated";
-    case PacketStatus::kBadLength:
-      return "bad_length";
-    case PacketStatus::kBadMagic:
-      return "bad_magic";
-    case PacketStatus::kBadVersion:
-      return "bad_version";
-    case PacketStatus::kBadChecksum:
-      return "bad_checksum";
-    case PacketStatus::kNonFinite:
-      return "non_finite";
-    case PacketStatus::kTimeout:
-      return "timeout";
-    case PacketStatus::kSocketError:
-      return "socket_error";
-  }
-  return "?";
+  static constexpr const char* kNames[] = {"ok",         "truncated",   "bad_length",
+                                           "bad_magic",  "bad_version", "bad_checksum",
+                                           "non_finite", "timeout",     "socket_error"};
+  return core::enum_name(s, kNames);
 }
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t n) noexcept {

@@ -14,24 +14,15 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "lapfov/core/enum_names.hpp"
 #include "socket_util.hpp"
 
 namespace lapfov::robot {
 
 const char* to_string(UrParseStatus s) noexcept {
-  switch (s) {
-    case UrParseStatus::kOk:
-      return "ok";
-    case UrParseStatus::kTruncated:
-      return "truncated";
-    case UrParseStatus::kTooShort:
-      return "too_short";
-    case UrParseStatus::kTooLong:
-      return "too_long";
-    case UrParseStatus::kNonFinite:
-      return "non_finite";
-  }
-  return "?";
+  static constexpr const char* kNames[] = {"ok", "truncated", "too_short", "too_long",
+                                           "non_finite"};
+  return core::enum_name(s, kNames);
 }
 
 std::uint32_t read_be_u32(const std::uint8_t* p) noexcept {

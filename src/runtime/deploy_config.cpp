@@ -3,77 +3,61 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "lapfov/core/enum_names.hpp"
+
 namespace lapfov::runtime {
 
 namespace {
-[[noreturn]] void bad_choice(const char* flag, const char* choices, const std::string& got) {
-  throw std::invalid_argument(std::string(flag) + " must be " + choices + ", got '" + got + "'");
-}
+constexpr const char* kSourceNames[] = {"sim", "video", "folder", "hdf5"};
+constexpr const char* kBackendNames[] = {"sim", "urscript", "udp"};
+constexpr const char* kMaskNames[] = {"models", "gt"};
+constexpr const char* kDepthSourceNames[] = {"model", "gt"};
+constexpr const char* kDepthRuleNames[] = {"fixed", "interval"};
 }  // namespace
 
 SourceKind parse_source_kind(const std::string& s) {
-  if (s == "sim") return SourceKind::kSim;
-  if (s == "video") return SourceKind::kVideo;
-  if (s == "folder") return SourceKind::kFolder;
-  if (s == "hdf5") return SourceKind::kHdf5;
-  bad_choice("--source", "sim|video|folder|hdf5", s);
+  return core::enum_parse<SourceKind>(s, kSourceNames, "--source");
 }
 BackendKind parse_backend_kind(const std::string& s) {
-  if (s == "sim") return BackendKind::kSim;
-  if (s == "urscript") return BackendKind::kUrScript;
-  if (s == "udp") return BackendKind::kUdp;
-  bad_choice("--backend", "sim|urscript|udp", s);
+  return core::enum_parse<BackendKind>(s, kBackendNames, "--backend");
 }
 MaskSource parse_perception_mode(const std::string& s) {
-  if (s == "models") return MaskSource::kSegmenter;
-  if (s == "gt") return MaskSource::kGroundTruth;
-  bad_choice("--perception", "models|gt", s);
+  return core::enum_parse<MaskSource>(s, kMaskNames, "--perception");
 }
 DepthSource parse_depth_source(const std::string& s) {
-  if (s == "model") return DepthSource::kModel;
-  if (s == "gt") return DepthSource::kGroundTruth;
-  bad_choice("--depth-source", "model|gt", s);
+  return core::enum_parse<DepthSource>(s, kDepthSourceNames, "--depth-source");
 }
 DepthRule parse_depth_rule(const std::string& s) {
-  if (s == "fixed") return DepthRule::kFixed;
-  if (s == "interval") return DepthRule::kInterval;
-  bad_choice("--depth-rule", "fixed|interval", s);
+  return core::enum_parse<DepthRule>(s, kDepthRuleNames, "--depth-rule");
 }
-
 const char* to_string(SourceKind k) noexcept {
-  switch (k) {
-    case SourceKind::kSim: return "sim";
-    case SourceKind::kVideo: return "video";
-    case SourceKind::kFolder: return "folder";
-    case SourceKind::kHdf5: return "hdf5";
-  }
-  return "?";
+  return core::enum_name(k, kSourceNames);
 }
 const char* to_string(BackendKind k) noexcept {
-  switch (k) {
-    case BackendKind::kSim: return "sim";
-    case BackendKind::kUrScript: return "urscript";
-    case BackendKind::kUdp: return "udp";
-  }
-  return "?";
+  return core::enum_name(k, kBackendNames);
 }
 const char* to_string(MaskSource k) noexcept {
-  return k == MaskSource::kSegmenter ? "models" : "gt";
+  return core::enum_name(k, kMaskNames);
 }
 const char* to_string(DepthSource k) noexcept {
-  return k == DepthSource::kModel ? "model" : "gt";
+  return core::enum_name(k, kDepthSourceNames);
 }
 const char* to_string(DepthRule k) noexcept {
-  return k == DepthRule::kFixed ? "fixed" : "interval";
+  return core::enum_name(k, kDepthRuleNames);
 }
 
-DeployConfig::DeployConfig() { limits.stale_after_s = kDeployStaleAfterS; }
+DeployConfig::DeployConfig() {
+  limits.stale_after_s = kDeployStaleAfterS;
+}
 
-long DeployConfig::ticks() const { return std::lround(duration_s * rate_hz); }
+long DeployConfig::ticks() const {
+  return std::lround(duration_s * rate_hz);
+}
 
 void DeployConfig::validate() const {
   auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
-  if (recorded() && input.empty()) fail(std::string("--source ") + to_string(source) + " needs --input");
+  if (recorded() && input.empty())
+    fail(std::string("--source ") + to_string(source) + " needs --input");
   if (recorded() && backend == BackendKind::kUrScript)
     fail("--backend urscript with a recorded --source: a recording must never drive a robot");
   if (gt_depth() && (source == SourceKind::kVideo || source == SourceKind::kFolder))
@@ -82,13 +66,15 @@ void DeployConfig::validate() const {
   // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
   if (!(duration_s > 0.0 && duration_s * rate_hz <= 150000.0))
     fail("--duration must be > 0 and at most 150000 ticks (1200 s at 125 Hz, 300 s at 500 Hz)");
-  if (!(camera_rate_hz > 0.0 && camera_rate_hz <= 120.0)) fail("--camera-rate must be in (0, 120] Hz");
+  if (!(camera_rate_hz > 0.0 && camera_rate_hz <= 120.0))
+    fail("--camera-rate must be in (0, 120] Hz");
   if (!(time_scale > 0.0 && time_scale <= 4.0)) fail("--time-scale must be in (0, 4]");
   if (threads < 1) fail("--threads must be >= 1");
   if (!(tip_gate_px >= 0.0)) fail("--tip-gate must be >= 0");
   if (image_width < 32 || image_height < 32) fail("--image-width/--image-height: image too small");
   if (!(hfov_deg > 10.0 && hfov_deg < 150.0)) fail("--hfov-deg must be in (10, 150)");
-  if (!(start_depth_m >= 0.04 && start_depth_m <= 0.2)) fail("--start-depth must be in [0.04, 0.2] m");
+  if (!(start_depth_m >= 0.04 && start_depth_m <= 0.2))
+    fail("--start-depth must be in [0.04, 0.2] m");
   if (!(insertion_m > 0.0)) fail("--insertion must be > 0");
   if (target_px && !target_px->allFinite()) fail("--target-px must be finite");
   if (!(depth_lo_m > 0 && depth_lo_m <= target_depth_m && target_depth_m <= depth_hi_m))

@@ -4,26 +4,22 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "lapfov/core/enum_names.hpp"
+
 namespace lapfov::sim {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 }  // namespace
 
+constexpr const char* kMotionNames[] = {"static", "relocate", "spiral"};
+
 ToolMotion parse_tool_motion(const std::string& s) {
-  if (s == "static") return ToolMotion::kStatic;
-  if (s == "relocate") return ToolMotion::kRelocate;
-  if (s == "spiral") return ToolMotion::kSpiral;
-  throw std::invalid_argument("--motion must be static|relocate|spiral, got '" + s + "'");
+  return core::enum_parse<ToolMotion>(s, kMotionNames, "--motion");
 }
 
 const char* to_string(ToolMotion m) noexcept {
-  switch (m) {
-    case ToolMotion::kStatic: return "static";
-    case ToolMotion::kRelocate: return "relocate";
-    case ToolMotion::kSpiral: return "spiral";
-  }
-  return "?";
+  return core::enum_name(m, kMotionNames);
 }
 
 void ToolScriptOptions::validate() const {
@@ -48,7 +44,8 @@ double tool_script_segment_length_s(const ToolScriptOptions& o) noexcept {
 
 Eigen::Vector2d tool_script_offset(const ToolScriptOptions& o, double t) noexcept {
   switch (o.motion) {
-    case ToolMotion::kStatic: return Eigen::Vector2d::Zero();
+    case ToolMotion::kStatic:
+      return Eigen::Vector2d::Zero();
     case ToolMotion::kRelocate: {
       const int seg = tool_script_segment(o, t);
       if (seg == 0) return Eigen::Vector2d::Zero();
@@ -75,7 +72,8 @@ PlanarToolScript::PlanarToolScript(const ToolScriptOptions& s, const core::Mat4&
 }
 
 core::Vec3 PlanarToolScript::at(double t) const noexcept {
-  if (script.motion == ToolMotion::kStatic) return p0 + 0.03 * e1 - 0.02 * e2 + core::Vec3(0, 0, -0.02);
+  if (script.motion == ToolMotion::kStatic)
+    return p0 + 0.03 * e1 - 0.02 * e2 + core::Vec3(0, 0, -0.02);
   const Eigen::Vector2d off = tool_script_offset(script, t);
   core::Vec3 p = p0 + off.x() * e1 + off.y() * e2;
   if (script.motion == ToolMotion::kRelocate)
