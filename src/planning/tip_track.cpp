@@ -9,7 +9,18 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/tracking.hpp>
 
+#include "lapfov/core/enum_names.hpp"
+
 namespace lapfov::planning {
+
+namespace {
+constexpr const char* kTipRuleNames[] = {"centroid", "distal"};
+}  // namespace
+
+TipRule parse_tip_rule(const std::string& s) {
+  return core::enum_parse<TipRule>(s, kTipRuleNames, "--tip-rule");
+}
+const char* to_string(TipRule r) noexcept { return core::enum_name(r, kTipRuleNames); }
 
 void TipTrackOptions::validate() const {
   if (!std::isfinite(max_jump_diag_per_frame))

@@ -61,6 +61,7 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                                        {"depth", c.gt_depth() ? "" : c.depth_model}})
                      : nlohmann::json()},
       {"target", dep.target_description()},
+      {"tip_rule", planning::to_string(c.tip_rule)},
       {"motion", c.source == SourceKind::kSim ? sim::to_string(c.script.motion) : "recorded"},
       {"orientation", control::to_string(c.orientation)},
       {"rate_hz", c.rate_hz},

@@ -367,6 +367,7 @@ void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::Sour
 void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& error) {
   try {
     TipStepOptions to = TipStepOptions::online(cfg.tip_gate_px, {cam.width, cam.height});
+    to.track.rule = cfg.tip_rule;
     to.gt_mask = cfg.masks == MaskSource::kGroundTruth;
     to.gt_depth = cfg.gt_depth();
     TipStep step(to, seg ? &*seg : nullptr, depth.get());

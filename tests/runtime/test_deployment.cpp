@@ -18,6 +18,8 @@ TEST(DeployConfig, ParsesOnceAndRefusesInconsistentRuns) {
   EXPECT_EQ(runtime::parse_perception_mode("gt"), runtime::MaskSource::kGroundTruth);
   EXPECT_THROW(runtime::parse_source_kind("camera0"), std::invalid_argument);
   EXPECT_STREQ(runtime::to_string(runtime::SourceKind::kFolder), "folder");
+  EXPECT_EQ(planning::parse_tip_rule("distal"), planning::TipRule::kDistal);
+  EXPECT_THROW(planning::parse_tip_rule("tip"), std::invalid_argument);
   runtime::DeployConfig c;
   EXPECT_NO_THROW(c.validate());
   EXPECT_EQ(c.limits.stale_after_s, runtime::kDeployStaleAfterS);

@@ -14,6 +14,7 @@
 //   }
 #include <memory>
 #include <optional>
+#include <string>
 
 #include <opencv2/core.hpp>
 
@@ -24,6 +25,10 @@ enum class TipRule {
   kCentroid,  ///< the component's centre of mass (tip masks: paper §II-A.1)
   kDistal,    ///< its pixel farthest from where it enters the image (whole-instrument masks)
 };
+
+/// "centroid" | "distal"; throws std::invalid_argument naming the choices.
+TipRule parse_tip_rule(const std::string& s);
+const char* to_string(TipRule r) noexcept;
 
 struct TipTrackOptions {
   TipRule rule = TipRule::kCentroid;

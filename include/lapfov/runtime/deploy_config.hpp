@@ -8,6 +8,7 @@
 
 #include "lapfov/control/safety.hpp"
 #include "lapfov/control/servo.hpp"
+#include "lapfov/planning/tip_track.hpp"
 #include "lapfov/sim/tool_script.hpp"
 
 namespace lapfov::runtime {
@@ -55,6 +56,9 @@ struct DeployConfig {
   std::string depth_model = "weights/robodepth_phantom.pt";
   int threads = 1;           ///< LibTorch intra-op threads
   double tip_gate_px = 40.0;  ///< largest tip jump between processed frames; 0 = no gate
+  /// The tip point of the chosen mask component: its centroid (tip masks, the shipped phantom
+  /// segmenter) or its distal end (whole-instrument masks, e.g. a segmenter trained on real video).
+  planning::TipRule tip_rule = planning::TipRule::kCentroid;
 
   // target
   std::string heatmap;                      ///< view generator over it; empty: fixed target
