@@ -19,10 +19,10 @@ train() {
 # 66-placement pool of those two with RUN_DIR/test48_NAME (scored by the caller before).
 table2_and_pools() {
   local name=$1 model=$2 run=$3 d5=${D5:-runs/depth5}
-  "$BIN/eval_depth" --model "$model" --data "$d5/phantom_test48.h5" --every 4 --out "$run/test48_${name}_both"
-  "$BIN/eval_depth" --model "$model" --data "$d5/phantom_test48.h5" --every 4 $SEG --out "$run/test48_${name}_segmasks"
-  "$BIN/eval_depth" --model "$model" --data runs/depth2/phantom_test.h5 --method net --out "$run/testfile_$name"
-  "$BIN/eval_depth" --model "$model" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$run/test12_$name"
+  "$BIN/eval_depth" --depth-model "$model" --data "$d5/phantom_test48.h5" --every 4 --out "$run/test48_${name}_both"
+  "$BIN/eval_depth" --depth-model "$model" --data "$d5/phantom_test48.h5" --every 4 $SEG --out "$run/test48_${name}_segmasks"
+  "$BIN/eval_depth" --depth-model "$model" --data runs/depth2/phantom_test.h5 --method net --out "$run/testfile_$name"
+  "$BIN/eval_depth" --depth-model "$model" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$run/test12_$name"
   python3 experiments/depth_pool.py "$run/testfile_$name/per_frame.csv" "$run/test12_$name/per_frame.csv" \
     "$run/test48_$name/per_frame.csv"
 }

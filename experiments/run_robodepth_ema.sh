@@ -23,17 +23,17 @@ wait
 
 # Scale experiment: the x2 model against the x1 model p96_long (runs/depth6/p96_long) on the same
 # test48 frames.
-$BIN/eval_depth --model "$RUN/p96_long_x2/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
+$BIN/eval_depth --depth-model "$RUN/p96_long_x2/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
   --method net --out "$RUN/test48_p96_long_x2"
 python3 experiments/depth_scale_ratio.py "$D6/test48_p96_long/per_frame.csv" "$RUN/test48_p96_long_x2/per_frame.csv"
 
 # The candidate and its flip on all of val48 (the decision), then test48.
 $BIN/robodepth_ensemble --model "$RUN/p96_ema28/robodepth.pt" --flip --out "$RUN/p96_ema28_flip.pt"
 for m in p96_ema28/robodepth p96_ema28_flip; do
-  $BIN/eval_depth --model "$RUN/$m.pt" --data "$D5/phantom_val48.h5" --every 4 --method net \
+  $BIN/eval_depth --depth-model "$RUN/$m.pt" --data "$D5/phantom_val48.h5" --every 4 --method net \
     --out "$RUN/val48_${m%/robodepth}"
 done
 for m in p96_ema28/robodepth p96_ema28_flip; do
-  $BIN/eval_depth --model "$RUN/$m.pt" --data "$D5/phantom_test48.h5" --every 4 --method net \
+  $BIN/eval_depth --depth-model "$RUN/$m.pt" --data "$D5/phantom_test48.h5" --every 4 --method net \
     --out "$RUN/test48_${m%/robodepth}"
 done

@@ -28,21 +28,21 @@ $BIN/train_robodepth --config configs/robodepth_cpu.yaml --epochs 9 --lr-step-ep
 wait
 
 # Table II on the held-out file, network and cylinder baseline on the same frames.
-$BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x1" --threads 1
-$BIN/eval_depth --model "$RUN/cpu_x2/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x2" --threads 1 --method net
+$BIN/eval_depth --depth-model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x1" --threads 1
+$BIN/eval_depth --depth-model "$RUN/cpu_x2/robodepth.pt" --data "$RUN/phantom_test.h5" --out "$RUN/eval_x2" --threads 1 --method net
 
 # Table II with segmenter masks (the deployment condition): the tip segmenter's mask for both
 # methods, a whole-instrument segmenter's for the cylinder. weights/seg_tool_phantom.pt came from
 #   synth_phantom segmentation --out runs/seg_tool/data --seed 1 --mask tool
 #   train_seg --config configs/seg_tool_cpu.yaml --data runs/seg_tool/data --out runs/seg_tool/cpu
-$BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --threads 1 \
+$BIN/eval_depth --depth-model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test.h5" --threads 1 \
   --tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt \
   --out "$RUN/eval_x1_segmasks"
 $BIN/eval_depth --method cylinder --baseline-scale 0.5 --data "$RUN/phantom_test.h5" --out "$RUN/eval_cyl_half"
 
 # A second, larger held-out set (12 placements, another seed): Table II's sampling error.
 [ -f "$RUN/phantom_test12.h5" ] || $BIN/synth_phantom sequences --out "$RUN/phantom_test12.h5" --num-sequences 12 --seed 5 --first-index 60 $NOISE
-$BIN/eval_depth --model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test12.h5" --every 3 --threads 1 \
+$BIN/eval_depth --depth-model "$RUN/cpu_x1/robodepth.pt" --data "$RUN/phantom_test12.h5" --every 3 --threads 1 \
   --tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt \
   --out "$RUN/test12_segmasks"
 

@@ -35,14 +35,14 @@ wait
 train "$RUN/p96_r224" --data "$D4/phantom_train96.h5" --input-width 224 --input-height 192  # resumed after epoch 1 with --threads 2
 
 # p96_x1 on its own training placements (under- or over-fitting?).
-$BIN/eval_depth --model "$SHIPPED" --data "$D4/phantom_train96.h5" --every 3 --method net --out "$D4/train96_p96"
+$BIN/eval_depth --depth-model "$SHIPPED" --data "$D4/phantom_train96.h5" --every 3 --method net --out "$D4/train96_p96"
 # test48: p96_x1 with both methods, GT and segmenter masks; every run with GT masks.
-$BIN/eval_depth --model "$SHIPPED" --data "$RUN/phantom_test48.h5" --every 4 --out "$RUN/test48_p96"
-$BIN/eval_depth --model "$SHIPPED" --data "$RUN/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_segmasks"
-$BIN/eval_depth --model "$SHIPPED" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_p96"
+$BIN/eval_depth --depth-model "$SHIPPED" --data "$RUN/phantom_test48.h5" --every 4 --out "$RUN/test48_p96"
+$BIN/eval_depth --depth-model "$SHIPPED" --data "$RUN/phantom_test48.h5" --every 4 $SEG --out "$RUN/test48_p96_segmasks"
+$BIN/eval_depth --depth-model "$SHIPPED" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_p96"
 for m in "$D4/p192_x1" "$D4/p96_lvl" "$D4/p96_aug" "$RUN/p96_r224" "$RUN/p96_w05"; do
-  $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_$(basename "$m")"
-  $BIN/eval_depth --model "$m/robodepth.pt" --data "$RUN/phantom_test48.h5" --every 4 --method net --out "$RUN/test48_$(basename "$m")"
+  $BIN/eval_depth --depth-model "$m/robodepth.pt" --data "$RUN/phantom_val48.h5" --every 4 --method net --out "$RUN/val48_$(basename "$m")"
+  $BIN/eval_depth --depth-model "$m/robodepth.pt" --data "$RUN/phantom_test48.h5" --every 4 --method net --out "$RUN/test48_$(basename "$m")"
 done
 # All 66 held-out placements pooled (test file, test12, test48).
 python3 experiments/depth_pool.py "$D4/eval_p96_x1/per_frame.csv" "$D4/test12_p96_x1/per_frame.csv" "$RUN/test48_p96/per_frame.csv"

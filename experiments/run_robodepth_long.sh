@@ -43,7 +43,7 @@ done
 $BIN/robodepth_ensemble --model "$RUN/p96_long/robodepth.pt" "$RUN/p96_cont/robodepth.pt" --flip --out "$RUN/ens2_flip.pt"
 for m in p96_cont/robodepth p96_long/robodepth p192_cont/robodepth p96_cont_flip p96_long_flip p192_cont_flip ens2_flip; do
   for s in val48 test48; do
-    $BIN/eval_depth --model "$RUN/$m.pt" --data "$D5/phantom_$s.h5" --every 4 --method net --out "$RUN/${s}_${m%/robodepth}"
+    $BIN/eval_depth --depth-model "$RUN/$m.pt" --data "$D5/phantom_$s.h5" --every 4 --method net --out "$RUN/${s}_${m%/robodepth}"
   done
 done
 
@@ -52,6 +52,6 @@ done
 M="$RUN/p96_long/robodepth.pt"
 table2_and_pools p96_long "$M" "$RUN"
 # The card's Table II: the same run alone on the machine (time per frame without other processes).
-$BIN/eval_depth --model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_shipped_quiet"
+$BIN/eval_depth --depth-model "$M" --data "$D5/phantom_test48.h5" --every 4 --out "$RUN/test48_shipped_quiet"
 # Shipped with: scripts/publish_model.py "$M" weights/robodepth_phantom.pt \
 #   --eval "$RUN/test48_shipped_quiet/depth_eval.json" --data "..."

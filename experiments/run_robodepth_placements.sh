@@ -37,22 +37,22 @@ rm -rf "$RUN/ema995_last" && cp -r "$RUN/ema995" "$RUN/ema995_last"
 $BIN/train_robodepth --config $CFG $VAL --data "$D2/phantom_train.h5" --ema-decay 0.995 \
   --out "$RUN/ema995_last" --resume --keep-last
 for m in ema995 ema995_last; do
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D2/phantom_train.h5" --every 6 --method net --out "$RUN/train_$m"
+  $BIN/eval_depth --depth-model "$RUN/$m/robodepth.pt" --data "$D2/phantom_train.h5" --every 6 --method net --out "$RUN/train_$m"
 done
 
 # Held-out numbers: the 6-sequence test file and the 12 further placements.
 for m in ema995 p96_x1; do
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D2/phantom_test.h5" --method net --out "$RUN/test_$m"
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D2/phantom_test12.h5" --every 3 --method net --out "$RUN/test12_$m"
+  $BIN/eval_depth --depth-model "$RUN/$m/robodepth.pt" --data "$D2/phantom_test.h5" --method net --out "$RUN/test_$m"
+  $BIN/eval_depth --depth-model "$RUN/$m/robodepth.pt" --data "$D2/phantom_test12.h5" --every 3 --method net --out "$RUN/test12_$m"
 done
 
 # Table II of p96_x1 (the model this script's runs chose): both methods with GT masks, then with segmenter masks
 # on both held-out sets; the x2 run for the scale experiment.
 SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
-$BIN/eval_depth --model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test.h5" --out "$RUN/eval_p96_x1"
-$BIN/eval_depth --model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test.h5" $SEG --out "$RUN/eval_p96_x1_segmasks"
-$BIN/eval_depth --model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test12.h5" --every 3 $SEG --out "$RUN/test12_p96_x1_segmasks"
-$BIN/eval_depth --model "$RUN/p96_x2/robodepth.pt" --data "$D2/phantom_test.h5" --method net --out "$RUN/eval_p96_x2"
+$BIN/eval_depth --depth-model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test.h5" --out "$RUN/eval_p96_x1"
+$BIN/eval_depth --depth-model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test.h5" $SEG --out "$RUN/eval_p96_x1_segmasks"
+$BIN/eval_depth --depth-model "$RUN/p96_x1/robodepth.pt" --data "$D2/phantom_test12.h5" --every 3 $SEG --out "$RUN/test12_p96_x1_segmasks"
+$BIN/eval_depth --depth-model "$RUN/p96_x2/robodepth.pt" --data "$D2/phantom_test.h5" --method net --out "$RUN/eval_p96_x2"
 python3 experiments/depth_scale_ratio.py "$RUN/eval_p96_x1/per_frame.csv" "$RUN/eval_p96_x2/per_frame.csv"
 # Shipped with: scripts/publish_model.py "$RUN/p96_x1/robodepth.pt" weights/robodepth_phantom.pt \
 #   --eval "$RUN/eval_p96_x1/depth_eval.json" --data "..."
@@ -60,7 +60,7 @@ python3 experiments/depth_scale_ratio.py "$RUN/eval_p96_x1/per_frame.csv" "$RUN/
 # Test-time motion scale (beyond the paper) on the model of that time, cpu_x1 of
 # experiments/run_robodepth_experiments.sh (MS_MODEL): tuned on val12, then reported.
 MS="--method net --motion-scale-gap 16 --motion-scale-roi 40 --motion-scale-steps 21"
-$BIN/eval_depth --model "$MS_MODEL" --data "$RUN/phantom_val12.h5" --every 6 --method net --motion-scale-gap 16 --out "$RUN/val12_ms16"
-$BIN/eval_depth --model "$MS_MODEL" --data "$RUN/phantom_val12.h5" --every 6 $MS --out "$RUN/val12_ms16_roi40"
-$BIN/eval_depth --model "$MS_MODEL" --data "$D2/phantom_test12.h5" --every 3 $MS --out "$RUN/test12_shipped_ms"
-$BIN/eval_depth --model "$MS_MODEL" --data "$D2/phantom_test.h5" --every 2 $MS --out "$RUN/test_shipped_ms"
+$BIN/eval_depth --depth-model "$MS_MODEL" --data "$RUN/phantom_val12.h5" --every 6 --method net --motion-scale-gap 16 --out "$RUN/val12_ms16"
+$BIN/eval_depth --depth-model "$MS_MODEL" --data "$RUN/phantom_val12.h5" --every 6 $MS --out "$RUN/val12_ms16_roi40"
+$BIN/eval_depth --depth-model "$MS_MODEL" --data "$D2/phantom_test12.h5" --every 3 $MS --out "$RUN/test12_shipped_ms"
+$BIN/eval_depth --depth-model "$MS_MODEL" --data "$D2/phantom_test.h5" --every 2 $MS --out "$RUN/test_shipped_ms"

@@ -28,7 +28,7 @@ declare -A MODEL=(
   [p192_cont]=runs/depth6/p192_cont/robodepth.pt [p192_tool12]=$RUN/p192_tool12/robodepth.pt)
 score() {  # name, model, data, out
   [ -f "$4/per_frame.csv" ] ||
-    $BIN/eval_depth --model "$2" --data "$3" --every 4 --method net --out "$4" > "$4.log" 2>&1
+    $BIN/eval_depth --depth-model "$2" --data "$3" --every 4 --method net --out "$4" > "$4.log" 2>&1
 }
 # Selection set: val48 + val96b, every 4th frame, GT masks, frame-pooled.
 for m in "${!MODEL[@]}"; do
@@ -65,13 +65,13 @@ done | tee "$RUN/test144.txt"
 # 192- and 66-placement pools; paired differences against the runners-up.
 SEG="--tip-seg-model weights/seg_phantom.pt --tool-seg-model weights/seg_tool_phantom.pt"
 M=$RUN/p192_tool12/robodepth.pt
-$BIN/eval_depth --model "$M" --data "$TEST144" --every 4 --out "$RUN/test144_p192_tool12_both"
-$BIN/eval_depth --model "$M" --data "$TEST144" --every 4 $SEG --out "$RUN/test144_p192_tool12_segmasks"
-$BIN/eval_depth --model "$M" --data "$TEST144" --every 4 --method cylinder \
+$BIN/eval_depth --depth-model "$M" --data "$TEST144" --every 4 --out "$RUN/test144_p192_tool12_both"
+$BIN/eval_depth --depth-model "$M" --data "$TEST144" --every 4 $SEG --out "$RUN/test144_p192_tool12_segmasks"
+$BIN/eval_depth --depth-model "$M" --data "$TEST144" --every 4 --method cylinder \
   --tool-seg-model weights/seg_tool_phantom.pt --out "$RUN/test144_cyl_segtool_gttip"
-$BIN/eval_depth --model "$M" --data runs/depth5/phantom_test48.h5 --every 4 --method net --out "$RUN/test48_p192_tool12"
-$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p192_tool12"
-$BIN/eval_depth --model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p192_tool12"
+$BIN/eval_depth --depth-model "$M" --data runs/depth5/phantom_test48.h5 --every 4 --method net --out "$RUN/test48_p192_tool12"
+$BIN/eval_depth --depth-model "$M" --data runs/depth2/phantom_test.h5 --method net --out "$RUN/testfile_p192_tool12"
+$BIN/eval_depth --depth-model "$M" --data runs/depth2/phantom_test12.h5 --every 3 --method net --out "$RUN/test12_p192_tool12"
 python3 experiments/depth_pool.py "$RUN/test48_p192_tool12/per_frame.csv" "$RUN/test144_p192_tool12_both/per_frame.csv"
 python3 experiments/depth_pool.py "$RUN/testfile_p192_tool12/per_frame.csv" "$RUN/test12_p192_tool12/per_frame.csv" "$RUN/test48_p192_tool12/per_frame.csv"
 for m in p96_tool12 p96_tool4 p96_long; do

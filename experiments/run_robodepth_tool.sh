@@ -22,11 +22,11 @@ wait
 # The decision on all of val48 (every 4th frame, GT masks), then test48 (GT masks; Table II in full
 # with both methods and segmenter masks only for a model that ships).
 for m in p96_tool4 p96_tool12; do
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D5/phantom_val48.h5" --every 4 \
+  $BIN/eval_depth --depth-model "$RUN/$m/robodepth.pt" --data "$D5/phantom_val48.h5" --every 4 \
     --method net --out "$RUN/val48_$m"
 done
 for m in p96_tool4 p96_tool12; do
-  $BIN/eval_depth --model "$RUN/$m/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
+  $BIN/eval_depth --depth-model "$RUN/$m/robodepth.pt" --data "$D5/phantom_test48.h5" --every 4 \
     --method net --out "$RUN/test48_$m"
 done
 

@@ -23,7 +23,7 @@ fi
 "$BIN/train_seg" --config "$ROOT/configs/seg_cpu_fullframe.yaml" --init-model "${RUN}_lowlr/model.pt" \
   --data "$DATA" --out "${RUN}_fullframe"
 FINAL="${FINAL:-${RUN}_fullframe}"
-"$BIN/eval_seg" --model "$FINAL/model.pt" --data "$DATA/set1" "$DATA/set2" --name "Set 1" "Set 2" \
+"$BIN/eval_seg" --seg-model "$FINAL/model.pt" --data "$DATA/set1" "$DATA/set2" --name "Set 1" "Set 2" \
   --out "$FINAL/eval" --threads 1
 "$ROOT/scripts/publish_model.py" "$FINAL/model.pt" "$ROOT/weights/seg_phantom.pt" \
   --eval "$FINAL/eval/metrics.json" --data "synth_phantom segmentation --seed 1 (train 800, val 100)"

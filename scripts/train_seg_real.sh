@@ -13,11 +13,11 @@ HOLD=5
 for prof in finetune scratch; do
   "$BIN/train_seg" --config "$ROOT/configs/seg_real_$prof.yaml" --data "$REAL" \
     --holdout-last $HOLD --out "$WORK/real_$prof"
-  "$BIN/eval_seg" --model "$WORK/real_$prof/model.pt" --data "$REAL" --name "video01 held-out" \
+  "$BIN/eval_seg" --seg-model "$WORK/real_$prof/model.pt" --data "$REAL" --name "video01 held-out" \
     --holdout-last $HOLD --out "$WORK/real_$prof/eval" --threads 1
 done
 # The phantom model as is (no real training), on the same frames.
-"$BIN/eval_seg" --model "$ROOT/weights/seg_phantom.pt" --data "$REAL" --name "video01 held-out" \
+"$BIN/eval_seg" --seg-model "$ROOT/weights/seg_phantom.pt" --data "$REAL" --name "video01 held-out" \
   --holdout-last $HOLD --out "$WORK/real_phantom_only/eval" --threads 1
 "$ROOT/scripts/publish_model.py" "$WORK/real_finetune/model.pt" "$ROOT/weights/seg_real.pt" \
   --eval "$WORK/real_finetune/eval/metrics.json" \

@@ -8,6 +8,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <sstream>
 
@@ -32,6 +33,82 @@ namespace ld = lapfov::data;
 
 namespace {
 
+struct Options {
+  std::vector<std::string> data;
+  std::string model, out, method = "both", device = "cpu", tip_seg_model, tool_seg_model;
+  double baseline_scale = 1.0;
+  int every = 1, max_frames = 0, threads = 1, num_qualitative = 4, ms_gap = 0, ms_window = 15,
+      ms_radius = 0;
+  lp::MotionScaleOptions ms;
+  lp::CylinderOptions cyl;
+  std::vector<double> edges = lp::default_depth_bin_edges();
+
+  bool use_net() const { return method != "cylinder"; }
+  bool use_cyl() const { return method != "net"; }
+  bool use_ms() const { return use_net() && ms_gap > 0; }
+};
+
+void add_motion_scale_options(CLI::App& app, Options& o) {
+  app.add_option("--motion-scale-gap", o.ms_gap,
+                 "also report 'RoboDepth + motion scale' (beyond the paper): the network's depth "
+                 "times a scale estimated online from frame i-GAP warped into frame i with the "
+                 "logged poses (running median per sequence, causal); 0 = off")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--motion-scale-window", o.ms_window,
+                 "estimates in the running median of the motion scale")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--motion-scale-roi", o.ms_radius,
+                 "score the motion scale only on the tissue within this radius of the tip mask "
+                 "[px at the file's resolution], the instrument excluded; 0 = whole image")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--motion-scale-steps", o.ms.steps, "log-spaced scale candidates in [0.5, 2]")
+      ->capture_default_str();
+  app.add_option("--motion-scale-min-baseline", o.ms.min_baseline_m,
+                 "camera translations shorter than this give no motion-scale estimate [m]")
+      ->capture_default_str();
+}
+
+void add_options(CLI::App& app, Options& o) {
+  // --model, --bins: the former names of --depth-model (deploy's) and --depth-bins.
+  app.add_option("--depth-model,--model", o.model, "RoboDepth TorchScript model (card beside it)");
+  app.add_option("--data", o.data, "sequence file(s) with depth + tip_mask + tool_mask")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", o.out, "output folder")->required();
+  app.add_option("--method", o.method, "net | cylinder | both")
+      ->check(CLI::IsMember({"net", "cylinder", "both"}))
+      ->capture_default_str();
+  app.add_option("--every", o.every, "use every k-th frame")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--max-frames", o.max_frames, "stop after this many frames (0 = all)")
+      ->capture_default_str();
+  app.add_option("--shaft-radius", o.cyl.shaft_radius_m,
+                 "instrument shaft radius for the cylinder baseline [m]")
+      ->capture_default_str();
+  app.add_option("--baseline-scale", o.baseline_scale,
+                 "run the cylinder baseline on masks resized by this factor (0.5 = the CPU model's "
+                 "160x128)")
+      ->check(CLI::Range(0.1, 1.0))
+      ->capture_default_str();
+  app.add_option("--tip-seg-model", o.tip_seg_model,
+                 "tip segmenter (TorchScript + card): its predicted tip mask selects the pixels of "
+                 "both methods instead of the GT tip mask (the GT mask still gives the GT depth)");
+  app.add_option("--tool-seg-model", o.tool_seg_model,
+                 "whole-instrument segmenter: the cylinder fits its predicted mask's edges instead "
+                 "of the GT tool mask's");
+  app.add_option("--depth-bins,--bins", o.edges, "tip-depth bin edges [m]")->capture_default_str();
+  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)")
+      ->capture_default_str();
+  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
+  app.add_option("--qualitative", o.num_qualitative, "frames in qualitative.png")
+      ->capture_default_str();
+  add_motion_scale_options(app, o);
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -44,6 +121,333 @@ cv::Mat colour_depth(const cv::Mat& depth_m, double lo, double hi) {
   return c;
 }
 
+struct Item {
+  int file;
+  std::string seq;
+  int frame;
+};
+
+// The opened sequence files and the frames to evaluate, every input checked before any work.
+struct Inputs {
+  std::vector<ld::SequenceFile> files;
+  std::vector<Item> items;
+};
+
+Inputs collect_frames(const Options& o) {
+  Inputs in;
+  for (size_t f = 0; f < o.data.size(); ++f) {
+    in.files.emplace_back(o.data[f]);
+    for (const auto& name : in.files.back().names()) {
+      const auto& m = in.files.back().meta(name);
+      if (!m.has_depth || !m.has_tip_mask || (o.use_cyl() && !m.has_tool_mask))
+        throw std::invalid_argument(o.data[f] + ": /sequences/" + name + ": needs depth, tip_mask" +
+                                    (o.use_cyl() ? " and tool_mask" : "") + " for evaluation");
+      for (int i = 0; i < m.num_frames; i += o.every)
+        in.items.push_back({static_cast<int>(f), name, i});
+    }
+  }
+  if (o.max_frames > 0 && static_cast<int>(in.items.size()) > o.max_frames) {
+    std::vector<Item> sub;  // spread evenly over all sequences
+    for (int k = 0; k < o.max_frames; ++k)
+      sub.push_back(in.items[k * in.items.size() / o.max_frames]);
+    in.items = sub;
+  }
+  return in;
+}
+
+struct Models {
+  std::unique_ptr<lp::DepthPredictor> net;
+  std::optional<lp::SegmentationModel> tip_seg, tool_seg;
+};
+
+Models load_models(const Options& o) {
+  Models m;
+  if (o.use_net()) {
+    if (o.threads > 0) lp::set_inference_threads(o.threads);
+    m.net = std::make_unique<lp::DepthPredictor>(o.model, o.device);
+  }
+  if (!o.tip_seg_model.empty())
+    m.tip_seg.emplace(lp::SegmentationModel::load(o.tip_seg_model, o.device));
+  if (!o.tool_seg_model.empty())
+    m.tool_seg.emplace(lp::SegmentationModel::load(o.tool_seg_model, o.device));
+  return m;
+}
+
+// One method's tip-depth samples and time over the evaluated frames.
+struct Tally {
+  lp::DepthMethodResult result;
+  std::vector<lp::TipDepthSample> samples;
+  double seconds = 0;
+
+  void add(bool ok, double gt, double estimate) {
+    if (ok)
+      samples.push_back({gt, estimate});
+    else
+      ++result.failures;
+  }
+  lp::DepthMethodResult finish(const std::vector<double>& edges) const {
+    lp::DepthMethodResult r = result;
+    r.tip = lp::tip_depth_report(samples, edges);
+    r.time_per_frame_s = r.frames ? seconds / r.frames : 0.0;
+    return r;
+  }
+};
+
+// Everything the frame loop accumulates.
+struct Evaluation {
+  Tally net, cyl, net_ms;
+  lp::DenseDepthAccumulator dense{0.01, 1.0};
+  std::map<std::string, lp::MotionScaleTracker> trackers;  // per file/sequence
+  std::map<std::string, cv::Mat> fov_cache;                // per file/sequence
+  int ms_accepted = 0, ms_tried = 0, skipped_no_tip = 0;
+  std::vector<cv::Mat> qual;
+
+  Evaluation() {
+    net.result.method = "RoboDepth";
+    net_ms.result.method = "RoboDepth + motion scale (ours, beyond the paper)";
+    cyl.result.method = "Cylinder (Doignon 2007)";
+  }
+};
+
+// One frame: its data, the masks the methods work from and their estimates.
+struct FrameCase {
+  FrameCase(const Item& it, const ld::SequenceFile& file)
+      : item(it),
+        meta(file.meta(it.seq)),
+        frame(file.read_frame(it.seq, it.frame)),
+        gt(lp::median_in_mask(frame.depth, frame.tip_mask)) {}
+  const Item& item;
+  const ld::SequenceMeta& meta;
+  ld::Frame frame;
+  double gt;  // GT tip depth [m]: NaN when the tip is out of view
+  cv::Mat tip_mask, tool_mask;
+};
+
+struct Estimates {
+  double net = NAN, cyl = NAN, net_ms = NAN, net_s = 0, cyl_s = 0, scale = NAN;
+  cv::Mat depth;  // the network's depth map (empty without it)
+  lp::CylinderFit fit;
+};
+
+// The scope's image circle of a sequence, from three of its frames (cached per sequence).
+const cv::Mat& fov_mask(Evaluation& ev, const Inputs& in, const FrameCase& fc) {
+  const std::string key = std::to_string(fc.item.file) + "/" + fc.item.seq;
+  auto fov = ev.fov_cache.find(key);
+  if (fov == ev.fov_cache.end()) {
+    std::vector<cv::Mat> frames;
+    for (int i : {0, fc.meta.num_frames / 2, fc.meta.num_frames - 1})
+      frames.push_back(
+          in.files[fc.item.file].read_frame(fc.item.seq, i, ld::FrameFields::image_only()).image);
+    fov =
+        ev.fov_cache.emplace(key, lp::scope_fov_mask(frames, fc.meta.width, fc.meta.height)).first;
+  }
+  return fov->second;
+}
+
+// Online and causal: frame i-gap and frame i, their logged poses, this frame's depth.
+void run_motion_scale(const Options& o, const Inputs& in, const FrameCase& fc, const cv::Mat& fov,
+                      Evaluation& ev, Estimates& e) {
+  const auto t1 = std::chrono::steady_clock::now();
+  const Item& it = fc.item;
+  const std::string key = std::to_string(it.file) + "/" + it.seq;
+  auto& tracker = ev.trackers.try_emplace(key, o.ms_window).first->second;
+  if (it.frame >= o.ms_gap) {
+    const ld::Frame src =
+        in.files[it.file].read_frame(it.seq, it.frame - o.ms_gap, ld::FrameFields::image_only());
+    const Eigen::Matrix4d T_m_n = lapfov::core::inverse(src.T_base_ee * fc.meta.T_ee_cam) *
+                                  (fc.frame.T_base_ee * fc.meta.T_ee_cam);
+    const cv::Mat roi =
+        o.ms_radius > 0 ? lp::tip_neighbourhood(fc.tip_mask, fc.tool_mask, o.ms_radius) : cv::Mat();
+    const auto est = lp::estimate_motion_scale(e.depth, fc.frame.image, src.image, fc.meta.K, T_m_n,
+                                               fov, o.ms, roi);
+    ++ev.ms_tried;
+    if (est.ok) ++ev.ms_accepted;
+    tracker.add(est);
+  }
+  e.scale = tracker.scale();
+  e.net_ms = e.net * e.scale;
+  ev.net_ms.seconds += e.net_s + seconds_since(t1);
+  ++ev.net_ms.result.frames;
+  ev.net_ms.add(std::isfinite(e.net_ms), fc.gt, e.net_ms);
+}
+
+void run_net(const Options& o, const Inputs& in, const lp::DepthPredictor& net, const FrameCase& fc,
+             Evaluation& ev, Estimates& e) {
+  const auto t0 = std::chrono::steady_clock::now();
+  e.depth = net.predict(fc.frame.image);
+  e.net = lp::median_in_mask(e.depth, fc.tip_mask);
+  e.net_s = seconds_since(t0);
+  ev.net.seconds += e.net_s;
+  ++ev.net.result.frames;
+  // Dense metrics inside the scope's image circle only (the black border has GT depth but no
+  // image, and is masked out of training).
+  const cv::Mat& fov = fov_mask(ev, in, fc);
+  ev.dense.add(e.depth, fc.frame.depth, fov);
+  ev.net.add(std::isfinite(e.net), fc.gt, e.net);
+  if (o.use_ms()) run_motion_scale(o, in, fc, fov, ev, e);
+}
+
+lp::CylinderFit fit_cylinder(const Options& o, const FrameCase& fc) {
+  const ld::SequenceMeta& meta = fc.meta;
+  if (o.baseline_scale == 1.0)
+    return lp::estimate_tool_cylinder(fc.tool_mask, fc.tip_mask, meta.K, o.cyl);
+  // The baseline at another resolution (e.g. the network's): masks area-resampled and
+  // re-thresholded, intrinsics scaled about pixel centres.
+  const int w = static_cast<int>(std::lround(meta.width * o.baseline_scale));
+  const int h = static_cast<int>(std::lround(meta.height * o.baseline_scale));
+  cv::Mat tool, tip;
+  cv::resize(fc.tool_mask > 0, tool, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  cv::resize(fc.tip_mask > 0, tip, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  Eigen::Matrix3d Ks = meta.K;
+  Ks.row(0) *= static_cast<double>(w) / meta.width;
+  Ks.row(1) *= static_cast<double>(h) / meta.height;
+  Ks(0, 2) = (meta.K(0, 2) + 0.5) * w / meta.width - 0.5;
+  Ks(1, 2) = (meta.K(1, 2) + 0.5) * h / meta.height - 0.5;
+  return lp::estimate_tool_cylinder(tool > 127, tip > 127, Ks, o.cyl);
+}
+
+void run_cylinder(const Options& o, const FrameCase& fc, Evaluation& ev, Estimates& e) {
+  const auto t0 = std::chrono::steady_clock::now();
+  e.fit = fit_cylinder(o, fc);
+  e.cyl_s = seconds_since(t0);
+  ev.cyl.seconds += e.cyl_s;
+  ++ev.cyl.result.frames;
+  if (e.fit.ok) e.cyl = e.fit.tip_depth_m;
+  ev.cyl.add(e.fit.ok, fc.gt, e.cyl);
+}
+
+// One row of qualitative.png: image, GT depth, the network's depth, the cylinder's axis.
+cv::Mat qualitative_strip(const Options& o, const FrameCase& fc, const Estimates& e) {
+  cv::Mat bgr;
+  cv::cvtColor(fc.frame.image, bgr, cv::COLOR_RGB2BGR);
+  std::vector<cv::Mat> row{bgr, colour_depth(fc.frame.depth, 0.03, 0.2)};
+  if (!e.depth.empty()) row.push_back(colour_depth(e.depth, 0.03, 0.2));
+  if (o.use_cyl()) {
+    cv::Mat c = bgr.clone();
+    if (e.fit.ok) {
+      // Reproject the estimated axis (the paper's Fig. 5 black line).
+      const Eigen::Vector3d a = e.fit.axis_point_cam - 0.1 * e.fit.axis_dir_cam,
+                            b = e.fit.axis_point_cam + 0.1 * e.fit.axis_dir_cam;
+      auto proj = [&](const Eigen::Vector3d& p) {
+        const Eigen::Vector3d q = fc.meta.K * p;
+        return cv::Point(static_cast<int>(q.x() / q.z()), static_cast<int>(q.y() / q.z()));
+      };
+      if (a.z() > 0 && b.z() > 0) cv::line(c, proj(a), proj(b), cv::Scalar(0, 0, 0), 2);
+    }
+    row.push_back(c);
+  }
+  std::ostringstream label;
+  label << fc.item.seq << "/" << fc.item.frame << " GT " << std::fixed << std::setprecision(1)
+        << fc.gt * 1e3 << " mm, net " << e.net * 1e3 << " mm, cyl " << e.cyl * 1e3 << " mm";
+  cv::Mat strip;
+  cv::hconcat(row, strip);
+  cv::putText(strip, label.str(), {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1,
+              cv::LINE_AA);
+  return strip;
+}
+
+void evaluate_frames(const Options& o, const Inputs& in, const Models& models, Evaluation& ev) {
+  lapfov::app::CsvWriter csv(o.out + "/per_frame.csv",
+                             {"file", "sequence", "frame", "gt_tip_m", "net_tip_m", "cyl_tip_m",
+                              "net_s", "cyl_s", "motion_scale", "net_ms_tip_m"});
+  const int qual_every =
+      std::max<int>(1, static_cast<int>(in.items.size()) / std::max(1, o.num_qualitative));
+  lapfov::core::Progress prog(static_cast<int64_t>(in.items.size()), "eval_depth", "frames",
+                              std::cout, 5.0);
+  for (size_t k = 0; k < in.items.size(); ++k) {
+    const Item& it = in.items[k];
+    FrameCase fc(it, in.files[it.file]);
+    if (!std::isfinite(fc.gt)) {  // tip out of view in this frame
+      ++ev.skipped_no_tip;
+      prog.advance();
+      continue;
+    }
+    // Masks the methods work from: ground truth, or the segmenters' predictions (their time is
+    // not counted in either method's time per frame).
+    fc.tip_mask = models.tip_seg ? models.tip_seg->predict_mask(fc.frame.image) : fc.frame.tip_mask;
+    fc.tool_mask =
+        models.tool_seg ? models.tool_seg->predict_mask(fc.frame.image) : fc.frame.tool_mask;
+    Estimates e;
+    if (o.use_net()) run_net(o, in, *models.net, fc, ev, e);
+    if (o.use_cyl()) run_cylinder(o, fc, ev, e);
+    csv.row_text({o.data[it.file], it.seq, std::to_string(it.frame), std::to_string(fc.gt),
+                  std::to_string(e.net), std::to_string(e.cyl), std::to_string(e.net_s),
+                  std::to_string(e.cyl_s), std::to_string(e.scale), std::to_string(e.net_ms)});
+    if (o.num_qualitative > 0 && static_cast<int>(k) % qual_every == 0 &&
+        static_cast<int>(ev.qual.size()) < o.num_qualitative)
+      ev.qual.push_back(qualitative_strip(o, fc, e));
+    prog.advance();
+  }
+  prog.finish();
+}
+
+std::vector<lp::DepthMethodResult> method_results(const Options& o, const Evaluation& ev) {
+  std::vector<lp::DepthMethodResult> results;
+  if (o.use_net()) {
+    results.push_back(ev.net.finish(o.edges));
+    results.back().dense = ev.dense.result();
+  }
+  if (o.use_ms()) results.push_back(ev.net_ms.finish(o.edges));
+  if (o.use_cyl()) results.push_back(ev.cyl.finish(o.edges));
+  return results;
+}
+
+// The run's settings beside the results in depth_eval.json.
+nlohmann::json run_description(const Options& o, const Evaluation& ev, size_t items) {
+  nlohmann::json extra;
+  extra["data"] = o.data;
+  extra["model"] = o.model;
+  extra["tip_mask_source"] = o.tip_seg_model.empty() ? "ground truth" : o.tip_seg_model;
+  extra["tool_mask_source"] = o.tool_seg_model.empty() ? "ground truth" : o.tool_seg_model;
+  extra["every"] = o.every;
+  extra["frames_evaluated"] = items - ev.skipped_no_tip;
+  extra["frames_without_tip"] = ev.skipped_no_tip;
+  extra["torch_threads"] = o.threads;
+  extra["shaft_radius_m"] = o.cyl.shaft_radius_m;
+  extra["baseline_scale"] = o.baseline_scale;
+  if (o.use_ms())
+    extra["motion_scale"] = {{"gap_frames", o.ms_gap},
+                             {"window", o.ms_window},
+                             {"roi_radius_px", o.ms_radius},
+                             {"steps", o.ms.steps},
+                             {"min_baseline_m", o.ms.min_baseline_m},
+                             {"estimates_tried", ev.ms_tried},
+                             {"estimates_accepted", ev.ms_accepted}};
+  return extra;
+}
+
+void write_report(const Options& o, const Evaluation& ev, size_t items) {
+  const std::vector<lp::DepthMethodResult> results = method_results(o, ev);
+  std::ofstream(o.out + "/depth_eval.json")
+      << lp::depth_results_to_json(results, run_description(o, ev, items).dump()) << "\n";
+  const std::string md =
+      lp::depth_results_to_markdown(results) +
+      "\nTip masks: " + (o.tip_seg_model.empty() ? "ground truth" : o.tip_seg_model) +
+      "; tool masks (cylinder): " + (o.tool_seg_model.empty() ? "ground truth" : o.tool_seg_model) +
+      ".\n";
+  std::ofstream(o.out + "/table2.md") << md;
+  if (!ev.qual.empty()) {
+    cv::Mat sheet;
+    cv::vconcat(ev.qual, sheet);
+    cv::imwrite(o.out + "/qualitative.png", sheet);
+  }
+  std::cout << md;
+}
+
+int run(const Options& o) {
+  if (o.use_net() && o.model.empty())
+    throw std::invalid_argument("--depth-model is required for --method net|both");
+  o.cyl.validate();
+  o.ms.validate();
+  fs::create_directories(o.out);
+  const Models models = load_models(o);
+  const Inputs in = collect_frames(o);
+  Evaluation ev;
+  evaluate_frames(o, in, models, ev);
+  write_report(o, ev, in.items.size());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -51,320 +455,14 @@ int main(int argc, char** argv) {
       "Evaluate tool-tip depth as in the paper's Table II: AbsRel and RMSE per GT tip-depth bin\n"
       "[0.04,0.08), [0.08,0.12), [0.12,0.16] m and overall (mean ± std over frames), dense\n"
       "AbsRel/RMSE/delta<1.25 (inside the scope's image circle), and time per frame, for RoboDepth "
-      "(--model) and the cylinder\n"
+      "(--depth-model) and the cylinder\n"
       "baseline on the same frames. Tip depth = median of the depth map inside the tip mask\n"
       "(ground-truth tip masks, or --tip-seg-model's; the cylinder fits the GT tool mask's\n"
       "edges, or --tool-seg-model's). Writes OUT/depth_eval.json, OUT/table2.md,\n"
       "OUT/per_frame.csv and OUT/qualitative.png.",
       "eval_depth"};
+  Options o;
   lapfov::app::add_config_option(app);
-  std::vector<std::string> data;
-  std::string model, out, method = "both", device = "cpu", tip_seg_model, tool_seg_model;
-  double baseline_scale = 1.0;
-  int every = 1, max_frames = 0, threads = 1, num_qualitative = 4, ms_gap = 0, ms_window = 15,
-      ms_radius = 0;
-  lp::MotionScaleOptions ms;
-  lp::CylinderOptions cyl;
-  std::vector<double> edges = lp::default_depth_bin_edges();
-  app.add_option("--model", model, "RoboDepth TorchScript model (card beside it)");
-  app.add_option("--data", data, "sequence file(s) with depth + tip_mask + tool_mask")
-      ->required()
-      ->check(CLI::ExistingFile);
-  app.add_option("--out", out, "output folder")->required();
-  app.add_option("--method", method, "net | cylinder | both")
-      ->check(CLI::IsMember({"net", "cylinder", "both"}))
-      ->capture_default_str();
-  app.add_option("--every", every, "use every k-th frame")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--max-frames", max_frames, "stop after this many frames (0 = all)")
-      ->capture_default_str();
-  app.add_option("--shaft-radius", cyl.shaft_radius_m,
-                 "instrument shaft radius for the cylinder baseline [m]")
-      ->capture_default_str();
-  app.add_option("--baseline-scale", baseline_scale,
-                 "run the cylinder baseline on masks resized by this factor (0.5 = the CPU model's "
-                 "160x128)")
-      ->check(CLI::Range(0.1, 1.0))
-      ->capture_default_str();
-  app.add_option("--tip-seg-model", tip_seg_model,
-                 "tip segmenter (TorchScript + card): its predicted tip mask selects the pixels of "
-                 "both methods instead of the GT tip mask (the GT mask still gives the GT depth)");
-  app.add_option("--tool-seg-model", tool_seg_model,
-                 "whole-instrument segmenter: the cylinder fits its predicted mask's edges instead "
-                 "of the GT tool mask's");
-  app.add_option("--bins", edges, "tip-depth bin edges [m]")->capture_default_str();
-  app.add_option("--threads", threads, "LibTorch intra-op threads (0 = LibTorch default)")
-      ->capture_default_str();
-  app.add_option("--device", device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--qualitative", num_qualitative, "frames in qualitative.png")
-      ->capture_default_str();
-  app.add_option("--motion-scale-gap", ms_gap,
-                 "also report 'RoboDepth + motion scale' (beyond the paper): the network's depth "
-                 "times a scale estimated online from frame i-GAP warped into frame i with the "
-                 "logged poses (running median per sequence, causal); 0 = off")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app.add_option("--motion-scale-window", ms_window,
-                 "estimates in the running median of the motion scale")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--motion-scale-roi", ms_radius,
-                 "score the motion scale only on the tissue within this radius of the tip mask "
-                 "[px at the file's resolution], the instrument excluded; 0 = whole image")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app.add_option("--motion-scale-steps", ms.steps, "log-spaced scale candidates in [0.5, 2]")
-      ->capture_default_str();
-  app.add_option("--motion-scale-min-baseline", ms.min_baseline_m,
-                 "camera translations shorter than this give no motion-scale estimate [m]")
-      ->capture_default_str();
-
-  return lapfov::app::run_main(app, argc, argv, [&]() {
-    const bool use_net = method != "cylinder", use_cyl = method != "net";
-    if (use_net && model.empty())
-      throw std::invalid_argument("--model is required for --method net|both");
-    cyl.validate();
-    ms.validate();
-    const bool use_ms = use_net && ms_gap > 0;
-    fs::create_directories(out);
-    std::unique_ptr<lp::DepthPredictor> net;
-    if (use_net) {
-      if (threads > 0) lp::set_inference_threads(threads);
-      net = std::make_unique<lp::DepthPredictor>(model, device);
-    }
-    std::optional<lp::SegmentationModel> tip_seg, tool_seg;
-    if (!tip_seg_model.empty()) tip_seg.emplace(lp::SegmentationModel::load(tip_seg_model, device));
-    if (!tool_seg_model.empty())
-      tool_seg.emplace(lp::SegmentationModel::load(tool_seg_model, device));
-    std::vector<ld::SequenceFile> files;
-    struct Item {
-      int file;
-      std::string seq;
-      int frame;
-    };
-    std::vector<Item> items;
-    for (size_t f = 0; f < data.size(); ++f) {
-      files.emplace_back(data[f]);
-      for (const auto& name : files.back().names()) {
-        const auto& m = files.back().meta(name);
-        if (!m.has_depth || !m.has_tip_mask || (use_cyl && !m.has_tool_mask))
-          throw std::invalid_argument(data[f] + ": /sequences/" + name + ": needs depth, tip_mask" +
-                                      (use_cyl ? " and tool_mask" : "") + " for evaluation");
-        for (int i = 0; i < m.num_frames; i += every)
-          items.push_back({static_cast<int>(f), name, i});
-      }
-    }
-    if (max_frames > 0 && static_cast<int>(items.size()) > max_frames) {
-      std::vector<Item> sub;  // spread evenly over all sequences
-      for (int k = 0; k < max_frames; ++k) sub.push_back(items[k * items.size() / max_frames]);
-      items = sub;
-    }
-    lp::DepthMethodResult rn, rc, rm;
-    rn.method = "RoboDepth";
-    rm.method = "RoboDepth + motion scale (ours, beyond the paper)";
-    std::vector<lp::TipDepthSample> sm;
-    std::map<std::string, lp::MotionScaleTracker> trackers;
-    double tms = 0;
-    int ms_accepted = 0, ms_tried = 0;
-    rc.method = "Cylinder (Doignon 2007)";
-    std::vector<lp::TipDepthSample> sn, sc;
-    lp::DenseDepthAccumulator dense(0.01, 1.0);
-    double tn = 0, tcyl = 0;
-    lapfov::app::CsvWriter csv(out + "/per_frame.csv",
-                               {"file", "sequence", "frame", "gt_tip_m", "net_tip_m", "cyl_tip_m",
-                                "net_s", "cyl_s", "motion_scale", "net_ms_tip_m"});
-    std::vector<cv::Mat> qual;
-    const int qual_every =
-        std::max<int>(1, static_cast<int>(items.size()) / std::max(1, num_qualitative));
-    lapfov::core::Progress prog(static_cast<int64_t>(items.size()), "eval_depth", "frames",
-                                std::cout, 5.0);
-    int skipped_no_tip = 0;
-    std::map<std::string, cv::Mat> fov_cache;
-    for (size_t k = 0; k < items.size(); ++k) {
-      const auto& it = items[k];
-      const ld::Frame fr = files[it.file].read_frame(it.seq, it.frame);
-      const auto& meta = files[it.file].meta(it.seq);
-      const double gt = lp::median_in_mask(fr.depth, fr.tip_mask);
-      if (!std::isfinite(gt)) {  // tip out of view in this frame
-        ++skipped_no_tip;
-        prog.advance();
-        continue;
-      }
-      double pn = NAN, pc = NAN, pm = NAN, dtn = 0, dtc = 0, scale_now = NAN;
-      // Masks the methods work from: ground truth, or the segmenters' predictions (their time is
-      // not counted in either method's time per frame).
-      const cv::Mat tip_mask = tip_seg ? tip_seg->predict_mask(fr.image) : fr.tip_mask;
-      const cv::Mat tool_mask = tool_seg ? tool_seg->predict_mask(fr.image) : fr.tool_mask;
-      cv::Mat dmap;
-      lp::CylinderFit fit;
-      if (use_net) {
-        const auto t0 = std::chrono::steady_clock::now();
-        dmap = net->predict(fr.image);
-        pn = lp::median_in_mask(dmap, tip_mask);
-        dtn = seconds_since(t0);
-        tn += dtn;
-        ++rn.frames;
-        // Dense metrics inside the scope's image circle only (the black border has GT depth but
-        // no image, and is masked out of training).
-        auto fov = fov_cache.find(std::to_string(it.file) + "/" + it.seq);
-        if (fov == fov_cache.end()) {
-          std::vector<cv::Mat> frames;
-          for (int i : {0, meta.num_frames / 2, meta.num_frames - 1})
-            frames.push_back(
-                files[it.file].read_frame(it.seq, i, ld::FrameFields::image_only()).image);
-          fov = fov_cache
-                    .emplace(std::to_string(it.file) + "/" + it.seq,
-                             lp::scope_fov_mask(frames, meta.width, meta.height))
-                    .first;
-        }
-        dense.add(dmap, fr.depth, fov->second);
-        if (std::isfinite(pn))
-          sn.push_back({gt, pn});
-        else
-          ++rn.failures;
-        if (use_ms) {
-          // Online and causal: frame i-gap and frame i, their logged poses, this frame's depth.
-          const auto t1 = std::chrono::steady_clock::now();
-          const std::string key = std::to_string(it.file) + "/" + it.seq;
-          auto& tracker = trackers.try_emplace(key, ms_window).first->second;
-          if (it.frame >= ms_gap) {
-            const ld::Frame src =
-                files[it.file].read_frame(it.seq, it.frame - ms_gap, ld::FrameFields::image_only());
-            const Eigen::Matrix4d T_m_n = lapfov::core::inverse(src.T_base_ee * meta.T_ee_cam) *
-                                          (fr.T_base_ee * meta.T_ee_cam);
-            const cv::Mat roi =
-                ms_radius > 0 ? lp::tip_neighbourhood(tip_mask, tool_mask, ms_radius) : cv::Mat();
-            const auto e = lp::estimate_motion_scale(dmap, fr.image, src.image, meta.K, T_m_n,
-                                                     fov->second, ms, roi);
-            ++ms_tried;
-            if (e.ok) ++ms_accepted;
-            tracker.add(e);
-          }
-          scale_now = tracker.scale();
-          pm = pn * scale_now;
-          tms += dtn + seconds_since(t1);
-          ++rm.frames;
-          if (std::isfinite(pm))
-            sm.push_back({gt, pm});
-          else
-            ++rm.failures;
-        }
-      }
-      if (use_cyl) {
-        const auto t0 = std::chrono::steady_clock::now();
-        if (baseline_scale == 1.0) {
-          fit = lp::estimate_tool_cylinder(tool_mask, tip_mask, meta.K, cyl);
-        } else {
-          // The baseline at another resolution (e.g. the network's): masks area-resampled and
-          // re-thresholded, intrinsics scaled about pixel centres.
-          const int w = static_cast<int>(std::lround(meta.width * baseline_scale));
-          const int h = static_cast<int>(std::lround(meta.height * baseline_scale));
-          cv::Mat tool, tip;
-          cv::resize(tool_mask > 0, tool, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-          cv::resize(tip_mask > 0, tip, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-          Eigen::Matrix3d Ks = meta.K;
-          Ks.row(0) *= static_cast<double>(w) / meta.width;
-          Ks.row(1) *= static_cast<double>(h) / meta.height;
-          Ks(0, 2) = (meta.K(0, 2) + 0.5) * w / meta.width - 0.5;
-          Ks(1, 2) = (meta.K(1, 2) + 0.5) * h / meta.height - 0.5;
-          fit = lp::estimate_tool_cylinder(tool > 127, tip > 127, Ks, cyl);
-        }
-        dtc = seconds_since(t0);
-        tcyl += dtc;
-        ++rc.frames;
-        if (fit.ok) {
-          pc = fit.tip_depth_m;
-          sc.push_back({gt, pc});
-        } else {
-          ++rc.failures;
-        }
-      }
-      csv.row_text({data[it.file], it.seq, std::to_string(it.frame), std::to_string(gt),
-                    std::to_string(pn), std::to_string(pc), std::to_string(dtn),
-                    std::to_string(dtc), std::to_string(scale_now), std::to_string(pm)});
-      if (num_qualitative > 0 && static_cast<int>(k) % qual_every == 0 &&
-          static_cast<int>(qual.size()) < num_qualitative) {
-        cv::Mat bgr;
-        cv::cvtColor(fr.image, bgr, cv::COLOR_RGB2BGR);
-        std::vector<cv::Mat> row{bgr, colour_depth(fr.depth, 0.03, 0.2)};
-        if (!dmap.empty()) row.push_back(colour_depth(dmap, 0.03, 0.2));
-        if (use_cyl) {
-          cv::Mat c = bgr.clone();
-          if (fit.ok) {
-            // Reproject the estimated axis (the paper's Fig. 5 black line).
-            const Eigen::Vector3d a = fit.axis_point_cam - 0.1 * fit.axis_dir_cam,
-                                  b = fit.axis_point_cam + 0.1 * fit.axis_dir_cam;
-            auto proj = [&](const Eigen::Vector3d& p) {
-              const Eigen::Vector3d q = meta.K * p;
-              return cv::Point(static_cast<int>(q.x() / q.z()), static_cast<int>(q.y() / q.z()));
-            };
-            if (a.z() > 0 && b.z() > 0) cv::line(c, proj(a), proj(b), cv::Scalar(0, 0, 0), 2);
-          }
-          row.push_back(c);
-        }
-        std::ostringstream label;
-        label << it.seq << "/" << it.frame << " GT " << std::fixed << std::setprecision(1)
-              << gt * 1e3 << " mm, net " << pn * 1e3 << " mm, cyl " << pc * 1e3 << " mm";
-        cv::Mat strip;
-        cv::hconcat(row, strip);
-        cv::putText(strip, label.str(), {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1,
-                    cv::LINE_AA);
-        qual.push_back(strip);
-      }
-      prog.advance();
-    }
-    prog.finish();
-    std::vector<lp::DepthMethodResult> results;
-    if (use_net) {
-      rn.tip = lp::tip_depth_report(sn, edges);
-      rn.dense = dense.result();
-      rn.time_per_frame_s = rn.frames ? tn / rn.frames : 0.0;
-      results.push_back(rn);
-    }
-    if (use_ms) {
-      rm.tip = lp::tip_depth_report(sm, edges);
-      rm.time_per_frame_s = rm.frames ? tms / rm.frames : 0.0;
-      results.push_back(rm);
-    }
-    if (use_cyl) {
-      rc.tip = lp::tip_depth_report(sc, edges);
-      rc.time_per_frame_s = rc.frames ? tcyl / rc.frames : 0.0;
-      results.push_back(rc);
-    }
-    nlohmann::json extra;
-    extra["data"] = data;
-    extra["model"] = model;
-    extra["tip_mask_source"] = tip_seg_model.empty() ? "ground truth" : tip_seg_model;
-    extra["tool_mask_source"] = tool_seg_model.empty() ? "ground truth" : tool_seg_model;
-    extra["every"] = every;
-    extra["frames_evaluated"] = items.size() - skipped_no_tip;
-    extra["frames_without_tip"] = skipped_no_tip;
-    extra["torch_threads"] = threads;
-    extra["shaft_radius_m"] = cyl.shaft_radius_m;
-    extra["baseline_scale"] = baseline_scale;
-    if (use_ms)
-      extra["motion_scale"] = {{"gap_frames", ms_gap},
-                               {"window", ms_window},
-                               {"roi_radius_px", ms_radius},
-                               {"steps", ms.steps},
-                               {"min_baseline_m", ms.min_baseline_m},
-                               {"estimates_tried", ms_tried},
-                               {"estimates_accepted", ms_accepted}};
-    std::ofstream(out + "/depth_eval.json")
-        << lp::depth_results_to_json(results, extra.dump()) << "\n";
-    const std::string md =
-        lp::depth_results_to_markdown(results) +
-        "\nTip masks: " + (tip_seg_model.empty() ? "ground truth" : tip_seg_model) +
-        "; tool masks (cylinder): " + (tool_seg_model.empty() ? "ground truth" : tool_seg_model) +
-        ".\n";
-    std::ofstream(out + "/table2.md") << md;
-    if (!qual.empty()) {
-      cv::Mat sheet;
-      cv::vconcat(qual, sheet);
-      cv::imwrite(out + "/qualitative.png", sheet);
-    }
-    std::cout << md;
-    return 0;
-  });
+  add_options(app, o);
+  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }

@@ -12,27 +12,23 @@
 
 namespace lp = lapfov::perception;
 
-int main(int argc, char** argv) {
-  CLI::App app{
-      "Train RoboDepth (paper Sec. II-A.2): a disparity network whose metric scale comes from the\n"
-      "robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scales and\n"
-      "edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).\n"
-      "Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),\n"
-      "OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, best.pt and\n"
-      "OUT/checkpoint/. Rerunning the same command resumes.\n"
-      "Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.",
-      "train_robodepth"};
-  lapfov::app::add_config_option(app);
+namespace {
+
+struct Options {
   std::vector<std::string> data, val;
   std::string out;
-  lp::RoboDepthTrainOptions o;
-  app.add_option("--data", data, "training sequence file(s) (HDF5)")
+  lp::RoboDepthTrainOptions train;
+};
+
+void add_training_options(CLI::App& app, Options& opt) {
+  lp::RoboDepthTrainOptions& o = opt.train;
+  app.add_option("--data", opt.data, "training sequence file(s) (HDF5)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--val", val,
+  app.add_option("--val", opt.val,
                  "validation sequence file(s) with GT depth + tip masks (curves only)")
       ->check(CLI::ExistingFile);
-  app.add_option("--out", out, "output folder")->required();
+  app.add_option("--out", opt.out, "output folder")->required();
   app.add_option("--width-mult", o.net.width_mult,
                  "encoder/decoder channel multiplier (1 = ResNet-18)")
       ->capture_default_str();
@@ -67,6 +63,9 @@ int main(int argc, char** argv) {
                  "level (an equal share per level, so long baselines are not diluted)")
       ->check(CLI::IsMember({"uniform", "level"}))
       ->capture_default_str();
+}
+
+void add_loss_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
   app.add_option("--alpha", o.loss.alpha, "SSIM weight of Eq. (4)")->capture_default_str();
   app.add_option("--mu", o.loss.mu, "reconstruction weight of Eq. (5)")->capture_default_str();
   app.add_option("--lambda", o.loss.lambda, "smoothness weight of Eq. (5)")->capture_default_str();
@@ -106,6 +105,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-plausible-translation", o.max_plausible_translation_m,
                  "refuse poses with larger translations [m] (catches millimetres)")
       ->capture_default_str();
+}
+
+void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
   app.add_option("--ema-decay", o.ema_decay,
                  "exponential moving average of the weights, validated and exported (0 = off)")
       ->check(CLI::Range(0.0, 0.9999))
@@ -122,7 +124,7 @@ int main(int argc, char** argv) {
                    ->capture_default_str();
   // --export best|last: the former form of --keep-best/--keep-last (train_seg's).
   app.add_option_function<std::string>(
-         "--export", [&](const std::string& v) { o.export_best_val = v == "best"; },
+         "--export", [&o](const std::string& v) { o.export_best_val = v == "best"; },
          "best | last: same as --keep-best | --keep-last")
       ->check(CLI::IsMember({"best", "last"}))
       ->excludes(keep);
@@ -133,44 +135,68 @@ int main(int argc, char** argv) {
                "continue from the checkpoint in OUT if there is one (default); --no-resume "
                "deletes it and starts over")
       ->capture_default_str();
+}
 
-  return lapfov::app::run_main(app, argc, argv, [&]() {
-    o.validate();
-    auto plot = [&](const lp::RoboDepthCurves& c) {
-      lapfov::app::Figure fig;
-      fig.title = "train_robodepth: " + out;
-      fig.xlabel = "step";
-      lapfov::app::Series loss{"train loss (Eq. 5)", {}, {}, 0x1f77b4},
-          re{"reconstruction", {}, {}, 0xff7f0e, true};
-      for (const auto& r : c.train) {
-        loss.x.push_back(r[1]);
-        loss.y.push_back(r[2]);
-        re.x.push_back(r[1]);
-        re.y.push_back(r[3]);
-      }
-      fig.panels.push_back({"loss", {loss, re}, true});
-      if (!c.val.empty()) {
-        lapfov::app::Series tip{"val tip AbsRel", {}, {}, 0xd62728},
-            dense{"val dense AbsRel", {}, {}, 0x2ca02c};
-        for (const auto& r : c.val) {
-          tip.x.push_back(r[1]);
-          tip.y.push_back(r[2]);
-          dense.x.push_back(r[1]);
-          dense.y.push_back(r[3]);
-        }
-        fig.panels.push_back({"validation AbsRel", {tip, dense}});
-      }
-      if (!c.train.empty()) lapfov::app::save_plot(fig, out + "/curves.png");
-    };
-    const auto res = lp::train_robodepth(o, data, val, out, std::cout, plot);
-    std::cout << "train_robodepth: " << res.epochs_run << " epochs, " << res.steps << " steps in "
-              << res.train_seconds << " s; final loss " << res.final_loss;
-    if (res.val_tip_abs_rel >= 0)
-      std::cout << "; last val tip AbsRel " << 100.0 * res.val_tip_abs_rel << " %";
-    if (res.exported_val_tip_abs_rel >= 0)
-      std::cout << "; exported epoch " << res.exported_epoch << " (val tip AbsRel "
-                << 100.0 * res.exported_val_tip_abs_rel << " %)";
-    std::cout << "\nmodel: " << res.model_path << "\n";
-    return 0;
-  });
+// OUT/curves.png: the training loss and, with --val, the validation AbsRel.
+void plot_curves(const lp::RoboDepthCurves& c, const std::string& out) {
+  lapfov::app::Figure fig;
+  fig.title = "train_robodepth: " + out;
+  fig.xlabel = "step";
+  lapfov::app::Series loss{"train loss (Eq. 5)", {}, {}, 0x1f77b4},
+      re{"reconstruction", {}, {}, 0xff7f0e, true};
+  for (const auto& r : c.train) {
+    loss.x.push_back(r[1]);
+    loss.y.push_back(r[2]);
+    re.x.push_back(r[1]);
+    re.y.push_back(r[3]);
+  }
+  fig.panels.push_back({"loss", {loss, re}, true});
+  if (!c.val.empty()) {
+    lapfov::app::Series tip{"val tip AbsRel", {}, {}, 0xd62728},
+        dense{"val dense AbsRel", {}, {}, 0x2ca02c};
+    for (const auto& r : c.val) {
+      tip.x.push_back(r[1]);
+      tip.y.push_back(r[2]);
+      dense.x.push_back(r[1]);
+      dense.y.push_back(r[3]);
+    }
+    fig.panels.push_back({"validation AbsRel", {tip, dense}});
+  }
+  if (!c.train.empty()) lapfov::app::save_plot(fig, out + "/curves.png");
+}
+
+int run(const Options& opt) {
+  opt.train.validate();
+  const auto res =
+      lp::train_robodepth(opt.train, opt.data, opt.val, opt.out, std::cout,
+                          [&](const lp::RoboDepthCurves& c) { plot_curves(c, opt.out); });
+  std::cout << "train_robodepth: " << res.epochs_run << " epochs, " << res.steps << " steps in "
+            << res.train_seconds << " s; final loss " << res.final_loss;
+  if (res.val_tip_abs_rel >= 0)
+    std::cout << "; last val tip AbsRel " << 100.0 * res.val_tip_abs_rel << " %";
+  if (res.exported_val_tip_abs_rel >= 0)
+    std::cout << "; exported epoch " << res.exported_epoch << " (val tip AbsRel "
+              << 100.0 * res.exported_val_tip_abs_rel << " %)";
+  std::cout << "\nmodel: " << res.model_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Train RoboDepth (paper Sec. II-A.2): a disparity network whose metric scale comes from the\n"
+      "robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scales and\n"
+      "edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).\n"
+      "Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),\n"
+      "OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, best.pt and\n"
+      "OUT/checkpoint/. Rerunning the same command resumes.\n"
+      "Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.",
+      "train_robodepth"};
+  Options o;
+  lapfov::app::add_config_option(app);
+  add_training_options(app, o);
+  add_loss_options(app, o.train);
+  add_run_options(app, o.train);
+  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }

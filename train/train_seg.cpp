@@ -45,26 +45,21 @@ void write_curves(const std::vector<lp::SegEpochRecord>& h, const fs::path& out)
   lapfov::app::save_plot(fig, (out / "curve.png").string());
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{
-      "Train the UNet11 tool-tip segmenter (paper Sec. II-A.1) on an EndoVis-style folder.\n"
-      "DATA is either a folder with train/ and val/ segmentation sets (as written by\n"
-      "`synth_phantom segmentation`), or one segmentation set split with --holdout-last.\n"
-      "Writes OUT/model.pt + OUT/model.json (best validation IoU, TorchScript), curve.csv/png,\n"
-      "train_summary.json and OUT/checkpoint/. Rerunning the same command resumes.",
-      "train_seg"};
-  lapfov::app::add_config_option(app);
+struct Options {
   std::string data_dir, out_dir;
   int holdout_last = 0, max_train = 0;
-  lp::SegTrainOptions o;
-  app.add_option("--data", data_dir, "dataset folder (train/ + val/, or one set)")->required();
-  app.add_option("--out", out_dir, "output folder")->required();
-  app.add_option("--holdout-last", holdout_last,
+  lp::SegTrainOptions train;
+};
+
+void add_training_options(CLI::App& app, Options& opt) {
+  lp::SegTrainOptions& o = opt.train;
+  app.add_option("--data", opt.data_dir, "dataset folder (train/ + val/, or one set)")->required();
+  app.add_option("--out", opt.out_dir, "output folder")->required();
+  app.add_option("--holdout-last", opt.holdout_last,
                  "DATA is one set: validate on its last N ids (sorted), train on the rest")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--max-train-images", max_train, "use only the first N training images (0 = all)")
+  app.add_option("--max-train-images", opt.max_train,
+                 "use only the first N training images (0 = all)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--width-mult", o.width_mult, "UNet11 channel width multiplier (1 = TernausNet)")
       ->capture_default_str();
@@ -102,6 +97,9 @@ int main(int argc, char** argv) {
                "continue from the checkpoint in OUT if there is one (default); --no-resume "
                "deletes it and starts over")
       ->capture_default_str();
+}
+
+void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {
   auto& a = o.augment;
   app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation")
       ->capture_default_str();
@@ -130,61 +128,95 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--crop-tip-p", a.crop_tip_p, "probability that a crop contains a tip pixel")
       ->capture_default_str();
+}
 
-  return lapfov::app::run_main(app, argc, argv, [&] {
-    o.validate();
-    // Augmentation runs in this thread between steps; OpenCV's own pool would only compete with
-    // LibTorch's for the same cores.
-    if (o.threads > 0) cv::setNumThreads(o.threads);
-    std::vector<ld::SegmentationSample> train, val;
-    std::string description;
-    if (fs::is_directory(fs::path(data_dir) / "train")) {
-      if (holdout_last > 0)
-        throw std::invalid_argument("--holdout-last applies to a single set; " + data_dir +
-                                    " has train/ and val/");
-      train = ld::SegmentationFolder((fs::path(data_dir) / "train").string()).load_all();
-      val = ld::SegmentationFolder((fs::path(data_dir) / "val").string()).load_all();
-      description = data_dir + " (train/, val/)";
-    } else {
-      if (holdout_last <= 0)
-        throw std::invalid_argument(data_dir +
-                                    " has no train/ folder: pass --holdout-last N to split it");
-      std::vector<ld::SegmentationSample> all = ld::SegmentationFolder(data_dir).load_all();
-      if (static_cast<int>(all.size()) <= holdout_last)
-        throw std::invalid_argument(data_dir + ": --holdout-last " + std::to_string(holdout_last) +
-                                    " leaves no training image (" + std::to_string(all.size()) +
-                                    " in total)");
-      val.assign(all.end() - holdout_last, all.end());
-      train.assign(all.begin(), all.end() - holdout_last);
-      description = data_dir + " (train: first " + std::to_string(train.size()) +
-                    ", held out: last " + std::to_string(holdout_last) + ")";
-    }
-    if (max_train > 0 && static_cast<int>(train.size()) > max_train) {
-      train.resize(max_train);
-      description += ", first " + std::to_string(max_train) + " training images";
-    }
-    o.data_description = description;
-    std::cerr << "train_seg: " << train.size() << " training, " << val.size()
-              << " validation images from " << description << "\n";
-    const fs::path out(out_dir);
-    fs::create_directories(out);
-    const lp::SegTrainResult r = lp::train_segmentation(
-        o, train, val, out_dir, std::cerr,
-        [&](const std::vector<lp::SegEpochRecord>& h) { write_curves(h, out); });
-    if (!r.history.empty()) write_curves(r.history, out);
-    nlohmann::json s = {{"complete", r.complete},
-                        {"stopped_early", r.stopped_early},
-                        {"resumed", r.resumed},
-                        {"epochs_done", r.history.size()},
-                        {"best_epoch", r.best_epoch},
-                        {"best_val_iou", r.best_val_iou},
-                        {"train_time_s", r.train_time_s},
-                        {"model", r.model_path},
-                        {"data", description}};
-    std::ofstream(out / "train_summary.json") << s.dump(2) << "\n";
-    std::cerr << "train_seg: " << (r.complete ? "done" : "stopped") << ", best val IoU "
-              << r.best_val_iou << " at epoch " << r.best_epoch << ", training time "
-              << r.train_time_s << " s -> " << r.model_path << "\n";
-    return 0;
-  });
+// The training and validation images and a description of where they came from.
+struct Split {
+  std::vector<ld::SegmentationSample> train, val;
+  std::string description;
+};
+
+Split load_split(const Options& o) {
+  Split s;
+  const std::string& data_dir = o.data_dir;
+  if (fs::is_directory(fs::path(data_dir) / "train")) {
+    if (o.holdout_last > 0)
+      throw std::invalid_argument("--holdout-last applies to a single set; " + data_dir +
+                                  " has train/ and val/");
+    s.train = ld::SegmentationFolder((fs::path(data_dir) / "train").string()).load_all();
+    s.val = ld::SegmentationFolder((fs::path(data_dir) / "val").string()).load_all();
+    s.description = data_dir + " (train/, val/)";
+  } else {
+    if (o.holdout_last <= 0)
+      throw std::invalid_argument(data_dir +
+                                  " has no train/ folder: pass --holdout-last N to split it");
+    std::vector<ld::SegmentationSample> all = ld::SegmentationFolder(data_dir).load_all();
+    if (static_cast<int>(all.size()) <= o.holdout_last)
+      throw std::invalid_argument(data_dir + ": --holdout-last " + std::to_string(o.holdout_last) +
+                                  " leaves no training image (" + std::to_string(all.size()) +
+                                  " in total)");
+    s.val.assign(all.end() - o.holdout_last, all.end());
+    s.train.assign(all.begin(), all.end() - o.holdout_last);
+    s.description = data_dir + " (train: first " + std::to_string(s.train.size()) +
+                    ", held out: last " + std::to_string(o.holdout_last) + ")";
+  }
+  if (o.max_train > 0 && static_cast<int>(s.train.size()) > o.max_train) {
+    s.train.resize(o.max_train);
+    s.description += ", first " + std::to_string(o.max_train) + " training images";
+  }
+  return s;
+}
+
+void write_summary(const lp::SegTrainResult& r, const std::string& description,
+                   const fs::path& out) {
+  nlohmann::json s = {{"complete", r.complete},
+                      {"stopped_early", r.stopped_early},
+                      {"resumed", r.resumed},
+                      {"epochs_done", r.history.size()},
+                      {"best_epoch", r.best_epoch},
+                      {"best_val_iou", r.best_val_iou},
+                      {"train_time_s", r.train_time_s},
+                      {"model", r.model_path},
+                      {"data", description}};
+  std::ofstream(out / "train_summary.json") << s.dump(2) << "\n";
+}
+
+int run(const Options& opt) {
+  lp::SegTrainOptions o = opt.train;
+  o.validate();
+  // Augmentation runs in this thread between steps; OpenCV's own pool would only compete with
+  // LibTorch's for the same cores.
+  if (o.threads > 0) cv::setNumThreads(o.threads);
+  const Split split = load_split(opt);
+  o.data_description = split.description;
+  std::cerr << "train_seg: " << split.train.size() << " training, " << split.val.size()
+            << " validation images from " << split.description << "\n";
+  const fs::path out(opt.out_dir);
+  fs::create_directories(out);
+  const lp::SegTrainResult r = lp::train_segmentation(
+      o, split.train, split.val, opt.out_dir, std::cerr,
+      [&](const std::vector<lp::SegEpochRecord>& h) { write_curves(h, out); });
+  if (!r.history.empty()) write_curves(r.history, out);
+  write_summary(r, split.description, out);
+  std::cerr << "train_seg: " << (r.complete ? "done" : "stopped") << ", best val IoU "
+            << r.best_val_iou << " at epoch " << r.best_epoch << ", training time "
+            << r.train_time_s << " s -> " << r.model_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Train the UNet11 tool-tip segmenter (paper Sec. II-A.1) on an EndoVis-style folder.\n"
+      "DATA is either a folder with train/ and val/ segmentation sets (as written by\n"
+      "`synth_phantom segmentation`), or one segmentation set split with --holdout-last.\n"
+      "Writes OUT/model.pt + OUT/model.json (best validation IoU, TorchScript), curve.csv/png,\n"
+      "train_summary.json and OUT/checkpoint/. Rerunning the same command resumes.",
+      "train_seg"};
+  Options o;
+  lapfov::app::add_config_option(app);
+  add_training_options(app, o);
+  add_augment_options(app, o.train);
+  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }

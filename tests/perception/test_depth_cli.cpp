@@ -115,7 +115,7 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   EXPECT_EQ(card["training"]["epochs_run"].get<int>(), 2);
 
   const std::string ev = (kDir / "eval").string();
-  r = run("eval_depth --model " + out + "/robodepth.pt --data " + seq + " --out " + ev);
+  r = run("eval_depth --depth-model " + out + "/robodepth.pt --data " + seq + " --out " + ev);
   ASSERT_EQ(r.code, 0) << r.out;
   std::ifstream js(ev + "/depth_eval.json");
   std::stringstream text;
@@ -230,7 +230,7 @@ TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
   }
   const auto r = run("eval_depth --data " + cases[0].file + " --out " + out);
   EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("--model"), std::string::npos);
+  EXPECT_NE(r.out.find("--depth-model"), std::string::npos);
 }
 
 // The exported model is the best-validated epoch's: re-measured by eval_depth on the validation
@@ -260,8 +260,8 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   EXPECT_EQ(card["training"]["exported_epoch"].get<int>(), best_epoch);
   EXPECT_NEAR(card["metrics"]["val_tip_abs_rel"].get<double>(), best, 1e-9);
   const std::string ev = (kDir / "best_eval").string();
-  r = run("eval_depth --method net --model " + out + "/robodepth.pt --data " + seq + " --out " +
-          ev);
+  r = run("eval_depth --method net --depth-model " + out + "/robodepth.pt --data " + seq +
+          " --out " + ev);
   ASSERT_EQ(r.code, 0) << r.out;
   const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
   EXPECT_NEAR(j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(), best, 1e-4);
@@ -279,8 +279,8 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   ASSERT_EQ(r.code, 0) << r.out;
   const auto ema = nlohmann::json::parse(std::ifstream(out + "_ema/robodepth.json"));
   EXPECT_DOUBLE_EQ(ema["training"]["config"]["ema_decay"].get<double>(), 0.9);
-  r = run("eval_depth --method net --model " + out + "_ema/robodepth.pt --data " + seq + " --out " +
-          ev + "_ema");
+  r = run("eval_depth --method net --depth-model " + out + "_ema/robodepth.pt --data " + seq +
+          " --out " + ev + "_ema");
   ASSERT_EQ(r.code, 0) << r.out;
   const auto je = nlohmann::json::parse(std::ifstream(ev + "_ema/depth_eval.json"));
   EXPECT_NEAR(je["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(),
@@ -312,8 +312,8 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
   const std::string seq = write_sequence("motion.h5", 9);
   const std::string model = std::string(LAPFOV_SOURCE_DIR) + "/weights/robodepth_phantom.pt";
   const std::string ev = (kDir / "motion_eval").string();
-  auto r = run("eval_depth --method net --model " + model + " --data " + seq + " --out " + ev +
-               " --motion-scale-gap 4 --motion-scale-roi 10 --motion-scale-min-baseline 0");
+  auto r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " +
+               ev + " --motion-scale-gap 4 --motion-scale-roi 10 --motion-scale-min-baseline 0");
   ASSERT_EQ(r.code, 0) << r.out;
   const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
   ASSERT_EQ(j["methods"].size(), 2u);
@@ -340,7 +340,7 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
     EXPECT_NEAR(scaled, net * scale, 1e-5 + 1e-4 * scaled) << line;
   }
   EXPECT_EQ(rows, 9);
-  r = run("eval_depth --method net --model " + model + " --data " + seq + " --out " + ev +
+  r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " + ev +
           " --motion-scale-gap -1");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("motion-scale-gap"), std::string::npos) << r.out;
@@ -358,7 +358,7 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   const auto tip_abs_rel = [&](const std::string& model, const std::string& name) {
     const std::string ev = (kDir / name).string();
     const auto e =
-        run("eval_depth --method net --model " + model + " --data " + seq + " --out " + ev);
+        run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " + ev);
     EXPECT_EQ(e.code, 0) << e.out;
     const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
     return j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>();

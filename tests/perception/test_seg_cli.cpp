@@ -62,7 +62,7 @@ class SegCli : public ::testing::Test {
                    dir_);
   }
   CmdResult eval() {
-    return run_cmd(kBin + "/eval_seg --model " + (dir_ / "none.pt").string() + " --data " +
+    return run_cmd(kBin + "/eval_seg --seg-model " + (dir_ / "none.pt").string() + " --data " +
                        (dir_ / "set").string() + " --out " + (dir_ / "eval").string(),
                    dir_);
   }
