@@ -330,6 +330,381 @@ nlohmann::json checkpoint_config(const RoboDepthTrainOptions& o,
   return j;
 }
 
+// S after level filtering: (sequence index, pair), each pair's level for level-balanced draws,
+// and how many pairs and steps an epoch takes.
+struct PairSet {
+  std::vector<std::pair<int, data::FramePair>> pairs;
+  std::vector<int> levels;
+  int per_epoch = 0, steps_per_epoch = 0;
+};
+
+PairSet level_filtered_pairs(const std::vector<SequenceInfo>& seqs,
+                             const RoboDepthTrainOptions& o) {
+  PairSet s;
+  for (size_t q = 0; q < seqs.size(); ++q)
+    for (const auto& p : data::hierarchical_pairs(seqs[q].meta.num_frames))
+      if (p.level >= o.min_level && (o.max_level < 0 || p.level <= o.max_level))
+        s.pairs.emplace_back(static_cast<int>(q), p);
+  if (s.pairs.empty())
+    throw std::invalid_argument("train_robodepth: no pairs after level filtering");
+  for (const auto& sp : s.pairs) s.levels.push_back(sp.second.level);
+  const int n = static_cast<int>(s.pairs.size());
+  s.per_epoch = o.max_pairs_per_epoch > 0 ? std::min<int>(o.max_pairs_per_epoch, n) : n;
+  s.steps_per_epoch = (s.per_epoch + o.batch_size - 1) / o.batch_size;
+  return s;
+}
+
+std::vector<data::SequenceFile> open_files(const std::vector<std::string>& paths) {
+  std::vector<data::SequenceFile> files;
+  for (const auto& p : paths) files.emplace_back(p);
+  return files;
+}
+
+// One training run, built in place: its data, networks, optimizer and sampler, and the state the
+// checkpoint keeps. The steps below (resume, epoch, validation, save, export) work on it.
+struct DepthRun {
+  DepthRun(const RoboDepthTrainOptions& options, const std::vector<std::string>& train,
+           const std::vector<std::string>& val, const std::string& out, std::ostream& os);
+  DepthRun(const DepthRun&) = delete;
+  DepthRun& operator=(const DepthRun&) = delete;
+
+  double elapsed() const {
+    return prior_seconds +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  const RoboDepthTrainOptions& o;
+  const std::vector<std::string>& train_files;
+  const std::vector<std::string>& val_files;
+  const std::string& out_dir;
+  std::ostream& log;
+  std::vector<data::SequenceFile> files, vfiles;
+  std::vector<SequenceInfo> seqs;
+  PairSet pairs;
+  FrameCache cache;
+  // The averaged copy (ema_decay > 0) is what gets validated and exported; it never trains.
+  bool use_ema;
+  DepthNet net, ema;
+  torch::optim::Adam opt;
+  // The sample order (pair subsets, mirroring) comes from `rng`, the colour jitter from
+  // LibTorch's generator; the checkpoint keeps both, so a resumed run continues the same draws.
+  std::mt19937 rng;
+  std::uniform_real_distribution<double> flip_draw{0.0, 1.0};
+  Checkpoint ckpt;
+  std::vector<CheckpointModule> ckpt_modules;
+  nlohmann::json ckpt_config;
+  std::string best_path, curves_path, vcurves_path;
+  int start_epoch = 0;
+  long step = 0;
+  double prior_seconds = 0.0;
+  int best_epoch = 0;  // epoch of the lowest validation tip AbsRel so far, weights in best.pt
+  double best_val = -1.0;
+  // Curves live in memory (a few thousand rows) and are re-written whole after every epoch, so
+  // a resumed run continues the same files.
+  RoboDepthCurves curves;
+  RoboDepthTrainResult res;
+  std::chrono::steady_clock::time_point t0;  ///< when this call began training
+};
+
+DepthRun::DepthRun(const RoboDepthTrainOptions& options, const std::vector<std::string>& train,
+                   const std::vector<std::string>& val, const std::string& out, std::ostream& os)
+    : o(options),
+      train_files(train),
+      val_files(val),
+      out_dir(out),
+      log(os),
+      files(open_files(train)),
+      vfiles(open_files(val)),
+      seqs(open_sequences(files, o, true)),
+      pairs(level_filtered_pairs(seqs, o)),
+      cache(files, o.width, o.height, 512, o.loss.tool_weight > 0.0),
+      use_ema(o.ema_decay > 0.0),
+      net(o.net),
+      ema(o.net),
+      opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate).betas({0.9, 0.999})),
+      rng(o.seed),
+      ckpt(out + "/checkpoint"),
+      ckpt_config(checkpoint_config(o, train)),
+      best_path(out + "/best.pt"),
+      curves_path(out + "/curves.csv"),
+      vcurves_path(out + "/val_curves.csv") {
+  net->train();
+  ema->eval();
+  ckpt_modules.push_back({"model", net.get()});
+  if (use_ema) ckpt_modules.push_back({"ema", ema.get()});
+  res.num_pairs = static_cast<int>(pairs.pairs.size());
+}
+
+// A fresh start deletes the previous checkpoint and best.pt; a resumed run restores the weights,
+// the optimizer, both generators and the counters from the checkpoint.
+void resume_or_restart(DepthRun& r) {
+  if (!r.o.resume) {
+    r.ckpt.remove();
+    fs::remove(r.best_path);
+  }
+  if (r.use_ema) ema_update(*r.ema, *r.net, 0.0);
+  if (!r.ckpt.exists()) return;
+  const auto st = r.ckpt.load(r.ckpt_config, r.ckpt_modules, r.opt);
+  r.start_epoch = st.at("epochs_done").get<int>();
+  r.step = st.at("steps").get<long>();
+  r.prior_seconds = st.at("train_seconds").get<double>();
+  r.best_epoch = st.at("best_val_epoch").get<int>();
+  r.best_val = st.at("best_val_tip_abs_rel").get<double>();
+  if (r.best_epoch > 0 && !fs::exists(r.best_path)) r.best_epoch = 0, r.best_val = -1.0;
+  std::istringstream rng_state(st.at("rng").get<std::string>());
+  if (!(rng_state >> r.rng)) throw std::runtime_error(r.ckpt.dir() + ": unreadable sampler state");
+  r.log << "resuming from " << r.ckpt.dir() << " after epoch " << r.start_epoch << " (step "
+        << r.step << ")" << (r.start_epoch >= r.o.epochs ? ", training already complete" : "")
+        << "\n";
+}
+
+// Rows of epochs after `last_epoch` (written before a save that did not complete) go.
+void read_curve_rows(const std::string& path, int last_epoch,
+                     std::vector<std::vector<double>>& rows) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
+    if (!row.empty() && row[0] <= last_epoch) rows.push_back(row);
+  }
+}
+
+void write_curve_rows(const std::string& path, const std::string& header,
+                      const std::vector<std::vector<double>>& rows) {
+  std::ostringstream out;
+  out << header << "\n";
+  out.precision(8);
+  for (const auto& r : rows) {
+    for (size_t i = 0; i < r.size(); ++i) out << (i ? "," : "") << r[i];
+    out << "\n";
+  }
+  write_file_atomic(path, out.str());
+}
+
+// The curves of the epochs the checkpoint holds, and the result as they left it.
+void restore_curves(DepthRun& r) {
+  if (r.start_epoch > 0) {
+    read_curve_rows(r.curves_path, r.start_epoch, r.curves.train);
+    read_curve_rows(r.vcurves_path, r.start_epoch, r.curves.val);
+  }
+  r.res.epochs_run = r.start_epoch;
+  if (!r.curves.train.empty()) r.res.final_loss = r.curves.train.back()[2];
+  if (!r.curves.val.empty()) {
+    r.res.val_tip_abs_rel = r.curves.val.back()[2];
+    r.res.val_dense_abs_rel = r.curves.val.back()[3];
+  }
+}
+
+// The epoch's pairs: a level-balanced or a uniform random subset of S, drawn from r.rng.
+std::vector<int> epoch_order(DepthRun& r) {
+  if (r.o.pair_sampling == "level")
+    return data::level_balanced_subset(r.pairs.levels, r.pairs.per_epoch, r.rng);
+  std::vector<int> order(r.pairs.pairs.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), r.rng);
+  order.resize(r.pairs.per_epoch);
+  return order;
+}
+
+// One step's views, target and source [B,3,H,W] with their K, T_src_tgt and image circles;
+// pixel_weight is defined with loss.tool_weight.
+struct ViewBatch {
+  torch::Tensor target, source, K, T, fov, pixel_weight;
+};
+
+// Both directions of every pair of order[b0, b1) (Siamese): n is reconstructed from m with D_n,
+// and m from n with D_m; one network with shared weights predicts both depths in one pass.
+ViewBatch make_views(DepthRun& r, const std::vector<int>& order, int b0, int b1) {
+  const auto& o = r.o;
+  std::vector<torch::Tensor> tgt, src, Ks, Ts, fovs;
+  for (int b = b0; b < b1; ++b) {
+    const auto& [si, p] = r.pairs.pairs[order[b]];
+    const auto& s = r.seqs[si];
+    auto Im = r.cache.get(s.file, s.name, p.m), In = r.cache.get(s.file, s.name, p.n);
+    Eigen::Matrix4d T_m_n = core::inverse(s.T_base_cam[p.m]) * s.T_base_cam[p.n];
+    Eigen::Matrix3d K_pair = s.K_net;
+    auto fov_pair = s.fov;
+    if (o.hflip_p > 0.0 && r.flip_draw(r.rng) < o.hflip_p) {  // the mirrored scene
+      Im = Im.flip({-1});
+      In = In.flip({-1});
+      fov_pair = fov_pair.flip({-1});
+      K_pair = mirror_intrinsics(K_pair, o.width);
+      T_m_n = mirror_pose(T_m_n);
+    }
+    tgt.push_back(In);
+    src.push_back(Im);
+    Ts.push_back(to_tensor(T_m_n));
+    tgt.push_back(Im);
+    src.push_back(In);
+    Ts.push_back(to_tensor(core::inverse(T_m_n)));
+    Ks.push_back(to_tensor(K_pair));
+    Ks.push_back(to_tensor(K_pair));
+    fovs.push_back(fov_pair);
+    fovs.push_back(fov_pair);
+  }
+  ViewBatch v;
+  v.target = torch::stack(tgt);
+  v.source = torch::stack(src);
+  if (o.loss.tool_weight > 0.0) {  // the fourth channel is the view's tool mask
+    v.pixel_weight =
+        tool_weight_map(v.target.narrow(1, 3, 1), o.loss.tool_weight, o.loss.tool_dilate_px);
+    v.target = v.target.narrow(1, 0, 3);
+    v.source = v.source.narrow(1, 0, 3);
+  }
+  v.K = torch::stack(Ks);
+  v.T = torch::stack(Ts);
+  v.fov = torch::stack(fovs);
+  return v;
+}
+
+// One optimizer step on `v`, then the weight average; throws when the loss is not finite.
+RoboDepthLossTerms train_step(DepthRun& r, const ViewBatch& v) {
+  const auto& o = r.o;
+  auto disps = r.net->forward(jitter_colours(v.target, o.color_jitter));
+  std::vector<torch::Tensor> depths;
+  for (const auto& d : disps)
+    depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));
+  auto terms =
+      robodepth_loss(depths, v.target, v.source, v.K, v.T, o.loss, v.fov, v.fov, v.pixel_weight);
+  r.opt.zero_grad();
+  terms.total.backward();
+  if (o.grad_clip_norm > 0)
+    torch::nn::utils::clip_grad_norm_(r.net->parameters(), o.grad_clip_norm);
+  r.opt.step();
+  ++r.step;
+  // Warm-up (TF/timm style): early on the average follows the weights closely.
+  if (r.use_ema)
+    ema_update(*r.ema, *r.net, std::min(o.ema_decay, (1.0 + r.step) / (10.0 + r.step)));
+  if (!std::isfinite(terms.total.item<double>()))
+    throw std::runtime_error("train_robodepth: loss became non-finite at step " +
+                             std::to_string(r.step));
+  return terms;
+}
+
+// Loss terms summed over the steps since the last row of curves.csv (at most 20).
+struct RunningLoss {
+  double total = 0.0, reconstruction = 0.0, smoothness = 0.0;
+  int n = 0;
+};
+
+void train_epoch(DepthRun& r, core::Progress& progress, int epoch) {
+  const auto& o = r.o;
+  double lr = o.learning_rate;
+  if (o.lr_step_epochs > 0) lr *= std::pow(o.lr_gamma, epoch / o.lr_step_epochs);
+  for (auto& g : r.opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+  const std::vector<int> order = epoch_order(r);
+  RunningLoss sum;
+  for (int st = 0; st < r.pairs.steps_per_epoch; ++st) {
+    const int b0 = st * o.batch_size, b1 = std::min(r.pairs.per_epoch, b0 + o.batch_size);
+    const auto terms = train_step(r, make_views(r, order, b0, b1));
+    sum.total += terms.total.item<double>();
+    sum.reconstruction += terms.reconstruction.item<double>();
+    sum.smoothness += terms.smoothness.item<double>();
+    ++sum.n;
+    if (sum.n == 20 || st + 1 == r.pairs.steps_per_epoch) {
+      r.curves.train.push_back({double(epoch + 1), double(r.step), sum.total / sum.n,
+                                sum.reconstruction / sum.n, sum.smoothness / sum.n, lr,
+                                r.elapsed()});
+      r.res.final_loss = sum.total / sum.n;
+      sum = RunningLoss{};
+    }
+    std::ostringstream extra;
+    extra << "epoch " << epoch + 1 << "/" << o.epochs << " loss "
+          << (sum.n > 0 ? sum.total / sum.n : r.res.final_loss);
+    progress.advance(1, extra.str());
+  }
+  r.res.epochs_run = epoch + 1;
+}
+
+// Every val_every_epochs epochs and after the last: the validation row; the best epoch's weights
+// go to best.pt.
+void validate_epoch(DepthRun& r, int epoch) {
+  const auto& o = r.o;
+  if (r.vfiles.empty() || o.val_every_epochs <= 0 ||
+      ((epoch + 1) % o.val_every_epochs != 0 && epoch + 1 != o.epochs))
+    return;
+  const auto v = validate_model(r.use_ema ? r.ema : r.net, r.vfiles, o);
+  r.res.val_tip_abs_rel = v.tip_abs_rel;
+  r.res.val_dense_abs_rel = v.dense_abs_rel;
+  r.curves.val.push_back({double(epoch + 1), double(r.step), v.tip_abs_rel, v.dense_abs_rel});
+  const bool better = v.tip_abs_rel >= 0 && (r.best_val < 0 || v.tip_abs_rel < r.best_val);
+  if (better) {
+    r.best_val = v.tip_abs_rel;
+    r.best_epoch = epoch + 1;
+    save_module_atomic(r.use_ema ? *r.ema : *r.net, r.best_path);
+  }
+  r.log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
+        << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)"
+        << (better ? ", best so far" : "") << "\n";
+}
+
+// Curves first: a resume drops rows past the checkpoint's epoch.
+void save_epoch(DepthRun& r, int epoch) {
+  write_curve_rows(r.curves_path, "epoch,step,loss,reconstruction,smoothness,lr,elapsed_s",
+                   r.curves.train);
+  write_curve_rows(r.vcurves_path, "epoch,step,val_tip_abs_rel,val_dense_abs_rel", r.curves.val);
+  std::ostringstream rng_state;
+  rng_state << r.rng;
+  r.ckpt.save(r.ckpt_config,
+              {{"epochs_done", epoch + 1},
+               {"steps", r.step},
+               {"train_seconds", r.elapsed()},
+               {"best_val_epoch", r.best_epoch},
+               {"best_val_tip_abs_rel", r.best_val},
+               {"rng", rng_state.str()}},
+              r.ckpt_modules, r.opt);
+}
+
+ModelCard depth_card(const DepthRun& r) {
+  const auto& o = r.o;
+  const auto& res = r.res;
+  ModelCard card;
+  card.kind = "depth";
+  card.architecture = "robodepth_resnet18_style";
+  card.input_height = o.height;
+  card.input_width = o.width;
+  card.dmin_m = o.net.min_depth_m;
+  card.dmax_m = o.net.max_depth_m;
+  nlohmann::json extra;
+  extra["output"] = "metric z-depth [B,1,H,W] in metres from raw RGB [B,3,H,W] in [0,1]";
+  extra["training"] = {{"data", r.train_files},      {"val", r.val_files},
+                       {"config", options_json(o)},  {"epochs_run", res.epochs_run},
+                       {"steps", res.steps},         {"train_seconds", res.train_seconds},
+                       {"num_pairs", res.num_pairs}, {"torch_threads", torch::get_num_threads()}};
+  extra["training"]["exported_epoch"] = res.exported_epoch;
+  extra["metrics"] = {{"final_train_loss", res.final_loss},
+                      {"val_tip_abs_rel", res.exported_val_tip_abs_rel},
+                      {"last_epoch_val_tip_abs_rel", res.val_tip_abs_rel},
+                      {"last_epoch_val_dense_abs_rel", res.val_dense_abs_rel}};
+  card.extra_json = extra.dump();
+  return card;
+}
+
+// Export: metric depth from raw RGB, plus the model card (SPEC §3). The last epoch's weights
+// stay in checkpoint/ for resuming; the exported ones are the best validated epoch's.
+void export_model(DepthRun& r) {
+  auto& res = r.res;
+  res.exported_epoch = res.epochs_run;
+  res.exported_val_tip_abs_rel = res.val_tip_abs_rel;
+  if (r.use_ema) ema_update(*r.net, *r.ema, 0.0);
+  if (r.o.export_best_val && r.best_epoch > 0 && r.best_epoch != res.epochs_run) {
+    load_module(*r.net, r.best_path);
+    res.exported_epoch = r.best_epoch;
+    res.exported_val_tip_abs_rel = r.best_val;
+    r.log << "exporting epoch " << r.best_epoch << " (best validation tip AbsRel "
+          << 100.0 * r.best_val << " %), not the last epoch " << res.epochs_run << "\n";
+  }
+  res.model_path = r.out_dir + "/robodepth.pt";
+  export_depth_torchscript(r.net, r.o.height, r.o.width, res.model_path);
+  write_model_card(res.model_path, depth_card(r));
+  r.log << "exported " << res.model_path << " (" << core::format_duration(res.train_seconds)
+        << " training)\n";
+}
+
 }  // namespace
 
 RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
@@ -343,292 +718,26 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   torch::manual_seed(o.seed);
   fs::create_directories(out_dir);
 
-  std::vector<data::SequenceFile> files, vfiles;
-  for (const auto& p : train_files) files.emplace_back(p);
-  for (const auto& p : val_files) vfiles.emplace_back(p);
-  const auto seqs = open_sequences(files, o, true);
-
-  std::vector<std::pair<int, data::FramePair>> all_pairs;  // (sequence index, pair)
-  for (size_t s = 0; s < seqs.size(); ++s)
-    for (const auto& p : data::hierarchical_pairs(seqs[s].meta.num_frames))
-      if (p.level >= o.min_level && (o.max_level < 0 || p.level <= o.max_level))
-        all_pairs.emplace_back(static_cast<int>(s), p);
-  if (all_pairs.empty())
-    throw std::invalid_argument("train_robodepth: no pairs after level filtering");
-
-  std::vector<int> pair_levels;
-  for (const auto& sp : all_pairs) pair_levels.push_back(sp.second.level);
-
-  RoboDepthTrainResult res;
-  res.num_pairs = static_cast<int>(all_pairs.size());
-  const int pairs_per_epoch = o.max_pairs_per_epoch > 0
-                                  ? std::min<int>(o.max_pairs_per_epoch, res.num_pairs)
-                                  : res.num_pairs;
-  const int steps_per_epoch = (pairs_per_epoch + o.batch_size - 1) / o.batch_size;
-
-  DepthNet net(o.net);
-  net->train();
-  // The averaged copy (ema_decay > 0) is what gets validated and exported; it never trains.
-  const bool use_ema = o.ema_decay > 0.0;
-  DepthNet ema(o.net);
-  ema->eval();
-  torch::optim::Adam opt(net->parameters(),
-                         torch::optim::AdamOptions(o.learning_rate).betas({0.9, 0.999}));
-
-  // The sample order (pair subsets, mirroring) comes from `rng`, the colour jitter from
-  // LibTorch's generator; the checkpoint keeps both, so a resumed run continues the same draws.
-  std::mt19937 rng(o.seed);
-  const Checkpoint ckpt(out_dir + "/checkpoint");
-  std::vector<CheckpointModule> ckpt_modules{{"model", net.get()}};
-  if (use_ema) ckpt_modules.push_back({"ema", ema.get()});
-  const nlohmann::json ckpt_config = checkpoint_config(o, train_files);
-  const std::string best_path = out_dir + "/best.pt";
-  int start_epoch = 0;
-  long step = 0;
-  double prior_seconds = 0.0;
-  int best_epoch = 0;  // epoch of the lowest validation tip AbsRel so far, weights in best.pt
-  double best_val = -1.0;
-  if (!o.resume) {
-    ckpt.remove();
-    fs::remove(best_path);
-  }
-  if (use_ema) ema_update(*ema, *net, 0.0);
-  if (ckpt.exists()) {
-    const auto st = ckpt.load(ckpt_config, ckpt_modules, opt);
-    start_epoch = st.at("epochs_done").get<int>();
-    step = st.at("steps").get<long>();
-    prior_seconds = st.at("train_seconds").get<double>();
-    best_epoch = st.at("best_val_epoch").get<int>();
-    best_val = st.at("best_val_tip_abs_rel").get<double>();
-    if (best_epoch > 0 && !fs::exists(best_path)) best_epoch = 0, best_val = -1.0;
-    std::istringstream rng_state(st.at("rng").get<std::string>());
-    if (!(rng_state >> rng)) throw std::runtime_error(ckpt.dir() + ": unreadable sampler state");
-    log << "resuming from " << ckpt.dir() << " after epoch " << start_epoch << " (step " << step
-        << ")" << (start_epoch >= o.epochs ? ", training already complete" : "") << "\n";
-  }
-
-  // Curves live in memory (a few thousand rows) and are re-written whole after every epoch, so
-  // a resumed run continues the same files.
-  RoboDepthCurves curves;
-  const std::string curves_path = out_dir + "/curves.csv",
-                    vcurves_path = out_dir + "/val_curves.csv";
-  // Rows of epochs after the checkpoint's (written before a save that did not complete) go.
-  auto read_rows = [&](const std::string& p, std::vector<std::vector<double>>& rows) {
-    std::ifstream in(p);
-    std::string line;
-    std::getline(in, line);
-    while (std::getline(in, line)) {
-      std::vector<double> row;
-      std::stringstream ss(line);
-      std::string cell;
-      while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
-      if (!row.empty() && row[0] <= start_epoch) rows.push_back(row);
-    }
-  };
-  if (start_epoch > 0) {
-    read_rows(curves_path, curves.train);
-    read_rows(vcurves_path, curves.val);
-  }
-  auto write_rows = [](const std::string& p, const std::string& header,
-                       const std::vector<std::vector<double>>& rows) {
-    std::ostringstream out;
-    out << header << "\n";
-    out.precision(8);
-    for (const auto& r : rows) {
-      for (size_t i = 0; i < r.size(); ++i) out << (i ? "," : "") << r[i];
-      out << "\n";
-    }
-    write_file_atomic(p, out.str());
-  };
-
-  const bool tool_weighted = o.loss.tool_weight > 0.0;
-  FrameCache cache(files, o.width, o.height, 512, tool_weighted);
-  std::uniform_real_distribution<double> flip_draw(0.0, 1.0);
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] {
-    return prior_seconds +
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
-  res.epochs_run = start_epoch;
-  if (!curves.train.empty()) res.final_loss = curves.train.back()[2];
-  if (!curves.val.empty()) {
-    res.val_tip_abs_rel = curves.val.back()[2];
-    res.val_dense_abs_rel = curves.val.back()[3];
-  }
-  const long total_steps = static_cast<long>(steps_per_epoch) * (o.epochs - start_epoch);
-  log << "RoboDepth: " << seqs.size() << " sequences, " << res.num_pairs << " pairs, "
-      << pairs_per_epoch << " pairs/epoch, " << steps_per_epoch << " steps/epoch, " << o.width
-      << "x" << o.height << ", width_mult " << o.net.width_mult << "\n";
+  DepthRun r(o, train_files, val_files, out_dir, log);
+  resume_or_restart(r);
+  restore_curves(r);
+  r.t0 = std::chrono::steady_clock::now();
+  const long total_steps = static_cast<long>(r.pairs.steps_per_epoch) * (o.epochs - r.start_epoch);
+  log << "RoboDepth: " << r.seqs.size() << " sequences, " << r.res.num_pairs << " pairs, "
+      << r.pairs.per_epoch << " pairs/epoch, " << r.pairs.steps_per_epoch << " steps/epoch, "
+      << o.width << "x" << o.height << ", width_mult " << o.net.width_mult << "\n";
   core::Progress progress(std::max<long>(1, total_steps), "train", "steps", log, 5.0);
-  double running = 0.0, running_re = 0.0, running_s = 0.0;
-  int running_n = 0;
-  double lr = o.learning_rate;
-  for (int epoch = start_epoch; epoch < o.epochs; ++epoch) {
-    lr = o.learning_rate;
-    if (o.lr_step_epochs > 0) lr *= std::pow(o.lr_gamma, epoch / o.lr_step_epochs);
-    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
-    std::vector<int> order;
-    if (o.pair_sampling == "level") {
-      order = data::level_balanced_subset(pair_levels, pairs_per_epoch, rng);
-    } else {
-      order.resize(all_pairs.size());
-      std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), rng);
-      order.resize(pairs_per_epoch);
-    }
-    for (int st = 0; st < steps_per_epoch; ++st) {
-      const int b0 = st * o.batch_size, b1 = std::min(pairs_per_epoch, b0 + o.batch_size);
-      std::vector<torch::Tensor> tgt, src, Ks, Ts, fovs;
-      // Both directions of every pair (Siamese): n is reconstructed from m with D_n, and m from
-      // n with D_m; one network with shared weights predicts both depths in one pass.
-      for (int b = b0; b < b1; ++b) {
-        const auto& [si, p] = all_pairs[order[b]];
-        const auto& s = seqs[si];
-        auto Im = cache.get(s.file, s.name, p.m), In = cache.get(s.file, s.name, p.n);
-        Eigen::Matrix4d T_m_n = core::inverse(s.T_base_cam[p.m]) * s.T_base_cam[p.n];
-        Eigen::Matrix3d K_pair = s.K_net;
-        auto fov_pair = s.fov;
-        if (o.hflip_p > 0.0 && flip_draw(rng) < o.hflip_p) {  // the mirrored scene
-          Im = Im.flip({-1});
-          In = In.flip({-1});
-          fov_pair = fov_pair.flip({-1});
-          K_pair = mirror_intrinsics(K_pair, o.width);
-          T_m_n = mirror_pose(T_m_n);
-        }
-        tgt.push_back(In);
-        src.push_back(Im);
-        Ts.push_back(to_tensor(T_m_n));
-        tgt.push_back(Im);
-        src.push_back(In);
-        Ts.push_back(to_tensor(core::inverse(T_m_n)));
-        Ks.push_back(to_tensor(K_pair));
-        Ks.push_back(to_tensor(K_pair));
-        fovs.push_back(fov_pair);
-        fovs.push_back(fov_pair);
-      }
-      auto target = torch::stack(tgt), source = torch::stack(src);
-      torch::Tensor pixel_weight;
-      if (tool_weighted) {  // the fourth channel is the view's tool mask
-        pixel_weight =
-            tool_weight_map(target.narrow(1, 3, 1), o.loss.tool_weight, o.loss.tool_dilate_px);
-        target = target.narrow(1, 0, 3);
-        source = source.narrow(1, 0, 3);
-      }
-      const auto K = torch::stack(Ks), T = torch::stack(Ts);
-      auto disps = net->forward(jitter_colours(target, o.color_jitter));
-      std::vector<torch::Tensor> depths;
-      for (const auto& d : disps)
-        depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));
-      const auto fov = torch::stack(fovs);
-      auto terms = robodepth_loss(depths, target, source, K, T, o.loss, fov, fov, pixel_weight);
-      opt.zero_grad();
-      terms.total.backward();
-      if (o.grad_clip_norm > 0)
-        torch::nn::utils::clip_grad_norm_(net->parameters(), o.grad_clip_norm);
-      opt.step();
-      ++step;
-      // Warm-up (TF/timm style): early on the average follows the weights closely.
-      if (use_ema) ema_update(*ema, *net, std::min(o.ema_decay, (1.0 + step) / (10.0 + step)));
-      const double l = terms.total.item<double>();
-      if (!std::isfinite(l))
-        throw std::runtime_error("train_robodepth: loss became non-finite at step " +
-                                 std::to_string(step));
-      running += l;
-      running_re += terms.reconstruction.item<double>();
-      running_s += terms.smoothness.item<double>();
-      ++running_n;
-      if (running_n == 20 || st + 1 == steps_per_epoch) {
-        std::vector<double> row{double(epoch + 1),
-                                double(step),
-                                running / running_n,
-                                running_re / running_n,
-                                running_s / running_n,
-                                lr,
-                                elapsed()};
-        curves.train.push_back(row);
-        res.final_loss = running / running_n;
-        running = running_re = running_s = 0.0;
-        running_n = 0;
-      }
-      std::ostringstream extra;
-      extra << "epoch " << epoch + 1 << "/" << o.epochs << " loss "
-            << (running_n > 0 ? running / running_n : res.final_loss);
-      progress.advance(1, extra.str());
-    }
-    res.epochs_run = epoch + 1;
-    if (!vfiles.empty() && o.val_every_epochs > 0 &&
-        ((epoch + 1) % o.val_every_epochs == 0 || epoch + 1 == o.epochs)) {
-      const auto v = validate_model(use_ema ? ema : net, vfiles, o);
-      res.val_tip_abs_rel = v.tip_abs_rel;
-      res.val_dense_abs_rel = v.dense_abs_rel;
-      std::vector<double> row{double(epoch + 1), double(step), v.tip_abs_rel, v.dense_abs_rel};
-      curves.val.push_back(row);
-      const bool better = v.tip_abs_rel >= 0 && (best_val < 0 || v.tip_abs_rel < best_val);
-      if (better) {
-        best_val = v.tip_abs_rel;
-        best_epoch = epoch + 1;
-        save_module_atomic(use_ema ? *ema : *net, best_path);
-      }
-      log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
-          << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)"
-          << (better ? ", best so far" : "") << "\n";
-    }
-    // Curves first: a resume drops rows past the checkpoint's epoch.
-    write_rows(curves_path, "epoch,step,loss,reconstruction,smoothness,lr,elapsed_s", curves.train);
-    write_rows(vcurves_path, "epoch,step,val_tip_abs_rel,val_dense_abs_rel", curves.val);
-    std::ostringstream rng_state;
-    rng_state << rng;
-    ckpt.save(ckpt_config,
-              {{"epochs_done", epoch + 1},
-               {"steps", step},
-               {"train_seconds", elapsed()},
-               {"best_val_epoch", best_epoch},
-               {"best_val_tip_abs_rel", best_val},
-               {"rng", rng_state.str()}},
-              ckpt_modules, opt);
-    if (on_epoch) on_epoch(curves);
+  for (int epoch = r.start_epoch; epoch < o.epochs; ++epoch) {
+    train_epoch(r, progress, epoch);
+    validate_epoch(r, epoch);
+    save_epoch(r, epoch);
+    if (on_epoch) on_epoch(r.curves);
   }
   progress.finish();
-  res.steps = step;
-  res.train_seconds = elapsed();
-
-  // Export: metric depth from raw RGB, plus the model card (SPEC §3). The last epoch's weights
-  // stay in checkpoint/ for resuming; the exported ones are the best validated epoch's.
-  res.exported_epoch = res.epochs_run;
-  res.exported_val_tip_abs_rel = res.val_tip_abs_rel;
-  if (use_ema) ema_update(*net, *ema, 0.0);
-  if (o.export_best_val && best_epoch > 0 && best_epoch != res.epochs_run) {
-    load_module(*net, best_path);
-    res.exported_epoch = best_epoch;
-    res.exported_val_tip_abs_rel = best_val;
-    log << "exporting epoch " << best_epoch << " (best validation tip AbsRel " << 100.0 * best_val
-        << " %), not the last epoch " << res.epochs_run << "\n";
-  }
-  res.model_path = out_dir + "/robodepth.pt";
-  export_depth_torchscript(net, o.height, o.width, res.model_path);
-  ModelCard card;
-  card.kind = "depth";
-  card.architecture = "robodepth_resnet18_style";
-  card.input_height = o.height;
-  card.input_width = o.width;
-  card.dmin_m = o.net.min_depth_m;
-  card.dmax_m = o.net.max_depth_m;
-  nlohmann::json extra;
-  extra["output"] = "metric z-depth [B,1,H,W] in metres from raw RGB [B,3,H,W] in [0,1]";
-  extra["training"] = {{"data", train_files},        {"val", val_files},
-                       {"config", options_json(o)},  {"epochs_run", res.epochs_run},
-                       {"steps", res.steps},         {"train_seconds", res.train_seconds},
-                       {"num_pairs", res.num_pairs}, {"torch_threads", torch::get_num_threads()}};
-  extra["training"]["exported_epoch"] = res.exported_epoch;
-  extra["metrics"] = {{"final_train_loss", res.final_loss},
-                      {"val_tip_abs_rel", res.exported_val_tip_abs_rel},
-                      {"last_epoch_val_tip_abs_rel", res.val_tip_abs_rel},
-                      {"last_epoch_val_dense_abs_rel", res.val_dense_abs_rel}};
-  card.extra_json = extra.dump();
-  write_model_card(res.model_path, card);
-  log << "exported " << res.model_path << " (" << core::format_duration(res.train_seconds)
-      << " training)\n";
-  return res;
+  r.res.steps = r.step;
+  r.res.train_seconds = r.elapsed();
+  export_model(r);
+  return r.res;
 }
 
 }  // namespace lapfov::perception

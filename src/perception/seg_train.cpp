@@ -191,6 +191,328 @@ RunState state_from(const json& j) {
   return s;
 }
 
+// The architecture: the options', or the init model's (from its card) when fine-tuning, whose
+// TorchScript module is loaded into `init`.
+UNet11Options architecture(const SegTrainOptions& opt, torch::jit::Module& init,
+                           std::ostream& log) {
+  UNet11Options arch;
+  arch.width_mult(opt.width_mult).batch_norm(opt.batch_norm);
+  if (opt.init_model.empty()) return arch;
+  ModelCard card;
+  init = load_torchscript(opt.init_model, torch::kCPU, &card);
+  const json extra = json::parse(card.extra_json);
+  if (card.kind != "segmentation" || card.architecture != "unet11")
+    throw std::invalid_argument(opt.init_model + ": not a UNet11 segmentation model");
+  arch.width_mult(extra.at("arch").at("width_mult").get<double>())
+      .batch_norm(extra.at("arch").at("batch_norm").get<bool>());
+  log << "init: " << opt.init_model << " (width " << arch.width_mult() << ", batch norm "
+      << (arch.batch_norm() ? "on" : "off") << ", from its card)\n";
+  return arch;
+}
+
+// The network initialised from opt.seed, or with the init model's weights, on `device`.
+UNet11 seeded_model(const SegTrainOptions& opt, const UNet11Options& arch,
+                    const torch::jit::Module& init, const torch::Device& device) {
+  torch::manual_seed(opt.seed);
+  UNet11 model(arch);
+  if (!opt.init_model.empty()) load_parameters_from(init, *model);
+  model->to(device);
+  return model;
+}
+
+fs::path created_directory(const std::string& dir) {
+  const fs::path p(dir);
+  fs::create_directories(p);
+  return p;
+}
+
+// One call of train_segmentation, built in place: its inputs, the model and optimizer, the
+// checkpoint and the run's state (RunState, what the checkpoint keeps). The steps below
+// (resume, epoch, validation, export, checkpoint) work on it.
+struct SegRun {
+  SegRun(const SegTrainOptions& options, const torch::Device& dev,
+         const std::vector<data::SegmentationSample>& train_set,
+         const std::vector<data::SegmentationSample>& val_set, const std::string& out_dir,
+         std::ostream& os);
+  SegRun(const SegRun&) = delete;
+  SegRun& operator=(const SegRun&) = delete;
+
+  double call_elapsed() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_call).count();
+  }
+  double epoch_elapsed() const {
+    return epoch_time_before +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t_epoch).count();
+  }
+
+  const SegTrainOptions& opt;
+  const torch::Device device;
+  const std::vector<data::SegmentationSample>& train;
+  const std::vector<data::SegmentationSample>& val;
+  std::ostream& log;
+  const std::chrono::steady_clock::time_point t_call = std::chrono::steady_clock::now();
+  torch::jit::Module init;  ///< the starting weights when fine-tuning
+  const UNet11Options arch;
+  const json config;
+  UNet11 model;
+  torch::optim::Adam optim;
+  const fs::path out;
+  const Checkpoint ckpt;
+  const std::vector<CheckpointModule> ckpt_modules;
+  const SegLossWeights lw;
+  const int n_batches;
+  RunState st;
+  SegTrainResult res;
+  double elapsed_before = 0;            ///< training time of the earlier calls
+  std::vector<AugmentedSample> val_in;  ///< validation inputs: resized once, no augmentation
+  int steps_this_call = 0;
+  std::chrono::steady_clock::time_point t_epoch;  ///< when this call began the epoch
+  double epoch_time_before = 0;                   ///< time spent in the epoch before that
+};
+
+SegRun::SegRun(const SegTrainOptions& options, const torch::Device& dev,
+               const std::vector<data::SegmentationSample>& train_set,
+               const std::vector<data::SegmentationSample>& val_set, const std::string& out_dir,
+               std::ostream& os)
+    : opt(options),
+      device(dev),
+      train(train_set),
+      val(val_set),
+      log(os),
+      arch(architecture(opt, init, os)),
+      config(config_json(opt, arch)),
+      model(seeded_model(opt, arch, init, dev)),
+      optim(model->parameters(), torch::optim::AdamOptions(opt.lr)
+                                     .betas({opt.beta1, opt.beta2})
+                                     .weight_decay(opt.weight_decay)),
+      out(created_directory(out_dir)),
+      ckpt((out / "checkpoint").string()),
+      ckpt_modules{{"model", model.get()}},
+      lw{opt.w_ce, opt.w_lovasz, opt.w_gdl},
+      n_batches(static_cast<int>((train.size() + opt.batch_size - 1) / opt.batch_size)) {}
+
+// A fresh start deletes the checkpoint; otherwise the run continues from it, mid-epoch included.
+void resume_or_restart(SegRun& r) {
+  if (!r.opt.resume) r.ckpt.remove();
+  if (r.ckpt.exists()) {
+    r.st = state_from(r.ckpt.load(checkpoint_config(r.config), r.ckpt_modules, r.optim));
+    r.st.complete = r.st.epoch >= r.opt.epochs;
+    r.res.resumed = true;
+    r.log << "resuming " << r.out.string() << " at epoch " << r.st.epoch + 1 << ", batch "
+          << r.st.next_batch << (r.st.complete ? " (training already complete)" : "") << "\n";
+  }
+  r.elapsed_before = r.st.elapsed_s;
+}
+
+void save_checkpoint(SegRun& r) {
+  r.st.elapsed_s = r.elapsed_before + r.call_elapsed();
+  r.ckpt.save(checkpoint_config(r.config), state_json(r.st), r.ckpt_modules, r.optim);
+}
+
+void fill_result(SegRun& r) {
+  r.res.history = r.st.history;
+  r.res.best_epoch = r.st.best_epoch;
+  r.res.best_val_iou = r.st.best_val_iou;
+  r.res.train_time_s = r.st.elapsed_s;
+  r.res.complete = r.st.complete;
+  r.res.model_path = (r.out / "model.pt").string();
+}
+
+std::vector<AugmentedSample> validation_inputs(const SegRun& r) {
+  AugmentOptions no_aug;
+  no_aug.enabled = false;
+  std::vector<AugmentedSample> in;
+  std::mt19937_64 unused(0);
+  for (const auto& s : r.val)
+    in.push_back(
+        augment_sample(s.image, s.mask, r.opt.input_height, r.opt.input_width, no_aug, unused));
+  return in;
+}
+
+// Batch `b` of the epoch's `order`, each sample augmented from (seed, epoch, index): one step.
+void train_batch(SegRun& r, const std::vector<size_t>& order, int b) {
+  const auto& opt = r.opt;
+  auto& st = r.st;
+  std::vector<AugmentedSample> batch;
+  for (size_t k = static_cast<size_t>(b) * opt.batch_size;
+       k < std::min(r.train.size(), static_cast<size_t>(b + 1) * opt.batch_size); ++k) {
+    std::mt19937_64 rng(mix(opt.seed, static_cast<std::uint64_t>(st.epoch) + 1, order[k]));
+    batch.push_back(augment_sample(r.train[order[k]].image, r.train[order[k]].mask,
+                                   opt.input_height, opt.input_width, opt.augment, rng));
+  }
+  const Batch x = make_batch(batch, r.device);
+  r.optim.zero_grad();
+  const SegLossTerms loss = seg_loss(r.model->forward(x.images), x.masks, r.lw);
+  loss.total.backward();
+  r.optim.step();
+  const double l = loss.total.item<double>();
+  if (!std::isfinite(l))
+    throw std::runtime_error("training diverged: non-finite loss at epoch " +
+                             std::to_string(st.epoch + 1) + ", batch " + std::to_string(b));
+  st.sum_loss += l;
+  st.sum_ce += loss.ce.item<double>();
+  st.sum_lovasz += loss.lovasz.item<double>();
+  st.sum_gdl += loss.gdl.item<double>();
+  st.sum_count += 1;
+  st.next_batch = b + 1;
+  ++r.steps_this_call;
+}
+
+// The rest of epoch st.epoch, checkpointing every checkpoint_every_batches; false when
+// stop_after_batches ended the call (after a checkpoint).
+bool train_epoch(SegRun& r, core::Progress& prog) {
+  const auto& opt = r.opt;
+  auto& st = r.st;
+  r.t_epoch = std::chrono::steady_clock::now();
+  r.epoch_time_before = st.epoch_time_s;
+  const std::vector<size_t> order = epoch_order(r.train.size(), opt.seed, st.epoch);
+  r.model->train();
+  for (int b = st.next_batch; b < r.n_batches; ++b) {
+    train_batch(r, order, b);
+    char extra[96];
+    std::snprintf(extra, sizeof extra, "epoch %d/%d loss %.4f", st.epoch + 1, opt.epochs,
+                  st.sum_loss / st.sum_count);
+    prog.advance(1, extra);
+    const bool stop = opt.stop_after_batches > 0 && r.steps_this_call >= opt.stop_after_batches;
+    if (st.next_batch % opt.checkpoint_every_batches == 0 || stop) {
+      st.epoch_time_s = r.epoch_elapsed();
+      save_checkpoint(r);
+    }
+    if (stop) {
+      r.log << "stopping after " << r.steps_this_call << " batches (stop_after_batches)\n";
+      r.res.stopped_early = true;
+      fill_result(r);
+      return false;
+    }
+  }
+  return true;
+}
+
+// The epoch's record: its training losses, and the paper's Table I metrics on the validation
+// split at the network input size.
+SegEpochRecord validate_epoch(SegRun& r) {
+  const auto& opt = r.opt;
+  const auto& st = r.st;
+  r.model->eval();
+  SegEpochRecord rec;
+  rec.epoch = st.epoch + 1;
+  rec.train_loss = st.sum_loss / std::max(1, st.sum_count);
+  rec.train_ce = st.sum_ce / std::max(1, st.sum_count);
+  rec.train_lovasz = st.sum_lovasz / std::max(1, st.sum_count);
+  rec.train_gdl = st.sum_gdl / std::max(1, st.sum_count);
+  std::vector<SegImageMetrics> per_image;
+  {
+    torch::NoGradGuard no_grad;
+    double vloss = 0;
+    int vcount = 0;
+    for (size_t k = 0; k < r.val_in.size(); k += opt.batch_size) {
+      std::vector<AugmentedSample> vb(
+          r.val_in.begin() + k, r.val_in.begin() + std::min(r.val_in.size(), k + opt.batch_size));
+      const Batch x = make_batch(vb, r.device);
+      const torch::Tensor logits = r.model->forward(x.images);
+      vloss += seg_loss(logits, x.masks, r.lw).total.item<double>();
+      ++vcount;
+      const torch::Tensor pred = logits.argmax(1).to(torch::kU8).to(torch::kCPU).contiguous();
+      for (int64_t i = 0; i < pred.size(0); ++i) {
+        cv::Mat pm(opt.input_height, opt.input_width, CV_8UC1, pred[i].data_ptr<uint8_t>());
+        per_image.push_back(seg_image_metrics(pm.clone(), vb[i].mask));
+      }
+    }
+    rec.val_loss = vloss / std::max(1, vcount);
+  }
+  const SegSummary vs = summarize(per_image);
+  rec.val_iou = vs.iou.mean;
+  rec.val_dice = vs.dice.mean;
+  rec.val_itpa = vs.itpa;
+  rec.epoch_time_s = r.epoch_elapsed();
+  return rec;
+}
+
+json card_extra(const SegRun& r, const SegEpochRecord& rec) {
+  const auto& opt = r.opt;
+  int64_t parameters = 0;
+  for (const auto& p : r.model->parameters()) parameters += p.numel();
+  return {{"input", "RGB float [B,3,H,W] in [0,1], H and W multiples of 32; normalisation inside"},
+          {"output", "logits [B,2,H,W], class 1 = tool tip"},
+          {"arch",
+           {{"width_mult", r.arch.width_mult()},
+            {"batch_norm", r.arch.batch_norm()},
+            {"num_classes", r.arch.num_classes()},
+            {"parameters", parameters}}},
+          {"training",
+           {{"config", r.config},
+            {"train_images", r.train.size()},
+            {"val_images", r.val.size()},
+            {"epoch", rec.epoch},
+            {"train_time_s", r.elapsed_before + r.call_elapsed()},
+            {"device", opt.device},
+            {"threads", opt.threads}}},
+          {"metrics",
+           {{"split", "validation"},
+            {"selection", opt.keep_best ? "best validation IoU" : "last epoch"},
+            {"val_iou", rec.val_iou},
+            {"val_dice", rec.val_dice},
+            {"val_itpa", rec.val_itpa},
+            {"val_loss", rec.val_loss}}}};
+}
+
+// out/model.pt (TorchScript, traced on the CPU so the file loads on machines without a GPU) and
+// its model card.
+void export_model(SegRun& r, const SegEpochRecord& rec) {
+  auto& model = r.model;
+  if (!r.device.is_cpu()) model->to(torch::kCPU);
+  const torch::Tensor example = torch::rand({1, 3, r.opt.input_height, r.opt.input_width});
+  torch::jit::Module jm = trace_to_torchscript(
+      *model, "UNet11", example, [&](const torch::Tensor& t) { return model->forward(t); });
+  const std::string model_path = (r.out / "model.pt").string();
+  jm.save(model_path + ".tmp");
+  fs::rename(model_path + ".tmp", model_path);
+  if (!r.device.is_cpu()) model->to(r.device);
+  ModelCard card;
+  card.kind = "segmentation";
+  card.architecture = "unet11";
+  card.input_height = r.opt.input_height;
+  card.input_width = r.opt.input_width;
+  card.extra_json = card_extra(r, rec).dump();
+  write_model_card(model_path, card);
+}
+
+// The epoch's line in the history and the log; the model is exported when it is the best so far
+// (or every epoch with keep_best off).
+void record_epoch(SegRun& r, const SegEpochRecord& rec) {
+  auto& st = r.st;
+  st.history.push_back(rec);
+  char line[200];
+  std::snprintf(line, sizeof line,
+                "epoch %d/%d: train loss %.4f | val loss %.4f IoU %.4f Dice %.4f ITPA %.3f | %s",
+                rec.epoch, r.opt.epochs, rec.train_loss, rec.val_loss, rec.val_iou, rec.val_dice,
+                rec.val_itpa, core::format_duration(rec.epoch_time_s).c_str());
+  r.log << line << (rec.val_iou > st.best_val_iou ? "  (best)" : "") << "\n";
+  const bool improved = rec.val_iou > st.best_val_iou;
+  if (improved) {
+    st.best_val_iou = rec.val_iou;
+    st.best_epoch = rec.epoch;
+  }
+  if (improved || !r.opt.keep_best) export_model(r, rec);
+}
+
+// Clears the epoch's sums and saves the checkpoint with the epoch advanced, so a restart begins
+// the next epoch; st.epoch itself is advanced by the caller's loop.
+void finish_epoch(SegRun& r) {
+  auto& st = r.st;
+  st.next_batch = 0;
+  st.sum_loss = st.sum_ce = st.sum_lovasz = st.sum_gdl = 0;
+  st.sum_count = 0;
+  st.epoch_time_s = 0;
+  if (st.epoch + 1 == r.opt.epochs) st.complete = true;
+  RunState next = st;
+  next.epoch = st.epoch + 1;
+  std::swap(st, next);
+  save_checkpoint(r);
+  std::swap(st, next);
+  st.elapsed_s = next.elapsed_s;
+}
+
 }  // namespace
 
 SegTrainResult train_segmentation(
@@ -202,247 +524,27 @@ SegTrainResult train_segmentation(
   if (val.empty()) throw std::invalid_argument("train_segmentation: no validation samples");
   const torch::Device device = parse_device(opt.device);
   if (opt.threads > 0) torch::set_num_threads(opt.threads);
-  const auto t_call = std::chrono::steady_clock::now();
 
-  // Architecture, and the starting weights when fine-tuning.
-  UNet11Options arch;
-  arch.width_mult(opt.width_mult).batch_norm(opt.batch_norm);
-  torch::jit::Module init;
-  if (!opt.init_model.empty()) {
-    ModelCard card;
-    init = load_torchscript(opt.init_model, torch::kCPU, &card);
-    const json extra = json::parse(card.extra_json);
-    if (card.kind != "segmentation" || card.architecture != "unet11")
-      throw std::invalid_argument(opt.init_model + ": not a UNet11 segmentation model");
-    arch.width_mult(extra.at("arch").at("width_mult").get<double>())
-        .batch_norm(extra.at("arch").at("batch_norm").get<bool>());
-    log << "init: " << opt.init_model << " (width " << arch.width_mult() << ", batch norm "
-        << (arch.batch_norm() ? "on" : "off") << ", from its card)\n";
+  SegRun r(opt, device, train, val, out_dir, log);
+  resume_or_restart(r);
+  if (r.st.complete) {
+    fill_result(r);
+    return r.res;
   }
-  const json config = config_json(opt, arch);
-
-  torch::manual_seed(opt.seed);
-  UNet11 model(arch);
-  if (!opt.init_model.empty()) load_parameters_from(init, *model);
-  model->to(device);
-
-  torch::optim::Adam optim(model->parameters(), torch::optim::AdamOptions(opt.lr)
-                                                    .betas({opt.beta1, opt.beta2})
-                                                    .weight_decay(opt.weight_decay));
-  const fs::path out(out_dir);
-  fs::create_directories(out);
-  const Checkpoint ckpt((out / "checkpoint").string());
-  const std::vector<CheckpointModule> ckpt_modules{{"model", model.get()}};
-  if (!opt.resume) ckpt.remove();
-  RunState st;
-  SegTrainResult res;
-  if (ckpt.exists()) {
-    st = state_from(ckpt.load(checkpoint_config(config), ckpt_modules, optim));
-    st.complete = st.epoch >= opt.epochs;
-    res.resumed = true;
-    log << "resuming " << out_dir << " at epoch " << st.epoch + 1 << ", batch " << st.next_batch
-        << (st.complete ? " (training already complete)" : "") << "\n";
-  }
-
-  const double elapsed_before = st.elapsed_s;
-  auto call_elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_call).count();
-  };
-  auto save_checkpoint = [&] {
-    st.elapsed_s = elapsed_before + call_elapsed();
-    ckpt.save(checkpoint_config(config), state_json(st), ckpt_modules, optim);
-  };
-  auto fill_result = [&] {
-    res.history = st.history;
-    res.best_epoch = st.best_epoch;
-    res.best_val_iou = st.best_val_iou;
-    res.train_time_s = st.elapsed_s;
-    res.complete = st.complete;
-    res.model_path = (out / "model.pt").string();
-  };
-  if (st.complete) {
-    fill_result();
-    return res;
-  }
-
-  // Validation inputs are fixed: resized once, no augmentation.
-  AugmentOptions no_aug;
-  no_aug.enabled = false;
-  std::vector<AugmentedSample> val_in;
-  std::mt19937_64 unused(0);
-  for (const auto& s : val)
-    val_in.push_back(
-        augment_sample(s.image, s.mask, opt.input_height, opt.input_width, no_aug, unused));
-
-  const SegLossWeights lw{opt.w_ce, opt.w_lovasz, opt.w_gdl};
-  const int n_batches = static_cast<int>((train.size() + opt.batch_size - 1) / opt.batch_size);
+  r.val_in = validation_inputs(r);
   const std::int64_t remaining =
-      static_cast<std::int64_t>(opt.epochs - st.epoch) * n_batches - st.next_batch;
+      static_cast<std::int64_t>(opt.epochs - r.st.epoch) * r.n_batches - r.st.next_batch;
   core::Progress prog(remaining, "train_seg", "batches", log, 5.0);
-  int steps_this_call = 0;
-
-  for (; st.epoch < opt.epochs; ++st.epoch) {
-    const auto t_epoch = std::chrono::steady_clock::now();
-    const double epoch_time_before = st.epoch_time_s;
-    auto epoch_elapsed = [&] {
-      return epoch_time_before +
-             std::chrono::duration<double>(std::chrono::steady_clock::now() - t_epoch).count();
-    };
-    const std::vector<size_t> order = epoch_order(train.size(), opt.seed, st.epoch);
-    model->train();
-    for (int b = st.next_batch; b < n_batches; ++b) {
-      std::vector<AugmentedSample> batch;
-      for (size_t k = static_cast<size_t>(b) * opt.batch_size;
-           k < std::min(train.size(), static_cast<size_t>(b + 1) * opt.batch_size); ++k) {
-        std::mt19937_64 rng(mix(opt.seed, static_cast<std::uint64_t>(st.epoch) + 1, order[k]));
-        batch.push_back(augment_sample(train[order[k]].image, train[order[k]].mask,
-                                       opt.input_height, opt.input_width, opt.augment, rng));
-      }
-      const Batch x = make_batch(batch, device);
-      optim.zero_grad();
-      const SegLossTerms loss = seg_loss(model->forward(x.images), x.masks, lw);
-      loss.total.backward();
-      optim.step();
-      const double l = loss.total.item<double>();
-      if (!std::isfinite(l))
-        throw std::runtime_error("training diverged: non-finite loss at epoch " +
-                                 std::to_string(st.epoch + 1) + ", batch " + std::to_string(b));
-      st.sum_loss += l;
-      st.sum_ce += loss.ce.item<double>();
-      st.sum_lovasz += loss.lovasz.item<double>();
-      st.sum_gdl += loss.gdl.item<double>();
-      st.sum_count += 1;
-      st.next_batch = b + 1;
-      ++steps_this_call;
-      char extra[96];
-      std::snprintf(extra, sizeof extra, "epoch %d/%d loss %.4f", st.epoch + 1, opt.epochs,
-                    st.sum_loss / st.sum_count);
-      prog.advance(1, extra);
-      const bool stop = opt.stop_after_batches > 0 && steps_this_call >= opt.stop_after_batches;
-      if (st.next_batch % opt.checkpoint_every_batches == 0 || stop) {
-        st.epoch_time_s = epoch_elapsed();
-        save_checkpoint();
-      }
-      if (stop) {
-        log << "stopping after " << steps_this_call << " batches (stop_after_batches)\n";
-        res.stopped_early = true;
-        fill_result();
-        return res;
-      }
-    }
-
-    // Validation (paper Table I metrics on the validation split, at the network input size).
-    model->eval();
-    SegEpochRecord rec;
-    rec.epoch = st.epoch + 1;
-    rec.train_loss = st.sum_loss / std::max(1, st.sum_count);
-    rec.train_ce = st.sum_ce / std::max(1, st.sum_count);
-    rec.train_lovasz = st.sum_lovasz / std::max(1, st.sum_count);
-    rec.train_gdl = st.sum_gdl / std::max(1, st.sum_count);
-    std::vector<SegImageMetrics> per_image;
-    {
-      torch::NoGradGuard no_grad;
-      double vloss = 0;
-      int vcount = 0;
-      for (size_t k = 0; k < val_in.size(); k += opt.batch_size) {
-        std::vector<AugmentedSample> vb(
-            val_in.begin() + k, val_in.begin() + std::min(val_in.size(), k + opt.batch_size));
-        const Batch x = make_batch(vb, device);
-        const torch::Tensor logits = model->forward(x.images);
-        vloss += seg_loss(logits, x.masks, lw).total.item<double>();
-        ++vcount;
-        const torch::Tensor pred = logits.argmax(1).to(torch::kU8).to(torch::kCPU).contiguous();
-        for (int64_t i = 0; i < pred.size(0); ++i) {
-          cv::Mat pm(opt.input_height, opt.input_width, CV_8UC1, pred[i].data_ptr<uint8_t>());
-          per_image.push_back(seg_image_metrics(pm.clone(), vb[i].mask));
-        }
-      }
-      rec.val_loss = vloss / std::max(1, vcount);
-    }
-    const SegSummary vs = summarize(per_image);
-    rec.val_iou = vs.iou.mean;
-    rec.val_dice = vs.dice.mean;
-    rec.val_itpa = vs.itpa;
-    rec.epoch_time_s = epoch_elapsed();
-    st.history.push_back(rec);
-    char line[200];
-    std::snprintf(line, sizeof line,
-                  "epoch %d/%d: train loss %.4f | val loss %.4f IoU %.4f Dice %.4f ITPA %.3f | %s",
-                  rec.epoch, opt.epochs, rec.train_loss, rec.val_loss, rec.val_iou, rec.val_dice,
-                  rec.val_itpa, core::format_duration(rec.epoch_time_s).c_str());
-    log << line << (rec.val_iou > st.best_val_iou ? "  (best)" : "") << "\n";
-
-    const bool improved = rec.val_iou > st.best_val_iou;
-    if (improved) {
-      st.best_val_iou = rec.val_iou;
-      st.best_epoch = rec.epoch;
-    }
-    if (improved || !opt.keep_best) {
-      // Export on the CPU so the file loads on machines without a GPU.
-      if (!device.is_cpu()) model->to(torch::kCPU);
-      const torch::Tensor example = torch::rand({1, 3, opt.input_height, opt.input_width});
-      torch::jit::Module jm = trace_to_torchscript(
-          *model, "UNet11", example, [&](const torch::Tensor& t) { return model->forward(t); });
-      const std::string model_path = (out / "model.pt").string();
-      jm.save(model_path + ".tmp");
-      fs::rename(model_path + ".tmp", model_path);
-      if (!device.is_cpu()) model->to(device);
-      ModelCard card;
-      card.kind = "segmentation";
-      card.architecture = "unet11";
-      card.input_height = opt.input_height;
-      card.input_width = opt.input_width;
-      json extra = {
-          {"input", "RGB float [B,3,H,W] in [0,1], H and W multiples of 32; normalisation inside"},
-          {"output", "logits [B,2,H,W], class 1 = tool tip"},
-          {"arch",
-           {{"width_mult", arch.width_mult()},
-            {"batch_norm", arch.batch_norm()},
-            {"num_classes", arch.num_classes()},
-            {"parameters",
-             [&] {
-               int64_t n = 0;
-               for (const auto& p : model->parameters()) n += p.numel();
-               return n;
-             }()}}},
-          {"training",
-           {{"config", config},
-            {"train_images", train.size()},
-            {"val_images", val.size()},
-            {"epoch", rec.epoch},
-            {"train_time_s", elapsed_before + call_elapsed()},
-            {"device", opt.device},
-            {"threads", opt.threads}}},
-          {"metrics",
-           {{"split", "validation"},
-            {"selection", opt.keep_best ? "best validation IoU" : "last epoch"},
-            {"val_iou", rec.val_iou},
-            {"val_dice", rec.val_dice},
-            {"val_itpa", rec.val_itpa},
-            {"val_loss", rec.val_loss}}}};
-      card.extra_json = extra.dump();
-      write_model_card(model_path, card);
-    }
-    st.next_batch = 0;
-    st.sum_loss = st.sum_ce = st.sum_lovasz = st.sum_gdl = 0;
-    st.sum_count = 0;
-    st.epoch_time_s = 0;
-    if (st.epoch + 1 == opt.epochs) st.complete = true;
-    {
-      // Save with epoch advanced so a restart begins the next epoch.
-      RunState next = st;
-      next.epoch = st.epoch + 1;
-      std::swap(st, next);
-      save_checkpoint();
-      std::swap(st, next);
-      st.elapsed_s = next.elapsed_s;
-    }
-    if (on_epoch) on_epoch(st.history);
+  for (; r.st.epoch < opt.epochs; ++r.st.epoch) {
+    if (!train_epoch(r, prog)) return r.res;
+    record_epoch(r, validate_epoch(r));
+    finish_epoch(r);
+    if (on_epoch) on_epoch(r.st.history);
   }
   prog.finish();
-  st.epoch = opt.epochs;
-  fill_result();
-  return res;
+  r.st.epoch = opt.epochs;
+  fill_result(r);
+  return r.res;
 }
 
 }  // namespace lapfov::perception
