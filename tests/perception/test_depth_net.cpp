@@ -182,7 +182,9 @@ TEST(DepthNet, EmaUpdateBlendsParametersAndBatchNormStatistics) {
 
 TEST(DepthNet, ExportRejectsSizesNotMultipleOf32) {
   DepthNet net(small_options());
-  EXPECT_THROW(export_depth_torchscript(net, 60, 96, "/tmp/never.pt"), std::invalid_argument);
+  EXPECT_THROW(export_depth_torchscript(
+                   net, 60, 96, (std::filesystem::temp_directory_path() / "never.pt").string()),
+               std::invalid_argument);
 }
 
 }  // namespace
