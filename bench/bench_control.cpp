@@ -62,8 +62,8 @@ Eigen::VectorXd naive_tick(const ServoModel& m, const ServoInput& in) {
   Eigen::VectorXd s = Eigen::VectorXd::Zero(6);
   s(2) = -m.gains.k_d * (in.tip_depth_m - in.target_depth_m);
   s(5) = -m.gains.k_theta * theta;
-  Eigen::VectorXd u = -(Eigen::VectorXd(m.gains.K_s).asDiagonal() * (Jfov_p * e_p)) -
-                      N * (pinv_dynamic(Jde) * s);
+  Eigen::VectorXd u =
+      -(Eigen::VectorXd(m.gains.K_s).asDiagonal() * (Jfov_p * e_p)) - N * (pinv_dynamic(Jde) * s);
   u(0) *= m.gains.insertion_unit_m;
   Eigen::VectorXd tw(6);
   tw << -m.gains.K_r.cwiseProduct(e_r), u;
@@ -109,8 +109,8 @@ BENCHMARK(BM_ServoTick_NaiveDynamicSvd);
 
 void BM_AffineFitReferenceGrid49(benchmark::State& st) {
   Fixture f;
-  const ReferencePoints ref = reference_grid(Vec3::Zero(), Vec3::UnitZ(), f.scene.T_base_cam0, 7,
-                                             0.02);
+  const ReferencePoints ref =
+      reference_grid(Vec3::Zero(), Vec3::UnitZ(), f.scene.T_base_cam0, 7, 0.02);
   for (auto _ : st) {
     const AffineFit fit = affine_between_views(f.scene.T_base_cam0, f.scene.model.T_base_nls, ref);
     benchmark::DoNotOptimize(fit.A.data());

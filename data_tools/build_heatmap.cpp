@@ -239,8 +239,9 @@ int run_build(const Options& o) {
       planning::TipObservation obs;
       if (whole) {
         const auto tip = perception::tip_point(mask, perception::TipMode::kWholeMask);
-        obs = tracker.update(rgb, tip ? std::optional(planning::TipDetection{tip->px, tip->area_px})
-                                      : std::nullopt, o.every);
+        obs = tracker.update(
+            rgb, tip ? std::optional(planning::TipDetection{tip->px, tip->area_px}) : std::nullopt,
+            o.every);
       } else {
         obs = tracker.update_mask(rgb, mask, o.every);
       }

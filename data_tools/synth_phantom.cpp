@@ -4,11 +4,11 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <future>
 #include <iostream>
+#include <limits>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -112,23 +112,23 @@ nlohmann::json sequences_summary(const SeqOpts& o, const sim::SequenceProtocol& 
                                  const nlohmann::json& index) {
   const long total = static_cast<long>(o.num_sequences) * o.frames;
   return {{"file", o.out},
-                            {"sequences", o.num_sequences},
-                            {"frames_total", total},
-                            {"seconds", secs},
-                            {"frames_per_second", total / secs},
-                            {"tip_depth_min_m", tip_min},
-                            {"tip_depth_max_m", tip_max},
-                            {"frames_per_tip_depth_bin",
-                             {{"below_0.04", bin_frames[0]},
-                              {"0.04-0.08", bin_frames[1]},
-                              {"0.08-0.12", bin_frames[2]},
-                              {"0.12-0.16", bin_frames[3]},
-                              {"above_0.16", bin_frames[4]},
-                              {"no_tip_visible", bin_frames[5]}}},
-                            {"image_size", {o.cam.width, o.cam.height}},
-                            {"step_m", pr.step_m},
-                            {"noise_scale", o.noise_scale},
-                            {"sequences_index", index}};
+          {"sequences", o.num_sequences},
+          {"frames_total", total},
+          {"seconds", secs},
+          {"frames_per_second", total / secs},
+          {"tip_depth_min_m", tip_min},
+          {"tip_depth_max_m", tip_max},
+          {"frames_per_tip_depth_bin",
+           {{"below_0.04", bin_frames[0]},
+            {"0.04-0.08", bin_frames[1]},
+            {"0.08-0.12", bin_frames[2]},
+            {"0.12-0.16", bin_frames[3]},
+            {"above_0.16", bin_frames[4]},
+            {"no_tip_visible", bin_frames[5]}}},
+          {"image_size", {o.cam.width, o.cam.height}},
+          {"step_m", pr.step_m},
+          {"noise_scale", o.noise_scale},
+          {"sequences_index", index}};
 }
 
 int run_sequences(const SeqOpts& o) {

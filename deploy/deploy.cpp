@@ -32,7 +32,7 @@ struct Options : lapfov::deploy::ServoOptions {
   }
   rt::DeployConfig c;  // the fields the flags set directly
   std::string source = "sim", backend = "sim", perception = "models", depth_source = "model";
-  std::string motion = "relocate", depth_rule = "fixed", tip_rule = "centroid";
+  std::string motion = "relocate", depth_rule = "fixed", tip_mode = "largest";
   std::string out_dir = "out/deploy";
   std::vector<double> target_px;
   bool quiet = false;
@@ -45,7 +45,7 @@ rt::DeployConfig to_config(const Options& o) {
   c.masks = rt::parse_perception_mode(o.perception);
   c.depth = rt::parse_depth_source(o.depth_source);
   c.depth_rule = rt::parse_depth_rule(o.depth_rule);
-  c.tip_rule = lapfov::planning::parse_tip_rule(o.tip_rule);
+  c.tip_rule = lapfov::planning::parse_tip_rule(o.tip_mode);
   c.script = o.script;
   c.script.motion = lapfov::sim::parse_tool_motion(o.motion);
   if (!o.target_px.empty()) {
@@ -164,9 +164,10 @@ void add_options(CLI::App& app, Options& o) {
                  "tip tracking gate [px]: use the mask component nearest the last tip if within "
                  "this distance (else reject the frame); 0 = largest component every frame")
       ->capture_default_str();
-  app.add_option("--tip-rule", o.tip_rule,
-                 "tip point of the mask component: centroid (tip masks) | distal (its far end "
-                 "from where it enters the image: whole-instrument masks)")
+  app.add_option("--tip-mode", o.tip_mode,
+                 "tip point of the mask component, as build_heatmap --tip-mode: largest (its "
+                 "centroid: tip masks) | distal (its far end from where it enters the image: "
+                 "whole-instrument masks)")
       ->capture_default_str();
   app.add_option("--motion", o.motion, "sim tool script: static|relocate|spiral")
       ->capture_default_str();

@@ -74,9 +74,11 @@ void add_servo_options(CLI::App& app, ServoOptions& o) {
   app.add_option("--spiral-radius", o.script.spiral_radius_m, "final spiral radius [m]")
       ->capture_default_str();
   app.add_option("--spiral-turns", o.script.spiral_turns, "spiral turns")->capture_default_str();
-  app.add_option("--spiral-hold", o.script.spiral_hold_s, "still time before and after the spiral [s]")
+  app.add_option("--spiral-hold", o.script.spiral_hold_s,
+                 "still time before and after the spiral [s]")
       ->capture_default_str();
-  app.add_option("--relocate-period", o.script.relocate_period_s, "time between tool relocations [s]")
+  app.add_option("--relocate-period", o.script.relocate_period_s,
+                 "time between tool relocations [s]")
       ->capture_default_str();
   app.add_option("--relocate-step", o.script.relocate_step_m, "relocation distance scale [m]")
       ->capture_default_str();

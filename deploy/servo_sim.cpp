@@ -8,11 +8,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -26,6 +24,7 @@
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/rcm.hpp"
 #include "lapfov/runtime/run_log.hpp"
+#include "lapfov/sim/tip_sensor.hpp"
 #include "servo_report.hpp"
 
 namespace ctl = lapfov::control;
@@ -54,9 +53,7 @@ struct Options : lapfov::deploy::ServoOptions {
   double scope_length_m = 0.30;
   int image_width = 640, image_height = 480;
   double hfov_deg = 70.0;
-  // measurement
-  double camera_rate_hz = 0.0;  // 0: a fresh measurement every control tick
-  double noise_px = 0.0, noise_depth_m = 0.0, delay_s = 0.0, dropout = 0.0;
+  lapfov::sim::TipSensorOptions sensor;  // the ideal tip measurement: rate, noise, delay, dropout
 
   void validate() const {
     ServoOptions::validate();
@@ -66,20 +63,12 @@ struct Options : lapfov::deploy::ServoOptions {
     if (!(scope_length_m > insertion_m))
       throw std::invalid_argument("--scope-length must exceed --insertion");
     if (!(hfov_deg > 1.0 && hfov_deg < 170.0)) throw std::invalid_argument("--hfov out of range");
-    if (!(dropout >= 0.0 && dropout < 1.0)) throw std::invalid_argument("--dropout in [0, 1)");
-    if (!(noise_px >= 0.0 && noise_depth_m >= 0.0 && delay_s >= 0.0 && camera_rate_hz >= 0.0))
-      throw std::invalid_argument("noise, delay and camera rate must be >= 0");
+    sensor.validate();
   }
   double duration() const {  // per motion: static 30 s, relocate 4 periods, spiral 70 s
     if (duration_s > 0.0) return duration_s;
     return motion == "static" ? 30.0 : motion == "relocate" ? 4.0 * script.relocate_period_s : 70.0;
   }
-};
-
-struct Measurement {
-  double t_capture = -1e9;
-  Vec2 px = Vec2::Zero();
-  double depth_m = 0.0;
 };
 
 /// The start of the run: the controller model (with the reference plane z = 0 in base, a 7 x 7
@@ -91,13 +80,13 @@ ctl::ControlModel make_model(const Options& o, Vec6& q0) {
   m.servo.p_base_trocar = Vec3(o.trocar_m[0], o.trocar_m[1], o.trocar_m[2]);
   m.servo.T_ee_cam = core::make_transform(Mat3::Identity(), Vec3(0.0, 0.0, o.scope_length_m));
   const Vec3 view_dir(std::sin(o.view_tilt_deg * kDeg), 0.0, -std::cos(o.view_tilt_deg * kDeg));
-  m.servo.T_base_nls = core::camera_through_trocar(m.servo.p_base_trocar, view_dir, o.insertion_m,
-                                                   Vec3(0, -1, 0));
+  m.servo.T_base_nls =
+      core::camera_through_trocar(m.servo.p_base_trocar, view_dir, o.insertion_m, Vec3(0, -1, 0));
   m.servo.validate();
   m.ur5.validate();
-  const ctl::IkResult ik = ctl::ur5_inverse_numeric(
-      m.ur5, m.servo.T_base_nls * core::inverse(m.servo.T_ee_cam),
-      Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0), 500);
+  const ctl::IkResult ik =
+      ctl::ur5_inverse_numeric(m.ur5, m.servo.T_base_nls * core::inverse(m.servo.T_ee_cam),
+                               Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0), 500);
   if (!ik.converged)
     throw std::runtime_error("start pose not reachable by the UR5 (IK residual " +
                              std::to_string(ik.position_error_m) + " m)");
@@ -108,7 +97,7 @@ ctl::ControlModel make_model(const Options& o, Vec6& q0) {
 
 struct LoopStats {
   double peak_v = 0, peak_w = 0, peak_v_cam = 0;
-  long dropped = 0, captured = 0;
+  long dropped = 0, captured = 0;  // the sensor's captures and lost captures
   std::string fault;
 };
 
@@ -118,12 +107,7 @@ std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& 
   const double dt = 1.0 / o.rate_hz;
   const long n_ticks = std::lround(tool.script.duration_s * o.rate_hz);
   ctl::ControlData data(o.limits);
-  std::mt19937 rng(o.seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  std::uniform_real_distribution<double> uni(0.0, 1.0);
-  std::deque<Measurement> in_flight;  // captured, not yet delivered (delay)
-  Measurement latest;                 // last delivered
-  double next_capture_t = 0.0;
+  lapfov::sim::TipSensor sensor(o.sensor, o.seed);
   const Vec2 target_px(model.servo.camera.cx, model.servo.camera.cy);
   std::vector<rt::TickRecord> ticks(static_cast<std::size_t>(n_ticks));
   lapfov::core::Progress progress(n_ticks, "servo_sim " + o.motion + "/" + o.orientation, "ticks",
@@ -135,41 +119,26 @@ std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& 
     const Vec3 p_tip_cam =
         core::transform_point(core::inverse(T_base_ee * model.servo.T_ee_cam), p_tip);
     const auto true_px = model.servo.camera.project(p_tip_cam);
-    // Perception: capture at the camera rate; drop, delay, add noise.
-    if (o.camera_rate_hz <= 0.0 || t + 1e-12 >= next_capture_t) {
-      if (o.camera_rate_hz > 0.0) next_capture_t += 1.0 / o.camera_rate_hz;
-      ++st.captured;
-      if (!(true_px && model.servo.camera.in_image(*true_px)) || uni(rng) < o.dropout) {
-        ++st.dropped;
-      } else {
-        Measurement m;
-        m.t_capture = t;
-        m.px = *true_px + o.noise_px * Vec2(gauss(rng), gauss(rng));
-        m.depth_m = p_tip_cam.z() + o.noise_depth_m * gauss(rng);
-        in_flight.push_back(m);
-      }
-    }
-    while (!in_flight.empty() && in_flight.front().t_capture + o.delay_s <= t + 1e-12) {
-      latest = in_flight.front();
-      in_flight.pop_front();
-    }
+    const lapfov::sim::TipCapture& latest =
+        sensor.step(t, true_px, p_tip_cam.z(), model.servo.camera);
     ctl::TipMeasurement tm;
     tm.tip_px = latest.px;
     tm.tip_depth_m = latest.depth_m;
     tm.target_px = target_px;
     tm.target_depth_m = o.target_depth_m;
-    tm.age_s = t - latest.t_capture;
+    tm.age_s = t - latest.t_capture_s;
     const auto t0 = std::chrono::steady_clock::now();
     const ctl::ControlOutput out = ctl::control_period(model, data, {T_base_ee, q, dt}, tm);
     rt::TickRecord& r = ticks[static_cast<std::size_t>(k)];
-    r.tick_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
-                    .count();
+    r.tick_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     rt::record_control_period(model, out, data, tm, t, q, T_base_ee, p_tip, r);
     st.peak_v = std::max(st.peak_v, r.cmd.head<3>().norm());
     st.peak_w = std::max(st.peak_w, r.cmd.tail<3>().norm());
     // Camera-origin speed of the commanded motion.
-    const Vec3 v_cam = r.cmd.head<3>() + r.cmd.tail<3>().cross(out.T_base_cam.topRightCorner<3, 1>() -
-                                                               T_base_ee.topRightCorner<3, 1>());
+    const Vec3 v_cam =
+        r.cmd.head<3>() + r.cmd.tail<3>().cross(out.T_base_cam.topRightCorner<3, 1>() -
+                                                T_base_ee.topRightCorner<3, 1>());
     st.peak_v_cam = std::max(st.peak_v_cam, v_cam.norm());
     q += out.safety.qd_radps * dt;  // the robot: integrate the limited command's joint rates
     progress.advance(1);
@@ -177,11 +146,13 @@ std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& 
   progress.finish();
 
   st.fault = ctl::to_string(data.limiter.fault());
+  st.captured = sensor.captured();
+  st.dropped = sensor.dropped();
   return ticks;
 }
 
-void write_outputs(const Options& o, const lapfov::sim::PlanarToolScript& tool, const std::vector<rt::TickRecord>& ticks,
-                   const LoopStats& st) {
+void write_outputs(const Options& o, const lapfov::sim::PlanarToolScript& tool,
+                   const std::vector<rt::TickRecord>& ticks, const LoopStats& st) {
   const double duration = tool.script.duration_s;
   std::vector<double> row;
   lapfov::app::CsvWriter csv(o.out_dir + "/servo_log.csv", rt::tick_log_columns(false));
@@ -209,11 +180,21 @@ void write_outputs(const Options& o, const lapfov::sim::PlanarToolScript& tool, 
       {"image_jacobian", o.jacobian},
       {"rate_hz", o.rate_hz},
       {"duration_s", duration},
-      {"gains", {{"K_s", o.K_s}, {"K_r", o.K_r}, {"k_theta", o.k_theta}, {"k_d", o.k_d},
-                 {"ki_theta", o.ki_theta}, {"insertion_unit_m", o.insertion_unit_m}}},
-      {"measurement", {{"camera_rate_hz", o.camera_rate_hz}, {"noise_px", o.noise_px},
-                       {"noise_depth_m", o.noise_depth_m}, {"delay_s", o.delay_s},
-                       {"dropout", o.dropout}, {"captured", st.captured}, {"dropped", st.dropped}}},
+      {"gains",
+       {{"K_s", o.K_s},
+        {"K_r", o.K_r},
+        {"k_theta", o.k_theta},
+        {"k_d", o.k_d},
+        {"ki_theta", o.ki_theta},
+        {"insertion_unit_m", o.insertion_unit_m}}},
+      {"measurement",
+       {{"camera_rate_hz", o.sensor.rate_hz},
+        {"noise_px", o.sensor.noise_px},
+        {"noise_depth_m", o.sensor.noise_depth_m},
+        {"delay_s", o.sensor.delay_s},
+        {"dropout", o.sensor.dropout},
+        {"captured", st.captured},
+        {"dropped", st.dropped}}},
       {"converged_px", o.converged_px},
       {"segments_final_depth_range_m", {depth_min, depth_max}},
       {"peak_linear_speed_mps", st.peak_v},
@@ -225,7 +206,8 @@ void write_outputs(const Options& o, const lapfov::sim::PlanarToolScript& tool, 
   const std::string title = "servo_sim " + o.motion + ", orientation " + o.orientation + ", " +
                             std::to_string(o.rate_hz) + " Hz";
   std::ofstream(o.out_dir + "/report.md")
-      << "# servo_sim report\n\n" << title << ", " << duration << " s.\n\n"
+      << "# servo_sim report\n\n"
+      << title << ", " << duration << " s.\n\n"
       << rt::loop_summary_markdown(summary, o.target_depth_m, o.depth_lo_m, o.depth_hi_m,
                                    o.converged_px);
   lapfov::app::save_plot(lapfov::deploy::error_figure(title, trace, o.depth_lo_m - o.target_depth_m,
@@ -237,8 +219,8 @@ void write_outputs(const Options& o, const lapfov::sim::PlanarToolScript& tool, 
               << rt::report_number(summary["final_depth_m"]) << " m, max RCM "
               << summary["max_rcm_error_m"].get<double>() * 1e3 << " mm, misorientation max "
               << rt::report_number(summary["misorientation_max_deg"]) << " deg, tick p50 "
-              << rt::report_number(summary["control"]["tick_time_p50_us"]) << " us -> "
-              << o.out_dir << "\n";
+              << rt::report_number(summary["control"]["tick_time_p50_us"]) << " us -> " << o.out_dir
+              << "\n";
 }
 
 int run(const Options& o) {
@@ -288,13 +270,14 @@ int main(int argc, char** argv) {
   app.add_option("--image-width", o.image_width, "[px]")->capture_default_str();
   app.add_option("--image-height", o.image_height, "[px]")->capture_default_str();
   app.add_option("--hfov-deg", o.hfov_deg, "horizontal field of view [deg]")->capture_default_str();
-  app.add_option("--camera-rate", o.camera_rate_hz, "measurement rate [Hz]; 0 = every control tick")
+  app.add_option("--camera-rate", o.sensor.rate_hz, "measurement rate [Hz]; 0 = every control tick")
       ->capture_default_str();
-  app.add_option("--noise-px", o.noise_px, "tip pixel noise std [px]")->capture_default_str();
-  app.add_option("--noise-depth", o.noise_depth_m, "tip depth noise std [m]")
+  app.add_option("--noise-px", o.sensor.noise_px, "tip pixel noise std [px]")
       ->capture_default_str();
-  app.add_option("--delay", o.delay_s, "measurement latency [s]")->capture_default_str();
-  app.add_option("--dropout", o.dropout, "probability a capture is lost [0,1)")
+  app.add_option("--noise-depth", o.sensor.noise_depth_m, "tip depth noise std [m]")
+      ->capture_default_str();
+  app.add_option("--delay", o.sensor.delay_s, "measurement latency [s]")->capture_default_str();
+  app.add_option("--dropout", o.sensor.dropout, "probability a capture is lost [0,1)")
       ->capture_default_str();
   return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }

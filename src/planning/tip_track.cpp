@@ -14,13 +14,15 @@
 namespace lapfov::planning {
 
 namespace {
-constexpr const char* kTipRuleNames[] = {"centroid", "distal"};
+constexpr const char* kTipRuleNames[] = {"largest", "distal"};  // build_heatmap --tip-mode's names
 }  // namespace
 
 TipRule parse_tip_rule(const std::string& s) {
-  return core::enum_parse<TipRule>(s, kTipRuleNames, "--tip-rule");
+  return core::enum_parse<TipRule>(s, kTipRuleNames, "--tip-mode");
 }
-const char* to_string(TipRule r) noexcept { return core::enum_name(r, kTipRuleNames); }
+const char* to_string(TipRule r) noexcept {
+  return core::enum_name(r, kTipRuleNames);
+}
 
 void TipTrackOptions::validate() const {
   if (!std::isfinite(max_jump_diag_per_frame))
@@ -220,14 +222,13 @@ TipObservation TipTracker::update(const cv::Mat& frame, const std::optional<TipD
   return obs;
 }
 
-TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask,
-                                       int frame_step) {
+TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask, int frame_step) {
   check_mask(mask, "TipTracker");
   if (mask.size() != frame.size())
     throw std::invalid_argument("TipTracker: mask and frame sizes differ");
   Impl& m = *impl_;
-  const int n = cv::connectedComponentsWithStats(mask != 0, m.labels, m.stats, m.centroids, 8,
-                                                 CV_32S);
+  const int n =
+      cv::connectedComponentsWithStats(mask != 0, m.labels, m.stats, m.centroids, 8, CV_32S);
   std::optional<TipDetection> det;
   if (n > 1) {
     auto point_of = [&](int i) {

@@ -7,15 +7,19 @@
 namespace lapfov::runtime {
 
 std::vector<std::string> frame_log_columns() {
-  return {"t_capture_s",  "tip_found",    "tip_u_px",   "tip_v_px",    "depth_m",
-          "gt_tip_u_px",  "gt_tip_v_px",  "gt_depth_m", "tip_error_px", "depth_error_m",
-          "latency_ms",   "frame_ms",     "segmentation_ms", "depth_ms"};
+  return {"t_capture_s", "tip_found",   "tip_u_px",        "tip_v_px",     "depth_m",
+          "gt_tip_u_px", "gt_tip_v_px", "gt_depth_m",      "tip_error_px", "depth_error_m",
+          "latency_ms",  "frame_ms",    "segmentation_ms", "depth_ms"};
 }
 
 void frame_log_row(const FrameStat& f, std::vector<double>& row) {
-  row = {f.t_capture_s, f.tip_found ? 1.0 : 0.0, f.tip_u_px, f.tip_v_px, f.depth_m,
-         f.gt_tip_u_px, f.gt_tip_v_px, f.gt_depth_m, f.tip_err_px, f.depth_err_m,
-         f.latency_ms, f.grab_ms, f.seg_ms, f.depth_ms};
+  row = {f.t_capture_s, f.tip_found ? 1.0 : 0.0,
+         f.tip_u_px,    f.tip_v_px,
+         f.depth_m,     f.gt_tip_u_px,
+         f.gt_tip_v_px, f.gt_depth_m,
+         f.tip_err_px,  f.depth_err_m,
+         f.latency_ms,  f.grab_ms,
+         f.seg_ms,      f.depth_ms};
 }
 
 std::string deploy_title(const Deployment& dep) {
@@ -24,8 +28,8 @@ std::string deploy_title(const Deployment& dep) {
   t << "deploy " << to_string(c.source)
     << (c.source == SourceKind::kSim ? std::string("/") + sim::to_string(c.script.motion) : "")
     << ", perception " << to_string(c.masks)
-    << (c.masks == MaskSource::kSegmenter && c.gt_depth() ? " (GT depth)" : "")
-    << ", orientation " << control::to_string(c.orientation) << ", " << c.rate_hz << " Hz";
+    << (c.masks == MaskSource::kSegmenter && c.gt_depth() ? " (GT depth)" : "") << ", orientation "
+    << control::to_string(c.orientation) << ", " << c.rate_hz << " Hz";
   return t.str();
 }
 
@@ -61,7 +65,7 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                                        {"depth", c.gt_depth() ? "" : c.depth_model}})
                      : nlohmann::json()},
       {"target", dep.target_description()},
-      {"tip_rule", planning::to_string(c.tip_rule)},
+      {"tip_mode", planning::to_string(c.tip_rule)},
       {"motion", c.source == SourceKind::kSim ? sim::to_string(c.script.motion) : "recorded"},
       {"orientation", control::to_string(c.orientation)},
       {"rate_hz", c.rate_hz},
@@ -74,27 +78,26 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
       {"converged_px", c.converged_px},
       {"wall_time_s", log.wall_s},
   });
-  s["perception"] = {
-      {"frames_processed", processed},
-      {"camera_frames", log.camera_frames},
-      {"dropped_frames", log.missed_frames},
-      {"no_tip_frames", log.no_tip_frames},
-      {"gated_frames", log.gated_frames},
-      {"rate_hz", processed / sim_time},
-      {"latency_ms_p50", p(lat, 0.5)},
-      {"latency_ms_p95", p(lat, 0.95)},
-      {"grab_ms_p50", p(grab_ms, 0.5)},
-      {"segmentation_ms_p50", p(seg_ms, 0.5)},
-      {"depth_ms_p50", p(depth_ms, 0.5)},
-      {"measurement_age_s_p50", p(age, 0.5)},
-      {"measurement_age_s_p95", p(age, 0.95)},
-      {"tip_error_vs_gt_mask_px_p50", p(tip_err, 0.5)},
-      {"tip_error_vs_gt_mask_px_p95", p(tip_err, 0.95)},
-      {"depth_absrel_vs_gt_p50", p(depth_rel, 0.5)},
-      {"depth_absrel_vs_gt_mean", nullable(mean_finite(depth_rel))},
-      {"new_targets", log.new_targets},
-      {"udp_sent", log.udp_sent},
-      {"udp_failed", log.udp_failed}};
+  s["perception"] = {{"frames_processed", processed},
+                     {"camera_frames", log.camera_frames},
+                     {"dropped_frames", log.missed_frames},
+                     {"no_tip_frames", log.no_tip_frames},
+                     {"gated_frames", log.gated_frames},
+                     {"rate_hz", processed / sim_time},
+                     {"latency_ms_p50", p(lat, 0.5)},
+                     {"latency_ms_p95", p(lat, 0.95)},
+                     {"grab_ms_p50", p(grab_ms, 0.5)},
+                     {"segmentation_ms_p50", p(seg_ms, 0.5)},
+                     {"depth_ms_p50", p(depth_ms, 0.5)},
+                     {"measurement_age_s_p50", p(age, 0.5)},
+                     {"measurement_age_s_p95", p(age, 0.95)},
+                     {"tip_error_vs_gt_mask_px_p50", p(tip_err, 0.5)},
+                     {"tip_error_vs_gt_mask_px_p95", p(tip_err, 0.95)},
+                     {"depth_absrel_vs_gt_p50", p(depth_rel, 0.5)},
+                     {"depth_absrel_vs_gt_mean", nullable(mean_finite(depth_rel))},
+                     {"new_targets", log.new_targets},
+                     {"udp_sent", log.udp_sent},
+                     {"udp_failed", log.udp_failed}};
   s["control"]["backend_errors"] = log.backend_errors;
   s["safety"]["fault"] = log.safety_fault;
   return s;
@@ -120,9 +123,9 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << num(P["depth_ms_p50"]) << " / " << num(P["grab_ms_p50"]) << " |\n"
      << "| measurement age p50 / p95 [s] | " << num(P["measurement_age_s_p50"]) << " / "
      << num(P["measurement_age_s_p95"]) << " |\n"
-     << "| frames processed / dropped (busy) / no tip (of which gated) | "
-     << P["frames_processed"] << " / " << P["dropped_frames"] << " / " << P["no_tip_frames"]
-     << " (" << P["gated_frames"] << ") |\n"
+     << "| frames processed / dropped (busy) / no tip (of which gated) | " << P["frames_processed"]
+     << " / " << P["dropped_frames"] << " / " << P["no_tip_frames"] << " (" << P["gated_frames"]
+     << ") |\n"
      << "| tip point vs GT-mask tip p50 / p95 [px] | " << num(P["tip_error_vs_gt_mask_px_p50"])
      << " / " << num(P["tip_error_vs_gt_mask_px_p95"]) << " |\n"
      << "| tip depth AbsRel vs GT (mean) | " << num(P["depth_absrel_vs_gt_mean"]) << " |\n"

@@ -171,8 +171,8 @@ void Deployment::Impl::open_source() {
     q0 = scene->q0;
     plane_p = scene->plane_point();
     plane_n = scene->plane_normal();
-    source = std::make_unique<SimFrameSource>(*scene, cfg.script, cam, T_ee_cam,
-                                              cfg.camera_rate_hz, cfg.seed);
+    source = std::make_unique<SimFrameSource>(*scene, cfg.script, cam, T_ee_cam, cfg.camera_rate_hz,
+                                              cfg.seed);
     return;
   }
   if (cfg.source == SourceKind::kHdf5) {
@@ -200,9 +200,9 @@ void Deployment::Impl::open_source() {
     // 25-degree oblique view) for the dry controller and the MRC reference.
     const cv::Size size = source->frame_size();
     cam = core::PinholeCamera::from_hfov(size.width, size.height, cfg.hfov_deg * kDeg);
-    T_base_cam0 = core::camera_through_trocar(
-        Vec3(0.40, 0.0, 0.16), Vec3(std::sin(25 * kDeg), 0, -std::cos(25 * kDeg)), cfg.insertion_m,
-        Vec3(0, -1, 0));
+    T_base_cam0 = core::camera_through_trocar(Vec3(0.40, 0.0, 0.16),
+                                              Vec3(std::sin(25 * kDeg), 0, -std::cos(25 * kDeg)),
+                                              cfg.insertion_m, Vec3(0, -1, 0));
   }
   trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
   plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, cfg.target_depth_m));
@@ -308,16 +308,27 @@ Deployment::Deployment(const DeployConfig& config) : impl_(std::make_unique<Impl
 
 Deployment::~Deployment() = default;
 
-const DeployConfig& Deployment::config() const { return impl_->cfg; }
-const char* Deployment::backend_name() const { return impl_->backend->name(); }
-const std::string& Deployment::target_description() const { return impl_->target_source; }
-const std::string& Deployment::scene_note() const { return impl_->scene_note; }
+const DeployConfig& Deployment::config() const {
+  return impl_->cfg;
+}
+const char* Deployment::backend_name() const {
+  return impl_->backend->name();
+}
+const std::string& Deployment::target_description() const {
+  return impl_->target_source;
+}
+const std::string& Deployment::scene_note() const {
+  return impl_->scene_note;
+}
 double Deployment::camera_rate_hz() const {
   return impl_->cfg.recorded() ? impl_->source->nominal_rate_hz() : impl_->cfg.camera_rate_hz;
 }
-bool Deployment::has_truth() const { return impl_->cfg.source == SourceKind::kSim; }
-double Deployment::period_s() const { return impl_->backend->period_s(); }
-
+bool Deployment::has_truth() const {
+  return impl_->cfg.source == SourceKind::kSim;
+}
+double Deployment::period_s() const {
+  return impl_->backend->period_s();
+}
 
 void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::SourceFrame& f,
                                      Measurement& m, RunLog& log) {
@@ -338,8 +349,8 @@ void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::Sour
     m.tip_px = Vec2(tip.px.x, tip.px.y);
     m.depth_m = tip.depth_m;
     if (view) {
-      const auto d = view->update(
-          cv::Point2f(static_cast<float>(tip.px.x), static_cast<float>(tip.px.y)));
+      const auto d =
+          view->update(cv::Point2f(static_cast<float>(tip.px.x), static_cast<float>(tip.px.y)));
       if (d.valid) {
         m.target_px = Vec2(d.target_px.x, d.target_px.y);
         m.new_target = d.new_target;
@@ -452,13 +463,15 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
       tm.target_depth_m = latest.target_depth_m;
       tm.age_s = st.time_s - latest.t_capture_s;
     }
-    const ctl::ControlOutput out = ctl::control_period(control, data, {st.T_base_ee, st.q_rad, dt}, tm);
+    const ctl::ControlOutput out =
+        ctl::control_period(control, data, {st.T_base_ee, st.q_rad, dt}, tm);
     const robot::BackendStatus cb = backend->command_twist(out.safety.twist_base_ee);
     TickRecord& r = log.ticks[static_cast<std::size_t>(k)];
     r.tick_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
     // The simulator's ground truth of the tool (closed-form script: no allocation).
-    const Vec3 truth = scene ? sim::tool_reference_point(sim::phantom_tool_at(*scene, cfg.script, st.time_s))
-                             : Vec3::Constant(NAN);
+    const Vec3 truth =
+        scene ? sim::tool_reference_point(sim::phantom_tool_at(*scene, cfg.script, st.time_s))
+              : Vec3::Constant(NAN);
     record_control_period(control, out, data, tm, st.time_s, st.q_rad, st.T_base_ee, truth, r);
     r.backend_status = static_cast<int>(cb);
     r.frame = have ? latest.frame : 0;

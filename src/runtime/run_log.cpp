@@ -64,18 +64,49 @@ std::vector<std::string> tick_log_columns(bool extended) {
   std::vector<std::string> cols{"time"};
   add_matrix_columns(cols, "T_base_ee");
   add_matrix_columns(cols, "T_base_cam");
-  for (const char* c :
-       {"tip_base_x",     "tip_base_y",      "tip_base_z",         "measured_tip_u",
-        "measured_tip_v", "measured_tip_depth_m", "measurement_age_s", "true_tip_u",
-        "true_tip_v",     "true_tip_depth_m", "target_tip_u",      "target_tip_v",
-        "target_depth_m", "cmd_vx",          "cmd_vy",             "cmd_vz",
-        "cmd_wx",         "cmd_wy",          "cmd_wz",             "req_vx",
-        "req_vy",         "req_vz",          "req_wx",             "req_wy",
-        "req_wz",         "error_u_px",      "error_v_px",         "error_px",
-        "depth_error_m",  "misorientation_deg", "theta_star_deg",  "rcm_error_m",
-        "lyapunov_V",     "servo_status",    "safety_state",       "safety_flags",
-        "q0",             "q1",              "q2",                 "q3",
-        "q4",             "q5",              "tick_us"})
+  for (const char* c : {"tip_base_x",
+                        "tip_base_y",
+                        "tip_base_z",
+                        "measured_tip_u",
+                        "measured_tip_v",
+                        "measured_tip_depth_m",
+                        "measurement_age_s",
+                        "true_tip_u",
+                        "true_tip_v",
+                        "true_tip_depth_m",
+                        "target_tip_u",
+                        "target_tip_v",
+                        "target_depth_m",
+                        "cmd_vx",
+                        "cmd_vy",
+                        "cmd_vz",
+                        "cmd_wx",
+                        "cmd_wy",
+                        "cmd_wz",
+                        "req_vx",
+                        "req_vy",
+                        "req_vz",
+                        "req_wx",
+                        "req_wy",
+                        "req_wz",
+                        "error_u_px",
+                        "error_v_px",
+                        "error_px",
+                        "depth_error_m",
+                        "misorientation_deg",
+                        "theta_star_deg",
+                        "rcm_error_m",
+                        "lyapunov_V",
+                        "servo_status",
+                        "safety_state",
+                        "safety_flags",
+                        "q0",
+                        "q1",
+                        "q2",
+                        "q3",
+                        "q4",
+                        "q5",
+                        "tick_us"})
     cols.push_back(c);
   if (extended)
     for (const char* c : {"frame", "late", "backend_status"}) cols.push_back(c);
@@ -165,7 +196,8 @@ double ConvergenceTracker::worst_time_to_converge_s() const {
 double ConvergenceTracker::worst_final_error_px() const {
   double w = NAN;
   for (const Segment& s : segments_)
-    if (std::isfinite(s.end_err_px)) w = std::isfinite(w) ? std::max(w, s.end_err_px) : s.end_err_px;
+    if (std::isfinite(s.end_err_px))
+      w = std::isfinite(w) ? std::max(w, s.end_err_px) : s.end_err_px;
   return w;
 }
 
@@ -173,8 +205,8 @@ nlohmann::json ConvergenceTracker::segments_json() const {
   nlohmann::json a = nlohmann::json::array();
   for (const Segment& s : segments_)
     a.push_back({{"start_s", s.start_s},
-                 {"time_to_converge_s", s.converged_at_s >= 0 ? nlohmann::json(s.converged_at_s)
-                                                              : nlohmann::json()},
+                 {"time_to_converge_s",
+                  s.converged_at_s >= 0 ? nlohmann::json(s.converged_at_s) : nlohmann::json()},
                  {"final_error_px", nullable(s.end_err_px)},
                  {"final_depth_m", nullable(s.end_depth_m)},
                  {"max_rcm_error_m", s.max_rcm_m}});
@@ -229,8 +261,8 @@ std::string report_number(const nlohmann::json& j, int precision) {
   return s.str();
 }
 
-std::string loop_summary_markdown(const nlohmann::json& s, double target_depth_m,
-                                  double depth_lo_m, double depth_hi_m, double converged_px) {
+std::string loop_summary_markdown(const nlohmann::json& s, double target_depth_m, double depth_lo_m,
+                                  double depth_hi_m, double converged_px) {
   auto num = [](const nlohmann::json& j) { return report_number(j); };
   std::ostringstream md;
   md << "| quantity | value |\n|---|---|\n"
@@ -241,8 +273,8 @@ std::string loop_summary_markdown(const nlohmann::json& s, double target_depth_m
      << "| time to converge [s] (< " << converged_px << " px, depth in band, per segment, worst) | "
      << num(s["time_to_converge_s"]) << " |\n"
      << "| worst segment-end 2-D error [px] | " << num(s["segments_worst_final_error_px"]) << " |\n"
-     << "| max RCM error [mm] | "
-     << num(nlohmann::json(s["max_rcm_error_m"].get<double>() * 1e3)) << " |\n"
+     << "| max RCM error [mm] | " << num(nlohmann::json(s["max_rcm_error_m"].get<double>() * 1e3))
+     << " |\n"
      << "| misorientation mean / p95 / max [deg] | " << num(s["misorientation_mean_deg"]) << " / "
      << num(s["misorientation_p95_deg"]) << " / " << num(s["misorientation_max_deg"]) << " |\n"
      << "| control tick p50 / p99 [us], late ticks | " << num(s["control"]["tick_time_p50_us"])

@@ -14,8 +14,7 @@ sim::RenderOptions render_options(const core::PinholeCamera& camera) {
 }
 }  // namespace
 
-SimFrameSource::SimFrameSource(const sim::PhantomScene& scene,
-                               const sim::ToolScriptOptions& script,
+SimFrameSource::SimFrameSource(const sim::PhantomScene& scene, const sim::ToolScriptOptions& script,
                                const core::PinholeCamera& camera, const core::Mat4& T_ee_cam,
                                double rate_hz, unsigned seed)
     : scene_(scene),

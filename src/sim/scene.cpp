@@ -93,7 +93,6 @@ void make_heights(const PhantomOptions& opt, std::mt19937_64& rng, Phantom& ph) 
         ph.heights[static_cast<size_t>(iy) * G + ix] = static_cast<float>(h);
       }
   }
-
 }
 
 // The mesh in base: vertices, normals, uv and triangles of the height field.
@@ -129,7 +128,6 @@ void make_mesh(const PhantomOptions& opt, Phantom& ph) {
       ph.triangles.emplace_back(a, b, d);
       ph.triangles.emplace_back(a, d, c);
     }
-
 }
 
 // The textures, in uv space so they stick to the surface in every view: albedo, specular, bump.

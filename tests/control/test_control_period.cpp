@@ -16,8 +16,8 @@ using Period = PeriodFixture;
 TEST(ControlPeriod, EqualsThePeriodAssembledByHand) {
   Period p;
   // A camera rolled off the nls view, so MRC asks for a roll and the affine map matters.
-  const Mat4 roll = core::make_transform(
-      Eigen::AngleAxisd(0.3, Vec3::UnitZ()).toRotationMatrix(), Vec3::Zero());
+  const Mat4 roll =
+      core::make_transform(Eigen::AngleAxisd(0.3, Vec3::UnitZ()).toRotationMatrix(), Vec3::Zero());
   p.model.servo.T_base_nls = p.s.T_base_cam0 * roll;
   ControlData data{SafetyLimits{}};
   SafetyLimiter limiter{SafetyLimits{}};

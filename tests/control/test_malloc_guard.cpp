@@ -38,7 +38,7 @@ TEST(MallocGuard, TenThousandControlPeriodsAllocateNothing) {
       // Jacobian, limiter (DLS inside), all in place.
       const ControlOutput out = control_period(model, data, state, m);
       sink += out.safety.twist_base_ee(0) + out.misorientation_rad;
-      m.tip_px.x() += 1e-3;  // keep the inputs changing
+      m.tip_px.x() += 1e-3;                                     // keep the inputs changing
       if (k == 5000) m = TipMeasurement::none(s.model.camera);  // and the no-measurement path
     }
     Eigen::internal::set_is_malloc_allowed(true);

@@ -229,7 +229,8 @@ TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
     junk << "this is not a video";
   }
   EXPECT_NE(
-      tool("--seg-model " + model_ + " --inputs " + path("junk.mp4") + " --out " + path("x.h5"), &err),
+      tool("--seg-model " + model_ + " --inputs " + path("junk.mp4") + " --out " + path("x.h5"),
+           &err),
       0);
   EXPECT_NE(err.find("junk.mp4: cannot read a frame (not a video?)"), std::string::npos) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;  // no decoder chatter
@@ -262,8 +263,8 @@ TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
       << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   // Checked before the inputs are opened: a bad input is not even reached.
-  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("missing.mp4") + " --out " + nowhere +
-                     "/heatmap.h5",
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("missing.mp4") + " --out " +
+                     nowhere + "/heatmap.h5",
                  &err),
             2);
   EXPECT_NE(err.find("no such folder " + nowhere), std::string::npos) << err;

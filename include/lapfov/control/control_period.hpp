@@ -53,11 +53,11 @@ struct TipMeasurement {
 };
 
 struct ControlOutput {
-  SafetyOutput safety;                  ///< the command to send and the limiter's verdict
+  SafetyOutput safety;  ///< the command to send and the limiter's verdict
   ServoStatus servo_status = ServoStatus::kOk;
   Mat4 T_base_cam = Mat4::Identity();
-  bool affine_ok = false;               ///< the reference plane's affine map was fitted
-  double misorientation_rad = 0.0;      ///< |phi| of that map (NaN when !affine_ok)
+  bool affine_ok = false;           ///< the reference plane's affine map was fitted
+  double misorientation_rad = 0.0;  ///< |phi| of that map (NaN when !affine_ok)
 };
 
 /// One period. Never throws, never allocates; the twist the servo requested stays in

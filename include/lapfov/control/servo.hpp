@@ -25,8 +25,8 @@
 
 #include <Eigen/Core>
 
-#include "lapfov/core/camera.hpp"
 #include "lapfov/control/types.hpp"
+#include "lapfov/core/camera.hpp"
 #include "lapfov/core/se3.hpp"
 
 namespace lapfov::control {

@@ -26,7 +26,8 @@ enum class TipRule {
   kDistal,    ///< its pixel farthest from where it enters the image (whole-instrument masks)
 };
 
-/// "centroid" | "distal"; throws std::invalid_argument naming the choices.
+/// "largest" (centroid of the chosen component) | "distal", the names of --tip-mode; throws
+/// std::invalid_argument naming the choices.
 TipRule parse_tip_rule(const std::string& s);
 const char* to_string(TipRule r) noexcept;
 

@@ -39,8 +39,8 @@ struct DeployConfig {
 
   // camera
   SourceKind source = SourceKind::kSim;
-  std::string input;     ///< file / folder of a recorded source
-  std::string sequence;  ///< hdf5: sequence name (empty: the first)
+  std::string input;             ///< file / folder of a recorded source
+  std::string sequence;          ///< hdf5: sequence name (empty: the first)
   double camera_rate_hz = 15.0;  ///< sim and folder sources
   int image_width = 320, image_height = 256;
   double hfov_deg = 70.0;
@@ -54,14 +54,14 @@ struct DeployConfig {
   DepthSource depth = DepthSource::kModel;
   std::string seg_model = "weights/seg_phantom.pt";
   std::string depth_model = "weights/robodepth_phantom.pt";
-  int threads = 1;           ///< LibTorch intra-op threads
+  int threads = 1;            ///< LibTorch intra-op threads
   double tip_gate_px = 40.0;  ///< largest tip jump between processed frames; 0 = no gate
   /// The tip point of the chosen mask component: its centroid (tip masks, the shipped phantom
   /// segmenter) or its distal end (whole-instrument masks, e.g. a segmenter trained on real video).
-  planning::TipRule tip_rule = planning::TipRule::kCentroid;
+  planning::TipRule tip_rule = planning::TipRule::kCentroid;  ///< `--tip-mode largest | distal`
 
   // target
-  std::string heatmap;                      ///< view generator over it; empty: fixed target
+  std::string heatmap;                       ///< view generator over it; empty: fixed target
   std::optional<Eigen::Vector2d> target_px;  ///< fixed target (default: the image centre)
   DepthRule depth_rule = DepthRule::kFixed;
   double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
@@ -89,7 +89,9 @@ struct DeployConfig {
   bool recorded() const { return source != SourceKind::kSim; }
   /// Nothing drives a robot: a recording, or the udp link (the ROS side owns the controller).
   bool dry_run() const { return recorded() || backend == BackendKind::kUdp; }
-  bool gt_depth() const { return masks == MaskSource::kGroundTruth || depth == DepthSource::kGroundTruth; }
+  bool gt_depth() const {
+    return masks == MaskSource::kGroundTruth || depth == DepthSource::kGroundTruth;
+  }
   long ticks() const;
   /// Throws std::invalid_argument naming the flag of the first inconsistent setting.
   void validate() const;

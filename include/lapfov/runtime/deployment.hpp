@@ -71,8 +71,8 @@ class Deployment {
   const char* backend_name() const;
   const std::string& target_description() const;
   const std::string& scene_note() const;  ///< empty, or why the robot is not driven
-  double camera_rate_hz() const;           ///< the rate the source delivers
-  bool has_truth() const;                  ///< errors are against the simulator's ground truth
+  double camera_rate_hz() const;          ///< the rate the source delivers
+  bool has_truth() const;                 ///< errors are against the simulator's ground truth
   double period_s() const;
 
  private:

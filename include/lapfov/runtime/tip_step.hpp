@@ -30,12 +30,12 @@ struct TipStepOptions {
 };
 
 struct TipResult {
-  bool found = false;      ///< a tip point and a finite depth
-  cv::Point2d px;          ///< tip point [px] (valid when found)
-  double depth_m = NAN;    ///< median depth inside the mask [m]
-  bool gated = false;      ///< the mask had a tip, but it was rejected (a jump)
+  bool found = false;    ///< a tip point and a finite depth
+  cv::Point2d px;        ///< tip point [px] (valid when found)
+  double depth_m = NAN;  ///< median depth inside the mask [m]
+  bool gated = false;    ///< the mask had a tip, but it was rejected (a jump)
   double seg_ms = 0, depth_ms = 0;
-  cv::Mat mask;            ///< the tip mask used (CV_8UC1)
+  cv::Mat mask;  ///< the tip mask used (CV_8UC1)
 };
 
 class TipStep {

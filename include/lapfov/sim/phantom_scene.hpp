@@ -15,10 +15,10 @@
 namespace lapfov::sim {
 
 struct PhantomSceneOptions {
-  unsigned seed = 3;                          ///< same seed = same scene
-  int image_width = 320, image_height = 256;  ///< the scope camera [px]
-  double hfov_rad = 1.2217304763960306;       ///< its horizontal field of view (70 deg)
-  double start_depth_m = 0.13;                ///< tip depth of the start view [m]
+  unsigned seed = 3;                             ///< same seed = same scene
+  int image_width = 320, image_height = 256;     ///< the scope camera [px]
+  double hfov_rad = 1.2217304763960306;          ///< its horizontal field of view (70 deg)
+  double start_depth_m = 0.13;                   ///< tip depth of the start view [m]
   core::Mat4 T_ee_cam = core::Mat4::Identity();  ///< hand-eye of the scope
   core::PinholeCamera camera() const {
     return core::PinholeCamera::from_hfov(image_width, image_height, hfov_rad);
@@ -27,11 +27,11 @@ struct PhantomSceneOptions {
 
 struct PhantomScene {
   Phantom phantom;
-  ToolState tool0;                                  ///< the instrument at t = 0
-  core::Vec3 tool_trocar = core::Vec3::Zero();      ///< the instrument's trocar [m]
-  core::Vec3 scope_trocar = core::Vec3::Zero();     ///< the scope's trocar (the RCM) [m]
-  core::Mat4 T_base_cam0 = core::Mat4::Identity();  ///< start view (the nls reference)
-  core::Vec6 q0 = core::Vec6::Zero();               ///< UR5 joints of the start view [rad]
+  ToolState tool0;                                    ///< the instrument at t = 0
+  core::Vec3 tool_trocar = core::Vec3::Zero();        ///< the instrument's trocar [m]
+  core::Vec3 scope_trocar = core::Vec3::Zero();       ///< the scope's trocar (the RCM) [m]
+  core::Mat4 T_base_cam0 = core::Mat4::Identity();    ///< start view (the nls reference)
+  core::Vec6 q0 = core::Vec6::Zero();                 ///< UR5 joints of the start view [rad]
   Eigen::Vector2d tip_xy0 = Eigen::Vector2d::Zero();  ///< tip start, phantom-local x-y [m]
   std::uint64_t phantom_seed = 0;                     ///< surface seed
   /// The MRC reference plane: the phantom's base plane through the tool tip.
