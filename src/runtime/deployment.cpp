@@ -176,6 +176,8 @@ void Deployment::Impl::open_source() {
     return;
   }
   if (cfg.source == SourceKind::kHdf5) {
+    if (!fs::exists(cfg.input))
+      throw data::DataError("--input " + cfg.input + ": no such file or folder");
     if (!data::is_hdf5_file(cfg.input))
       throw data::DataError("--input " + cfg.input + ": not an HDF5 sequence file");
     data::SequenceFile file(cfg.input);

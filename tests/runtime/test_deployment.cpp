@@ -85,6 +85,20 @@ TEST(Deployment, ClosesTheLoopOnTheSimulatorWithGroundTruthPerception) {
   EXPECT_NE(md.find("# deploy report"), std::string::npos);
 }
 
+TEST(Deployment, MissingOrWrongRecordingIsAnErrorNamingIt) {
+  runtime::DeployConfig c;
+  c.source = runtime::SourceKind::kHdf5;
+  c.masks = runtime::MaskSource::kGroundTruth;
+  c.input = "no/such/recording.h5";
+  try {
+    runtime::Deployment dep(c);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no/such/recording.h5: no such file"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Deployment, MissingModelIsAOneLineError) {
   runtime::DeployConfig c;
   c.seg_model = "no/such/model.pt";
