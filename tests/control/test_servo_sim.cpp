@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,7 +19,8 @@ int run(const std::string& args) {
 }
 
 fs::path out_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("lapfov_test_servo_sim_" + name);
+  const fs::path p = fs::temp_directory_path() /
+                     ("lapfov_test_servo_sim_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(p);
   return p;
 }

@@ -1,7 +1,9 @@
 // Segmentation folders (bad input), tip point, per-image metrics, augmentation, model cards.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -164,11 +166,45 @@ TEST(SegMetrics, HandCountedValues) {
   EXPECT_NEAR(s.itpa, 0.5, 1e-12);
 }
 
+namespace {
+// Two white discs of different sizes, both in the mask: the big one at (60, 50), the small one
+// down and to the right at (105, 80), so the sign of the big-to-small vector in an output tells
+// whether the draw flipped horizontally / vertically (rotation is at most 10 deg, the vector's
+// angle ~34 deg, so it never changes quadrant). Both discs stay inside every warp window.
+struct TwoDiscs {
+  cv::Mat rgb, mask;
+  TwoDiscs() : rgb(128, 160, CV_8UC3, cv::Scalar(0, 0, 0)) {
+    cv::circle(rgb, {60, 50}, 15, cv::Scalar(255, 255, 255), cv::FILLED);
+    cv::circle(rgb, {105, 80}, 8, cv::Scalar(255, 255, 255), cv::FILLED);
+    mask = disc_mask(128, 160, {60, 50}, 15, 1);
+    cv::circle(mask, {105, 80}, 8, cv::Scalar(1), cv::FILLED);
+  }
+};
+// Centroids of the largest and second-largest mask components; false if fewer than two.
+bool big_and_small(const cv::Mat& mask, cv::Point2d& big, cv::Point2d& small) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids);
+  std::vector<int> ids;
+  for (int i = 1; i < n; ++i) ids.push_back(i);
+  if (ids.size() < 2) return false;
+  std::sort(ids.begin(), ids.end(), [&](int a, int b) {
+    return stats.at<int>(a, cv::CC_STAT_AREA) > stats.at<int>(b, cv::CC_STAT_AREA);
+  });
+  big = {centroids.at<double>(ids[0], 0), centroids.at<double>(ids[0], 1)};
+  small = {centroids.at<double>(ids[1], 0), centroids.at<double>(ids[1], 1)};
+  return true;
+}
+double grey_mean(const cv::Mat& rgb_f32, const cv::Mat& where) {
+  cv::Mat grey;
+  cv::cvtColor(rgb_f32, grey, cv::COLOR_RGB2GRAY);
+  return cv::mean(grey, where)[0];
+}
+}  // namespace
+
 TEST(Augment, KeepsImageAndMaskAligned) {
-  // A white disc with its mask: after any warp the mask must still cover white pixels.
-  cv::Mat rgb(128, 160, CV_8UC3, cv::Scalar(0, 0, 0));
-  cv::circle(rgb, {60, 50}, 15, cv::Scalar(255, 255, 255), cv::FILLED);
-  cv::Mat mask = disc_mask(128, 160, {60, 50}, 15, 1);
+  const TwoDiscs in;
+  constexpr int kDraws = 40;
+  // Geometry only (flips, zoom, rotation, shift): after any warp the mask still covers white.
   lp::AugmentOptions opt;
   opt.brightness = opt.contrast = opt.hue_deg = 0;
   opt.gamma_min = opt.gamma_max = 1;
@@ -176,21 +212,90 @@ TEST(Augment, KeepsImageAndMaskAligned) {
   opt.noise_sigma_max = 0;
   opt.vflip_p = 0.5;
   std::mt19937_64 rng(5);
-  for (int k = 0; k < 20; ++k) {
-    const lp::AugmentedSample a = lp::augment_sample(rgb, mask, 64, 96, opt, rng);
+  int checked = 0, hflipped = 0, vflipped = 0, unflipped = 0;
+  for (int k = 0; k < kDraws; ++k) {
+    const lp::AugmentedSample a = lp::augment_sample(in.rgb, in.mask, 64, 96, opt, rng);
     ASSERT_EQ(a.image.size(), cv::Size(96, 64));
     ASSERT_EQ(a.mask.size(), cv::Size(96, 64));
-    if (cv::countNonZero(a.mask) < 20) continue;
-    cv::Mat grey;
-    cv::cvtColor(a.image, grey, cv::COLOR_RGB2GRAY);
-    EXPECT_GT(cv::mean(grey, a.mask)[0], 0.85) << "draw " << k;
-    EXPECT_LT(cv::mean(grey, a.mask == 0)[0], 0.15) << "draw " << k;
+    cv::Point2d big, small;
+    ASSERT_TRUE(big_and_small(a.mask, big, small)) << "draw " << k << ": a disc left the window";
+    EXPECT_GT(grey_mean(a.image, a.mask), 0.85) << "draw " << k;
+    EXPECT_LT(grey_mean(a.image, a.mask == 0), 0.15) << "draw " << k;
+    const bool hf = small.x < big.x, vf = small.y < big.y;
+    hflipped += hf;
+    vflipped += vf;
+    unflipped += !hf && !vf;
+    ++checked;
   }
+  EXPECT_EQ(checked, kDraws);  // no draw skipped
+  // p = 0.5 each: 40 draws see both outcomes of both flips (fixed seed; P(miss) ~ 1e-12).
+  EXPECT_GT(hflipped, 0);
+  EXPECT_LT(hflipped, kDraws);
+  EXPECT_GT(vflipped, 0);
+  EXPECT_LT(vflipped, kDraws);
+  EXPECT_GT(unflipped, 0);
+  // Flip probabilities 0 and 1 are obeyed on every draw.
+  for (const double p : {0.0, 1.0}) {
+    lp::AugmentOptions f = opt;
+    f.hflip_p = f.vflip_p = p;
+    int obeyed = 0;
+    for (int k = 0; k < kDraws; ++k) {
+      const lp::AugmentedSample a = lp::augment_sample(in.rgb, in.mask, 64, 96, f, rng);
+      cv::Point2d big, small;
+      ASSERT_TRUE(big_and_small(a.mask, big, small)) << "p " << p << " draw " << k;
+      const bool flipped = p > 0.5;
+      EXPECT_EQ(small.x < big.x, flipped) << "p " << p << " draw " << k;
+      EXPECT_EQ(small.y < big.y, flipped) << "p " << p << " draw " << k;
+      ++obeyed;
+    }
+    EXPECT_EQ(obeyed, kDraws) << "p " << p;
+  }
+
+  // Photometric jitter only (identity geometry): every draw changes the image, keeps it in
+  // [0, 1] and leaves the discs brighter than the background under the mask.
+  lp::AugmentOptions jit;
+  jit.hflip_p = jit.vflip_p = 0;
+  jit.scale_min = jit.scale_max = 1;
+  jit.rotate_deg = 0;
+  lp::AugmentOptions off;
+  off.enabled = false;
+  std::mt19937_64 unused(0);
+  const lp::AugmentedSample plain = lp::augment_sample(in.rgb, in.mask, 64, 96, off, unused);
+  int jittered = 0;
+  for (int k = 0; k < kDraws; ++k) {
+    const lp::AugmentedSample a = lp::augment_sample(in.rgb, in.mask, 64, 96, jit, rng);
+    ASSERT_EQ(a.image.size(), plain.image.size());
+    double lo, hi;
+    cv::minMaxLoc(a.image.reshape(1), &lo, &hi);
+    EXPECT_GE(lo, 0.0) << "draw " << k;
+    EXPECT_LE(hi, 1.0) << "draw " << k;
+    EXPECT_GT(grey_mean(a.image, a.mask), grey_mean(a.image, a.mask == 0) + 0.2) << "draw " << k;
+    jittered += cv::norm(a.image, plain.image, cv::NORM_L1) / double(a.image.total()) > 1e-3;
+  }
+  EXPECT_EQ(jittered, kDraws);
+
+  // Crops: every draw is crop-sized, and with crop_tip_p = 1 every window holds tip pixels that
+  // still sit on white.
+  lp::AugmentOptions crop = opt;
+  crop.crop_height = 32;
+  crop.crop_width = 48;
+  crop.crop_tip_p = 1.0;
+  int cropped = 0;
+  for (int k = 0; k < kDraws; ++k) {
+    const lp::AugmentedSample a = lp::augment_sample(in.rgb, in.mask, 64, 96, crop, rng);
+    ASSERT_EQ(a.image.size(), cv::Size(48, 32)) << "draw " << k;
+    ASSERT_EQ(a.mask.size(), cv::Size(48, 32)) << "draw " << k;
+    ASSERT_GT(cv::countNonZero(a.mask), 0) << "draw " << k << ": crop missed the tip";
+    EXPECT_GT(grey_mean(a.image, a.mask), 0.85) << "draw " << k;
+    ++cropped;
+  }
+  EXPECT_EQ(cropped, kDraws);
+
   // Same seed, same output.
   std::mt19937_64 r1(9), r2(9);
   lp::AugmentOptions full;
-  const auto a1 = lp::augment_sample(rgb, mask, 64, 96, full, r1);
-  const auto a2 = lp::augment_sample(rgb, mask, 64, 96, full, r2);
+  const auto a1 = lp::augment_sample(in.rgb, in.mask, 64, 96, full, r1);
+  const auto a2 = lp::augment_sample(in.rgb, in.mask, 64, 96, full, r2);
   EXPECT_EQ(cv::norm(a1.image, a2.image, cv::NORM_INF), 0.0);
   lp::AugmentOptions bad;
   bad.hflip_p = 2;

@@ -4,6 +4,7 @@
 
 #include <hdf5.h>
 
+#include <unistd.h>
 #include <filesystem>
 
 #include "lapfov/data/heatmap_io.hpp"
@@ -37,7 +38,9 @@ HeatmapFile sample_file() {
 }
 
 std::string tmp(const std::string& name) {
-  return (fs::temp_directory_path() / ("lapfov_test_hmio_" + name)).string();
+  return (fs::temp_directory_path() /
+          ("lapfov_test_hmio_" + std::to_string(::getpid()) + "_" + name))
+      .string();
 }
 
 // Overwrites one float of /heatmap in place, or replaces the image_width attribute.

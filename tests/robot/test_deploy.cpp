@@ -51,7 +51,8 @@ Result run(const std::string& args) {
 }
 
 fs::path out_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("lapfov_test_deploy_" + name);
+  const fs::path p =
+      fs::temp_directory_path() / ("lapfov_test_deploy_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(p);
   return p;
 }

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cstdio>
 #include <filesystem>
 
@@ -109,7 +110,9 @@ TEST(Renderer, ReprojectionWithLoggedPosesLandsWhereTheSurfaceIsDrawn) {
   const sim::SequenceScene sc = sim::make_sequence_scene(sim::TissueStyle::kUterusPhantom, pr, 11);
   sim::Renderer r(exact_options());
   const auto& cam = r.options().camera;
-  const std::string path = (std::filesystem::temp_directory_path() / "lapfov_reproj.h5").string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("lapfov_reproj_" + std::to_string(::getpid()) + ".h5"))
+                               .string();
   {
     data::SequenceWriter w(path);
     data::SequenceMeta m;

@@ -156,8 +156,11 @@ TEST_F(ImportSequence, RejectsBadInputWithOneLine) {
 
 TEST(SynthPhantom, HelpAndBadFlags) {
   EXPECT_EQ(run("synth_phantom --help").code, 0);
-  const ToolRun r = run("synth_phantom sequences --out " +
-                        (fs::temp_directory_path() / "lapfov_never.h5").string() + " --frames 1");
+  const ToolRun r =
+      run("synth_phantom sequences --out " +
+          (fs::temp_directory_path() / ("lapfov_never_" + std::to_string(::getpid()) + ".h5"))
+              .string() +
+          " --frames 1");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
 }
