@@ -172,16 +172,44 @@ TEST(Servo, HoldsTheRcmFor10sAt500HzWhileTheImageErrorConverges) {
 }
 
 TEST(Servo, RcmErrorDecaysAtK_r) {
-  Scene s = make_scene(0.1, 0.1, 0.10);
-  // Start 2 mm off the trocar (sideways); K_r = 0.5/s leaves 2 mm * e^-5 after 10 s.
-  const Mat3 R = s.T_base_cam0.topLeftCorner<3, 3>();
-  const RunStats st = run_static(s, 10.0, 500.0, R.col(0) * 2e-3);
-  ServoData d;
-  Mat4 T = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
-  T.topRightCorner<3, 1>() += R.col(0) * 2e-3;
-  servo_tick(s.model, d, measure(s, T));
-  EXPECT_NEAR(d.e_r_m.norm(), 2e-3, 1e-9);
-  EXPECT_LT(st.max_rcm_m, 2e-3 + 1e-9);
+  // Start 2 mm off the trocar (sideways): the RCM law v_xy = -K_r e_r makes |e_r(t)| follow
+  // e0 exp(-K_r t). Two gains, so a law that ignores the model's K_r (or flips its sign) fails.
+  //
+  // Tolerance: the servo holds its twist for one period dt and the flange moves exactly under it,
+  // so each tick multiplies e_r by (1 - K_r dt), and (1 - K_r dt)^(t/dt) = exp(-K_r t - K_r^2 dt
+  // t / 2 - ...): a relative gap of K_r^2 dt t / 2, at most 1 % here (K_r = 1/s, dt = 2 ms,
+  // t = 10 s). The image task's pivots about the RCM point move e_r only at second order in the
+  // 2 mm offset. 2 % (plus a 1e-9 m floor) bounds both; a gain 10 % off is already ~10 % off
+  // at t = 2 s, a flipped sign grows the error.
+  for (const double k_r : {0.5, 1.0}) {
+    Scene s = make_scene(0.1, 0.1, 0.10);
+    s.model.gains.K_r = Vec2(k_r, k_r);
+    const Mat3 R = s.T_base_cam0.topLeftCorner<3, 3>();
+    Mat4 T_base_ee = s.T_base_cam0 * core::inverse(s.model.T_ee_cam);
+    T_base_ee.topRightCorner<3, 1>() += R.col(0) * 2e-3;
+    const double rate_hz = 500.0, dt = 1.0 / rate_hz;
+    ServoData d;
+    double e0 = 0.0, worst_rel = 0.0;
+    int checked = 0;
+    for (int k = 0; k <= 5000; ++k) {
+      ASSERT_EQ(servo_tick(s.model, d, measure(s, T_base_ee)), ServoStatus::kOk) << k;
+      if (k == 0) {
+        e0 = d.e_r_m.norm();
+        ASSERT_NEAR(e0, 2e-3, 1e-9);
+      }
+      if (k % 1000 == 0) {  // t = 0, 2, 4, 6, 8, 10 s
+        const double t = k * dt, expected = e0 * std::exp(-k_r * t);
+        const double e = d.e_r_m.norm();
+        EXPECT_NEAR(e, expected, 0.02 * expected + 1e-9) << "K_r " << k_r << " t " << t;
+        worst_rel = std::max(worst_rel, std::abs(e - expected) / expected);
+        ++checked;
+      }
+      T_base_ee = integrate_flange(T_base_ee, d.twist_base_ee, dt);
+    }
+    EXPECT_EQ(checked, 6);
+    RecordProperty("worst_relative_gap_k_r_" + ::testing::PrintToString(k_r),
+                   ::testing::PrintToString(worst_rel));
+  }
 }
 
 TEST(Servo, LyapunovFunctionDecreasesMonotonicallyForAStaticTarget) {

@@ -1,11 +1,13 @@
 // DepthNet shapes, Eq. (1) range, TorchScript export -> reload equality, DepthPredictor.
 #include <unistd.h>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "lapfov/perception/depth_net.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
@@ -107,6 +109,76 @@ TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
   cv::minMaxLoc(d, &lo, &hi);
   EXPECT_GE(lo, 0.01 - 1e-6);
   EXPECT_LE(hi, 1.0 + 1e-6);
+  fs::remove_all(dir);
+}
+
+// DepthPredictor::predict is the network's own forward on the documented input, built here by
+// hand: area resize to the card's size, R, G, B planes, divided by 255; the depth is resized
+// (bilinear) back to the image. A BGR image, or the same tensor without /255, gives another depth.
+TEST(DepthNet, PredictEqualsTheNetworkOnTheDocumentedInput) {
+  torch::manual_seed(2);
+  DepthNet net(small_options());
+  for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 96}));
+  const fs::path dir =
+      fs::temp_directory_path() / ("lapfov_test_depth_predict_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string path = (dir / "robodepth.pt").string();
+  export_depth_torchscript(net, 64, 96, path);
+  ModelCard card;
+  card.kind = "depth";
+  card.input_height = 64;
+  card.input_width = 96;
+  card.dmin_m = 0.01;
+  card.dmax_m = 1.0;
+  write_model_card(path, card);
+  auto jm = load_torchscript(path);
+  DepthPredictor pred(path);
+  torch::NoGradGuard ng;
+
+  // The network's depth at rgb's size, from a tensor built pixel by pixel.
+  auto by_hand = [&](const cv::Mat& rgb, float scale) {
+    cv::Mat small = rgb;
+    if (rgb.rows != 64 || rgb.cols != 96)
+      cv::resize(rgb, small, cv::Size(96, 64), 0, 0, cv::INTER_AREA);
+    auto x = torch::empty({1, 3, 64, 96}, torch::kFloat32);
+    auto xa = x.accessor<float, 4>();
+    for (int y = 0; y < 64; ++y)
+      for (int c = 0; c < 96; ++c)
+        for (int ch = 0; ch < 3; ++ch) xa[0][ch][y][c] = small.at<cv::Vec3b>(y, c)[ch] * scale;
+    const auto out = jm.forward({x}).toTensor().contiguous();
+    EXPECT_EQ(out.sizes(), (std::vector<int64_t>{1, 1, 64, 96}));
+    cv::Mat depth(64, 96, CV_32FC1);
+    std::memcpy(depth.data, out.data_ptr<float>(), sizeof(float) * 64 * 96);
+    if (rgb.rows == 64 && rgb.cols == 96) return depth;
+    cv::Mat up;
+    cv::resize(depth, up, rgb.size(), 0, 0, cv::INTER_LINEAR);
+    return up;
+  };
+  auto max_diff = [](const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); };
+
+  cv::RNG rng(7);
+  for (const cv::Size size : {cv::Size(96, 64), cv::Size(192, 128), cv::Size(150, 100)}) {
+    // Smooth colour blobs with distinct channels (as in a scene), not per-pixel noise.
+    cv::Mat coarse(8, 12, CV_8UC3), rgb;
+    rng.fill(coarse, cv::RNG::UNIFORM, 0, 256);
+    cv::resize(coarse, rgb, size, 0, 0, cv::INTER_CUBIC);
+    const cv::Mat got = pred.predict(rgb);
+    ASSERT_EQ(got.size(), rgb.size());
+    const cv::Mat ref = by_hand(rgb, 1.0f / 255.0f);
+    // The same float graph on the same input: only summation-order rounding (1e-6 of ~0.1 m).
+    const double gap = max_diff(got, ref);
+    RecordProperty("predict_gap_" + std::to_string(size.width), ::testing::PrintToString(gap));
+    EXPECT_LT(gap, 1e-5) << size;
+    // Swapped channels, or no /255, change the depth by far more than that tolerance.
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    const double bgr_gap = max_diff(pred.predict(bgr), ref);
+    const double raw_gap = max_diff(by_hand(rgb, 1.0f), ref);
+    RecordProperty("bgr_gap_" + std::to_string(size.width), ::testing::PrintToString(bgr_gap));
+    RecordProperty("no_255_gap_" + std::to_string(size.width), ::testing::PrintToString(raw_gap));
+    EXPECT_GT(bgr_gap, 1e-3) << size;
+    EXPECT_GT(raw_gap, 1e-3) << size;
+  }
   fs::remove_all(dir);
 }
 

@@ -1,5 +1,6 @@
 // UNet11 shapes, TorchScript export -> reload equality (C++ and, when present, PyTorch), hash
 // verification, overfitting four images, and resume-after-interruption reproducing a clean run.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -242,7 +243,7 @@ TEST(Training, FineTuneStartsFromExportedWeights) {
   lp::SegTrainOptions o = tiny_options();
   o.width_mult = 0.125;
   o.epochs = 1;
-  const fs::path a = temp_dir("ft_a"), b = temp_dir("ft_b");
+  const fs::path a = temp_dir("ft_a"), b = temp_dir("ft_b"), c = temp_dir("ft_c");
   std::ostringstream log;
   const lp::SegTrainResult base = lp::train_segmentation(o, s, s, a.string(), log);
   lp::SegTrainOptions ft = o;
@@ -252,6 +253,46 @@ TEST(Training, FineTuneStartsFromExportedWeights) {
   const lp::SegTrainResult r = lp::train_segmentation(ft, s, s, b.string(), log);
   EXPECT_NE(log.str().find("from its card"), std::string::npos);
   EXPECT_NEAR(r.history[0].val_iou, base.history[0].val_iou, 0.05);
+  // The same run without init_model (same seed, the card's width): a fresh start.
+  lp::SegTrainOptions fresh = ft;
+  fresh.init_model.clear();
+  fresh.width_mult = 0.125;
+  const lp::SegTrainResult f = lp::train_segmentation(fresh, s, s, c.string(), log);
+
+  // Each exported model's parameters, read into a UNet11 of the init model's architecture.
+  using Params = std::vector<std::pair<std::string, torch::Tensor>>;
+  auto params = [](const std::string& path) {
+    lp::UNet11Options arch;
+    arch.width_mult(0.125).batch_norm(true);
+    lp::UNet11 net(arch);
+    lp::load_parameters_from(lp::load_torchscript(path), *net);
+    Params out;
+    for (const auto& p : net->named_parameters(true)) out.emplace_back(p.key(), p.value().clone());
+    return out;
+  };
+  // Largest parameter difference (BatchNorm running statistics are buffers, which move in
+  // training mode whatever the lr, so they are left out).
+  auto max_gap = [](const Params& x, const Params& y) {
+    EXPECT_EQ(x.size(), y.size());
+    double gap = 0.0;
+    for (size_t i = 0; i < std::min(x.size(), y.size()); ++i) {
+      EXPECT_EQ(x[i].first, y[i].first);
+      gap = std::max(gap, (x[i].second - y[i].second).abs().max().item<double>());
+    }
+    return gap;
+  };
+  const auto p_init = params(base.model_path);
+  ASSERT_FALSE(p_init.empty());
+  const double loaded_gap = max_gap(params(r.model_path), p_init);
+  const double fresh_gap = max_gap(params(f.model_path), p_init);
+  RecordProperty("loaded_max_param_gap", ::testing::PrintToString(loaded_gap));
+  RecordProperty("fresh_max_param_gap", ::testing::PrintToString(fresh_gap));
+  // One Adam step at lr 1e-12 moves a parameter by at most ~1e-12: the fine-tune started from the
+  // init model's weights. The fresh start (same seed) begins at the base run's own initial
+  // weights, one lr 1e-3 Adam step (~1e-3 per parameter) from the init model.
+  EXPECT_LT(loaded_gap, 1e-8);
+  EXPECT_GT(fresh_gap, 1e-4);
   fs::remove_all(a);
   fs::remove_all(b);
+  fs::remove_all(c);
 }
