@@ -25,10 +25,15 @@ namespace {
 
 struct Options : lapfov::deploy::ServoOptions {
   Options() {
-    // deploy's tool scripts move the instrument on the phantom (metres, a smaller field of view
-    // than servo_sim's), and its watchdog covers the CPU perception latency.
-    script = rt::DeployConfig().script;
-    limits.stale_after_s = rt::kDeployStaleAfterS;
+    // The flags both loops share start at deploy's defaults, which DeployConfig defines (the
+    // phantom's motion script, the watchdog that covers the CPU perception latency).
+    script = c.script;
+    limits = c.limits;
+    rate_hz = c.rate_hz;
+    target_depth_m = c.target_depth_m;
+    depth_lo_m = c.depth_lo_m;
+    depth_hi_m = c.depth_hi_m;
+    converged_px = c.converged_px;
   }
   rt::DeployConfig c;  // the fields the flags set directly
   std::string source = "sim", backend = "sim", perception = "models", depth_source = "model";

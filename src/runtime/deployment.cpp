@@ -503,8 +503,9 @@ RunLog Deployment::run(const std::function<void(long, long)>& progress) {
   Shared sh;
   ctl::ControlData data(d.cfg.limits);
   std::string error;
-  RunLog plog;  // the perception thread's half, merged after the join
-  std::thread perception([&] { d.perception_loop(sh, plog, error); });
+  // The perception thread fills the frame fields of `log`, the control thread the tick fields;
+  // neither touches the other's, and the main thread reads them after the joins.
+  std::thread perception([&] { d.perception_loop(sh, log, error); });
   std::thread control([&] { d.control_loop(sh, log, data); });
   while (!sh.stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -515,16 +516,6 @@ RunLog Deployment::run(const std::function<void(long, long)>& progress) {
   perception.join();
   if (!error.empty()) throw std::runtime_error("perception: " + error);
   if (log.ticks.empty()) throw std::runtime_error("no control tick ran (" + log.stop_reason + ")");
-  log.frames = std::move(plog.frames);
-  log.camera_frames = plog.camera_frames;
-  log.missed_frames = plog.missed_frames;
-  log.no_tip_frames = plog.no_tip_frames;
-  log.gated_frames = plog.gated_frames;
-  log.new_targets = plog.new_targets;
-  log.udp_sent = plog.udp_sent;
-  log.udp_failed = plog.udp_failed;
-  log.first_frame = plog.first_frame;
-  log.last_frame = plog.last_frame;
   log.safety_fault = ctl::to_string(data.limiter.fault());
   log.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   return log;

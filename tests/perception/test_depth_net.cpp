@@ -68,15 +68,14 @@ TEST(DepthNet, OptionsValidate) {
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
-TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
-  torch::manual_seed(1);
-  DepthNet net(small_options());
-  // A few training-mode passes so BatchNorm running statistics are not the defaults.
+// A small net with non-default BatchNorm statistics (a few training-mode passes), exported at
+// 64x96 with its card into a per-process folder `tag`; returns the model path.
+std::string export_small_net(DepthNet& net, const std::string& tag, fs::path* dir) {
   for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 96}));
-  const fs::path dir =
-      fs::temp_directory_path() / ("lapfov_test_depth_export_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const std::string path = (dir / "robodepth.pt").string();
+  *dir =
+      fs::temp_directory_path() / ("lapfov_test_depth_" + tag + "_" + std::to_string(::getpid()));
+  fs::create_directories(*dir);
+  const std::string path = (*dir / "robodepth.pt").string();
   export_depth_torchscript(net, 64, 96, path);
   ModelCard card;
   card.kind = "depth";
@@ -85,6 +84,14 @@ TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
   card.dmin_m = 0.01;
   card.dmax_m = 1.0;
   write_model_card(path, card);
+  return path;
+}
+
+TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
+  torch::manual_seed(1);
+  DepthNet net(small_options());
+  fs::path dir;
+  const std::string path = export_small_net(net, "export", &dir);
 
   auto jm = load_torchscript(path);
   net->eval();
@@ -118,19 +125,8 @@ TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
 TEST(DepthNet, PredictEqualsTheNetworkOnTheDocumentedInput) {
   torch::manual_seed(2);
   DepthNet net(small_options());
-  for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 96}));
-  const fs::path dir =
-      fs::temp_directory_path() / ("lapfov_test_depth_predict_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const std::string path = (dir / "robodepth.pt").string();
-  export_depth_torchscript(net, 64, 96, path);
-  ModelCard card;
-  card.kind = "depth";
-  card.input_height = 64;
-  card.input_width = 96;
-  card.dmin_m = 0.01;
-  card.dmax_m = 1.0;
-  write_model_card(path, card);
+  fs::path dir;
+  const std::string path = export_small_net(net, "predict", &dir);
   auto jm = load_torchscript(path);
   DepthPredictor pred(path);
   torch::NoGradGuard ng;

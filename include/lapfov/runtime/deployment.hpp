@@ -40,6 +40,8 @@ struct FrameStat {
   double gt_tip_u_px = NAN, gt_tip_v_px = NAN;
 };
 
+/// A run's record. While it runs, the perception thread writes the frame fields and the control
+/// thread the tick fields (ticks, late_ticks, backend_errors, stop_reason), never the other's.
 struct RunLog {
   std::vector<TickRecord> ticks;
   std::vector<FrameStat> frames;
