@@ -72,6 +72,9 @@ TEST(Deployment, ClosesTheLoopOnTheSimulatorWithGroundTruthPerception) {
   EXPECT_GT(calls, 0);
   EXPECT_GT(log.frames.size(), 10u);
   EXPECT_EQ(log.stop_reason, "duration");
+  // Latest-frame policy: every camera frame is either processed or counted as dropped.
+  EXPECT_EQ(log.camera_frames, static_cast<long>(log.frames.size()) + log.missed_frames);
+  EXPECT_NEAR(log.camera_frames, c.duration_s * c.camera_rate_hz, 2.0);
   EXPECT_EQ(log.safety_fault, "none");
   // The errors are the simulator's truth, and the loop closes: the error falls.
   const double e0 = log.ticks.front().err_px.norm(), e1 = log.ticks.back().err_px.norm();
