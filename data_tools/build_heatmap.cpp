@@ -317,50 +317,38 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "output heatmap HDF5; OUT.png and OUT.json beside it")->required();
   app.add_flag("--partial", o.partial,
                "write only the tip histogram and stats (no density fit), for --merge later");
-  app.add_option("--every", o.every, "use every N-th frame")->capture_default_str();
+  app.add_option("--every", o.every, "use every N-th frame");
   app.add_option("--max-frames", o.max_frames,
-                 "stop each input after this many used frames (0 = all)")
-      ->capture_default_str();
+                 "stop each input after this many used frames (0 = all)");
   app.add_option("--size", o.size,
                  "heatmap size WIDTHxHEIGHT [px] (default: first input's frames)");
-  app.add_option("--bins", o.bins, "tip histogram bins per axis over normalised coordinates")
-      ->capture_default_str();
+  app.add_option("--bins", o.bins, "tip histogram bins per axis over normalised coordinates");
   app.add_option(
-         "--bandwidth", o.kde.bandwidth,
-         "KDE kernel std in normalised units (fraction of width/height); 0 = normal-reference "
-         "rule per axis")
-      ->capture_default_str();
-  app.add_option("--bandwidth-scale", o.kde.bandwidth_scale, "multiplies the rule's bandwidth")
-      ->capture_default_str();
+      "--bandwidth", o.kde.bandwidth,
+      "KDE kernel std in normalised units (fraction of width/height); 0 = normal-reference "
+      "rule per axis");
+  app.add_option("--bandwidth-scale", o.kde.bandwidth_scale, "multiplies the rule's bandwidth");
   app.add_option("--min-bandwidth", o.kde.min_bandwidth,
-                 "floor on the rule's bandwidth [normalised]")
-      ->capture_default_str();
+                 "floor on the rule's bandwidth [normalised]");
   app.add_option(
-         "--tip-mode", o.tip_mode,
-         "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
-         "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
-         "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)")
-      ->capture_default_str();
+      "--tip-mode", o.tip_mode,
+      "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
+      "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
+      "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)");
   app.add_option("--max-jump", o.track.max_jump_diag_per_frame,
                  "reject a tip farther than this from the last one [fraction of the image "
-                 "diagonal per frame]; 0 = off")
-      ->capture_default_str();
+                 "diagonal per frame]; 0 = off");
   app.add_option("--reacquire-after", o.track.reacquire_after,
-                 "accept again after this many consecutive rejected jumps")
-      ->capture_default_str();
+                 "accept again after this many consecutive rejected jumps");
   app.add_option("--min-area-frac", o.track.min_area_frac,
-                 "reject tip blobs smaller than this share of the image")
-      ->capture_default_str();
+                 "reject tip blobs smaller than this share of the image");
   app.add_option("--max-area-frac", o.track.max_area_frac,
-                 "reject tip blobs larger than this share of the image")
-      ->capture_default_str();
+                 "reject tip blobs larger than this share of the image");
   app.add_option("--max-bridge", o.track.max_bridge_frames,
-                 "frames the CSRT tracker may bridge after the last detection; 0 = no tracker")
-      ->capture_default_str();
-  app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]")
-      ->capture_default_str();
-  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--threads", o.threads, "LibTorch threads")->capture_default_str();
+                 "frames the CSRT tracker may bridge after the last detection; 0 = no tracker");
+  app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]");
+  app.add_option("--device", o.device, "cpu | cuda[:N]");
+  app.add_option("--threads", o.threads, "LibTorch threads");
   app.add_option("--png", o.png, "PNG path (default OUT.png)");
   app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
   return lapfov::app::run_main(app, argc, argv, [&] {

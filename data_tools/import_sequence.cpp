@@ -101,13 +101,12 @@ int main(int argc, char** argv) {
                  "YAML with K (3x3), optional dist (OpenCV order), T_ee_cam (4x4, metres)")
       ->required();
   app.add_option("--out", o.out, "output HDF5 file")->required();
-  app.add_option("--name", o.name, "sequence name inside the file")->capture_default_str();
+  app.add_option("--name", o.name, "sequence name inside the file");
   app.add_option("--tool-seg-model", o.tool_seg_model,
                  "instrument segmenter (e.g. weights/seg_tool_phantom.pt, or one trained on your "
                  "frames): writes its masks as /tool_mask, which train_robodepth --tool-weight "
                  "needs")
       ->check(CLI::ExistingFile);
-  app.add_option("--dt", o.dt_s, "frame period for 16-value pose rows without time [s]")
-      ->capture_default_str();
+  app.add_option("--dt", o.dt_s, "frame period for 16-value pose rows without time [s]");
   return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }

@@ -39,13 +39,10 @@ struct CameraOpts {
 
 void add_camera_flags(CLI::App* app, CameraOpts& c) {
   app->add_option("--image-width,--width", c.width, "image width [px]")
-      ->capture_default_str()
       ->check(CLI::Range(32, 4096));
   app->add_option("--image-height,--height", c.height, "image height [px]")
-      ->capture_default_str()
       ->check(CLI::Range(32, 4096));
   app->add_option("--hfov-deg", c.hfov_deg, "horizontal field of view [deg]")
-      ->capture_default_str()
       ->check(CLI::Range(20.0, 150.0));
 }
 
@@ -333,34 +330,23 @@ int main(int argc, char** argv) {
   auto* seq = app.add_subcommand("sequences", "pose-logged HDF5 sequences (RoboDepth protocol)");
   seq->add_option("--out", so.out, "output HDF5 file")->required();
   seq->add_option("--num-sequences", so.num_sequences, "number of sequences")
-      ->capture_default_str()
       ->check(CLI::Range(1, 100000));
-  seq->add_option("--frames", so.frames, "frames per sequence")
-      ->capture_default_str()
-      ->check(CLI::Range(2, 100000));
+  seq->add_option("--frames", so.frames, "frames per sequence")->check(CLI::Range(2, 100000));
   seq->add_option("--first-index", so.first_index,
-                  "index of the first sequence (names seqNNN; with --seed makes placements)")
-      ->capture_default_str();
-  seq->add_option("--seed", so.seed, "random seed (deterministic output)")->capture_default_str();
+                  "index of the first sequence (names seqNNN; with --seed makes placements)");
+  seq->add_option("--seed", so.seed, "random seed (deterministic output)");
   seq->add_option("--style", so.style, "background family: 1 uterus phantom, 2 other trainer")
-      ->capture_default_str()
       ->check(CLI::Range(1, 2));
   seq->add_option("--step-mm", so.step_mm, "camera displacement per frame [mm]")
-      ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  seq->add_option("--depth-min", so.depth_min_m, "lowest nominal tip depth [m]")
-      ->capture_default_str();
-  seq->add_option("--depth-max", so.depth_max_m, "highest nominal tip depth [m]")
-      ->capture_default_str();
+  seq->add_option("--depth-min", so.depth_min_m, "lowest nominal tip depth [m]");
+  seq->add_option("--depth-max", so.depth_max_m, "highest nominal tip depth [m]");
   seq->add_option("--pose-noise-mm", so.pose_noise_mm, "std of noise on logged translations [mm]")
-      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   seq->add_option("--noise-scale", so.noise_scale,
                   "multiply the sensor's read and shot noise (1 = renderer default, 0 = none)")
-      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   seq->add_option("--pose-noise-deg", so.pose_noise_deg, "std of noise on logged rotations [deg]")
-      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   seq->add_option("--contact-sheet", so.contact_sheet, "write a contact sheet PNG here");
   seq->add_option("--reference-image", so.reference,
@@ -371,23 +357,18 @@ int main(int argc, char** argv) {
                                  "EndoVis-style tip segmentation folders: train, val, set1, set2");
   seg->add_option("--out", go.out, "output directory")->required();
   seg->add_option("--train", go.train, "training images (Set 1 family)")
-      ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
   seg->add_option("--val", go.val, "validation images (Set 1 family)")
-      ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
   seg->add_option("--test", go.test, "test images per set (set1, set2)")
-      ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
   seg->add_option("--phantoms", go.phantoms_per_split, "phantom placements in the training split")
-      ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  seg->add_option("--seed", go.seed, "random seed")->capture_default_str();
+  seg->add_option("--seed", go.seed, "random seed");
   seg->add_option("--mask", go.mask,
                   "what masks/ holds: tip (clevis + jaws, the segmenter's target) | tool (whole "
                   "instrument, for a shaft segmenter feeding the cylinder baseline)")
-      ->check(CLI::IsMember({"tip", "tool"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"tip", "tool"}));
   seg->add_option("--reference-image", go.reference,
                   "a real frame shown first on the contact sheets");
   add_camera_flags(seg, go.cam);

@@ -145,73 +145,56 @@ void add_options(CLI::App& app, Options& o) {
   rt::DeployConfig& c = o.c;
   app.add_option("--source", o.source,
                  "camera: sim (rendered phantom, closed loop) | video | folder | hdf5 (recorded: "
-                 "the robot is not driven)")
-      ->capture_default_str();
+                 "the robot is not driven)");
   app.add_option("--input", c.input, "video file / image folder / HDF5 sequence file");
   app.add_option("--sequence", c.sequence, "hdf5: sequence name (default: the first)");
   app.add_option("--backend", o.backend,
                  "robot: sim (UR5 kinematics) | urscript (UR real-time interface) | udp (send "
-                 "measurements to a ROS-side controller; robot not driven)")
-      ->capture_default_str();
-  app.add_option("--perception", o.perception,
-                 "models (segmenter + RoboDepth) | gt (ground-truth tip mask and depth: sim, hdf5)")
-      ->capture_default_str();
-  app.add_option("--seg-model", c.seg_model, "segmenter TorchScript (+ .json card)")
-      ->capture_default_str();
-  app.add_option("--depth-model", c.depth_model, "depth TorchScript (+ .json card)")
-      ->capture_default_str();
-  app.add_option("--threads", c.threads, "LibTorch intra-op threads")->capture_default_str();
+                 "measurements to a ROS-side controller; robot not driven)");
+  app.add_option(
+      "--perception", o.perception,
+      "models (segmenter + RoboDepth) | gt (ground-truth tip mask and depth: sim, hdf5)");
+  app.add_option("--seg-model", c.seg_model, "segmenter TorchScript (+ .json card)");
+  app.add_option("--depth-model", c.depth_model, "depth TorchScript (+ .json card)");
+  app.add_option("--threads", c.threads, "LibTorch intra-op threads");
   app.add_option("--depth-source", o.depth_source,
                  "with --perception models: model (RoboDepth) | gt (segmenter tip, ground-truth "
-                 "depth map: sim, hdf5)")
-      ->capture_default_str();
+                 "depth map: sim, hdf5)");
   app.add_option("--tip-gate", c.tip_gate_px,
                  "tip tracking gate [px]: use the mask component nearest the last tip if within "
-                 "this distance (else reject the frame); 0 = largest component every frame")
-      ->capture_default_str();
+                 "this distance (else reject the frame); 0 = largest component every frame");
   app.add_option("--tip-mode", o.tip_mode,
                  "tip point of the mask component, as build_heatmap --tip-mode: largest (its "
                  "centroid: tip masks) | distal (its far end from where it enters the image: "
-                 "whole-instrument masks)")
-      ->capture_default_str();
-  app.add_option("--motion", o.motion, "sim tool script: static|relocate|spiral")
-      ->capture_default_str();
-  app.add_option("--duration", c.duration_s, "simulated/control time [s]")->capture_default_str();
-  app.add_option("--camera-rate", c.camera_rate_hz, "camera frame rate [Hz] (sim, folder)")
-      ->capture_default_str();
+                 "whole-instrument masks)");
+  app.add_option("--motion", o.motion, "sim tool script: static|relocate|spiral");
+  app.add_option("--duration", c.duration_s, "simulated/control time [s]");
+  app.add_option("--camera-rate", c.camera_rate_hz, "camera frame rate [Hz] (sim, folder)");
   app.add_option("--time-scale", c.time_scale,
                  "simulated seconds per wall second (sim backend); < 1 gives perception more "
-                 "wall time per simulated second")
-      ->capture_default_str();
-  app.add_option("--seed", c.seed, "scene and noise seed")->capture_default_str();
-  app.add_option("--out", o.out_dir, "output directory")->capture_default_str();
+                 "wall time per simulated second");
+  app.add_option("--seed", c.seed, "scene and noise seed");
+  app.add_option("--out", o.out_dir, "output directory");
   app.add_option("--video", c.video_out, "annotated MJPG video (.avi) to write; empty = none");
   app.add_flag("--quiet", o.quiet, "no progress output");
-  app.add_option("--image-width", c.image_width, "sim camera width [px]")->capture_default_str();
-  app.add_option("--image-height", c.image_height, "sim camera height [px]")->capture_default_str();
-  app.add_option("--hfov-deg", c.hfov_deg, "horizontal field of view [deg] (sim, video, folder)")
-      ->capture_default_str();
-  app.add_option("--start-depth", c.start_depth_m, "sim: tip depth of the start view [m]")
-      ->capture_default_str();
+  app.add_option("--image-width", c.image_width, "sim camera width [px]");
+  app.add_option("--image-height", c.image_height, "sim camera height [px]");
+  app.add_option("--hfov-deg", c.hfov_deg, "horizontal field of view [deg] (sim, video, folder)");
+  app.add_option("--start-depth", c.start_depth_m, "sim: tip depth of the start view [m]");
   app.add_option("--insertion", c.insertion_m,
-                 "recorded sources: trocar distance behind the lens [m]")
-      ->capture_default_str();
+                 "recorded sources: trocar distance behind the lens [m]");
   app.add_option("--heatmap", c.heatmap,
                  "heatmap HDF5 (build_heatmap): targets from the view generator");
   app.add_option("--target-px", o.target_px, "fixed target pixel u v [px] (default: image centre)")
       ->expected(2);
   app.add_option("--depth-rule", o.depth_rule,
-                 "fixed (servo to --target-depth) | interval (no depth error inside [lo, hi])")
-      ->capture_default_str();
+                 "fixed (servo to --target-depth) | interval (no depth error inside [lo, hi])");
   lapfov::deploy::add_servo_options(app, o);
-  app.add_option("--ur-host", c.ur_host, "urscript: controller IPv4 address")
-      ->capture_default_str();
-  app.add_option("--ur-port", c.ur_port, "urscript: real-time interface port")
-      ->capture_default_str();
-  app.add_option("--speedl-time", c.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]")
-      ->capture_default_str();
-  app.add_option("--udp-host", c.udp_host, "udp: controller IPv4 address")->capture_default_str();
-  app.add_option("--udp-port", c.udp_port, "udp: controller port")->capture_default_str();
+  app.add_option("--ur-host", c.ur_host, "urscript: controller IPv4 address");
+  app.add_option("--ur-port", c.ur_port, "urscript: real-time interface port");
+  app.add_option("--speedl-time", c.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
+  app.add_option("--udp-host", c.udp_host, "udp: controller IPv4 address");
+  app.add_option("--udp-port", c.udp_port, "udp: controller port");
 }
 
 }  // namespace

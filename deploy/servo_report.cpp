@@ -47,57 +47,38 @@ sim::ToolScriptOptions ServoOptions::servo_sim_script() {
 }
 
 void add_servo_options(CLI::App& app, ServoOptions& o) {
-  app.add_option("--orientation", o.orientation, "orientation task: none|ivp|mrc")
-      ->capture_default_str();
+  app.add_option("--orientation", o.orientation, "orientation task: none|ivp|mrc");
   app.add_option("--jacobian", o.jacobian,
-                 "image Jacobian: full (exact, L_p J_de) | paper (J_img J_d, translation only)")
-      ->capture_default_str();
-  app.add_option("--rate", o.rate_hz, "control rate [Hz]: 125 (UR CB3) or 500 (e-series)")
-      ->capture_default_str();
+                 "image Jacobian: full (exact, L_p J_de) | paper (J_img J_d, translation only)");
+  app.add_option("--rate", o.rate_hz, "control rate [Hz]: 125 (UR CB3) or 500 (e-series)");
   app.add_option("--ks", o.K_s, "K_s diagonal on [v_z, w_x, w_y, w_z] (paper 3e-3 1 1 1)")
-      ->expected(4)
-      ->capture_default_str();
-  app.add_option("--kr", o.K_r, "K_r diagonal, RCM gain [1/s]")->expected(2)->capture_default_str();
-  app.add_option("--k-theta", o.k_theta, "roll gain [1/s]")->capture_default_str();
-  app.add_option("--k-d", o.k_d, "depth gain [1/s]")->capture_default_str();
-  app.add_option("--ki-theta", o.ki_theta, "integral roll gain [1/s^2]; 0 = paper (P only)")
-      ->capture_default_str();
+      ->expected(4);
+  app.add_option("--kr", o.K_r, "K_r diagonal, RCM gain [1/s]")->expected(2);
+  app.add_option("--k-theta", o.k_theta, "roll gain [1/s]");
+  app.add_option("--k-d", o.k_d, "depth gain [1/s]");
+  app.add_option("--ki-theta", o.ki_theta, "integral roll gain [1/s^2]; 0 = paper (P only)");
   app.add_option("--insertion-unit", o.insertion_unit_m,
                  "length unit of v_z in the 4-dof task space [m]: 1e-3 = mm (default, our "
-                 "reading of the paper), 1 = literal SI")
-      ->capture_default_str();
-  app.add_option("--target-depth", o.target_depth_m, "target tip depth [m]")->capture_default_str();
-  app.add_option("--depth-lo", o.depth_lo_m, "target depth interval low end [m]")
-      ->capture_default_str();
-  app.add_option("--depth-hi", o.depth_hi_m, "target depth interval high end [m]")
-      ->capture_default_str();
-  app.add_option("--spiral-radius", o.script.spiral_radius_m, "final spiral radius [m]")
-      ->capture_default_str();
-  app.add_option("--spiral-turns", o.script.spiral_turns, "spiral turns")->capture_default_str();
+                 "reading of the paper), 1 = literal SI");
+  app.add_option("--target-depth", o.target_depth_m, "target tip depth [m]");
+  app.add_option("--depth-lo", o.depth_lo_m, "target depth interval low end [m]");
+  app.add_option("--depth-hi", o.depth_hi_m, "target depth interval high end [m]");
+  app.add_option("--spiral-radius", o.script.spiral_radius_m, "final spiral radius [m]");
+  app.add_option("--spiral-turns", o.script.spiral_turns, "spiral turns");
   app.add_option("--spiral-hold", o.script.spiral_hold_s,
-                 "still time before and after the spiral [s]")
-      ->capture_default_str();
+                 "still time before and after the spiral [s]");
   app.add_option("--relocate-period", o.script.relocate_period_s,
-                 "time between tool relocations [s]")
-      ->capture_default_str();
-  app.add_option("--relocate-step", o.script.relocate_step_m, "relocation distance scale [m]")
-      ->capture_default_str();
+                 "time between tool relocations [s]");
+  app.add_option("--relocate-step", o.script.relocate_step_m, "relocation distance scale [m]");
   app.add_option("--converged-px", o.converged_px,
-                 "convergence: image error below this [px] and depth in the interval")
-      ->capture_default_str();
-  app.add_option("--max-linear-speed", o.limits.max_linear_speed_mps, "safety [m/s]")
-      ->capture_default_str();
-  app.add_option("--max-angular-speed", o.limits.max_angular_speed_radps, "safety [rad/s]")
-      ->capture_default_str();
-  app.add_option("--max-linear-accel", o.limits.max_linear_accel_mps2, "safety [m/s^2]")
-      ->capture_default_str();
-  app.add_option("--max-angular-accel", o.limits.max_angular_accel_radps2, "safety [rad/s^2]")
-      ->capture_default_str();
-  app.add_option("--max-rcm-error", o.limits.max_rcm_error_m, "safety: RCM-error stop [m]")
-      ->capture_default_str();
+                 "convergence: image error below this [px] and depth in the interval");
+  app.add_option("--max-linear-speed", o.limits.max_linear_speed_mps, "safety [m/s]");
+  app.add_option("--max-angular-speed", o.limits.max_angular_speed_radps, "safety [rad/s]");
+  app.add_option("--max-linear-accel", o.limits.max_linear_accel_mps2, "safety [m/s^2]");
+  app.add_option("--max-angular-accel", o.limits.max_angular_accel_radps2, "safety [rad/s^2]");
+  app.add_option("--max-rcm-error", o.limits.max_rcm_error_m, "safety: RCM-error stop [m]");
   app.add_option("--stale-after", o.limits.stale_after_s,
-                 "safety watchdog: a measurement older than this [s] ramps the command down")
-      ->capture_default_str();
+                 "safety watchdog: a measurement older than this [s] ramps the command down");
 }
 
 void ErrorTrace::push(double t, double eu, double ev, double ed, double mis_deg, double rcm_m) {

@@ -249,35 +249,25 @@ int main(int argc, char** argv) {
       "servo_sim"};
   Options o;
   lapfov::app::add_config_option(app);
-  app.add_option("--motion", o.motion, "scripted tool motion: static|relocate|spiral")
-      ->capture_default_str();
+  app.add_option("--motion", o.motion, "scripted tool motion: static|relocate|spiral");
   app.add_option("--duration", o.duration_s,
-                 "simulated time [s]; 0 = per motion (static 30, relocate 4 x period, spiral 70)")
-      ->capture_default_str();
-  app.add_option("--out", o.out_dir, "output directory")->capture_default_str();
-  app.add_option("--seed", o.seed, "noise/dropout seed")->capture_default_str();
+                 "simulated time [s]; 0 = per motion (static 30, relocate 4 x period, spiral 70)");
+  app.add_option("--out", o.out_dir, "output directory");
+  app.add_option("--seed", o.seed, "noise/dropout seed");
   app.add_flag("--quiet", o.quiet, "no progress output");
   lapfov::deploy::add_servo_options(app, o);
-  app.add_option("--trocar", o.trocar_m, "trocar point in base [m]")
-      ->expected(3)
-      ->capture_default_str();
-  app.add_option("--view-tilt-deg", o.view_tilt_deg, "start view tilt from vertical [deg]")
-      ->capture_default_str();
-  app.add_option("--insertion", o.insertion_m, "lens past the trocar at start [m]")
-      ->capture_default_str();
-  app.add_option("--scope-length", o.scope_length_m, "flange to lens along the scope [m]")
-      ->capture_default_str();
-  app.add_option("--image-width", o.image_width, "[px]")->capture_default_str();
-  app.add_option("--image-height", o.image_height, "[px]")->capture_default_str();
-  app.add_option("--hfov-deg", o.hfov_deg, "horizontal field of view [deg]")->capture_default_str();
-  app.add_option("--camera-rate", o.sensor.rate_hz, "measurement rate [Hz]; 0 = every control tick")
-      ->capture_default_str();
-  app.add_option("--noise-px", o.sensor.noise_px, "tip pixel noise std [px]")
-      ->capture_default_str();
-  app.add_option("--noise-depth", o.sensor.noise_depth_m, "tip depth noise std [m]")
-      ->capture_default_str();
-  app.add_option("--delay", o.sensor.delay_s, "measurement latency [s]")->capture_default_str();
-  app.add_option("--dropout", o.sensor.dropout, "probability a capture is lost [0,1)")
-      ->capture_default_str();
+  app.add_option("--trocar", o.trocar_m, "trocar point in base [m]")->expected(3);
+  app.add_option("--view-tilt-deg", o.view_tilt_deg, "start view tilt from vertical [deg]");
+  app.add_option("--insertion", o.insertion_m, "lens past the trocar at start [m]");
+  app.add_option("--scope-length", o.scope_length_m, "flange to lens along the scope [m]");
+  app.add_option("--image-width", o.image_width, "[px]");
+  app.add_option("--image-height", o.image_height, "[px]");
+  app.add_option("--hfov-deg", o.hfov_deg, "horizontal field of view [deg]");
+  app.add_option("--camera-rate", o.sensor.rate_hz,
+                 "measurement rate [Hz]; 0 = every control tick");
+  app.add_option("--noise-px", o.sensor.noise_px, "tip pixel noise std [px]");
+  app.add_option("--noise-depth", o.sensor.noise_depth_m, "tip depth noise std [m]");
+  app.add_option("--delay", o.sensor.delay_s, "measurement latency [s]");
+  app.add_option("--dropout", o.sensor.dropout, "probability a capture is lost [0,1)");
   return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
 }

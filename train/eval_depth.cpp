@@ -53,22 +53,17 @@ void add_motion_scale_options(CLI::App& app, Options& o) {
                  "also report 'RoboDepth + motion scale' (beyond the paper): the network's depth "
                  "times a scale estimated online from frame i-GAP warped into frame i with the "
                  "logged poses (running median per sequence, causal); 0 = off")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--motion-scale-window", o.ms_window,
                  "estimates in the running median of the motion scale")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
+      ->check(CLI::PositiveNumber);
   app.add_option("--motion-scale-roi", o.ms_radius,
                  "score the motion scale only on the tissue within this radius of the tip mask "
                  "[px at the file's resolution], the instrument excluded; 0 = whole image")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app.add_option("--motion-scale-steps", o.ms.steps, "log-spaced scale candidates in [0.5, 2]")
-      ->capture_default_str();
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--motion-scale-steps", o.ms.steps, "log-spaced scale candidates in [0.5, 2]");
   app.add_option("--motion-scale-min-baseline", o.ms.min_baseline_m,
-                 "camera translations shorter than this give no motion-scale estimate [m]")
-      ->capture_default_str();
+                 "camera translations shorter than this give no motion-scale estimate [m]");
 }
 
 void add_options(CLI::App& app, Options& o) {
@@ -79,33 +74,25 @@ void add_options(CLI::App& app, Options& o) {
       ->check(CLI::ExistingFile);
   app.add_option("--out", o.out, "output folder")->required();
   app.add_option("--method", o.method, "net | cylinder | both")
-      ->check(CLI::IsMember({"net", "cylinder", "both"}))
-      ->capture_default_str();
-  app.add_option("--every", o.every, "use every k-th frame")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--max-frames", o.max_frames, "stop after this many frames (0 = all)")
-      ->capture_default_str();
+      ->check(CLI::IsMember({"net", "cylinder", "both"}));
+  app.add_option("--every", o.every, "use every k-th frame")->check(CLI::PositiveNumber);
+  app.add_option("--max-frames", o.max_frames, "stop after this many frames (0 = all)");
   app.add_option("--shaft-radius", o.cyl.shaft_radius_m,
-                 "instrument shaft radius for the cylinder baseline [m]")
-      ->capture_default_str();
+                 "instrument shaft radius for the cylinder baseline [m]");
   app.add_option("--baseline-scale", o.baseline_scale,
                  "run the cylinder baseline on masks resized by this factor (0.5 = the CPU model's "
                  "160x128)")
-      ->check(CLI::Range(0.1, 1.0))
-      ->capture_default_str();
+      ->check(CLI::Range(0.1, 1.0));
   app.add_option("--tip-seg-model", o.tip_seg_model,
                  "tip segmenter (TorchScript + card): its predicted tip mask selects the pixels of "
                  "both methods instead of the GT tip mask (the GT mask still gives the GT depth)");
   app.add_option("--tool-seg-model", o.tool_seg_model,
                  "whole-instrument segmenter: the cylinder fits its predicted mask's edges instead "
                  "of the GT tool mask's");
-  app.add_option("--depth-bins,--bins", o.edges, "tip-depth bin edges [m]")->capture_default_str();
-  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)")
-      ->capture_default_str();
-  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--qualitative", o.num_qualitative, "frames in qualitative.png")
-      ->capture_default_str();
+  app.add_option("--depth-bins,--bins", o.edges, "tip-depth bin edges [m]");
+  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)");
+  app.add_option("--device", o.device, "cpu | cuda[:N]");
+  app.add_option("--qualitative", o.num_qualitative, "frames in qualitative.png");
   add_motion_scale_options(app, o);
 }
 

@@ -43,17 +43,14 @@ void add_options(CLI::App& app, Options& o) {
                  "evaluate only the last N ids (sorted) of each set: the frames train_seg "
                  "--holdout-last N held out")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)")
-      ->capture_default_str();
+  app.add_option("--device", o.device, "cpu | cuda[:N]");
+  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)");
   app.add_option("--tip-mode", o.tip_mode,
                  "tip point for ITPA: largest (centroid of the largest connected component, "
                  "SPEC) | whole (centroid of the mask) | snapped (largest, moved onto the mask)")
-      ->check(CLI::IsMember({"largest", "whole", "snapped"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"largest", "whole", "snapped"}));
   app.add_option("--overlays", o.overlays, "best and worst images (by IoU) to render per set")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+      ->check(CLI::NonNegativeNumber);
 }
 
 json mean_std_json(const lp::MeanStd& m) {

@@ -30,111 +30,84 @@ void add_training_options(CLI::App& app, Options& opt) {
       ->check(CLI::ExistingFile);
   app.add_option("--out", opt.out, "output folder")->required();
   app.add_option("--width-mult", o.net.width_mult,
-                 "encoder/decoder channel multiplier (1 = ResNet-18)")
-      ->capture_default_str();
-  app.add_option("--min-depth", o.net.min_depth_m, "Dmin of Eq. (1) [m]")->capture_default_str();
-  app.add_option("--max-depth", o.net.max_depth_m, "Dmax of Eq. (1) [m]")->capture_default_str();
+                 "encoder/decoder channel multiplier (1 = ResNet-18)");
+  app.add_option("--min-depth", o.net.min_depth_m, "Dmin of Eq. (1) [m]");
+  app.add_option("--max-depth", o.net.max_depth_m, "Dmax of Eq. (1) [m]");
   app.add_option("--init-depth", o.net.init_depth_m,
-                 "depth the untrained net starts at [m] (disparity-head bias; 0 = bias 0)")
-      ->capture_default_str();
+                 "depth the untrained net starts at [m] (disparity-head bias; 0 = bias 0)");
   // --height/--width: the former names of --input-height/--input-width (train_seg's).
-  app.add_option("--input-height,--height", o.height, "network input height [px], multiple of 32")
-      ->capture_default_str();
-  app.add_option("--input-width,--width", o.width, "network input width [px], multiple of 32")
-      ->capture_default_str();
-  app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
-  app.add_option("--batch-size", o.batch_size, "pairs per step (each gives 2 target views)")
-      ->capture_default_str();
-  app.add_option("--lr", o.learning_rate, "Adam learning rate (betas 0.9, 0.999)")
-      ->capture_default_str();
+  app.add_option("--input-height,--height", o.height, "network input height [px], multiple of 32");
+  app.add_option("--input-width,--width", o.width, "network input width [px], multiple of 32");
+  app.add_option("--epochs", o.epochs, "epochs");
+  app.add_option("--batch-size", o.batch_size, "pairs per step (each gives 2 target views)");
+  app.add_option("--lr", o.learning_rate, "Adam learning rate (betas 0.9, 0.999)");
   app.add_option("--lr-step-epochs", o.lr_step_epochs,
-                 "decay lr by --lr-gamma every N epochs (0 = never)")
-      ->capture_default_str();
-  app.add_option("--lr-gamma", o.lr_gamma, "lr decay factor")->capture_default_str();
+                 "decay lr by --lr-gamma every N epochs (0 = never)");
+  app.add_option("--lr-gamma", o.lr_gamma, "lr decay factor");
   app.add_option("--max-pairs-per-epoch", o.max_pairs_per_epoch,
-                 "random subset of the pairs per epoch (0 = all of S)")
-      ->capture_default_str();
-  app.add_option("--min-level", o.min_level, "smallest pair level l (baseline 2^l frames)")
-      ->capture_default_str();
-  app.add_option("--max-level", o.max_level, "largest pair level l (-1 = all)")
-      ->capture_default_str();
+                 "random subset of the pairs per epoch (0 = all of S)");
+  app.add_option("--min-level", o.min_level, "smallest pair level l (baseline 2^l frames)");
+  app.add_option("--max-level", o.max_level, "largest pair level l (-1 = all)");
   app.add_option("--pair-sampling", o.pair_sampling,
                  "how an epoch's subset of S is drawn (with --max-pairs-per-epoch): uniform | "
                  "level (an equal share per level, so long baselines are not diluted)")
-      ->check(CLI::IsMember({"uniform", "level"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"uniform", "level"}));
 }
 
 void add_loss_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
-  app.add_option("--alpha", o.loss.alpha, "SSIM weight of Eq. (4)")->capture_default_str();
-  app.add_option("--mu", o.loss.mu, "reconstruction weight of Eq. (5)")->capture_default_str();
-  app.add_option("--lambda", o.loss.lambda, "smoothness weight of Eq. (5)")->capture_default_str();
-  app.add_option("--num-scales", o.loss.num_scales, "loss scales (4 = {1,1/2,1/4,1/8})")
-      ->capture_default_str();
+  app.add_option("--alpha", o.loss.alpha, "SSIM weight of Eq. (4)");
+  app.add_option("--mu", o.loss.mu, "reconstruction weight of Eq. (5)");
+  app.add_option("--lambda", o.loss.lambda, "smoothness weight of Eq. (5)");
+  app.add_option("--num-scales", o.loss.num_scales, "loss scales (4 = {1,1/2,1/4,1/8})");
   app.add_option("--smoothness-on", o.loss.smoothness_on,
-                 "map the smoothness acts on: depth (paper, metres) | norm_disp (monodepth2)")
-      ->capture_default_str();
+                 "map the smoothness acts on: depth (paper, metres) | norm_disp (monodepth2)");
   app.add_option("--brightness", o.loss.brightness,
                  "align the warped source's exposure before Eq. (4): none (paper) | gain (one "
                  "factor per pair, for a light that moves with the scope)")
-      ->check(CLI::IsMember({"none", "gain"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"none", "gain"}));
   app.add_option("--tool-weight", o.loss.tool_weight,
                  "extra Eq. (4) weight on pixels near the instrument: they count 1 + W times "
                  "(needs /tool_mask in the training files; 0 = off, the paper)")
-      ->check(CLI::Range(0.0, 1000.0))
-      ->capture_default_str();
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--tool-dilate-px", o.loss.tool_dilate_px,
                  "with --tool-weight: grow the tool mask by this many pixels at network "
                  "resolution, so both sides of its silhouette count")
-      ->check(CLI::Range(0, 16))
-      ->capture_default_str();
+      ->check(CLI::Range(0, 16));
   // --hflip: the former name of --aug-hflip (train_seg's).
   app.add_option("--aug-hflip,--hflip", o.hflip_p,
                  "share of pairs mirrored left-right, poses and intrinsics with them (0 = off)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--color-jitter", o.color_jitter,
                  "brightness/contrast/saturation jitter of the network input, factors in "
                  "[1-x, 1+x] (0 = off)")
-      ->check(CLI::Range(0.0, 0.99))
-      ->capture_default_str();
+      ->check(CLI::Range(0.0, 0.99));
   app.add_option("--translation-scale", o.translation_scale,
-                 "multiply every logged translation (scale experiment; 1 = as logged)")
-      ->capture_default_str();
+                 "multiply every logged translation (scale experiment; 1 = as logged)");
   app.add_option("--max-plausible-translation", o.max_plausible_translation_m,
-                 "refuse poses with larger translations [m] (catches millimetres)")
-      ->capture_default_str();
+                 "refuse poses with larger translations [m] (catches millimetres)");
 }
 
 void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
   app.add_option("--ema-decay", o.ema_decay,
                  "exponential moving average of the weights, validated and exported (0 = off)")
-      ->check(CLI::Range(0.0, 0.9999))
-      ->capture_default_str();
-  app.add_option("--grad-clip", o.grad_clip_norm, "gradient norm clip (0 = off)")
-      ->capture_default_str();
-  app.add_option("--val-every", o.val_every_epochs, "validate every N epochs")
-      ->capture_default_str();
-  app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation")
-      ->capture_default_str();
+      ->check(CLI::Range(0.0, 0.9999));
+  app.add_option("--grad-clip", o.grad_clip_norm, "gradient norm clip (0 = off)");
+  app.add_option("--val-every", o.val_every_epochs, "validate every N epochs");
+  app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation");
   auto* keep = app.add_flag("--keep-best,!--keep-last", o.export_best_val,
                             "export the epoch with the lowest validation tip AbsRel (default; the "
-                            "last without --val) or the last epoch")
-                   ->capture_default_str();
+                            "last without --val) or the last epoch");
   // --export best|last: the former form of --keep-best/--keep-last (train_seg's).
   app.add_option_function<std::string>(
          "--export", [&o](const std::string& v) { o.export_best_val = v == "best"; },
          "best | last: same as --keep-best | --keep-last")
       ->check(CLI::IsMember({"best", "last"}))
       ->excludes(keep);
-  app.add_option("--seed", o.seed, "random seed")->capture_default_str();
-  app.add_option("--threads", o.num_threads, "LibTorch intra-op threads (0 = LibTorch default)")
-      ->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed");
+  app.add_option("--threads", o.num_threads, "LibTorch intra-op threads (0 = LibTorch default)");
   app.add_flag("--resume,!--no-resume", o.resume,
                "continue from the checkpoint in OUT if there is one (default); --no-resume "
-               "deletes it and starts over")
-      ->capture_default_str();
+               "deletes it and starts over");
 }
 
 // OUT/curves.png: the training loss and, with --val, the validation AbsRel.

@@ -61,73 +61,56 @@ void add_training_options(CLI::App& app, Options& opt) {
   app.add_option("--max-train-images", opt.max_train,
                  "use only the first N training images (0 = all)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--width-mult", o.width_mult, "UNet11 channel width multiplier (1 = TernausNet)")
-      ->capture_default_str();
-  app.add_flag("--batch-norm,!--no-batch-norm", o.batch_norm, "BatchNorm after every conv")
-      ->capture_default_str();
-  app.add_option("--input-height", o.input_height, "network input height [px], multiple of 32")
-      ->capture_default_str();
-  app.add_option("--input-width", o.input_width, "network input width [px], multiple of 32")
-      ->capture_default_str();
-  app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
-  app.add_option("--batch-size", o.batch_size, "batch size")->capture_default_str();
-  app.add_option("--lr", o.lr, "Adam learning rate")->capture_default_str();
-  app.add_option("--beta1", o.beta1, "Adam beta1")->capture_default_str();
-  app.add_option("--beta2", o.beta2, "Adam beta2")->capture_default_str();
-  app.add_option("--weight-decay", o.weight_decay, "Adam weight decay")->capture_default_str();
-  app.add_option("--w-ce", o.w_ce, "loss weight of cross entropy")->capture_default_str();
-  app.add_option("--w-lovasz", o.w_lovasz, "loss weight of Lovasz-softmax")->capture_default_str();
-  app.add_option("--w-gdl", o.w_gdl, "loss weight of generalized Dice")->capture_default_str();
-  app.add_option("--seed", o.seed, "random seed (init, order, augmentation)")
-      ->capture_default_str();
-  app.add_option("--device", o.device, "cpu | cuda[:N]")->capture_default_str();
-  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)")
-      ->capture_default_str();
+  app.add_option("--width-mult", o.width_mult, "UNet11 channel width multiplier (1 = TernausNet)");
+  app.add_flag("--batch-norm,!--no-batch-norm", o.batch_norm, "BatchNorm after every conv");
+  app.add_option("--input-height", o.input_height, "network input height [px], multiple of 32");
+  app.add_option("--input-width", o.input_width, "network input width [px], multiple of 32");
+  app.add_option("--epochs", o.epochs, "epochs");
+  app.add_option("--batch-size", o.batch_size, "batch size");
+  app.add_option("--lr", o.lr, "Adam learning rate");
+  app.add_option("--beta1", o.beta1, "Adam beta1");
+  app.add_option("--beta2", o.beta2, "Adam beta2");
+  app.add_option("--weight-decay", o.weight_decay, "Adam weight decay");
+  app.add_option("--w-ce", o.w_ce, "loss weight of cross entropy");
+  app.add_option("--w-lovasz", o.w_lovasz, "loss weight of Lovasz-softmax");
+  app.add_option("--w-gdl", o.w_gdl, "loss weight of generalized Dice");
+  app.add_option("--seed", o.seed, "random seed (init, order, augmentation)");
+  app.add_option("--device", o.device, "cpu | cuda[:N]");
+  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)");
   app.add_option("--checkpoint-every", o.checkpoint_every_batches,
-                 "checkpoint every N batches (and at every epoch end)")
-      ->capture_default_str();
+                 "checkpoint every N batches (and at every epoch end)");
   app.add_flag("--keep-best,!--keep-last", o.keep_best,
-               "export the epoch with the best validation IoU (default) or the last epoch")
-      ->capture_default_str();
+               "export the epoch with the best validation IoU (default) or the last epoch");
   app.add_option("--init-model", o.init_model,
                  "TorchScript model (with card) to start from: fine-tuning");
   app.add_option("--stop-after-batches", o.stop_after_batches,
                  "stop after N batches in this call, as if killed (for testing resume)");
   app.add_flag("--resume,!--no-resume", o.resume,
                "continue from the checkpoint in OUT if there is one (default); --no-resume "
-               "deletes it and starts over")
-      ->capture_default_str();
+               "deletes it and starts over");
 }
 
 void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {
   auto& a = o.augment;
-  app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation")
-      ->capture_default_str();
-  app.add_option("--aug-hflip", a.hflip_p, "horizontal flip probability")->capture_default_str();
-  app.add_option("--aug-vflip", a.vflip_p, "vertical flip probability")->capture_default_str();
-  app.add_option("--aug-scale-min", a.scale_min, "min zoom")->capture_default_str();
-  app.add_option("--aug-scale-max", a.scale_max, "max zoom")->capture_default_str();
-  app.add_option("--aug-rotate-deg", a.rotate_deg, "max rotation [deg]")->capture_default_str();
-  app.add_option("--aug-brightness", a.brightness, "max brightness shift [0,1 units]")
-      ->capture_default_str();
-  app.add_option("--aug-contrast", a.contrast, "contrast factor range 1 +- c")
-      ->capture_default_str();
-  app.add_option("--aug-hue-deg", a.hue_deg, "max hue shift [deg]")->capture_default_str();
-  app.add_option("--aug-gamma-min", a.gamma_min, "min gamma")->capture_default_str();
-  app.add_option("--aug-gamma-max", a.gamma_max, "max gamma")->capture_default_str();
-  app.add_option("--aug-blur-p", a.blur_p, "Gaussian blur probability")->capture_default_str();
-  app.add_option("--aug-blur-sigma", a.blur_sigma_max_px, "max blur sigma [px]")
-      ->capture_default_str();
-  app.add_option("--aug-noise", a.noise_sigma_max, "max noise std [0,1 units]")
-      ->capture_default_str();
+  app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation");
+  app.add_option("--aug-hflip", a.hflip_p, "horizontal flip probability");
+  app.add_option("--aug-vflip", a.vflip_p, "vertical flip probability");
+  app.add_option("--aug-scale-min", a.scale_min, "min zoom");
+  app.add_option("--aug-scale-max", a.scale_max, "max zoom");
+  app.add_option("--aug-rotate-deg", a.rotate_deg, "max rotation [deg]");
+  app.add_option("--aug-brightness", a.brightness, "max brightness shift [0,1 units]");
+  app.add_option("--aug-contrast", a.contrast, "contrast factor range 1 +- c");
+  app.add_option("--aug-hue-deg", a.hue_deg, "max hue shift [deg]");
+  app.add_option("--aug-gamma-min", a.gamma_min, "min gamma");
+  app.add_option("--aug-gamma-max", a.gamma_max, "max gamma");
+  app.add_option("--aug-blur-p", a.blur_p, "Gaussian blur probability");
+  app.add_option("--aug-blur-sigma", a.blur_sigma_max_px, "max blur sigma [px]");
+  app.add_option("--aug-noise", a.noise_sigma_max, "max noise std [0,1 units]");
   app.add_option(
-         "--crop-height", a.crop_height,
-         "train on crops of this height [px] (0 = whole input); inference uses whole frames")
-      ->capture_default_str();
-  app.add_option("--crop-width", a.crop_width, "train on crops of this width [px]")
-      ->capture_default_str();
-  app.add_option("--crop-tip-p", a.crop_tip_p, "probability that a crop contains a tip pixel")
-      ->capture_default_str();
+      "--crop-height", a.crop_height,
+      "train on crops of this height [px] (0 = whole input); inference uses whole frames");
+  app.add_option("--crop-width", a.crop_width, "train on crops of this width [px]");
+  app.add_option("--crop-tip-p", a.crop_tip_p, "probability that a crop contains a tip pixel");
 }
 
 // The training and validation images and a description of where they came from.

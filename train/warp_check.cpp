@@ -44,16 +44,13 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--sequence", o.seq, "sequence name (default: the first)");
   // --source, --target, --model: the former names (deploy's --source is a frame-source kind,
   // its --depth-model the same RoboDepth file).
-  app.add_option("-m,--source-frame,--source", o.m, "source frame index M")->capture_default_str();
-  app.add_option("-n,--target-frame,--target", o.n, "target frame index N")->capture_default_str();
-  app.add_option("--depth", o.depth_src, "gt | model")
-      ->check(CLI::IsMember({"gt", "model"}))
-      ->capture_default_str();
+  app.add_option("-m,--source-frame,--source", o.m, "source frame index M");
+  app.add_option("-n,--target-frame,--target", o.n, "target frame index N");
+  app.add_option("--depth", o.depth_src, "gt | model")->check(CLI::IsMember({"gt", "model"}));
   app.add_option("--depth-model,--model", o.model, "RoboDepth model for --depth model");
   app.add_option("--out", o.out, "output folder")->required();
-  app.add_option("--alpha", o.alpha, "SSIM weight of Eq. (4)")->capture_default_str();
-  app.add_option("--max-error", o.max_error, "error at the top of the colour scale")
-      ->capture_default_str();
+  app.add_option("--alpha", o.alpha, "SSIM weight of Eq. (4)");
+  app.add_option("--max-error", o.max_error, "error at the top of the colour scale");
   app.add_option(
          "--ee-cam-offset", o.ee_cam_offset_m,
          "add this translation (x y z) [m] to T_ee_cam: what a calibration error looks like")

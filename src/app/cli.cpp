@@ -69,6 +69,7 @@ std::vector<CLI::ConfigItem> YamlConfig::from_config(std::istream& input) const 
 }
 
 void add_config_option(CLI::App& app) {
+  app.option_defaults()->always_capture_default();
   app.config_formatter(std::make_shared<YamlConfig>());
   app.set_config("--config", "", "YAML config file; command-line flags override its values");
   app.allow_config_extras(false);

@@ -18,7 +18,8 @@ class YamlConfig : public CLI::Config {
   std::vector<CLI::ConfigItem> from_config(std::istream& input) const override;
 };
 
-/// Adds `--config FILE` (YAML) to `app`; its values are defaults that flags override.
+/// Adds `--config FILE` (YAML) to `app`; its values are defaults that flags override. Every
+/// option added afterwards shows its default in --help. Call before adding options.
 void add_config_option(CLI::App& app);
 
 /// Silences OpenCV's and FFmpeg's own logging for this process, so a tool that opens videos
