@@ -269,6 +269,115 @@ TEST(PoseImport, ReadsBothRowFormatsAndRejectsBadRows) {
   EXPECT_THROW(data::read_pose_csv(bad), data::DataError);
 }
 
+// The columns are found by header name: the same poses in another column order read the same;
+// the matrix form too, by T_base_ee_RC names; header-less only in the default order.
+TEST(PoseImport, HeaderNamesTheColumnsInAnyOrder) {
+  const auto dir = tmp_dir();
+  const auto ref = (dir / "ref.csv").string(), shuffled = (dir / "shuffled.csv").string();
+  std::ofstream(ref) << "0.5,0.1,0.2,0.3,0,0,0.7071068,0.7071068\n"
+                        "0.6,-0.1,0.25,0.31,0.5,0.5,0.5,0.5\n";
+  std::ofstream(shuffled) << "t,qw,qx,qy,qz,x,y,z\n"
+                             "0.5,0.7071068,0,0,0.7071068,0.1,0.2,0.3\n"
+                             "0.6,0.5,0.5,0.5,0.5,-0.1,0.25,0.31\n";
+  const auto a = data::read_pose_csv(ref), b = data::read_pose_csv(shuffled);
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_DOUBLE_EQ(a[i].t_s, b[i].t_s);
+    EXPECT_TRUE(a[i].T_base_ee.isApprox(b[i].T_base_ee, 1e-12)) << i;
+  }
+  EXPECT_NEAR(b[0].T_base_ee(1, 0), 1.0, 1e-6);  // 90 deg about z, not a misread quaternion
+  EXPECT_NEAR(b[1].T_base_ee(1, 3), 0.25, 1e-12);
+  // Matrix by name, columns reversed, no t: t from the row index.
+  std::string header, row;
+  for (int i = 15; i >= 0; --i) {
+    header += std::string(i == 15 ? "" : ",") + "T_base_ee_" + std::to_string(i / 4) +
+              std::to_string(i % 4);
+    const double m[16] = {0, -1, 0, 0.4, 1, 0, 0, 0.1, 0, 0, 1, 0.3, 0, 0, 0, 1};
+    row += std::string(i == 15 ? "" : ",") + std::to_string(m[i]);
+  }
+  const auto mat = (dir / "matrix.csv").string();
+  std::ofstream(mat) << header << "\n" << row << "\n" << row << "\n";
+  const auto c = data::read_pose_csv(mat, 0.25);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_DOUBLE_EQ(c[0].T_base_ee(0, 3), 0.4);
+  EXPECT_DOUBLE_EQ(c[0].T_base_ee(0, 1), -1.0);
+  EXPECT_DOUBLE_EQ(c[1].t_s, 0.25);
+}
+
+TEST(PoseImport, HeaderWithUnknownOrMissingColumnsIsRefusedNamingThem) {
+  const auto p = (tmp_dir() / "hdr.csv").string();
+  auto error_of = [&](const std::string& text) {
+    std::ofstream(p) << text;
+    try {
+      data::read_pose_csv(p);
+    } catch (const data::DataError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string row = "\n0,0,0,0,0,0,0,1\n";
+  std::string e = error_of("t,x,y,z,qx,qy,qz,w" + row);
+  EXPECT_NE(e.find(p + ":1: pose header: unknown column 'w' (did you mean 'qw'?); missing 'qw'"),
+            std::string::npos)
+      << e;
+  e = error_of("time,x,y,z,qx,qy,qz,qw" + row);
+  EXPECT_NE(e.find("unknown column 'time' (did you mean 't'?); missing 't'"), std::string::npos)
+      << e;
+  e = error_of("t,x,y,z,qx,qy,qz,qw,extra\n0,0,0,0,0,0,0,1,5\n");
+  EXPECT_NE(e.find("unknown column 'extra'"), std::string::npos) << e;
+  e = error_of("t,x,x,z,qx,qy,qz,qw" + row);
+  EXPECT_NE(e.find("duplicated 'x'; missing 'y'"), std::string::npos) << e;
+  e = error_of("t,x,y,z,qx,qy,qz" + row);
+  EXPECT_NE(e.find("missing 'qw'"), std::string::npos) << e;
+  // A row that does not match its header is refused by line.
+  e = error_of("t,x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,0,1\n0,0,0,0,0,0,1\n");
+  EXPECT_NE(e.find(p + ":3: expected 8 values, got 7"), std::string::npos) << e;
+  // Header-less: only the documented orders (8, 16 or 17 values).
+  e = error_of("0,0,0,0,0,1,0,0,0\n");
+  EXPECT_NE(e.find(p + ":1: expected 8 (t,x,y,z,qx,qy,qz,qw), 16 or 17 values, got 9"),
+            std::string::npos)
+      << e;
+}
+
+TEST(PoseImport, CalibrationUnknownKeyNamesFileLineAndClosestKey) {
+  const auto p = (tmp_dir() / "calib_typo.yaml").string();
+  std::ofstream(p) << "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\n"
+                      "distortion: [0.1, 0, 0, 0, 0]\n"
+                      "T_ee_cam: [1,0,0,0, 0,1,0,0, 0,0,1,0.2, 0,0,0,1]\n";
+  try {
+    data::read_calibration_yaml(p);
+    FAIL() << "a misspelt dist must not import without distortion";
+  } catch (const data::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find(p + ":2: unknown key 'distortion'; did you mean 'dist'?"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(PoseImport, CalibrationImageSizeAndResiduals) {
+  const auto p = (tmp_dir() / "calib_size.yaml").string();
+  const std::string base =
+      "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\n"
+      "T_ee_cam: [1,0,0,0, 0,1,0,0, 0,0,1,0.2, 0,0,0,1]\n";
+  std::ofstream(p) << base << "image_size: [320, 256]\nresiduals: {reprojection_rms_px: 0.2}\n";
+  const auto c = data::read_calibration_yaml(p);
+  EXPECT_EQ(c.image_width, 320);
+  EXPECT_EQ(c.image_height, 256);
+  std::ofstream(p) << base;
+  EXPECT_EQ(data::read_calibration_yaml(p).image_width, 0);  // not given
+  for (const char* bad : {"image_size: [320]\n", "image_size: [320, 0]\n",
+                          "image_size: [320.5, 256]\n", "image_size: big\n"}) {
+    std::ofstream(p) << base << bad;
+    try {
+      data::read_calibration_yaml(p);
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const data::DataError& e) {
+      EXPECT_NE(std::string(e.what()).find(p + ": image_size"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(PoseImport, CalibrationYamlNamesMissingField) {
   const auto p = (tmp_dir() / "calib.yaml").string();
   std::ofstream(p) << "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\ndist: [0.1, 0, 0, 0, 0]\n";
