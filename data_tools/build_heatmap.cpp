@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/heatmap_io.hpp"
@@ -31,6 +32,9 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(build_heatmap: tool-tip frequency heatmap (the paper's domain knowledge) from surgical videos, image folders or HDF5 sequences -> HDF5 (lapfov.heatmap/1) + PNG + JSON stats)";
 
 struct Options {
   std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats;
@@ -298,16 +302,7 @@ int run_build(const Options& o) {
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  lapfov::app::silence_video_decoder_logs();
-  CLI::App app{
-      "build_heatmap: tool-tip frequency heatmap (the paper's domain knowledge) from surgical "
-      "videos, image folders or HDF5 sequences -> HDF5 (lapfov.heatmap/1) + PNG + JSON stats",
-      "build_heatmap"};
-  lapfov::app::add_config_option(app);
-  Options o;
+void add_options(CLI::App& app, Options& o) {
   app.add_option("--seg-model,--model", o.model,
                  "segmenter (TorchScript + .json card), e.g. weights/seg_real.pt");
   app.add_option("--inputs", o.inputs,
@@ -351,13 +346,20 @@ int main(int argc, char** argv) {
   app.add_option("--threads", o.threads, "LibTorch threads");
   app.add_option("--png", o.png, "PNG path (default OUT.png)");
   app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
-  return lapfov::app::run_main(app, argc, argv, [&] {
-    if (!o.merge.empty() && !o.inputs.empty())
-      throw std::invalid_argument("give either --inputs or --merge, not both");
-    if (!o.merge.empty()) return run_merge(o);
-    if (o.inputs.empty())
-      throw std::invalid_argument(
-          "empty input list: give --inputs VIDEO|DIR|SEQ.h5 ... (or --merge)");
-    return run_build(o);
-  });
+}
+
+int run(const Options& o) {
+  if (!o.merge.empty() && !o.inputs.empty())
+    throw std::invalid_argument("give either --inputs or --merge, not both");
+  if (!o.merge.empty()) return run_merge(o);
+  if (o.inputs.empty())
+    throw std::invalid_argument(
+        "empty input list: give --inputs VIDEO|DIR|SEQ.h5 ... (or --merge)");
+  return run_build(o);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return lapfov::app::tool_main<Options>(argc, argv, {"build_heatmap", kAbout}, add_options, run);
 }

@@ -15,6 +15,7 @@
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
 #include "lapfov/app/plot.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/runtime/deployment.hpp"
 #include "servo_report.hpp"
@@ -22,6 +23,11 @@
 namespace rt = lapfov::runtime;
 
 namespace {
+
+constexpr char kAbout[] = R"(deploy: automated laparoscope FOV control, closed loop (SPEC §9).
+Perception thread (camera rate) + control thread (robot rate) joined by latest-value
+buffers; safety limiter always between controller and robot. All units SI (m, rad, s)
+unless a flag says deg/px. Writes <out>/deploy_log.csv, report.json, report.md, errors.png.)";
 
 struct Options : lapfov::deploy::ServoOptions {
   Options() {
@@ -200,14 +206,5 @@ void add_options(CLI::App& app, Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "deploy: automated laparoscope FOV control, closed loop (SPEC §9).\n"
-      "Perception thread (camera rate) + control thread (robot rate) joined by latest-value\n"
-      "buffers; safety limiter always between controller and robot. All units SI (m, rad, s)\n"
-      "unless a flag says deg/px. Writes <out>/deploy_log.csv, report.json, report.md, errors.png.",
-      "deploy"};
-  Options o;
-  lapfov::app::add_config_option(app);
-  add_options(app, o);
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+  return lapfov::app::tool_main<Options>(argc, argv, {"deploy", kAbout}, add_options, run);
 }

@@ -20,6 +20,7 @@
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
 #include "lapfov/app/plot.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/control/control_period.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/rcm.hpp"
@@ -37,6 +38,12 @@ using core::Vec6;
 using Vec2 = Eigen::Vector2d;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(servo_sim: geometric closed loop of the null-space RCM visual servo (SPEC §9).
+UR5 + 0-degree scope through a fixed trocar + pinhole camera + ideal tip measurement.
+All units SI (m, rad, s) unless the flag says deg/px. Writes <out>/servo_log.csv,
+<out>/summary.json and <out>/errors.png.)";
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
@@ -238,17 +245,7 @@ int run(const Options& o) {
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{
-      "servo_sim: geometric closed loop of the null-space RCM visual servo (SPEC §9).\n"
-      "UR5 + 0-degree scope through a fixed trocar + pinhole camera + ideal tip measurement.\n"
-      "All units SI (m, rad, s) unless the flag says deg/px. Writes <out>/servo_log.csv,\n"
-      "<out>/summary.json and <out>/errors.png.",
-      "servo_sim"};
-  Options o;
-  lapfov::app::add_config_option(app);
+void add_options(CLI::App& app, Options& o) {
   app.add_option("--motion", o.motion, "scripted tool motion: static|relocate|spiral");
   app.add_option("--duration", o.duration_s,
                  "simulated time [s]; 0 = per motion (static 30, relocate 4 x period, spiral 70)");
@@ -269,5 +266,10 @@ int main(int argc, char** argv) {
   app.add_option("--noise-depth", o.sensor.noise_depth_m, "tip depth noise std [m]");
   app.add_option("--delay", o.sensor.delay_s, "measurement latency [s]");
   app.add_option("--dropout", o.sensor.dropout, "probability a capture is lost [0,1)");
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return lapfov::app::tool_main<Options>(argc, argv, {"servo_sim", kAbout}, add_options, run);
 }

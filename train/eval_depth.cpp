@@ -18,6 +18,7 @@
 
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/sequence.hpp"
@@ -32,6 +33,15 @@ namespace lp = lapfov::perception;
 namespace ld = lapfov::data;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(Evaluate tool-tip depth as in the paper's Table II: AbsRel and RMSE per GT tip-depth bin
+[0.04,0.08), [0.08,0.12), [0.12,0.16] m and overall (mean ± std over frames), dense
+AbsRel/RMSE/delta<1.25 (inside the scope's image circle), and time per frame, for RoboDepth (--depth-model) and the cylinder
+baseline on the same frames. Tip depth = median of the depth map inside the tip mask
+(ground-truth tip masks, or --tip-seg-model's; the cylinder fits the GT tool mask's
+edges, or --tool-seg-model's). Writes OUT/depth_eval.json, OUT/table2.md,
+OUT/per_frame.csv and OUT/qualitative.png.)";
 
 struct Options {
   std::vector<std::string> data;
@@ -438,18 +448,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Evaluate tool-tip depth as in the paper's Table II: AbsRel and RMSE per GT tip-depth bin\n"
-      "[0.04,0.08), [0.08,0.12), [0.12,0.16] m and overall (mean ± std over frames), dense\n"
-      "AbsRel/RMSE/delta<1.25 (inside the scope's image circle), and time per frame, for RoboDepth "
-      "(--depth-model) and the cylinder\n"
-      "baseline on the same frames. Tip depth = median of the depth map inside the tip mask\n"
-      "(ground-truth tip masks, or --tip-seg-model's; the cylinder fits the GT tool mask's\n"
-      "edges, or --tool-seg-model's). Writes OUT/depth_eval.json, OUT/table2.md,\n"
-      "OUT/per_frame.csv and OUT/qualitative.png.",
-      "eval_depth"};
-  Options o;
-  lapfov::app::add_config_option(app);
-  add_options(app, o);
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+  return lapfov::app::tool_main<Options>(argc, argv, {"eval_depth", kAbout}, add_options, run);
 }

@@ -12,6 +12,7 @@
 
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
 #include "lapfov/perception/seg_infer.hpp"
@@ -23,6 +24,13 @@ namespace ld = lapfov::data;
 using nlohmann::json;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(Evaluate a tool-tip segmenter (TorchScript + model card) on EndoVis-style sets: IoU, Dice,
+Recall, Precision (mean ± std over images) and ITPA (share of images whose predicted tip
+point, the centroid of the largest connected component, lies inside the GT tip region:
+the GT tip mask filled to its convex hull; the strict on-mask share is reported too).
+Writes OUT/metrics.json, OUT/metrics.md, OUT/per_image.csv, OUT/overlays/*.png.)";
 
 struct Options {
   std::string model_path, out_dir, device = "cpu", tip_mode = "largest";
@@ -251,15 +259,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Evaluate a tool-tip segmenter (TorchScript + model card) on EndoVis-style sets: IoU, Dice,\n"
-      "Recall, Precision (mean ± std over images) and ITPA (share of images whose predicted tip\n"
-      "point, the centroid of the largest connected component, lies inside the GT tip region:\n"
-      "the GT tip mask filled to its convex hull; the strict on-mask share is reported too).\n"
-      "Writes OUT/metrics.json, OUT/metrics.md, OUT/per_image.csv, OUT/overlays/*.png.",
-      "eval_seg"};
-  Options o;
-  lapfov::app::add_config_option(app);
-  add_options(app, o);
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+  return lapfov::app::tool_main<Options>(argc, argv, {"eval_seg", kAbout}, add_options, run);
 }

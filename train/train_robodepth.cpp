@@ -8,11 +8,21 @@
 
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/plot.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/perception/robodepth_train.hpp"
 
 namespace lp = lapfov::perception;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(Train RoboDepth (paper Sec. II-A.2): a disparity network whose metric scale comes from the
+robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scales and
+edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).
+Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),
+OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, best.pt and
+OUT/checkpoint/. Rerunning the same command resumes.
+Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.)";
 
 struct Options {
   std::vector<std::string> data, val;
@@ -154,22 +164,14 @@ int run(const Options& opt) {
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{
-      "Train RoboDepth (paper Sec. II-A.2): a disparity network whose metric scale comes from the\n"
-      "robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scales and\n"
-      "edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).\n"
-      "Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),\n"
-      "OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, best.pt and\n"
-      "OUT/checkpoint/. Rerunning the same command resumes.\n"
-      "Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.",
-      "train_robodepth"};
-  Options o;
-  lapfov::app::add_config_option(app);
+void add_options(CLI::App& app, Options& o) {
   add_training_options(app, o);
   add_loss_options(app, o.train);
   add_run_options(app, o.train);
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return lapfov::app::tool_main<Options>(argc, argv, {"train_robodepth", kAbout}, add_options, run);
 }

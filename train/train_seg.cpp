@@ -11,6 +11,7 @@
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
 #include "lapfov/app/plot.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
 #include "lapfov/perception/seg_train.hpp"
 
@@ -19,6 +20,13 @@ namespace lp = lapfov::perception;
 namespace ld = lapfov::data;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(Train the UNet11 tool-tip segmenter (paper Sec. II-A.1) on an EndoVis-style folder.
+DATA is either a folder with train/ and val/ segmentation sets (as written by
+`synth_phantom segmentation`), or one segmentation set split with --holdout-last.
+Writes OUT/model.pt + OUT/model.json (best validation IoU, TorchScript), curve.csv/png,
+train_summary.json and OUT/checkpoint/. Rerunning the same command resumes.)";
 
 void write_curves(const std::vector<lp::SegEpochRecord>& h, const fs::path& out) {
   lapfov::app::CsvWriter csv((out / "curve.csv").string(),
@@ -187,19 +195,13 @@ int run(const Options& opt) {
   return 0;
 }
 
+void add_options(CLI::App& app, Options& o) {
+  add_training_options(app, o);
+  add_augment_options(app, o.train);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Train the UNet11 tool-tip segmenter (paper Sec. II-A.1) on an EndoVis-style folder.\n"
-      "DATA is either a folder with train/ and val/ segmentation sets (as written by\n"
-      "`synth_phantom segmentation`), or one segmentation set split with --holdout-last.\n"
-      "Writes OUT/model.pt + OUT/model.json (best validation IoU, TorchScript), curve.csv/png,\n"
-      "train_summary.json and OUT/checkpoint/. Rerunning the same command resumes.",
-      "train_seg"};
-  Options o;
-  lapfov::app::add_config_option(app);
-  add_training_options(app, o);
-  add_augment_options(app, o.train);
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+  return lapfov::app::tool_main<Options>(argc, argv, {"train_seg", kAbout}, add_options, run);
 }

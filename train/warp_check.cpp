@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
@@ -22,6 +23,13 @@ namespace fs = std::filesystem;
 namespace lp = lapfov::perception;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(Warp frame M into frame N of a pose-logged sequence with depth D_N (GT or --depth-model)
+and T_N->M = inv(T_base_cam_M) * T_base_cam_N, T_base_cam = T_base_ee * T_ee_cam (Eq. 2).
+Writes OUT/target.png, source.png, warped.png, error.png (Eq. 4 error, turbo, 0..--max-error)
+and OUT/warp_check.json with the mean error over valid pixels, next to the error without
+warping. A mean far above the GT-depth level of a good calibration points at T_ee_cam.)";
 
 cv::Mat tensor_rgb_to_bgr8(const torch::Tensor& t) {
   auto hwc = (t[0].permute({1, 2, 0}).clamp(0, 1) * 255.0).to(torch::kUInt8).contiguous();
@@ -205,16 +213,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Warp frame M into frame N of a pose-logged sequence with depth D_N (GT or --depth-model)\n"
-      "and T_N->M = inv(T_base_cam_M) * T_base_cam_N, T_base_cam = T_base_ee * T_ee_cam (Eq. 2).\n"
-      "Writes OUT/target.png, source.png, warped.png, error.png (Eq. 4 error, turbo, "
-      "0..--max-error)\n"
-      "and OUT/warp_check.json with the mean error over valid pixels, next to the error without\n"
-      "warping. A mean far above the GT-depth level of a good calibration points at T_ee_cam.",
-      "warp_check"};
-  Options o;
-  lapfov::app::add_config_option(app);
-  add_options(app, o);
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+  return lapfov::app::tool_main<Options>(argc, argv, {"warp_check", kAbout}, add_options, run);
 }

@@ -1,0 +1,37 @@
+#pragma once
+// main() of a thin executable in one call: the program's name and description, a function that
+// registers its options on an `Options` struct, and a function that runs it.
+//
+// \code
+//   int main(int argc, char** argv) {
+//     return lapfov::app::tool_main<Options>(argc, argv, {"eval_seg", kAbout}, add_options, run);
+//   }
+// \endcode
+#include <utility>
+
+#include <CLI/CLI.hpp>
+
+#include "lapfov/app/cli.hpp"
+
+namespace lapfov::app {
+
+/// What `--help` says first: the program name and its description.
+struct ToolInfo {
+  const char* name;
+  const char* about;
+};
+
+/// Silences video-decoder logging, builds the CLI with `--config` (YAML) and every option's
+/// default shown, calls `add_options(app, options)`, parses, and returns `run(options)` through
+/// run_main's error convention (0 success, 1 run-time failure, 2 bad input/usage).
+template <class Options, class AddOptions, class Run>
+int tool_main(int argc, char** argv, const ToolInfo& info, AddOptions&& add_options, Run&& run) {
+  silence_video_decoder_logs();
+  CLI::App app{info.about, info.name};
+  add_config_option(app);
+  Options options;
+  std::forward<AddOptions>(add_options)(app, options);
+  return run_main(app, argc, argv, [&] { return std::forward<Run>(run)(options); });
+}
+
+}  // namespace lapfov::app
