@@ -1,10 +1,14 @@
 // import_sequence: a lab's own recording -> HDF5 sequence (SPEC §3).
 //   import_sequence --images DIR | --video FILE --poses poses.csv --calib calib.yaml --out seq.h5
 //                   [--tool-seg-model weights/seg_tool.pt]   (writes /tool_mask, LibTorch builds)
+#include <unistd.h>
+
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/pose_import.hpp"
@@ -14,17 +18,40 @@
 #endif
 
 using namespace lapfov;
+namespace fs = std::filesystem;
 
 namespace {
+
+constexpr char kAbout[] =
+    R"(import_sequence: images or video + pose log + calibration -> HDF5 sequence (lapfov.sequence/1))";
 
 struct Options {
   std::string images, video, poses, calib, out, name = "seq000", tool_seg_model;
   double dt_s = 1.0 / 30.0;
 };
 
+// `<out>.partial-<pid>`, removed on destruction unless commit() renamed it to `out`.
+struct PartialFile {
+  explicit PartialFile(const std::string& out)
+      : out(out), path(out + ".partial-" + std::to_string(::getpid())) {}
+  ~PartialFile() {
+    std::error_code ec;
+    if (!committed) fs::remove(path, ec);
+  }
+  PartialFile(const PartialFile&) = delete;
+  PartialFile& operator=(const PartialFile&) = delete;
+  void commit() {
+    fs::rename(path, out);  // throws filesystem_error (exit 1) if it cannot
+    committed = true;
+  }
+  std::string out, path;
+  bool committed = false;
+};
+
 int run(const Options& o) {
   if (o.images.empty() == o.video.empty())
     throw std::invalid_argument("give exactly one of --images or --video");
+  app::require_parent_folder("--out", o.out);
   const auto poses = data::read_pose_csv(o.poses, o.dt_s);
   const auto calib = data::read_calibration_yaml(o.calib);
 #ifdef LAPFOV_IMPORT_WITH_SEG
@@ -45,6 +72,12 @@ int run(const Options& o) {
                           " poses for " + std::to_string(src->frame_count()) + " frames in " +
                           source);
   const cv::Size size = src->frame_size();
+  if (calib.image_width > 0 &&
+      (calib.image_width != size.width || calib.image_height != size.height))
+    throw data::DataError(o.calib + ": image_size " + std::to_string(calib.image_width) + "x" +
+                          std::to_string(calib.image_height) + " does not match the frames (" +
+                          std::to_string(size.width) + "x" + std::to_string(size.height) + " in " +
+                          source + ")");
   data::SequenceMeta meta;
   meta.name = o.name;
   meta.num_frames = static_cast<int>(src->frame_count());
@@ -54,7 +87,9 @@ int run(const Options& o) {
   meta.dist = calib.dist;
   meta.T_ee_cam = calib.T_ee_cam;
   meta.has_tool_mask = !o.tool_seg_model.empty();
-  data::SequenceWriter w(o.out);
+  // Written under a temporary name and renamed when complete: a failed import leaves no file.
+  PartialFile partial(o.out);
+  data::SequenceWriter w(partial.path);
   w.begin_sequence(meta);
   core::Progress prog(meta.num_frames, "import_sequence", "frames", std::cerr, 2.0);
   data::SourceFrame sf;
@@ -74,31 +109,25 @@ int run(const Options& o) {
   }
   w.end_sequence();
   w.close();
+  partial.commit();
   prog.finish();
   std::cerr << "[import_sequence] wrote " << o.out << " /sequences/" << o.name << ": "
             << meta.num_frames << " frames " << meta.width << "x" << meta.height << "\n";
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  lapfov::app::silence_video_decoder_logs();
-  CLI::App app{
-      "import_sequence: images or video + pose log + calibration -> HDF5 sequence "
-      "(lapfov.sequence/1)",
-      "import_sequence"};
-  lapfov::app::add_config_option(app);
-  Options o;
+void add_options(CLI::App& app, Options& o) {
   app.add_option("--images", o.images, "folder of frames (png/jpg), sorted by name");
   app.add_option("--video", o.video, "video file (any format OpenCV/FFmpeg decodes)");
   app.add_option("--poses", o.poses,
-                 "pose CSV, one row per frame: t,x,y,z,qx,qy,qz,qw or 16 (17 with t) row-major "
-                 "T_base_ee values; "
-                 "translations in metres")
+                 "pose CSV (T_base_ee), one row per frame; header t,x,y,z,qx,qy,qz,qw (any "
+                 "order) or [t,]T_base_ee_00..T_base_ee_33; without a header 8 values in that "
+                 "order, or 16 (17 with t) row-major; seconds, metres (docs/formats.md)")
       ->required();
-  app.add_option("--calib", o.calib,
-                 "YAML with K (3x3), optional dist (OpenCV order), T_ee_cam (4x4, metres)")
+  app.add_option(
+         "--calib", o.calib,
+         "YAML with K (3x3), optional dist (OpenCV order), optional image_size [w, h] (must "
+         "match the frames), T_ee_cam (4x4, metres) (docs/formats.md)")
       ->required();
   app.add_option("--out", o.out, "output HDF5 file")->required();
   app.add_option("--name", o.name, "sequence name inside the file");
@@ -108,5 +137,13 @@ int main(int argc, char** argv) {
                  "needs")
       ->check(CLI::ExistingFile);
   app.add_option("--dt", o.dt_s, "frame period for 16-value pose rows without time [s]");
-  return lapfov::app::run_main(app, argc, argv, [&] { return run(o); });
+  app::mark_paths(app, app::PathRole::kRead,
+                  {"--images", "--video", "--poses", "--calib", "--tool-seg-model"});
+  app::mark_paths(app, app::PathRole::kWrite, {"--out"});
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return lapfov::app::tool_main<Options>(argc, argv, {"import_sequence", kAbout}, add_options, run);
 }

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <vector>
 
@@ -21,11 +22,13 @@ struct ToolRun {
   std::string err;
 };
 
-ToolRun run(const std::string& args) {
+// Runs `args` (a tool name and its arguments) from the folder `cwd` (empty: this one).
+ToolRun run(const std::string& args, const fs::path& cwd = {}) {
   const fs::path log =
       fs::temp_directory_path() / ("lapfov_tool_" + std::to_string(::getpid()) + ".log");
-  const std::string cmd =
-      std::string(LAPFOV_BIN_DIR) + "/" + args + " > /dev/null 2> " + log.string();
+  const std::string cmd = (cwd.empty() ? "" : "cd '" + cwd.string() + "' && ") +
+                          std::string(LAPFOV_BIN_DIR) + "/" + args + " > /dev/null 2> " +
+                          log.string();
   const int st = std::system(cmd.c_str());
   std::ifstream in(log);
   std::stringstream ss;
@@ -54,6 +57,22 @@ class ImportSequence : public ::testing::Test {
     std::ofstream(dir_ / name) << text;
   }
   std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  // What an import left in the folder under the output's name (out.h5, out.h5.partial-*).
+  std::vector<std::string> outputs() const {
+    std::vector<std::string> found;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.path().filename().string().rfind("out.h5", 0) == 0)
+        found.push_back(e.path().filename().string());
+    return found;
+  }
+  // Each mistake: exit 2, one line holding `needle`, and no output file, partial or not.
+  void expect_refused(const std::string& c, const std::string& needle) const {
+    const ToolRun r = run(c);
+    EXPECT_EQ(r.code, 2) << c << "\n" << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+    EXPECT_TRUE(outputs().empty()) << c << " left " << outputs().front();
+  }
   std::string cmd(const std::string& poses, const std::string& calib,
                   const std::string& src = "") const {
     return "import_sequence " + (src.empty() ? "--images " + p("img") : src) + " --poses " + poses +
@@ -128,10 +147,7 @@ TEST_F(ImportSequence, WritesToolMasksFromASegmenter) {
 
 TEST_F(ImportSequence, RejectsBadInputWithOneLine) {
   auto expect_error = [&](const std::string& c, const std::string& needle) {
-    const ToolRun r = run(c);
-    EXPECT_NE(r.code, 0) << c;
-    EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+    expect_refused(c, needle);
   };
   write("short.csv", "0,0.1,0,0.3,0,0,0,1\n0.1,0.101,0,0.3,0,0,0,1\n");
   expect_error(cmd(p("short.csv"), p("calib.yaml")), "frame-count mismatch: 2 poses for 3 frames");
@@ -181,4 +197,111 @@ TEST(SynthPhantom, WritesAReadableSequenceFile) {
   double lo, hi;
   cv::minMaxLoc(fr.depth, &lo, &hi);
   EXPECT_GT(hi, 0.03);
+}
+
+// The mistakes of a user's first import, each fed on purpose: exit 2, one line naming the file and
+// the key or column, nothing written.
+TEST_F(ImportSequence, RefusesMisspeltKeysColumnsAndSizesBeforeWriting) {
+  write("typo.yaml",
+        "K: [[30, 0, 16], [0, 30, 12], [0, 0, 1]]\ndistortion: [0.01, 0, 0, 0, 0]\n"
+        "T_ee_cam: [[1,0,0,0],[0,1,0,0],[0,0,1,0.3],[0,0,0,1]]\n");
+  expect_refused(cmd(p("poses.csv"), p("typo.yaml")),
+                 p("typo.yaml") + ":2: unknown key 'distortion'; did you mean 'dist'?");
+  write("big.yaml",
+        "K: [[30, 0, 16], [0, 30, 12], [0, 0, 1]]\nimage_size: [640, 480]\n"
+        "T_ee_cam: [[1,0,0,0],[0,1,0,0],[0,0,1,0.3],[0,0,0,1]]\n");
+  expect_refused(cmd(p("poses.csv"), p("big.yaml")),
+                 p("big.yaml") + ": image_size 640x480 does not match the frames (32x24 in");
+  write("cols.csv",
+        "t,x,y,z,qx,qy,qz,w\n0,0.1,0,0.3,0,0,0,1\n0.1,0.1,0,0.3,0,0,0,1\n"
+        "0.2,0.1,0,0.3,0,0,0,1\n");
+  expect_refused(cmd(p("cols.csv"), p("calib.yaml")),
+                 p("cols.csv") + ":1: pose header: unknown column 'w' (did you mean 'qw'?)");
+  write("import.yaml", "images: img\npose: poses.csv\n");
+  expect_refused(cmd(p("poses.csv"), p("calib.yaml")) + " --config " + p("import.yaml"),
+                 p("import.yaml") + ":2: unknown key 'pose'; did you mean 'poses' (--poses)?");
+  expect_refused("import_sequence --images " + p("img") + " --poses " + p("poses.csv") +
+                     " --calib " + p("calib.yaml") + " --out " + p("nodir/out.h5"),
+                 "--out " + p("nodir/out.h5") + ": no such folder");
+  // A frame that fails to decode half way: the partial file is removed.
+  fs::create_directories(dir_ / "img_bad");
+  for (int i : {0, 2})
+    cv::imwrite((dir_ / "img_bad" / ("f" + std::to_string(i) + ".png")).string(),
+                cv::Mat(24, 32, CV_8UC3, cv::Scalar(1, 2, 3)));
+  write("img_bad/f1.png", "not a png");
+  expect_refused(cmd(p("poses.csv"), p("calib.yaml"), "--images " + p("img_bad")),
+                 p("img_bad/f1.png") + ": cannot decode image");
+  // The calibration's own size passes.
+  write("sized.yaml",
+        "K: [[30, 0, 16], [0, 30, 12], [0, 0, 1]]\nimage_size: [32, 24]\n"
+        "T_ee_cam: [[1,0,0,0],[0,1,0,0],[0,0,1,0.3],[0,0,0,1]]\n");
+  EXPECT_EQ(run(cmd(p("poses.csv"), p("sized.yaml"))).code, 0);
+  EXPECT_EQ(outputs(), std::vector<std::string>{"out.h5"});
+}
+
+// Columns by header name: a file in another column order imports the same poses.
+TEST_F(ImportSequence, PoseColumnsAreReadByHeaderName) {
+  write("shuffled.csv",
+        "qw,z,t,qx,x,qy,y,qz\n1,0.3,0,0,0.1,0,0,0\n1,0.3,0.1,0,0.101,0,0,0\n"
+        "0.7071068,0.3,0.2,0,0.102,0,0,0.7071068\n");
+  ASSERT_EQ(run(cmd(p("shuffled.csv"), p("calib.yaml"))).code, 0);
+  lapfov::data::SequenceFile f(p("out.h5"));
+  const auto fr = f.read_frame(f.names()[0], 2);
+  EXPECT_DOUBLE_EQ(fr.timestamp_s, 0.2);
+  EXPECT_DOUBLE_EQ(fr.T_base_ee(0, 3), 0.102);
+  EXPECT_DOUBLE_EQ(fr.T_base_ee(2, 3), 0.3);
+  EXPECT_NEAR(fr.T_base_ee(1, 0), 1.0, 1e-6);  // 90 deg about z
+}
+
+// Paths in a config file are relative to its folder, so it runs from any folder.
+TEST_F(ImportSequence, ConfigPathsResolveAgainstTheConfigFolderFromAnyFolder) {
+  fs::create_directories(dir_ / "cfg");
+  fs::create_directories(dir_ / "elsewhere");
+  write("cfg/import.yaml",
+        "images: ../img\nposes: ../poses.csv\ncalib: ../calib.yaml\nout: ../out.h5\n"
+        "name: from_config\n");
+  const ToolRun r = run("import_sequence --config ../cfg/import.yaml", dir_ / "elsewhere");
+  ASSERT_EQ(r.code, 0) << r.err;
+  lapfov::data::SequenceFile f(p("out.h5"));
+  EXPECT_EQ(f.names(), std::vector<std::string>{"from_config"});
+  EXPECT_TRUE(fs::is_empty(dir_ / "elsewhere"));
+}
+
+// The examples of docs/formats.md import as they stand.
+TEST_F(ImportSequence, FormatsDocExamplesImport) {
+  std::ifstream doc(std::string(LAPFOV_SOURCE_DIR) + "/docs/formats.md");
+  ASSERT_TRUE(doc) << "docs/formats.md";
+  std::map<std::string, std::string> examples;  // "<!-- file: NAME -->" then a fenced block
+  std::string line, name, body;
+  bool in_block = false;
+  while (std::getline(doc, line)) {
+    if (line.rfind("<!-- file: ", 0) == 0) {
+      name = line.substr(11, line.find(" -->") - 11);
+    } else if (line.rfind("```", 0) == 0) {
+      if (in_block && !name.empty()) examples[name] = body;
+      if (in_block) name.clear();
+      in_block = !in_block;
+      body.clear();
+    } else if (in_block) {
+      body += line + "\n";
+    }
+  }
+  ASSERT_EQ(examples.count("poses.csv"), 1u);
+  ASSERT_EQ(examples.count("calib.yaml"), 1u);
+  write("doc_poses.csv", examples["poses.csv"]);
+  write("doc_calib.yaml", examples["calib.yaml"]);
+  fs::create_directories(dir_ / "doc_frames");
+  for (int i = 0; i < 3; ++i)  // the example's image_size
+    cv::imwrite((dir_ / "doc_frames" / ("f" + std::to_string(i) + ".png")).string(),
+                cv::Mat(256, 320, CV_8UC3, cv::Scalar(0, 0, 0)));
+  const ToolRun r =
+      run(cmd(p("doc_poses.csv"), p("doc_calib.yaml"), "--images " + p("doc_frames")));
+  ASSERT_EQ(r.code, 0) << r.err;
+  lapfov::data::SequenceFile f(p("out.h5"));
+  const auto& m = f.meta(f.names()[0]);
+  EXPECT_EQ(m.num_frames, 3);
+  EXPECT_DOUBLE_EQ(m.K(0, 0), 300.0);
+  EXPECT_EQ(m.dist.size(), 5u);
+  EXPECT_DOUBLE_EQ(m.T_ee_cam(2, 3), 0.30);
+  EXPECT_DOUBLE_EQ(f.read_frame(m.name, 2).T_base_ee(0, 3), 0.402);
 }
