@@ -4,9 +4,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace lapfov::deploy {
+
+namespace {
+// The flag and unit of each ceilinged safety limit (add_servo_options binds the same members).
+std::pair<const char*, const char*> limit_flag(double control::SafetyLimits::*field) {
+  using L = control::SafetyLimits;
+  if (field == &L::max_linear_speed_mps) return {"--max-linear-speed", "m/s"};
+  if (field == &L::max_angular_speed_radps) return {"--max-angular-speed", "rad/s"};
+  if (field == &L::max_linear_accel_mps2) return {"--max-linear-accel", "m/s^2"};
+  if (field == &L::max_angular_accel_radps2) return {"--max-angular-accel", "rad/s^2"};
+  if (field == &L::max_rcm_error_m) return {"--max-rcm-error", "m"};
+  return {"--stale-after", "s"};
+}
+}  // namespace
 
 void ServoOptions::validate() const {
   if (rate_hz != 125 && rate_hz != 500) throw std::invalid_argument("--rate must be 125 or 500");
@@ -16,6 +31,14 @@ void ServoOptions::validate() const {
     throw std::invalid_argument("need 0 < --depth-lo <= --target-depth <= --depth-hi");
   if (!(converged_px > 0.0)) throw std::invalid_argument("--converged-px must be > 0");
   script.validate();
+  if (!limits.allow_unsafe_limits)
+    if (const auto e = control::first_ceiling_excess(limits)) {
+      const auto [flag, unit] = limit_flag(e->field);
+      std::ostringstream m;
+      m << flag << " " << e->value << " " << unit << " is beyond the hard ceiling " << e->ceiling
+        << " " << unit << " of a laparoscope holder (--allow-unsafe-limits to override)";
+      throw std::invalid_argument(m.str());
+    }
   limits.validate();
 }
 
@@ -79,6 +102,9 @@ void add_servo_options(CLI::App& app, ServoOptions& o) {
   app.add_option("--max-rcm-error", o.limits.max_rcm_error_m, "safety: RCM-error stop [m]");
   app.add_option("--stale-after", o.limits.stale_after_s,
                  "safety watchdog: a measurement older than this [s] ramps the command down");
+  app.add_flag("--allow-unsafe-limits", o.limits.allow_unsafe_limits,
+               "accept --max-* / --stale-after beyond a laparoscope holder's hard ceilings "
+               "(control::kSafetyCeilings, docs/deploy.md)");
 }
 
 void ErrorTrace::push(double t, double eu, double ev, double ed, double mis_deg, double rcm_m) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 #include "lapfov/core/enum_names.hpp"
@@ -12,6 +13,11 @@ namespace {
 void require_positive(double v, const char* name) {
   if (!(v > 0.0) || !std::isfinite(v))
     throw std::invalid_argument(std::string("safety limits: ") + name + " must be finite and > 0");
+}
+std::string shortest(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
 }  // namespace
 
@@ -24,6 +30,30 @@ void SafetyLimits::validate() const {
   require_positive(stale_after_s, "stale_after_s");
   joints.validate();
   dls.validate();
+  if (allow_unsafe_limits) return;
+  if (const auto e = first_ceiling_excess(*this))
+    throw std::invalid_argument(std::string("safety limits: ") + e->name + " " +
+                                shortest(e->value) + " is beyond the hard ceiling " +
+                                shortest(e->ceiling) + " (allow_unsafe_limits)");
+}
+
+std::optional<CeilingExcess> first_ceiling_excess(const SafetyLimits& l) noexcept {
+  const SafetyCeilings& c = kSafetyCeilings;
+  const CeilingExcess all[] = {
+      {&SafetyLimits::max_linear_speed_mps, "max_linear_speed_mps", l.max_linear_speed_mps,
+       c.max_linear_speed_mps},
+      {&SafetyLimits::max_angular_speed_radps, "max_angular_speed_radps", l.max_angular_speed_radps,
+       c.max_angular_speed_radps},
+      {&SafetyLimits::max_linear_accel_mps2, "max_linear_accel_mps2", l.max_linear_accel_mps2,
+       c.max_linear_accel_mps2},
+      {&SafetyLimits::max_angular_accel_radps2, "max_angular_accel_radps2",
+       l.max_angular_accel_radps2, c.max_angular_accel_radps2},
+      {&SafetyLimits::max_rcm_error_m, "max_rcm_error_m", l.max_rcm_error_m, c.max_rcm_error_m},
+      {&SafetyLimits::stale_after_s, "stale_after_s", l.stale_after_s, c.stale_after_s},
+  };
+  for (const CeilingExcess& e : all)
+    if (!(e.value <= e.ceiling)) return e;
+  return std::nullopt;
 }
 
 namespace {

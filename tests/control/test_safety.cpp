@@ -31,6 +31,41 @@ TEST(Safety, DefaultsAreTheSpec) {
   EXPECT_THROW(SafetyLimiter{bad}, std::invalid_argument);
 }
 
+TEST(Safety, LimitsBeyondTheHardCeilingsAreRefusedUnlessAllowed) {
+  const SafetyLimits defaults;
+  EXPECT_FALSE(first_ceiling_excess(defaults).has_value());
+  // Each limit just past its ceiling is the one named; at the ceiling it is accepted.
+  const std::pair<double SafetyLimits::*, double> cases[] = {
+      {&SafetyLimits::max_linear_speed_mps, kSafetyCeilings.max_linear_speed_mps},
+      {&SafetyLimits::max_angular_speed_radps, kSafetyCeilings.max_angular_speed_radps},
+      {&SafetyLimits::max_linear_accel_mps2, kSafetyCeilings.max_linear_accel_mps2},
+      {&SafetyLimits::max_angular_accel_radps2, kSafetyCeilings.max_angular_accel_radps2},
+      {&SafetyLimits::max_rcm_error_m, kSafetyCeilings.max_rcm_error_m},
+      {&SafetyLimits::stale_after_s, kSafetyCeilings.stale_after_s}};
+  for (const auto& [field, ceiling] : cases) {
+    SafetyLimits l;
+    l.*field = ceiling;
+    EXPECT_NO_THROW(l.validate());
+    l.*field = ceiling * 1.01;
+    const auto e = first_ceiling_excess(l);
+    ASSERT_TRUE(e.has_value());
+    EXPECT_EQ(e->field, field);
+    EXPECT_EQ(e->value, ceiling * 1.01);
+    EXPECT_EQ(e->ceiling, ceiling);
+    try {
+      l.validate();
+      ADD_FAILURE() << e->name << " accepted beyond its ceiling";
+    } catch (const std::invalid_argument& err) {
+      EXPECT_NE(std::string(err.what()).find(e->name), std::string::npos) << err.what();
+    }
+    EXPECT_THROW(SafetyLimiter{l}, std::invalid_argument);
+    l.allow_unsafe_limits = true;
+    EXPECT_NO_THROW(SafetyLimiter{l});
+    l.*field = 0.0;  // the override never admits a non-positive limit
+    EXPECT_THROW(l.validate(), std::invalid_argument);
+  }
+}
+
 TEST(Safety, SpeedIsScaledKeepingTheDirectionAndRampedAtTheAccelerationLimit) {
   SafetyLimiter lim{SafetyLimits{}};
   Vec6 twist;

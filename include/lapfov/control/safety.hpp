@@ -31,6 +31,7 @@
 //   robot.speedl(out.twist_base_ee);
 // \endcode
 #include <cstdint>
+#include <optional>
 
 #include "lapfov/control/ur5.hpp"
 
@@ -45,8 +46,35 @@ struct SafetyLimits {
   double stale_after_s = 0.2;              ///< watchdog: measurement age that counts as stale [s]
   JointLimits joints;                      ///< position/velocity limits
   DlsOptions dls;                          ///< for the joint velocities of a twist
+  /// Accept limits beyond kSafetyCeilings (`--allow-unsafe-limits`); off: validate() refuses them.
+  bool allow_unsafe_limits = false;
+  /// Throws std::invalid_argument on a limit that is not finite and > 0, or (unless
+  /// allow_unsafe_limits) beyond its hard ceiling.
   void validate() const;
 };
+
+/// The hard ceilings of a laparoscope holder: no configuration may set SafetyLimits beyond these
+/// unless it says allow_unsafe_limits (docs/deploy.md, "Hard ceilings", gives the reasons). The
+/// speeds are of the flange; about a trocar 0.25 m away, 1 rad/s is the same 0.25 m/s.
+struct SafetyCeilings {
+  double max_linear_speed_mps = 0.25;     ///< 5x the default; a fast hand-held camera move
+  double max_angular_speed_radps = 1.0;   ///< 0.25 m/s at the 0.25 m lever of a scope's shaft
+  double max_linear_accel_mps2 = 1.0;     ///< 0.25 m/s -> rest in 0.25 s (31 mm)
+  double max_angular_accel_radps2 = 4.0;  ///< 1 rad/s -> rest in the same 0.25 s
+  double max_rcm_error_m = 0.010;         ///< a 10 mm port: beyond it the shaft levers the wall
+  double stale_after_s = 1.0;             ///< watchdog: at most 1 s of motion on an old image
+};
+inline constexpr SafetyCeilings kSafetyCeilings{};
+
+/// A limit beyond its ceiling: `field` is the SafetyLimits member (e.g. &SafetyLimits::
+/// max_linear_speed_mps), `name` its name.
+struct CeilingExcess {
+  double SafetyLimits::*field = nullptr;
+  const char* name = "";
+  double value = 0, ceiling = 0;
+};
+/// The first limit of `limits` (in declaration order) beyond kSafetyCeilings, if any.
+std::optional<CeilingExcess> first_ceiling_excess(const SafetyLimits& limits) noexcept;
 
 enum class SafetyState : std::uint8_t { kOk, kLimited, kStale, kFault };
 enum class SafetyFault : std::uint8_t { kNone, kNonFinite, kRcmError, kJointLimit };
