@@ -12,3 +12,5 @@ endif()
 include(${CMAKE_CURRENT_SOURCE_DIR}/heatmap.cmake)
 lapfov_executable(inspect_sequence SOURCES inspect_sequence.cpp
   DEPS lapfov::data lapfov::app nlohmann_json::nlohmann_json)
+lapfov_executable(import_segmentation SOURCES import_segmentation.cpp
+  DEPS lapfov::data lapfov::app opencv_core)

@@ -104,4 +104,48 @@ std::vector<SegmentationSample> SegmentationFolder::load_all() const {
   return out;
 }
 
+SegmentationFolderWriter::SegmentationFolderWriter(const std::string& dir) : dir_(dir) {
+  const fs::path images = fs::path(dir) / "images";
+  if (fs::is_directory(images)) {
+    for (const auto& entry : fs::directory_iterator(images))
+      if (entry.is_regular_file() && is_image_file(entry.path()))
+        throw DataError(dir + ": already holds a segmentation set (images/" +
+                        entry.path().filename().string() + "); write into a new folder");
+  }
+  std::error_code ec;
+  fs::create_directories(images, ec);
+  if (!ec) fs::create_directories(fs::path(dir) / "masks", ec);
+  if (ec) throw std::runtime_error(dir + ": cannot create the folder: " + ec.message());
+}
+
+SegmentationFolderWriter::~SegmentationFolderWriter() {
+  if (finished_) return;
+  std::error_code ec;  // best effort: a destructor must not throw
+  for (const auto& id : written_) {
+    fs::remove(fs::path(dir_) / "images" / (id + ".png"), ec);
+    fs::remove(fs::path(dir_) / "masks" / (id + ".png"), ec);
+  }
+}
+
+void SegmentationFolderWriter::write(const SegmentationSample& s) {
+  if (s.id.empty() || s.id.find('/') != std::string::npos)
+    throw DataError(dir_ + ": bad sample id '" + s.id + "'");
+  if (std::find(written_.begin(), written_.end(), s.id) != written_.end())
+    throw DataError(dir_ + ": sample id '" + s.id + "' written twice (two inputs share a name)");
+  if (s.image.type() != CV_8UC3 || s.mask.type() != CV_8UC1 || s.image.size() != s.mask.size())
+    throw DataError(dir_ + ": sample '" + s.id + "': image must be 8-bit RGB and mask 8-bit of "
+                    "the same size");
+  double hi = 0;
+  cv::minMaxLoc(s.mask, nullptr, &hi);
+  if (hi > 1) throw DataError(dir_ + ": sample '" + s.id + "': mask values must be 0/1");
+  const fs::path ip = fs::path(dir_) / "images" / (s.id + ".png");
+  const fs::path mp = fs::path(dir_) / "masks" / (s.id + ".png");
+  cv::Mat bgr;
+  cv::cvtColor(s.image, bgr, cv::COLOR_RGB2BGR);
+  written_.push_back(s.id);  // before writing, so a half-written pair is removed too
+  if (!cv::imwrite(ip.string(), bgr) || !cv::imwrite(mp.string(), s.mask * 255))
+    throw std::runtime_error(ip.parent_path().parent_path().string() + ": cannot write sample '" +
+                             s.id + "'");
+}
+
 }  // namespace lapfov::data

@@ -10,6 +10,7 @@
 // Opening checks the layout only (folders exist, not empty, every image has a mask); load()
 // checks the content (decodable PNG, equal sizes, binary mask) and throws DataError naming the
 // file. load_all() loads and checks every sample, so a bad file fails before training starts.
+// SegmentationFolderWriter writes the layout (import_segmentation).
 #include <string>
 #include <vector>
 
@@ -45,6 +46,31 @@ class SegmentationFolder {
  private:
   std::string dir_;
   std::vector<std::string> ids_;
+};
+
+/// Writes a segmentation folder: `dir/images/<id>.png` (the RGB image) and `dir/masks/<id>.png`
+/// (0 / 255). Refuses a folder whose images/ already holds a PNG, an id written twice, a mask of
+/// another size than its image or with values other than 0/1. The files written are removed again
+/// unless finish() is called, so a run that fails half-way leaves no half folder behind.
+///
+///   SegmentationFolderWriter w("data/real_set");
+///   w.write(sample);   // ... for every sample
+///   w.finish();
+class SegmentationFolderWriter {
+ public:
+  explicit SegmentationFolderWriter(const std::string& dir);
+  ~SegmentationFolderWriter();
+  SegmentationFolderWriter(const SegmentationFolderWriter&) = delete;
+  SegmentationFolderWriter& operator=(const SegmentationFolderWriter&) = delete;
+
+  void write(const SegmentationSample& s);
+  size_t count() const { return written_.size(); }
+  void finish() { finished_ = true; }
+
+ private:
+  std::string dir_;
+  std::vector<std::string> written_;  ///< ids, in order
+  bool finished_ = false;
 };
 
 /// Converts a decoded mask (8/16-bit, 1/3/4 channels) to CV_8UC1 {0,1}; `what` names the file in
