@@ -14,3 +14,10 @@ lapfov_executable(inspect_sequence SOURCES inspect_sequence.cpp
   DEPS lapfov::data lapfov::app nlohmann_json::nlohmann_json)
 lapfov_executable(import_segmentation SOURCES import_segmentation.cpp
   DEPS lapfov::data lapfov::app opencv_core)
+# Calibration: board views -> calibration YAML; synth_board renders views with ground truth.
+lapfov_executable(calibrate_camera SOURCES calibrate_camera.cpp
+  DEPS lapfov::data lapfov::app opencv_imgcodecs)
+lapfov_executable(calibrate_hand_eye SOURCES calibrate_hand_eye.cpp
+  DEPS lapfov::data lapfov::app opencv_imgcodecs)
+lapfov_executable(synth_board SOURCES synth_board.cpp
+  DEPS lapfov::sim lapfov::data lapfov::app opencv_imgcodecs opencv_imgproc)

@@ -7,3 +7,6 @@ endif()
 lapfov_test(test_import_segmentation SOURCES test_import_segmentation.cpp
   DEPS lapfov::data opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json LABELS integration)
 add_dependencies(test_import_segmentation import_segmentation)
+lapfov_test(test_calibration_tools SOURCES test_calibration_tools.cpp
+  DEPS lapfov::data LABELS integration)
+add_dependencies(test_calibration_tools synth_board calibrate_camera calibrate_hand_eye)

@@ -1,0 +1,145 @@
+// calibrate_camera and calibrate_hand_eye as a user runs them, on views synth_board rendered
+// with exact ground truth: the YAML they write reads back through read_calibration_yaml with K
+// within 0.5 % and T_ee_cam within 1 mm / 0.2 deg of the truth (0.1 mm / 0.05 deg pose noise);
+// every bad input exits 2 with one error line.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "common/run_tool.hpp"
+#include "lapfov/core/se3.hpp"
+#include "lapfov/data/pose_import.hpp"
+
+using namespace lapfov::testing;
+namespace fs = std::filesystem;
+namespace data = lapfov::data;
+namespace core = lapfov::core;
+
+namespace {
+
+std::string q(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
+
+ToolRun run(const std::string& cmd, const fs::path& dir) {
+  return run_command(bin(cmd), dir / "tool.log", Capture::kStdoutAndStderr);
+}
+
+// The tool refused with exit code 2 and one error line naming `needle`.
+void expect_refusal(const ToolRun& r, const std::string& needle) {
+  EXPECT_EQ(r.code, 2) << r.output;
+  std::istringstream in(r.output);
+  std::string line;
+  int errors = 0;
+  while (std::getline(in, line))
+    if (line.find("error:") != std::string::npos) {
+      ++errors;
+      EXPECT_NE(line.find(needle), std::string::npos) << "missing '" << needle << "' in: " << line;
+    }
+  EXPECT_EQ(errors, 1) << r.output;
+}
+
+fs::path synth(const fs::path& dir, const std::string& name, const std::string& args) {
+  const fs::path out = dir / name;
+  const ToolRun r = run("synth_board --out " + q(out) + " " + args, dir);
+  EXPECT_EQ(r.code, 0) << r.output;
+  return out;
+}
+
+void camera_then_hand_eye(const std::string& board_args) {
+  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  const fs::path v = synth(dir, "views",
+                           board_args +
+                               " --views 16 --dist -0.12,0.03,0,0,0 --cx-offset 5 "
+                               "--cy-offset -3 --pose-noise-mm 0.1 --pose-noise-deg 0.05");
+  ToolRun r = run("calibrate_camera " + q(v / "images") + " " + board_args + " --out " +
+                      q(dir / "camera.yaml") + " --truth " + q(v / "truth.yaml"),
+                  dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "camera.png"));
+  const auto truth = data::read_calibration_yaml((v / "truth.yaml").string());
+  const auto cam = data::read_calibration_yaml((dir / "camera.yaml").string(), false);
+  EXPECT_FALSE(cam.has_T_ee_cam);
+  EXPECT_EQ(cam.image_width, 640);
+  for (int i = 0; i < 2; ++i)
+    for (int j = i; j < 3; ++j) {
+      if (truth.K(i, j) == 0.0) continue;
+      EXPECT_LT(std::abs(cam.K(i, j) / truth.K(i, j) - 1), 0.005) << "K(" << i << "," << j << ")";
+    }
+
+  r = run("calibrate_hand_eye " + q(v / "images") + " " + board_args + " --poses " +
+              q(v / "poses.csv") + " --camera " + q(dir / "camera.yaml") + " --out " +
+              q(dir / "calib.yaml") + " --truth " + q(v / "truth.yaml"),
+          dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* m : {"tsai", "park", "horaud", "andreff", "daniilidis"})
+    EXPECT_NE(r.output.find(m), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "calib.png"));
+  const auto calib = data::read_calibration_yaml((dir / "calib.yaml").string());
+  const Eigen::Matrix4d d = core::inverse(truth.T_ee_cam) * calib.T_ee_cam;
+  EXPECT_LT(core::rotation_angle(d.topLeftCorner<3, 3>()) * 180 / M_PI, 0.2);
+  EXPECT_LT((calib.T_ee_cam.topRightCorner<3, 1>() - truth.T_ee_cam.topRightCorner<3, 1>()).norm(),
+            1e-3);
+  EXPECT_LT((calib.K - cam.K).norm(), 1e-6);  // K carried over unchanged
+}
+
+}  // namespace
+
+TEST(CalibrationTools, ChessboardCameraThenHandEye) {
+  camera_then_hand_eye("");
+}
+
+TEST(CalibrationTools, CharucoCameraThenHandEye) {
+  camera_then_hand_eye("--board charuco");
+}
+
+TEST(CalibrationTools, BadInputsGiveOneLine) {
+  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  expect_refusal(run("calibrate_camera " + q(dir / "nothing") + " --out " + q(dir / "c.yaml"), dir),
+                 "no such file or folder");
+  expect_refusal(
+      run("calibrate_camera " + q(dir) + " --board square --out " + q(dir / "c.yaml"), dir),
+      "--board");
+  expect_refusal(
+      run("calibrate_camera " + q(dir) + " --squares-x 8 --out " + q(dir / "c.yaml"), dir),
+      "odd squares_x + squares_y");
+  const fs::path few = synth(dir, "few", "--views 4");
+  expect_refusal(run("calibrate_camera " + q(few / "images") + " --out " + q(dir / "c.yaml"), dir),
+                 "too few views");
+  const fs::path flat = synth(dir, "flat", "--views 10 --pattern flat");
+  expect_refusal(run("calibrate_camera " + q(flat / "images") + " --out " + q(dir / "c.yaml"), dir),
+                 "orientation varies by only");
+
+  // Hand-eye: a camera file made from the truth, then degenerate motions and bad pairings.
+  const fs::path good = synth(dir, "good", "--views 8");
+  const std::string cam = q(good / "truth.yaml");
+  const fs::path tr = synth(dir, "translate", "--views 8 --pattern translate");
+  expect_refusal(run("calibrate_hand_eye " + q(tr / "images") + " --poses " + q(tr / "poses.csv") +
+                         " --camera " + cam + " --out " + q(dir / "h.yaml"),
+                     dir),
+                 "pure translation");
+  const fs::path ax = synth(dir, "axis", "--views 8 --pattern one-axis");
+  expect_refusal(run("calibrate_hand_eye " + q(ax / "images") + " --poses " + q(ax / "poses.csv") +
+                         " --camera " + cam + " --out " + q(dir / "h.yaml"),
+                     dir),
+                 "about one axis");
+  expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --camera " + cam + " --out " +
+                         q(dir / "h.yaml"),
+                     dir),
+                 "--poses");
+  expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --poses " +
+                         q(few / "poses.csv") + " --camera " + cam + " --out " + q(dir / "h.yaml"),
+                     dir),
+                 "frame-count mismatch");
+  expect_refusal(
+      run("calibrate_hand_eye " + q(good / "images") + " --poses " + q(good / "poses.csv") +
+              " --camera " + q(dir / "none.yaml") + " --out " + q(dir / "h.yaml"),
+          dir),
+      "cannot open calibration file");
+  EXPECT_FALSE(fs::exists(dir / "h.yaml"));
+}
