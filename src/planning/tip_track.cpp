@@ -37,9 +37,11 @@ void TipTrackOptions::validate() const {
 
 namespace {
 
-// The farthest pixel of component `label` from where it enters the image (the mean of its
-// pixels nearest the image border).
-cv::Point2d distal_point(const cv::Mat& labels, const cv::Mat& stats, int label) {
+// The farthest pixel of component `label` from where it enters the view (the mean of its
+// pixels nearest the edge of the view: the image border, or the field stop where there is one;
+// whole pixels of distance, so a straight border gives a run of equally near pixels).
+cv::Point2d distal_point(const cv::Mat& labels, const cv::Mat& stats, int label,
+                         const std::optional<FieldStop>& stop) {
   const cv::Rect box(stats.at<int>(label, cv::CC_STAT_LEFT), stats.at<int>(label, cv::CC_STAT_TOP),
                      stats.at<int>(label, cv::CC_STAT_WIDTH),
                      stats.at<int>(label, cv::CC_STAT_HEIGHT));
@@ -50,7 +52,7 @@ cv::Point2d distal_point(const cv::Mat& labels, const cv::Mat& stats, int label)
     const int* l = labels.ptr<int>(y);
     for (int x = box.x; x < box.br().x; ++x) {
       if (l[x] != label) continue;
-      const int d = std::min({x, y, labels.cols - 1 - x, labels.rows - 1 - y});
+      const int d = static_cast<int>(distance_to_view_edge(cv::Point2d(x, y), labels.size(), stop));
       if (d < min_border) {
         min_border = d;
         entry = {0, 0};
@@ -93,7 +95,8 @@ void check_mask(const cv::Mat& mask, const char* who) {
 
 }  // namespace
 
-std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
+std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
+                                             const std::optional<FieldStop>& stop) {
   check_mask(mask, "distal_tip_point");
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(mask != 0, labels, stats, centroids, 8, CV_32S);
@@ -101,7 +104,7 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask) {
   const int best = largest_component(stats, n);
   TipDetection det;
   det.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
-  det.px = distal_point(labels, stats, best);
+  det.px = distal_point(labels, stats, best, stop);
   return det;
 }
 
@@ -117,6 +120,7 @@ struct TipTracker::Impl {
   cv::Point2d box_offset;  // tip - box centre at init, in box units
   bool tracker_failed = false;
   cv::Mat labels, stats, centroids;  // update_mask's buffers, reused
+  std::optional<FieldStop> field_stop;
 
   double allowed_jump_px(cv::Size s) const {
     const double diag = std::hypot(s.width, s.height);
@@ -177,6 +181,10 @@ TipTracker::~TipTracker() = default;
 TipTracker::TipTracker(TipTracker&&) noexcept = default;
 TipTracker& TipTracker::operator=(TipTracker&&) noexcept = default;
 
+void TipTracker::set_field_stop(const std::optional<FieldStop>& stop) {
+  impl_->field_stop = stop;
+}
+
 void TipTracker::reset() {
   const TipTrackOptions opt = impl_->opt;
   impl_ = std::make_unique<Impl>();
@@ -233,7 +241,7 @@ TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask
   if (n > 1) {
     auto point_of = [&](int i) {
       return m.opt.rule == TipRule::kDistal
-                 ? distal_point(m.labels, m.stats, i)
+                 ? distal_point(m.labels, m.stats, i, m.field_stop)
                  : cv::Point2d(m.centroids.at<double>(i, 0), m.centroids.at<double>(i, 1));
     };
     int best = largest_component(m.stats, n);

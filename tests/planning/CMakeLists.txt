@@ -11,3 +11,5 @@ if(LAPFOV_WITH_TORCH AND TARGET build_heatmap AND EXISTS ${CMAKE_CURRENT_SOURCE_
     LABELS integration)
   add_dependencies(test_build_heatmap build_heatmap)
 endif()
+lapfov_test(test_field_stop SOURCES test_field_stop.cpp
+  DEPS lapfov::planning opencv_imgproc opencv_imgcodecs opencv_videoio)

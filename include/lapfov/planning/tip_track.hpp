@@ -18,12 +18,14 @@
 
 #include <opencv2/core.hpp>
 
+#include "lapfov/planning/field_stop.hpp"
+
 namespace lapfov::planning {
 
 /// The point of a mask component that stands for the tool tip.
 enum class TipRule {
   kCentroid,  ///< the component's centre of mass (tip masks: paper §II-A.1)
-  kDistal,    ///< its pixel farthest from where it enters the image (whole-instrument masks)
+  kDistal,    ///< its pixel farthest from where it enters the view (whole-instrument masks)
 };
 
 /// "largest" (centroid of the chosen component) | "distal", the names of --tip-mode; throws
@@ -69,10 +71,12 @@ struct TipObservation {
 /// Tip of an instrument from a whole-instrument mask (e.g. CholecSeg8k labels, where the centroid
 /// lies mid-shaft): in the largest 8-connected component, the pixel farthest from where that
 /// component enters the image (the mean of its pixels nearest the image border: on it when the
-/// component touches it, else the end of a partly segmented shaft nearest the border). nullopt
-/// for an empty mask.
-/// `mask`: CV_8UC1, non-zero = instrument.
-std::optional<TipDetection> distal_tip_point(const cv::Mat& mask);
+/// component touches it, else the end of a partly segmented shaft nearest the border). With the
+/// video's circular field stop, "border" is the edge of the visible region: the circle, or the
+/// image border where the circle leaves the frame (distance_to_view_edge). nullopt for an empty
+/// mask. `mask`: CV_8UC1, non-zero = instrument.
+std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
+                                             const std::optional<FieldStop>& stop = std::nullopt);
 
 class TipTracker {
  public:
@@ -88,7 +92,9 @@ class TipTracker {
   /// The same from a segmentation mask (CV_8UC1, non-zero = tip or instrument), by the options'
   /// rule and component choice. `area_px` of the observation is the chosen component's.
   TipObservation update_mask(const cv::Mat& frame, const cv::Mat& mask, int frame_step = 1);
-  /// Forget everything (next video).
+  /// The video's field stop (detect_field_stop) for the kDistal rule; nullopt = the image border.
+  void set_field_stop(const std::optional<FieldStop>& stop);
+  /// Forget everything (next video), the field stop included.
   void reset();
 
  private:
