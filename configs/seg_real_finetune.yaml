@@ -4,7 +4,7 @@
 # re-targets the network. The held-out frames are the test frames, so they must not select the
 # model: keep_best is off and the last epoch is exported.
 # Architecture comes from the init model's card.
-init_model: weights/seg_phantom.pt
+init_model: ../weights/seg_phantom.pt   # relative to this file
 input_height: 192
 input_width: 320
 epochs: 30

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   app.add_option("file", path, "sequence file (lapfov.sequence/1)")->required();
   app.add_flag("--json", json, "print the summary as JSON");
   app.add_flag("--read-frames", read_frames, "also decode every frame (finds truncated chunks)");
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"file"});
   return lapfov::app::run_main(app, argc, argv, [&] {
     data::SequenceFile f(path);
     nlohmann::json out = nlohmann::json::array();

@@ -372,6 +372,10 @@ int main(int argc, char** argv) {
   seg->add_option("--reference-image", go.reference,
                   "a real frame shown first on the contact sheets");
   add_camera_flags(seg, go.cam);
+  lapfov::app::mark_paths(*seq, lapfov::app::PathRole::kRead, {"--reference-image"});
+  lapfov::app::mark_paths(*seq, lapfov::app::PathRole::kWrite, {"--out", "--contact-sheet"});
+  lapfov::app::mark_paths(*seg, lapfov::app::PathRole::kRead, {"--reference-image"});
+  lapfov::app::mark_paths(*seg, lapfov::app::PathRole::kWrite, {"--out"});
   return lapfov::app::run_main(app, argc, argv, [&] {
     if (*seq) return run_sequences(so);
     return run_segmentation(go);

@@ -266,6 +266,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--noise-depth", o.sensor.noise_depth_m, "tip depth noise std [m]");
   app.add_option("--delay", o.sensor.delay_s, "measurement latency [s]");
   app.add_option("--dropout", o.sensor.dropout, "probability a capture is lost [0,1)");
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
 }  // namespace

@@ -104,6 +104,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--device", o.device, "cpu | cuda[:N]");
   app.add_option("--qualitative", o.num_qualitative, "frames in qualitative.png");
   add_motion_scale_options(app, o);
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead,
+                          {"--depth-model", "--data", "--tip-seg-model", "--tool-seg-model"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {

@@ -59,6 +59,8 @@ void add_options(CLI::App& app, Options& o) {
       ->check(CLI::IsMember({"largest", "whole", "snapped"}));
   app.add_option("--overlays", o.overlays, "best and worst images (by IoU) to render per set")
       ->check(CLI::NonNegativeNumber);
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--seg-model", "--data"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
 json mean_std_json(const lp::MeanStd& m) {

@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_option("--out", out, "output TorchScript file (card written beside it)")->required();
   app.add_flag("--flip", o.flip, "also average each member over the left-right mirrored image");
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--model"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
   return lapfov::app::run_main(app, argc, argv, [&]() {
     lp::export_depth_ensemble(members, o, out);
     std::cout << "robodepth_ensemble: " << members.size() << " member(s)"

@@ -168,6 +168,8 @@ void add_options(CLI::App& app, Options& o) {
   add_training_options(app, o);
   add_loss_options(app, o.train);
   add_run_options(app, o.train);
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--data", "--val"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
 }  // namespace

@@ -198,6 +198,8 @@ int run(const Options& opt) {
 void add_options(CLI::App& app, Options& o) {
   add_training_options(app, o);
   add_augment_options(app, o.train);
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--data", "--init-model"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
 }  // namespace

@@ -68,6 +68,8 @@ void add_options(CLI::App& app, Options& o) {
                  "from LO to HI (OUT/scale_sweep.csv); with metric poses and a right depth the "
                  "minimum sits at 1")
       ->expected(3);
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--data", "--depth-model"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
 // Frames M and N, the depth of N and the relative pose T_N->M.

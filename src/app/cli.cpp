@@ -175,7 +175,7 @@ fs::path data_dir() {
 
 std::string resolve_path(const fs::path& base, const std::string& path) {
   if (path.empty() || base.empty() || fs::path(path).is_absolute()) return path;
-  return (base / path).string();
+  return (base / path).lexically_normal().string();
 }
 
 void require_parent_folder(const std::string& flag, const std::string& path) {

@@ -156,7 +156,7 @@ TEST_F(Cli, PathsResolveAgainstTheConfigFolderTheDataFolderOrTheCurrentFolder) {
   Tool t;
   const Result r = t.run({"--config", cfg});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(fs::path(t.input), dir_ / "cfg" / "../data/a.h5");
+  EXPECT_EQ(t.input, (dir_ / "data/a.h5").string());  // ../ of cfg/, normalised
   EXPECT_EQ(t.inputs, (std::vector<std::string>{(dir_ / "cfg" / "b.h5").string(), "/abs/c.h5"}));
   EXPECT_EQ(fs::path(t.out), dir_ / "cfg" / "results");  // outputs too, when in a config
   // Defaults: an input's lies in the data folder, an output's stays in the current folder.
@@ -171,6 +171,15 @@ TEST_F(Cli, PathsResolveAgainstTheConfigFolderTheDataFolderOrTheCurrentFolder) {
   ASSERT_EQ(c.run({"--seg-model", "my.pt", "--input", "x.h5"}).code, 0);
   EXPECT_EQ(c.model, "my.pt");
   EXPECT_EQ(c.input, "x.h5");
+}
+
+TEST(ResolvePath, JoinsAndNormalisesRelativePathsOnly) {
+  EXPECT_EQ(app::resolve_path("configs", "../weights/a.pt"), "weights/a.pt");
+  EXPECT_EQ(app::resolve_path("configs", "data/x.h5"), "configs/data/x.h5");
+  EXPECT_EQ(app::resolve_path("/repo/configs", "../data/x.h5"), "/repo/data/x.h5");
+  EXPECT_EQ(app::resolve_path("configs", "/abs/x.h5"), "/abs/x.h5");
+  EXPECT_EQ(app::resolve_path("configs", ""), "");
+  EXPECT_EQ(app::resolve_path("", "x.h5"), "x.h5");
 }
 
 TEST_F(Cli, DataFolderComesFromTheEnvironmentWhenSet) {

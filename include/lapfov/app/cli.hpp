@@ -63,7 +63,8 @@ void mark_paths(CLI::App& app, PathRole role, const std::vector<std::string>& na
 /// else the repository the tools were built from (it holds weights/, configs/, data/).
 std::filesystem::path data_dir();
 
-/// `path` as seen from `base`: unchanged when empty or absolute or when `base` is empty.
+/// `path` as seen from `base`, lexically normalised (`configs/../weights/a.pt` is
+/// `weights/a.pt`); unchanged when empty or absolute or when `base` is empty.
 std::string resolve_path(const std::filesystem::path& base, const std::string& path);
 
 /// Refuses (std::invalid_argument: exit 2) an output path whose folder does not exist, naming
