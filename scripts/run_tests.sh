@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The test command: installs what is missing, builds, runs the whole ctest suite.
+# The test command: installs what is missing, builds, runs the whole ctest suite, then checks that
+# the docs' links and commands match the tree (scripts/check_docs.sh, seconds).
 #   scripts/run_tests.sh            (BUILD_DIR=build by default)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,3 +12,4 @@ export CCACHE_BASEDIR="$PWD"
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD_DIR" -j "$JOBS"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" --timeout 900 -LE slow
+scripts/check_docs.sh
