@@ -565,6 +565,21 @@ const std::vector<ClassEntry>& cholecseg8k_classes() {
   return k;
 }
 
+// "frame_80_endo.png" -> "frame_000080": zero-padded so that name order is time order (the
+// dataset's frame numbers are not padded, and the folder reader sorts by name).
+std::string cholecseg8k_frame_name(const fs::path& frame) {
+  const std::string stem = frame.stem().string();
+  const std::string core = stem.substr(0, stem.size() - 5);  // without "_endo"
+  const std::string prefix = "frame_";
+  if (core.rfind(prefix, 0) == 0 && core.size() > prefix.size() &&
+      core.size() - prefix.size() <= 6 &&
+      std::all_of(core.begin() + prefix.size(), core.end(),
+                  [](unsigned char c) { return std::isdigit(c); }))
+    return prefix + std::string(6 - (core.size() - prefix.size()), '0') +
+           core.substr(prefix.size());
+  return core;
+}
+
 struct CholecSeg8k : Impl {
   struct Item {
     fs::path image, mask;
@@ -594,8 +609,7 @@ struct CholecSeg8k : Impl {
       if (!fs::is_regular_file(ws) && !fs::is_regular_file(col))
         throw DataError(ws.string() + ": missing mask for image " + f.string() +
                         " (nor is there a _color_mask.png)");
-      const std::string stem = f.stem().string();
-      ids.push_back(f.parent_path().filename().string() + "_" + stem.substr(0, stem.size() - 5));
+      ids.push_back(f.parent_path().filename().string() + "_" + cholecseg8k_frame_name(f));
       items.push_back(fs::is_regular_file(ws) ? Item{f, ws, false} : Item{f, col, true});
     }
   }

@@ -238,12 +238,14 @@ TEST_F(ImportSegmentation, CholecSeg8kWatershedAndColourMasks) {
   fg1(cv::Rect(2, 2, 4, 4)).setTo(1);
   gb0(cv::Rect(1, 1, 2, 2)).setTo(1);
   gb1(cv::Rect(10, 0, 6, 3)).setTo(1);
-  expect_import("--format cholecseg8k --input " + p("cholec"), "out",
-                {{"video01_00080_frame_80", {fg0, img0}}, {"video01_00080_frame_81", {fg1, img1}}},
-                "classes: Grasper, L-hook Electrocautery");
-  expect_import("--format cholecseg8k --input " + clip.string() + " --labels gallbladder", "out_gb",
-                {{"video01_00080_frame_80", {gb0, img0}}, {"video01_00080_frame_81", {gb1, img1}}},
-                "classes: Gallbladder");
+  expect_import(
+      "--format cholecseg8k --input " + p("cholec"), "out",
+      {{"video01_00080_frame_000080", {fg0, img0}}, {"video01_00080_frame_000081", {fg1, img1}}},
+      "classes: Grasper, L-hook Electrocautery");
+  expect_import(
+      "--format cholecseg8k --input " + clip.string() + " --labels gallbladder", "out_gb",
+      {{"video01_00080_frame_000080", {gb0, img0}}, {"video01_00080_frame_000081", {gb1, img1}}},
+      "classes: Gallbladder");
 
   expect_error("--format cholecseg8k --input " + p("cholec") + " --labels Hook --out " + p("x"),
                "unknown label 'Hook'; available: Black Background, Abdominal Wall, Liver");
@@ -467,4 +469,32 @@ TEST_F(ImportSegmentation, ListLabelsPrintsClassesAndWritesNothing) {
             std::string::npos)
       << r.out;
   EXPECT_FALSE(fs::exists(dir_ / "labelme" / "images"));
+}
+
+// The shared real frames (a segmentation folder with binary instrument masks) written out in the
+// CholecSeg8k layout (instrument = Grasper 31, the rest Liver 21) come back identical, in time
+// order. Skips when the shared data folder is absent.
+TEST_F(ImportSegmentation, RealFramesRoundTripThroughTheCholecSeg8kLayout) {
+  const fs::path real = fs::path(LAPFOV_SHARED_DIR) / "data" / "real" / "cholecseg8k_video01";
+  if (!fs::is_directory(real / "images")) GTEST_SKIP() << "no " << real << " (shared real data)";
+  const lapfov::data::SegmentationFolder src(real.string());
+  const fs::path clip = dir_ / "CholecSeg8k" / "video01" / "video01_00000";
+  std::map<std::string, std::pair<cv::Mat, cv::Mat>> expected;
+  for (size_t i = 0; i < src.size(); ++i) {
+    const auto s = src.load(i);
+    const std::string n = std::to_string(i);  // ids are video01_0000NN in time order
+    ASSERT_EQ(s.id, "video01_" + std::string(6 - n.size(), '0') + n);
+    write_rgb(clip / ("frame_" + n + "_endo.png"), s.image);
+    cv::Mat ws(s.mask.size(), CV_8UC1, cv::Scalar(21)), ws3;
+    ws.setTo(31, s.mask);
+    cv::cvtColor(ws, ws3, cv::COLOR_GRAY2BGR);
+    write_raw(clip / ("frame_" + n + "_endo_watershed_mask.png"), ws3);
+    expected["video01_00000_frame_" + std::string(6 - n.size(), '0') + n] = {s.mask, s.image};
+  }
+  expect_import("--format cholecseg8k --input " + p("CholecSeg8k"), "out", expected,
+                "20 images (19 with instrument)");
+  // Name order is time order: the last five are frames 15..19, as in the source folder.
+  const lapfov::data::SegmentationFolder back(p("out"));
+  EXPECT_EQ(back.ids().back(), "video01_00000_frame_000019");
+  EXPECT_EQ(back.ids()[back.size() - 5], "video01_00000_frame_000015");
 }

@@ -22,6 +22,7 @@
 //   (class = grey value 50, 11, 21, 13, 12, 31, 23, 24, 25, 32, 22, 33, 5 for classes 0..12), or
 //   failing that `frame_K_endo_color_mask.png` (the class colours). Default: Grasper,
 //   L-hook Electrocautery. Pixels of no class's value count as background (`unmatched_pixels`).
+//   Ids are `videoNN_XXXXX_frame_00000K` (zero-padded: name order is time order).
 // - labelme: a folder of LabelMe `*.json` (shapes `polygon`, `rectangle`); the image is
 //   `imagePath` next to the JSON, or the embedded `imageData`. Default: every label.
 // - cvat: a CVAT "for images 1.1" XML file (`<image name width height>` with `<polygon label
