@@ -91,6 +91,8 @@ void add_options(CLI::App& app, Options& o) {
       ->delimiter(',');
   app.add_flag("--list-labels", o.list_labels,
                "print the input's classes and the default instrument classes, write nothing");
+  app::mark_paths(app, app::PathRole::kRead, {"--input", "--images"});
+  app::mark_paths(app, app::PathRole::kWrite, {"--out"});
 }
 
 }  // namespace

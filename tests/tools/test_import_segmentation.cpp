@@ -469,6 +469,12 @@ TEST_F(ImportSegmentation, ListLabelsPrintsClassesAndWritesNothing) {
             std::string::npos)
       << r.out;
   EXPECT_FALSE(fs::exists(dir_ / "labelme" / "images"));
+  // Paths in a config file are relative to its folder.
+  write_text(dir_ / "labelme" / "import.yaml", "format: labelme\ninput: .\nout: ../from_config\n");
+  r = run("--config " + p("labelme/import.yaml"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(lapfov::data::SegmentationFolder(p("from_config")).ids(),
+            std::vector<std::string>{"a"});
 }
 
 // The shared real frames (a segmentation folder with binary instrument masks) written out in the
