@@ -14,8 +14,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "board_options.hpp"
-#include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
+#include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/calibration.hpp"
@@ -24,115 +24,133 @@
 
 using namespace lapfov;
 
-int main(int argc, char** argv) {
-  CLI::App cli{
-      "synth_board: rendered calibration-board views with exact K, distortion, poses and "
-      "hand-eye (ground truth for calibrate_camera / calibrate_hand_eye)",
-      "synth_board"};
-  app::add_config_option(cli);
-  std::string out;
-  tools::BoardArgs board_args;
+namespace {
+
+constexpr char kAbout[] =
+    R"(synth_board: rendered calibration-board views with exact K, distortion, poses and
+hand-eye (ground truth for calibrate_camera / calibrate_hand_eye). Writes OUT/images/view_NNN.png,
+OUT/poses.csv (logged T_base_ee per view, t,x,y,z,qx,qy,qz,qw; optional noise) and
+OUT/truth.yaml (the true K, dist, image_size and T_ee_cam, in the calibration YAML format).)";
+
+struct Options {
+  std::string out, pattern = "views";
+  tools::BoardArgs board;
   int views = 20, width = 640, height = 480;
   unsigned seed = 1;
   double hfov_deg = 60.0, aspect = 1.0, cx_off = 0.0, cy_off = 0.0;
   double noise_mm = 0.0, noise_deg = 0.0;
   std::vector<double> dist = {0, 0, 0, 0, 0};
-  sim::BoardRenderOptions ro;
-  sim::BoardViewOptions vo;
-  std::string pattern = "views";
-  cli.add_option("--out", out, "output folder")->required();
-  tools::add_board_options(cli, board_args);
-  cli.add_option("--views", views, "number of views")->check(CLI::PositiveNumber);
-  cli.add_option("--pattern", pattern,
+  sim::BoardRenderOptions render;
+  sim::BoardViewOptions view;
+};
+
+void add_options(CLI::App& cli, Options& o) {
+  cli.add_option("--out", o.out, "output folder")->required();
+  tools::add_board_options(cli, o.board);
+  cli.add_option("--views", o.views, "number of views")->check(CLI::PositiveNumber);
+  cli.add_option("--pattern", o.pattern,
                  "views: random tilted views (camera calibration and hand-eye) | flat: the "
                  "board fronto-parallel in every view | translate: one orientation, the "
                  "camera only translates | one-axis: rotations about one axis only");
-  cli.add_option("--width", width, "image width [px]");
-  cli.add_option("--height", height, "image height [px]");
-  cli.add_option("--hfov-deg", hfov_deg, "horizontal field of view [deg]");
-  cli.add_option("--aspect", aspect, "fy / fx");
-  cli.add_option("--cx-offset", cx_off, "principal point offset from the image centre, x [px]");
-  cli.add_option("--cy-offset", cy_off, "principal point offset from the image centre, y [px]");
-  cli.add_option("--dist", dist, "distortion k1,k2,p1,p2,k3 (OpenCV order)")
+  cli.add_option("--width", o.width, "image width [px]");
+  cli.add_option("--height", o.height, "image height [px]");
+  cli.add_option("--hfov-deg", o.hfov_deg, "horizontal field of view [deg]");
+  cli.add_option("--aspect", o.aspect, "fy / fx");
+  cli.add_option("--cx-offset", o.cx_off, "principal point offset from the image centre, x [px]");
+  cli.add_option("--cy-offset", o.cy_off, "principal point offset from the image centre, y [px]");
+  cli.add_option("--dist", o.dist, "distortion k1,k2,p1,p2,k3 (OpenCV order)")
       ->delimiter(',')
       ->expected(5);
-  cli.add_option("--distance-min", vo.distance_min_m, "camera to board centre, nearest [m]");
-  cli.add_option("--distance-max", vo.distance_max_m, "camera to board centre, farthest [m]");
-  cli.add_option("--pose-noise-mm", noise_mm,
+  cli.add_option("--distance-min", o.view.distance_min_m, "camera to board centre, nearest [m]");
+  cli.add_option("--distance-max", o.view.distance_max_m, "camera to board centre, farthest [m]");
+  cli.add_option("--pose-noise-mm", o.noise_mm,
                  "std of each logged flange translation component [mm]");
-  cli.add_option("--pose-noise-deg", noise_deg,
-                 "std of each logged flange rotation component "
-                 "[deg]");
-  cli.add_option("--image-noise", ro.noise_std, "sensor noise std (in [0,1] units)");
-  cli.add_option("--seed", seed, "random seed (same seed = same views)");
-  return app::run_main(cli, argc, argv, [&] {
-    const core::CalibrationBoard board = tools::board_from(board_args);
-    core::PinholeCamera cam =
-        core::PinholeCamera::from_hfov(width, height, hfov_deg * M_PI / 180.0);
-    cam.fy = cam.fx * aspect;
-    cam.cx += cx_off;
-    cam.cy += cy_off;
-    for (int k = 0; k < 5; ++k) cam.dist[k] = dist[k];
-    ro.camera = cam;
-    const Eigen::Matrix4d T_ee_cam = sim::default_T_ee_cam();
-    sim::BoardRig rig;
-    if (pattern == "views") {
-      rig = sim::make_board_rig(board, cam, T_ee_cam, views, vo, seed);
-    } else if (pattern == "flat" || pattern == "translate" || pattern == "one-axis") {
-      // Degenerate sets, for the tools' refusals: start from one tilted view and vary it.
-      rig = sim::make_board_rig(board, cam, T_ee_cam, 1, vo, seed);
-      const Eigen::Matrix4d T0 = rig.T_cam_board[0];
-      rig.T_cam_board.clear();
-      rig.T_base_ee.clear();
-      std::mt19937_64 rng(seed);
-      std::uniform_real_distribution<double> u(-1.0, 1.0);
-      for (int i = 0; i < views; ++i) {
-        Eigen::Matrix4d T = T0;
-        if (pattern == "flat") {
-          const double roll = 0.5 * u(rng);
-          T = core::make_transform(
-              core::exp_so3(Eigen::Vector3d(0, 0, roll)),
-              Eigen::Vector3d(-0.5 * board.width_m() + 0.03 * u(rng),
-                              -0.5 * board.height_m() + 0.03 * u(rng), 0.3 + 0.05 * u(rng)));
-        } else if (pattern == "translate") {
-          T.topRightCorner<3, 1>() += Eigen::Vector3d(0.02 * u(rng), 0.02 * u(rng), 0.03 * u(rng));
-        } else {
-          const Eigen::Matrix3d R = core::exp_so3(Eigen::Vector3d(0, 0, 0.5 * u(rng)));
-          T = core::make_transform(R, Eigen::Vector3d::Zero()) * T;
-        }
-        rig.T_cam_board.push_back(T);
-        rig.T_base_ee.push_back(rig.T_base_board * core::inverse(T) * core::inverse(T_ee_cam));
-      }
-    } else {
-      throw std::invalid_argument("--pattern must be views|flat|translate|one-axis, got '" +
-                                  pattern + "'");
+  cli.add_option("--pose-noise-deg", o.noise_deg,
+                 "std of each logged flange rotation component [deg]");
+  cli.add_option("--image-noise", o.render.noise_std, "sensor noise std (in [0,1] units)");
+  cli.add_option("--seed", o.seed, "random seed (same seed = same views)");
+  app::mark_paths(cli, app::PathRole::kWrite, {"--out"});
+}
+
+// Degenerate sets, for the tools' refusals: one tilted view, then varied by `pattern`.
+void degenerate_views(const core::CalibrationBoard& board, const std::string& pattern, int n,
+                      unsigned seed, double distance_m, sim::BoardRig& rig) {
+  const Eigen::Matrix4d T0 = rig.T_cam_board[0];
+  rig.T_cam_board.clear();
+  rig.T_base_ee.clear();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Matrix4d T = T0;
+    if (pattern == "flat") {
+      // The board's centre on the optical axis (give or take 2 cm), rolled about it.
+      const Eigen::Matrix3d R = core::exp_so3(Eigen::Vector3d(0, 0, 0.3 * u(rng)));
+      const Eigen::Vector3d centre(0.5 * board.width_m(), 0.5 * board.height_m(), 0.0);
+      const Eigen::Vector3d at(0.02 * u(rng), 0.02 * u(rng), distance_m * (1.0 + 0.1 * u(rng)));
+      T = core::make_transform(R, at - R * centre);
+    } else if (pattern == "translate") {
+      T.topRightCorner<3, 1>() += Eigen::Vector3d(0.02 * u(rng), 0.02 * u(rng), 0.03 * u(rng));
+    } else {  // one-axis: the camera turns about its optical axis only
+      T = core::make_transform(core::exp_so3(Eigen::Vector3d(0, 0, 0.5 * u(rng))),
+                               Eigen::Vector3d::Zero()) *
+          T;
     }
-    namespace fs = std::filesystem;
-    fs::create_directories(fs::path(out) / "images");
-    sim::BoardRenderer renderer(board, ro);
-    app::CsvWriter csv((fs::path(out) / "poses.csv").string(),
-                       {"t", "x", "y", "z", "qx", "qy", "qz", "qw"});
-    std::mt19937_64 noise_rng(seed * 7919 + 1);
-    core::Progress prog(views, "rendering", "views", std::cerr);
-    cv::Mat rgb, bgr;
-    for (int i = 0; i < views; ++i) {
-      renderer.render(rig.T_cam_board[i], seed * 1000 + i + 1, rgb);
-      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-      char name[32];
-      std::snprintf(name, sizeof name, "view_%03d.png", i);
-      const std::string path = (fs::path(out) / "images" / name).string();
-      if (!cv::imwrite(path, bgr)) throw std::runtime_error(path + ": cannot write");
-      const Eigen::Matrix4d T =
-          sim::perturb_pose(rig.T_base_ee[i], noise_mm * 1e-3, noise_deg * M_PI / 180.0, noise_rng);
-      const Eigen::Quaterniond q(Eigen::Matrix3d(T.topLeftCorner<3, 3>()));
-      csv.row({i * 1.0, T(0, 3), T(1, 3), T(2, 3), q.x(), q.y(), q.z(), q.w()});
-      prog.advance();
-    }
-    prog.finish();
-    data::write_calibration_yaml((fs::path(out) / "truth.yaml").string(),
-                                 {cam, T_ee_cam, nullptr, nullptr, {}});
-    std::printf("wrote %d views of %s to %s (fx %.2f fy %.2f cx %.2f cy %.2f px)\n", views,
-                board.describe().c_str(), out.c_str(), cam.fx, cam.fy, cam.cx, cam.cy);
-    return 0;
-  });
+    rig.T_cam_board.push_back(T);
+    rig.T_base_ee.push_back(rig.T_base_board * core::inverse(T) * core::inverse(rig.T_ee_cam));
+  }
+}
+
+int run(Options o) {
+  const core::CalibrationBoard board = tools::board_from(o.board);
+  if (o.pattern != "views" && o.pattern != "flat" && o.pattern != "translate" &&
+      o.pattern != "one-axis")
+    throw std::invalid_argument("--pattern must be views|flat|translate|one-axis, got '" +
+                                o.pattern + "'");
+  core::PinholeCamera cam =
+      core::PinholeCamera::from_hfov(o.width, o.height, o.hfov_deg * M_PI / 180.0);
+  cam.fy = cam.fx * o.aspect;
+  cam.cx += o.cx_off;
+  cam.cy += o.cy_off;
+  for (int k = 0; k < 5; ++k) cam.dist[k] = o.dist[k];
+  o.render.camera = cam;
+  const Eigen::Matrix4d T_ee_cam = sim::default_T_ee_cam();
+  sim::BoardRig rig =
+      sim::make_board_rig(board, cam, T_ee_cam, o.pattern == "views" ? o.views : 1, o.view, o.seed);
+  if (o.pattern != "views")
+    degenerate_views(board, o.pattern, o.views, o.seed,
+                     0.5 * (o.view.distance_min_m + o.view.distance_max_m), rig);
+
+  namespace fs = std::filesystem;
+  fs::create_directories(fs::path(o.out) / "images");
+  sim::BoardRenderer renderer(board, o.render);
+  app::CsvWriter csv((fs::path(o.out) / "poses.csv").string(),
+                     {"t", "x", "y", "z", "qx", "qy", "qz", "qw"});
+  std::mt19937_64 noise_rng(o.seed * 7919ULL + 1);
+  core::Progress prog(o.views, "rendering", "views", std::cerr);
+  cv::Mat rgb, bgr;
+  for (int i = 0; i < o.views; ++i) {
+    renderer.render(rig.T_cam_board[i], o.seed * 1000ULL + i + 1, rgb);
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%03d.png", i);
+    const std::string path = (fs::path(o.out) / "images" / name).string();
+    if (!cv::imwrite(path, bgr)) throw std::runtime_error(path + ": cannot write");
+    const Eigen::Matrix4d T = sim::perturb_pose(rig.T_base_ee[i], o.noise_mm * 1e-3,
+                                                o.noise_deg * M_PI / 180.0, noise_rng);
+    const Eigen::Quaterniond q(Eigen::Matrix3d(T.topLeftCorner<3, 3>()));
+    csv.row({i * 1.0, T(0, 3), T(1, 3), T(2, 3), q.x(), q.y(), q.z(), q.w()});
+    prog.advance();
+  }
+  prog.finish();
+  data::write_calibration_yaml((fs::path(o.out) / "truth.yaml").string(),
+                               {cam, T_ee_cam, nullptr, nullptr, {}});
+  std::printf("wrote %d views of %s to %s (fx %.2f fy %.2f cx %.2f cy %.2f px)\n", o.views,
+              board.describe().c_str(), o.out.c_str(), cam.fx, cam.fy, cam.cx, cam.cy);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return app::tool_main<Options>(argc, argv, {"synth_board", kAbout}, add_options, run);
 }

@@ -98,7 +98,10 @@ TEST(CalibrationTools, CharucoCameraThenHandEye) {
   camera_then_hand_eye("--board charuco");
 }
 
-TEST(CalibrationTools, BadInputsGiveOneLine) {
+// Small views (320x240) keep the refusal tests fast; the board still fills a good part of them.
+constexpr const char* kSmall = " --width 320 --height 240 --distance-min 0.3 --distance-max 0.45";
+
+TEST(CalibrationTools, CameraBadInputsGiveOneLine) {
   const fs::path dir = per_test_dir("lapfov_calib_tools_");
   expect_refusal(run("calibrate_camera " + q(dir / "nothing") + " --out " + q(dir / "c.yaml"), dir),
                  "no such file or folder");
@@ -108,22 +111,31 @@ TEST(CalibrationTools, BadInputsGiveOneLine) {
   expect_refusal(
       run("calibrate_camera " + q(dir) + " --squares-x 8 --out " + q(dir / "c.yaml"), dir),
       "odd squares_x + squares_y");
-  const fs::path few = synth(dir, "few", "--views 4");
+  expect_refusal(run("calibrate_camera " + q(dir) + " --out " + q(dir / "no" / "c.yaml"), dir),
+                 "--out");
+  const fs::path few = synth(dir, "few", std::string("--views 4") + kSmall);
   expect_refusal(run("calibrate_camera " + q(few / "images") + " --out " + q(dir / "c.yaml"), dir),
                  "too few views");
-  const fs::path flat = synth(dir, "flat", "--views 10 --pattern flat");
-  expect_refusal(run("calibrate_camera " + q(flat / "images") + " --out " + q(dir / "c.yaml"), dir),
+  const fs::path flat = synth(dir, "flat", std::string("--views 9 --pattern flat") + kSmall);
+  expect_refusal(run("calibrate_camera " + q(flat / "images") + " --min-coverage 0.1 --out " +
+                         q(dir / "c.yaml"),
+                     dir),
                  "orientation varies by only");
+  EXPECT_FALSE(fs::exists(dir / "c.yaml"));
+}
 
-  // Hand-eye: a camera file made from the truth, then degenerate motions and bad pairings.
-  const fs::path good = synth(dir, "good", "--views 8");
+TEST(CalibrationTools, HandEyeBadInputsGiveOneLine) {
+  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  // The camera file: the truth synth_board wrote.
+  const fs::path good = synth(dir, "good", std::string("--views 3") + kSmall);
   const std::string cam = q(good / "truth.yaml");
-  const fs::path tr = synth(dir, "translate", "--views 8 --pattern translate");
+  const fs::path tr =
+      synth(dir, "translate", std::string("--views 6 --pattern translate") + kSmall);
   expect_refusal(run("calibrate_hand_eye " + q(tr / "images") + " --poses " + q(tr / "poses.csv") +
                          " --camera " + cam + " --out " + q(dir / "h.yaml"),
                      dir),
                  "pure translation");
-  const fs::path ax = synth(dir, "axis", "--views 8 --pattern one-axis");
+  const fs::path ax = synth(dir, "axis", std::string("--views 6 --pattern one-axis") + kSmall);
   expect_refusal(run("calibrate_hand_eye " + q(ax / "images") + " --poses " + q(ax / "poses.csv") +
                          " --camera " + cam + " --out " + q(dir / "h.yaml"),
                      dir),
@@ -133,7 +145,7 @@ TEST(CalibrationTools, BadInputsGiveOneLine) {
                      dir),
                  "--poses");
   expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --poses " +
-                         q(few / "poses.csv") + " --camera " + cam + " --out " + q(dir / "h.yaml"),
+                         q(tr / "poses.csv") + " --camera " + cam + " --out " + q(dir / "h.yaml"),
                      dir),
                  "frame-count mismatch");
   expect_refusal(
@@ -141,5 +153,9 @@ TEST(CalibrationTools, BadInputsGiveOneLine) {
               " --camera " + q(dir / "none.yaml") + " --out " + q(dir / "h.yaml"),
           dir),
       "cannot open calibration file");
+  expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --poses " +
+                         q(good / "poses.csv") + " --camera " + cam + " --out " + q(dir / "h.yaml"),
+                     dir),
+                 "too few pose-logged views");
   EXPECT_FALSE(fs::exists(dir / "h.yaml"));
 }
