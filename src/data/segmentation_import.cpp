@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -740,20 +741,20 @@ struct LabelMe : ShapeFormat {
         files.push_back(e.path());
     std::sort(files.begin(), files.end());
     if (files.empty()) throw DataError(o.input + ": no LabelMe *.json file");
-    std::vector<json> docs;
+    // One pass reads every file (its JSON, with the embedded image, is dropped right away);
+    // shapes are kept with their label until the labels are resolved.
+    struct Pending {
+      ShapeItem item;
+      std::vector<std::pair<std::string, std::optional<Shape>>> shapes;  // nullopt: not drawn
+    };
+    std::vector<Pending> pending;
     for (const auto& f : files) {
-      docs.push_back(parse_json(f));
-      for (const auto& sh : array_field(docs.back(), "shapes", f.string()))
-        add_unique(available, string_field(sh, "label", f.string() + ": shape"));
-    }
-    std::sort(available.begin(), available.end());
-    labels = resolve_labels(o.labels, available, available, o.input);
-    for (size_t d = 0; d < files.size(); ++d) {
-      const json& j = docs[d];
-      const std::string what = files[d].string();
-      ShapeItem it;
+      const json j = parse_json(f);
+      const std::string what = f.string();
+      Pending pd;
+      ShapeItem& it = pd.item;
       it.what = what;
-      it.image = files[d].parent_path() / string_field(j, "imagePath", what);
+      it.image = f.parent_path() / string_field(j, "imagePath", what);
       it.width = int_field(j, "imageWidth", what);
       it.height = int_field(j, "imageHeight", what);
       const auto data = j.find("imageData");
@@ -763,10 +764,11 @@ struct LabelMe : ShapeFormat {
       if (!embedded && !fs::is_regular_file(it.image))
         throw DataError(what + ": image " + it.image.string() +
                         " does not exist (and no imageData)");
-      const json& shapes = j["shapes"];
+      const json& shapes = array_field(j, "shapes", what);
       for (size_t k = 0; k < shapes.size(); ++k) {
-        const std::string label = shapes[k]["label"].get<std::string>();
-        if (!chosen(label)) continue;
+        const std::string label =
+            string_field(shapes[k], "label", what + ": shape " + std::to_string(k));
+        add_unique(available, label);
         const std::string sw = what + ": shape " + std::to_string(k) + " ('" + label + "')";
         const auto st = shapes[k].find("shape_type");
         const std::string type =
@@ -784,13 +786,26 @@ struct LabelMe : ShapeFormat {
           if (pts.size() != 2) throw DataError(sw + ": a rectangle needs 2 points");
           shape.polygon = {pts[0], {pts[1].x, pts[0].y}, pts[1], {pts[0].x, pts[1].y}};
         } else {
-          ++skipped_shapes;  // circle, line, point, linestrip ...: not an area mask here
+          pd.shapes.emplace_back(label, std::nullopt);  // circle, line, point ...: no area here
           continue;
         }
-        it.shapes.push_back(std::move(shape));
+        pd.shapes.emplace_back(label, std::move(shape));
+      }
+      pending.push_back(std::move(pd));
+    }
+    std::sort(available.begin(), available.end());
+    labels = resolve_labels(o.labels, available, available, o.input);
+    for (size_t d = 0; d < files.size(); ++d) {
+      for (auto& [label, shape] : pending[d].shapes) {
+        if (!chosen(label)) continue;
+        if (!shape) {
+          ++skipped_shapes;
+          continue;
+        }
+        pending[d].item.shapes.push_back(std::move(*shape));
         ++instrument_shapes;
       }
-      add(std::move(it), files[d].stem().string());
+      add(std::move(pending[d].item), files[d].stem().string());
     }
   }
 };
