@@ -3,6 +3,8 @@
 // report): parses the flags into a typed DeployConfig once, runs, and writes
 // <out>/deploy_log.csv (per tick), perception_log.csv (per frame), report.json, report.md,
 // errors.png (paper Fig. 7) and frames.png, optionally an annotated MJPG video.
+#include <atomic>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -46,6 +48,7 @@ struct Options : lapfov::deploy::ServoOptions {
   std::string motion = "relocate", depth_rule = "fixed", tip_mode = "largest";
   std::string out_dir = "out/deploy";
   std::vector<double> target_px;
+  std::vector<std::string> inject;
   bool quiet = false;
 };
 
@@ -74,21 +77,51 @@ rt::DeployConfig to_config(const Options& o) {
   c.depth_lo_m = o.depth_lo_m;
   c.depth_hi_m = o.depth_hi_m;
   c.converged_px = o.converged_px;
+  for (const std::string& spec : o.inject) c.inject.push_back(rt::parse_fault(spec));
   return c;
 }
 
-void write_logs(const std::string& dir, const rt::RunLog& log) {
-  std::vector<double> row;
-  lapfov::app::CsvWriter ticks(dir + "/deploy_log.csv", rt::tick_log_columns(true));
-  for (const rt::TickRecord& r : log.ticks) {
-    rt::tick_log_row(r, true, row);
-    ticks.row(row);
+// The per-tick and per-frame CSV logs, streamed while the run goes (Deployment::run's sink).
+class CsvLogs final : public rt::RunLogSink {
+ public:
+  explicit CsvLogs(const std::string& dir)
+      : ticks_(dir + "/deploy_log.csv", rt::tick_log_columns(true)),
+        frames_(dir + "/perception_log.csv", rt::frame_log_columns()) {}
+  void ticks(const rt::TickRecord* first, std::size_t n) override {
+    for (std::size_t i = 0; i < n; ++i) {
+      rt::tick_log_row(first[i], true, row_);
+      ticks_.row(row_);
+    }
   }
-  lapfov::app::CsvWriter frames(dir + "/perception_log.csv", rt::frame_log_columns());
-  for (const rt::FrameStat& f : log.frames) {
-    rt::frame_log_row(f, row);
-    frames.row(row);
+  void frames(const rt::FrameStat* first, std::size_t n) override {
+    for (std::size_t i = 0; i < n; ++i) {
+      rt::frame_log_row(first[i], row_);
+      frames_.row(row_);
+    }
   }
+  void flush() override {
+    ticks_.flush();
+    frames_.flush();
+  }
+
+ private:
+  lapfov::app::CsvWriter ticks_, frames_;
+  std::vector<double> row_;
+};
+
+// SIGINT / SIGTERM: the handler only stores the signal; the control thread polls it each tick
+// and brings the arm to rest. SA_RESETHAND: a second signal ends the process at once.
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_stop_signal(int sig) {
+  g_stop_signal.store(sig);
+}
+void install_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 }
 
 void write_figure(const std::string& path, const rt::Deployment& dep, const rt::RunLog& log) {
@@ -106,6 +139,7 @@ void write_figure(const std::string& path, const rt::Deployment& dep, const rt::
 }
 
 int run(const Options& o) {
+  install_stop_signals();
   const rt::DeployConfig config = to_config(o);
   std::filesystem::create_directories(o.out_dir);
   rt::Deployment dep(config);
@@ -122,13 +156,17 @@ int run(const Options& o) {
   lapfov::core::Progress progress(config.ticks(), "deploy " + o.source + "/" + o.perception,
                                   "ticks", std::cerr, o.quiet ? 1e9 : 2.0);
   long shown = 0;
-  const rt::RunLog log = dep.run([&](long done, long) {
+  CsvLogs logs(o.out_dir);
+  rt::RunHooks hooks;
+  hooks.progress = [&](long done, long) {
     progress.advance(done - shown);
     shown = done;
-  });
+  };
+  hooks.stop = &g_stop_signal;
+  hooks.sink = &logs;
+  const rt::RunLog log = dep.run(hooks);
   if (!o.quiet) progress.finish();
 
-  write_logs(o.out_dir, log);
   const nlohmann::json summary = rt::deploy_summary_json(dep, log);
   std::ofstream(o.out_dir + "/report.json") << summary.dump(2) << "\n";
   std::ofstream(o.out_dir + "/report.md") << rt::deploy_report_markdown(dep, log, summary);
@@ -144,6 +182,13 @@ int run(const Options& o) {
               << summary["max_rcm_error_m"].get<double>() * 1e3 << " mm, misorientation max "
               << rt::report_number(summary["misorientation_max_deg"]) << " deg, perception "
               << summary["perception"]["rate_hz"].get<double>() << " Hz -> " << o.out_dir << "\n";
+  if (log.stop_request != 0) {
+    std::cerr << "deploy: stopped by " << (log.stop_request == SIGINT ? "SIGINT" : "SIGTERM")
+              << ": arm at rest, logs and report in " << o.out_dir << "\n";
+    return 128 + log.stop_request;  // 130 / 143, as the shell reports a signal
+  }
+  if (!log.failure.empty())
+    throw std::runtime_error(log.failure + " (arm stopped; logs and report in " + o.out_dir + ")");
   return 0;
 }
 
@@ -183,6 +228,10 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--out", o.out_dir, "output directory");
   app.add_option("--video", c.video_out, "annotated MJPG video (.avi) to write; empty = none");
   app.add_flag("--quiet", o.quiet, "no progress output");
+  app.add_option("--inject", o.inject,
+                 "fault to inject, KIND@TIME[:DURATION] [s of robot time] (repeatable): "
+                 "camera-freeze | camera-disconnect | perception-exception | nan-tip | inf-depth "
+                 "| segment-all | link-drop | clock-back (DURATION = the jump); docs/deploy.md");
   app.add_option("--image-width", c.image_width, "sim camera width [px]");
   app.add_option("--image-height", c.image_height, "sim camera height [px]");
   app.add_option("--hfov-deg", c.hfov_deg, "horizontal field of view [deg] (sim, video, folder)");
@@ -201,6 +250,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--speedl-time", c.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
   app.add_option("--udp-host", c.udp_host, "udp: controller IPv4 address");
   app.add_option("--udp-port", c.udp_port, "udp: controller port");
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead,
+                          {"--input", "--seg-model", "--depth-model", "--heatmap"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out", "--video"});
 }
 
 }  // namespace

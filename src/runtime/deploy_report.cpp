@@ -9,17 +9,25 @@ namespace lapfov::runtime {
 std::vector<std::string> frame_log_columns() {
   return {"t_capture_s", "tip_found",   "tip_u_px",        "tip_v_px",     "depth_m",
           "gt_tip_u_px", "gt_tip_v_px", "gt_depth_m",      "tip_error_px", "depth_error_m",
-          "latency_ms",  "frame_ms",    "segmentation_ms", "depth_ms"};
+          "latency_ms",  "frame_ms",    "segmentation_ms", "depth_ms",     "fault"};
 }
 
 void frame_log_row(const FrameStat& f, std::vector<double>& row) {
-  row = {f.t_capture_s, f.tip_found ? 1.0 : 0.0,
-         f.tip_u_px,    f.tip_v_px,
-         f.depth_m,     f.gt_tip_u_px,
-         f.gt_tip_v_px, f.gt_depth_m,
-         f.tip_err_px,  f.depth_err_m,
-         f.latency_ms,  f.grab_ms,
-         f.seg_ms,      f.depth_ms};
+  row = {f.t_capture_s,
+         f.tip_found ? 1.0 : 0.0,
+         f.tip_u_px,
+         f.tip_v_px,
+         f.depth_m,
+         f.gt_tip_u_px,
+         f.gt_tip_v_px,
+         f.gt_depth_m,
+         f.tip_err_px,
+         f.depth_err_m,
+         f.latency_ms,
+         f.grab_ms,
+         f.seg_ms,
+         f.depth_ms,
+         static_cast<double>(f.fault)};
 }
 
 std::string deploy_title(const Deployment& dep) {
@@ -73,6 +81,9 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
       {"time_scale", c.time_scale},
       {"duration_s", sim_time},
       {"stop_reason", log.stop_reason},
+      {"interrupted", log.stop_request != 0},
+      {"stop_request", log.stop_request},
+      {"failure", log.failure},
       {"errors_are", dep.has_truth() ? "true tool position (simulator ground truth) vs target"
                                      : "measured tip vs target"},
       {"converged_px", c.converged_px},
@@ -83,6 +94,9 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                      {"dropped_frames", log.missed_frames},
                      {"no_tip_frames", log.no_tip_frames},
                      {"gated_frames", log.gated_frames},
+                     {"frozen_frames", log.frozen_frames},
+                     {"camera_errors", log.camera_errors},
+                     {"invalid_frames", log.invalid_frames},
                      {"rate_hz", processed / sim_time},
                      {"latency_ms_p50", p(lat, 0.5)},
                      {"latency_ms_p95", p(lat, 0.95)},
@@ -99,6 +113,9 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                      {"udp_sent", log.udp_sent},
                      {"udp_failed", log.udp_failed}};
   s["control"]["backend_errors"] = log.backend_errors;
+  nlohmann::json inj = nlohmann::json::array();
+  for (const Fault& f : c.inject) inj.push_back(to_string(f));
+  s["injected_faults"] = inj;
   s["safety"]["fault"] = log.safety_fault;
   return s;
 }
@@ -109,8 +126,13 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
   auto num = [](const nlohmann::json& j) { return report_number(j); };
   const auto& P = s["perception"];
   std::ostringstream md;
-  md << "# deploy report\n\n"
-     << deploy_title(dep) << ", " << num(s["duration_s"]) << " s simulated (" << log.stop_reason
+  md << "# deploy report\n\n";
+  if (log.stop_request != 0)
+    md << "**Interrupted** (stop request " << log.stop_request
+       << "): the arm was ramped to rest and stopped; the log ends there.\n\n";
+  if (!log.failure.empty())
+    md << "**Failed**: " << log.failure << " (the arm was stopped; the log ends there).\n\n";
+  md << deploy_title(dep) << ", " << num(s["duration_s"]) << " s simulated (" << log.stop_reason
      << "), target: " << dep.target_description() << ".\n";
   if (!dep.scene_note().empty()) md << "\n" << dep.scene_note() << ".\n";
   md << "\nErrors are " << s["errors_are"].get<std::string>() << ".\n\n"
@@ -131,6 +153,8 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << "| tip depth AbsRel vs GT (mean) | " << num(P["depth_absrel_vs_gt_mean"]) << " |\n"
      << "| backend errors, safety fault | " << s["control"]["backend_errors"] << ", "
      << s["safety"]["fault"].get<std::string>() << " |\n"
+     << "| frames frozen / camera errors / invalid | " << P["frozen_frames"] << " / "
+     << P["camera_errors"] << " / " << P["invalid_frames"] << " |\n"
      << "\nFiles: `deploy_log.csv` (per tick), `perception_log.csv` (per frame), `report.json`, "
         "`errors.png` (Fig. 7 layout), `frames.png` (first | last annotated frame: green = "
         "measured tip, red = target)"

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
+#include <limits>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -30,6 +32,7 @@
 #include "lapfov/robot/sim_robot.hpp"
 #include "lapfov/robot/udp_bridge.hpp"
 #include "lapfov/robot/ur_realtime.hpp"
+#include "lapfov/runtime/fault_injection.hpp"
 #include "lapfov/runtime/sim_source.hpp"
 #include "lapfov/runtime/tip_step.hpp"
 #include "lapfov/sim/scenario.hpp"
@@ -64,6 +67,7 @@ struct Measurement {
   Vec2 target_px = Vec2::Zero();
   double target_depth_m = 0.1;
   bool new_target = false;
+  bool valid = true;  // false: perception refused the frame (FrameFault); the control side holds
   bool has_pose = false;
   Mat4 T_base_ee = Mat4::Identity();
 };
@@ -71,10 +75,20 @@ struct Measurement {
 struct Shared {
   robot::LatestValue<RobotSnapshot> robot_state;
   robot::LatestValue<Measurement> measurement;
-  std::atomic<bool> stop{false};
+  std::atomic<bool> stop{false};  // the control loop has ended: perception ends too
+  std::atomic<bool> perception_failed{false};
   std::atomic<bool> source_ended{false};
-  std::atomic<long> ticks_done{0};
+  std::atomic<long> ticks_done{0};  // ticks whose records are complete (release / acquire)
+  std::mutex frames_mutex;          // guards RunLog::frames (perception appends, run() streams)
 };
+
+// Room past the duration for the ramp to rest after a stop request: the limiter's slowest ramp
+// from its speed limits to zero, plus a margin.
+long ramp_ticks(const ctl::SafetyLimits& l, double dt) {
+  const double t = std::max(l.max_linear_speed_mps / l.max_linear_accel_mps2,
+                            l.max_angular_speed_radps / l.max_angular_accel_radps2);
+  return static_cast<long>(std::ceil(t / dt)) + 4;
+}
 
 void draw_annotation(cv::Mat& bgr, const Measurement& m, bool found, double t, double true_depth) {
   const cv::Point target(cvRound(m.target_px.x()), cvRound(m.target_px.y()));
@@ -138,6 +152,8 @@ struct Deployment::Impl {
   std::unique_ptr<planning::ViewGenerator> view;
   planning::TargetDepthOptions depth_rule;
   Vec2 fixed_target_px = Vec2::Zero();
+  // faults injected (the wrappers share the plan)
+  FaultPlan faults;
   // control
   ctl::ControlModel control;
   std::unique_ptr<robot::RobotBackend> backend;
@@ -151,8 +167,9 @@ struct Deployment::Impl {
   void make_backend();
   void perception_loop(Shared& sh, RunLog& log, std::string& error);
   void process_frame(Shared& sh, TipStep& step, const data::SourceFrame& f, Measurement& m,
-                     RunLog& log);
-  void control_loop(Shared& sh, RunLog& log, ctl::ControlData& data);
+                     RunLog& log, FrameStat& st);
+  void publish_invalid(Shared& sh, Measurement& m, FrameStat& st, FrameFault why, RunLog& log);
+  void control_loop(Shared& sh, RunLog& log, ctl::ControlData& data, const std::atomic<int>* stop);
 };
 
 void Deployment::Impl::open_source() {
@@ -263,6 +280,7 @@ void Deployment::Impl::make_backend() {
     uo.period_s = dt;
     uo.read_timeout_s = std::max(0.1, 4 * dt);
     uo.speedl_time_s = cfg.speedl_time_s;
+    uo.stop_accel_mps2 = cfg.limits.max_linear_accel_mps2;  // stopl at the limiter's limit
     uo.ur5 = ur5;
     auto ur = std::make_unique<robot::UrScriptRobot>(uo);
     // The scene is built around the arm's actual pose: move it rigidly onto the real camera.
@@ -289,6 +307,11 @@ Deployment::Deployment(const DeployConfig& config) : impl_(std::make_unique<Impl
   d.load_models();
   d.make_target();
   d.make_backend();
+  if (!d.cfg.inject.empty()) {
+    d.faults = FaultPlan(d.cfg.inject);
+    d.source = std::make_unique<FaultyFrameSource>(std::move(d.source), d.faults);
+    d.backend = std::make_unique<FaultyBackend>(std::move(d.backend), d.faults);
+  }
   ctl::ServoModel& m = d.control.servo;
   m.gains = d.cfg.gains;
   m.orientation = d.cfg.orientation;
@@ -332,11 +355,21 @@ double Deployment::period_s() const {
   return impl_->backend->period_s();
 }
 
+void Deployment::Impl::publish_invalid(Shared& sh, Measurement& m, FrameStat& st, FrameFault why,
+                                       RunLog& log) {
+  st.fault = static_cast<int>(why);
+  log.frozen_frames += why == FrameFault::kFrozen;
+  log.camera_errors += why == FrameFault::kCameraError;
+  log.invalid_frames += why == FrameFault::kNonFinite || why == FrameFault::kImplausible;
+  m.valid = false;
+  m.new_target = false;
+  sh.measurement.write(m);
+}
+
 void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::SourceFrame& f,
-                                     Measurement& m, RunLog& log) {
-  FrameStat st;
+                                     Measurement& m, RunLog& log, FrameStat& st) {
   st.t_capture_s = m.t_capture_s;
-  const TipResult tip = step.process(f);
+  const TipResult tip = faults.empty() ? step.process(f) : faults.process(step, f, m.t_capture_s);
   log.gated_frames += tip.gated;
   st.seg_ms = tip.seg_ms;
   st.depth_ms = tip.depth_ms;
@@ -347,7 +380,15 @@ void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::Sour
   m.has_pose = f.has_pose;
   m.T_base_ee = f.T_base_ee;
   m.new_target = false;
-  if (tip.found) {
+  const bool finite = std::isfinite(tip.px.x) && std::isfinite(tip.px.y) &&
+                      std::isfinite(tip.depth_m) && tip.depth_m > 0.0;
+  if (tip.implausible) {
+    publish_invalid(sh, m, st, FrameFault::kImplausible, log);
+  } else if (tip.found && !finite) {
+    st.tip_found = false;
+    publish_invalid(sh, m, st, FrameFault::kNonFinite, log);
+  } else if (tip.found) {
+    m.valid = true;
     m.tip_px = Vec2(tip.px.x, tip.px.y);
     m.depth_m = tip.depth_m;
     if (view) {
@@ -366,15 +407,15 @@ void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::Sour
   } else {
     ++log.no_tip_frames;  // nothing published: the control side sees the age grow
   }
-  if (udp) udp->send(tip_packet(m, tip.found, cfg.recorded())) ? ++log.udp_sent : ++log.udp_failed;
+  const bool found = tip.found && finite;
+  if (udp) udp->send(tip_packet(m, found, cfg.recorded())) ? ++log.udp_sent : ++log.udp_failed;
   // Annotated frames: the video (optional), the first and the latest (report figures).
   cv::Mat bgr;
   cv::cvtColor(f.rgb, bgr, cv::COLOR_RGB2BGR);
-  draw_annotation(bgr, m, tip.found, m.t_capture_s, f.true_depth_m);
+  draw_annotation(bgr, m, found, m.t_capture_s, f.true_depth_m);
   if (video.isOpened()) video.write(bgr);
   if (log.first_frame.empty()) log.first_frame = bgr;
   log.last_frame = bgr;
-  log.frames.push_back(st);
 }
 
 void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& error) {
@@ -385,6 +426,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     to.gt_depth = cfg.gt_depth();
     TipStep step(to, seg ? &*seg : nullptr, depth.get());
     const double rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
+    const bool live = !cfg.recorded();
     double next_t = 0.0;
     RobotSnapshot snap;
     bool have_snap = false;
@@ -392,6 +434,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     m.target_px = fixed_target_px;
     m.target_depth_m = cfg.target_depth_m;
     data::SourceFrame f;
+    cv::Mat previous;  // a live camera's last picture: the very same one again means frozen
     while (!sh.stop.load()) {
       if (sh.robot_state.read(snap)) have_snap = true;
       if (!have_snap || snap.time_s + 1e-9 < next_t) {
@@ -408,24 +451,37 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         for (long i = 0; i < behind && !ended; ++i) ended = !source->skip();
       const auto t0 = Clock::now();
       ended = ended || !source->grab({snap.time_s, snap.T_base_ee}, f);
-      if (ended) {
+      m.frame += 1;
+      m.t_capture_s = snap.time_s;
+      FrameStat st;
+      st.t_capture_s = snap.time_s;
+      if (ended && !live) {
         sh.source_ended = true;
         break;
       }
-      const double grab_ms = ms_since(t0);
-      m.frame += 1;
-      m.t_capture_s = snap.time_s;
-      process_frame(sh, step, f, m, log);
-      log.frames.back().grab_ms = grab_ms;
-      log.frames.back().latency_ms = ms_since(t0);
+      if (ended) {  // a live camera does not end: it failed this frame; try again at the next
+        publish_invalid(sh, m, st, FrameFault::kCameraError, log);
+      } else if (live && !previous.empty() && previous.size == f.rgb.size &&
+                 cv::norm(previous, f.rgb, cv::NORM_INF) == 0.0) {
+        publish_invalid(sh, m, st, FrameFault::kFrozen, log);
+      } else {
+        if (live) f.rgb.copyTo(previous);
+        const double grab_ms = ms_since(t0);
+        process_frame(sh, step, f, m, log, st);
+        st.grab_ms = grab_ms;
+      }
+      st.latency_ms = ms_since(t0);
+      const std::lock_guard<std::mutex> lock(sh.frames_mutex);
+      log.frames.push_back(st);
     }
   } catch (const std::exception& e) {
     error = e.what();
-    sh.stop = true;
+    sh.perception_failed = true;
   }
 }
 
-void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& data) {
+void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& data,
+                                    const std::atomic<int>* stop) {
   const double dt = backend->period_s();
   const auto wall_period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(dt / cfg.time_scale));
@@ -434,51 +490,91 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
   bool have = false;
   robot::RobotState st;
   long consecutive_errors = 0;
+  double last_t = -std::numeric_limits<double>::infinity();
+  bool stopping = false;  // ramping down to rest (stop request or failure), then the stop
+  auto begin_stop = [&](const char* reason) {
+    stopping = true;
+    log.stop_reason = reason;  // once per run: the one string the control thread builds
+  };
   long k = 0;
-  const long n = static_cast<long>(log.ticks.size());
-  for (; k < n && !sh.stop.load(std::memory_order_relaxed); ++k) {
-    if (sh.source_ended.load(std::memory_order_relaxed)) {
-      log.stop_reason = "end of recording";
-      break;
-    }
-    const robot::BackendStatus bs = backend->read_state(st);
-    if (bs != robot::BackendStatus::kOk) {
-      ++log.backend_errors;
-      if (++consecutive_errors > 25 || bs == robot::BackendStatus::kDisconnected) {
-        log.stop_reason = std::string("backend: ") + robot::to_string(bs);
+  const long n = cfg.ticks();
+  const long cap = static_cast<long>(log.ticks.size());  // n plus the ramp's room
+  for (; k < (stopping ? cap : n); ++k) {
+    if (!stopping) {
+      const int req = stop ? stop->load(std::memory_order_relaxed) : 0;
+      if (req != 0) {
+        log.stop_request = req;
+        begin_stop("stop request");
+      } else if (sh.perception_failed.load(std::memory_order_relaxed)) {
+        begin_stop("perception failure");
+      } else if (sh.source_ended.load(std::memory_order_relaxed)) {
+        log.stop_reason = "end of recording";
         break;
       }
-      continue;
     }
-    consecutive_errors = 0;
-    sh.robot_state.write({st.time_s, st.T_base_ee});
-    if (sh.measurement.read(latest)) {
-      have = true;
-      if (dry && latest.has_pose) dry->set_pose(latest.T_base_ee);
-    }
-    const auto t0 = Clock::now();
-    ctl::TipMeasurement tm = ctl::TipMeasurement::none(control.servo.camera);
-    if (have) {
-      tm.tip_px = latest.tip_px;
-      tm.tip_depth_m = latest.depth_m;
-      tm.target_px = latest.target_px;
-      tm.target_depth_m = latest.target_depth_m;
-      tm.age_s = st.time_s - latest.t_capture_s;
-    }
-    const ctl::ControlOutput out =
-        ctl::control_period(control, data, {st.T_base_ee, st.q_rad, dt}, tm);
-    const robot::BackendStatus cb = backend->command_twist(out.safety.twist_base_ee);
     TickRecord& r = log.ticks[static_cast<std::size_t>(k)];
-    r.tick_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
-    // The simulator's ground truth of the tool (closed-form script: no allocation).
-    const Vec3 truth =
-        scene ? sim::tool_reference_point(sim::phantom_tool_at(*scene, cfg.script, st.time_s))
-              : Vec3::Constant(NAN);
-    record_control_period(control, out, data, tm, st.time_s, st.q_rad, st.T_base_ee, truth, r);
-    r.backend_status = static_cast<int>(cb);
-    r.frame = have ? latest.frame : 0;
-    sh.ticks_done.store(k + 1, std::memory_order_relaxed);
-    if (!backend->paces_itself()) {
+    const robot::BackendStatus bs = backend->read_state(st);
+    bool end = false;
+    if (bs != robot::BackendStatus::kOk) {
+      // No state: nothing is commanded this tick (a UR halts when speedl's t runs out). The
+      // record repeats the last one with a zero command, so the log has every tick.
+      ++log.backend_errors;
+      if (k > 0) r = log.ticks[static_cast<std::size_t>(k - 1)];
+      r.t = k > 0 ? r.t + dt : 0.0;
+      r.cmd.setZero();
+      r.req.setZero();
+      r.backend_status = static_cast<int>(bs);
+      r.events = kEventBackendError | (stopping ? kEventStopping : 0u);
+      r.late = false;
+      if (++consecutive_errors > 25 || bs == robot::BackendStatus::kDisconnected) {
+        log.stop_reason = std::string("backend: ") + robot::to_string(bs);
+        log.failure = "robot link lost (" + std::string(robot::to_string(bs)) + ")";
+        end = true;
+      }
+    } else {
+      consecutive_errors = 0;
+      std::uint32_t events = stopping ? kEventStopping : 0u;
+      if (!(st.time_s > last_t) && !stopping) {
+        // Every age the watchdog sees is a difference of robot times: with the clock going
+        // backwards none can be trusted. Ramp down (as stale) and end the run.
+        events |= kEventClockFault;
+        begin_stop("robot clock fault");
+        log.failure = "robot clock went backwards";
+      }
+      last_t = st.time_s;
+      sh.robot_state.write({st.time_s, st.T_base_ee});
+      if (sh.measurement.read(latest)) {
+        have = true;
+        if (dry && latest.has_pose) dry->set_pose(latest.T_base_ee);
+      }
+      const auto t0 = Clock::now();
+      ctl::TipMeasurement tm = ctl::TipMeasurement::none(control.servo.camera);
+      if (have && !latest.valid) events |= kEventMeasurementInvalid;
+      if (have && latest.valid && !stopping) {
+        tm.tip_px = latest.tip_px;
+        tm.tip_depth_m = latest.depth_m;
+        tm.target_px = latest.target_px;
+        tm.target_depth_m = latest.target_depth_m;
+        tm.age_s = st.time_s - latest.t_capture_s;
+      }
+      const ctl::ControlOutput out =
+          ctl::control_period(control, data, {st.T_base_ee, st.q_rad, dt}, tm);
+      const robot::BackendStatus cb = backend->command_twist(out.safety.twist_base_ee);
+      r.tick_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+      // The simulator's ground truth of the tool (closed-form script: no allocation).
+      const Vec3 truth =
+          scene ? sim::tool_reference_point(sim::phantom_tool_at(*scene, cfg.script, st.time_s))
+                : Vec3::Constant(NAN);
+      record_control_period(control, out, data, tm, st.time_s, st.q_rad, st.T_base_ee, truth, r);
+      r.backend_status = static_cast<int>(cb);
+      r.frame = have ? latest.frame : 0;
+      r.events = events;
+      r.late = false;
+      // At rest after a stop request: the backend's stop follows.
+      end = stopping && out.safety.twist_base_ee.isZero(0.0);
+    }
+    const bool pace = !backend->paces_itself();
+    if (pace) {
       next_wall += wall_period;
       const auto now = Clock::now();
       if (now > next_wall + wall_period) {
@@ -486,35 +582,70 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
         ++log.late_ticks;
         next_wall = now;
       }
-      std::this_thread::sleep_until(next_wall);
     }
+    sh.ticks_done.store(k + 1, std::memory_order_release);  // the record is complete
+    if (end) {
+      ++k;
+      break;
+    }
+    if (pace) std::this_thread::sleep_until(next_wall);
   }
-  log.ticks.resize(static_cast<std::size_t>(k));
+  sh.ticks_done.store(k, std::memory_order_release);
   backend->stop();
   sh.stop = true;
 }
 
 RunLog Deployment::run(const std::function<void(long, long)>& progress) {
+  RunHooks hooks;
+  hooks.progress = progress;
+  return run(hooks);
+}
+
+RunLog Deployment::run(const RunHooks& hooks) {
   Impl& d = *impl_;
   const auto wall0 = Clock::now();
   RunLog log;
-  log.ticks.resize(static_cast<std::size_t>(d.cfg.ticks()));
-  const long total = static_cast<long>(log.ticks.size());
+  const long total = d.cfg.ticks();
+  log.ticks.resize(static_cast<std::size_t>(total + ramp_ticks(d.cfg.limits, period_s())));
   Shared sh;
   ctl::ControlData data(d.cfg.limits);
   std::string error;
   // The perception thread fills the frame fields of `log`, the control thread the tick fields;
-  // neither touches the other's, and the main thread reads them after the joins.
+  // neither touches the other's. This thread streams the completed records to the sink (ticks
+  // below ticks_done, frames under the mutex) and reads the rest after the joins.
+  const TickRecord* ticks = log.ticks.data();
+  std::size_t ticks_sent = 0, frames_sent = 0;
+  std::vector<FrameStat> new_frames;
+  auto stream = [&] {
+    if (!hooks.sink) return;
+    const auto done = static_cast<std::size_t>(sh.ticks_done.load(std::memory_order_acquire));
+    if (done > ticks_sent) hooks.sink->ticks(ticks + ticks_sent, done - ticks_sent);
+    ticks_sent = std::max(ticks_sent, done);
+    {
+      const std::lock_guard<std::mutex> lock(sh.frames_mutex);
+      new_frames.assign(log.frames.begin() + static_cast<long>(frames_sent), log.frames.end());
+      frames_sent = log.frames.size();
+    }
+    if (!new_frames.empty()) hooks.sink->frames(new_frames.data(), new_frames.size());
+    hooks.sink->flush();
+  };
   std::thread perception([&] { d.perception_loop(sh, log, error); });
-  std::thread control([&] { d.control_loop(sh, log, data); });
+  std::thread control([&] { d.control_loop(sh, log, data, hooks.stop); });
+  auto last_flush = Clock::now();
   while (!sh.stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    if (progress) progress(sh.ticks_done.load(), total);
+    if (hooks.progress) hooks.progress(std::min(sh.ticks_done.load(), total), total);
+    if (std::chrono::duration<double>(Clock::now() - last_flush).count() >= hooks.flush_period_s) {
+      stream();
+      last_flush = Clock::now();
+    }
   }
   control.join();
   sh.stop = true;
   perception.join();
-  if (!error.empty()) throw std::runtime_error("perception: " + error);
+  stream();
+  log.ticks.resize(static_cast<std::size_t>(sh.ticks_done.load()));
+  if (!error.empty()) log.failure = "perception: " + error;
   if (log.ticks.empty()) throw std::runtime_error("no control tick ran (" + log.stop_reason + ")");
   log.safety_fault = ctl::to_string(data.limiter.fault());
   log.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();

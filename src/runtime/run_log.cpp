@@ -109,7 +109,7 @@ std::vector<std::string> tick_log_columns(bool extended) {
                         "tick_us"})
     cols.push_back(c);
   if (extended)
-    for (const char* c : {"frame", "late", "backend_status"}) cols.push_back(c);
+    for (const char* c : {"frame", "late", "backend_status", "events"}) cols.push_back(c);
   return cols;
 }
 
@@ -131,7 +131,7 @@ void tick_log_row(const TickRecord& r, bool extended, std::vector<double>& row) 
   row.push_back(r.tick_us);
   if (extended)
     row.insert(row.end(), {static_cast<double>(r.frame), r.late ? 1.0 : 0.0,
-                           static_cast<double>(r.backend_status)});
+                           static_cast<double>(r.backend_status), static_cast<double>(r.events)});
 }
 
 double percentile(std::vector<double> v, double p) {

@@ -39,16 +39,26 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
 }
 
 TipResult TipStep::process(const data::SourceFrame& f) {
-  TipResult r;
   const auto t0 = Clock::now();
+  cv::Mat mask;
   if (opt_.gt_mask) {
     if (f.gt_tip_mask.empty())
       throw data::DataError("frame " + std::to_string(f.index) + ": no ground-truth tip mask");
-    r.mask = f.gt_tip_mask;
+    mask = f.gt_tip_mask;
   } else {
-    r.mask = seg_->predict_mask(f.rgb);
+    mask = seg_->predict_mask(f.rgb);
   }
-  r.seg_ms = ms_since(t0);
+  return process_mask(f, mask, ms_since(t0));
+}
+
+TipResult TipStep::process_mask(const data::SourceFrame& f, const cv::Mat& mask, double seg_ms) {
+  TipResult r;
+  r.mask = mask;
+  r.seg_ms = seg_ms;
+  if (cv::countNonZero(mask) > opt_.max_mask_frac * static_cast<double>(mask.total())) {
+    r.implausible = true;  // not a tip: the tracker keeps its lock for the next real mask
+    return r;
+  }
   const planning::TipObservation obs = tracker_.update_mask(f.rgb, r.mask);
   r.gated = obs.rejected_detection;
   const auto t1 = Clock::now();

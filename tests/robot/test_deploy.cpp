@@ -2,14 +2,8 @@
 // trained weights needed), and one-line errors with a non-zero exit on bad input.
 #include <gtest/gtest.h>
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -22,9 +16,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "common/fake_ur_controller.hpp"
 #include "lapfov/data/heatmap_io.hpp"
 #include "lapfov/data/sequence.hpp"
-#include "lapfov/robot/sim_robot.hpp"
 #include "lapfov/robot/udp_bridge.hpp"
 #include "lapfov/robot/ur_realtime.hpp"
 
@@ -276,85 +270,22 @@ TEST(Deploy, Hdf5ReplayRunsDryOnTheLoggedPosesWithGroundTruth) {
 }
 
 TEST(Deploy, UrScriptBackendClosesTheLoopAgainstAFakeController) {
-  // A stand-in for a UR controller on loopback: a SimRobot that streams 1116-byte real-time
-  // state messages at 125 Hz and executes the speedl lines it receives (t = 0.1 s watchdog).
-  using lapfov::core::Vec6;
-  const int lfd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ASSERT_EQ(::bind(lfd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-  ASSERT_EQ(::listen(lfd, 1), 0);
-  socklen_t alen = sizeof a;
-  ::getsockname(lfd, reinterpret_cast<sockaddr*>(&a), &alen);
-  const int port = ntohs(a.sin_port);
-  std::atomic<bool> done{false};
-  long speedl_lines = 0;
-  bool got_stop = false;
-  std::thread controller([&] {
-    pollfd p{lfd, POLLIN, 0};
-    if (::poll(&p, 1, 30000) != 1) return;
-    const int fd = ::accept(lfd, nullptr, nullptr);
-    ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL, 0) | O_NONBLOCK);
-    lapfov::robot::SimRobotOptions so;
-    so.q0_rad = Vec6(0.0, -1.3, 1.6, -1.9, -1.57, 0.0);
-    lapfov::robot::SimRobot robot(so);
-    std::vector<std::uint8_t> msg(1116, 0);
-    std::string in;
-    Vec6 twist = Vec6::Zero();
-    double t_cmd = -1.0;
-    auto next = std::chrono::steady_clock::now();
-    while (!done) {
-      lapfov::robot::RobotState st;
-      robot.read_state(st);
-      lapfov::robot::write_be_u32(1116, msg.data());
-      lapfov::robot::write_be_f64(st.time_s, msg.data() + 4);
-      for (int i = 0; i < 6; ++i) {
-        lapfov::robot::write_be_f64(st.q_rad(i), msg.data() + 252 + 8 * i);
-        lapfov::robot::write_be_f64(st.qd_radps(i), msg.data() + 300 + 8 * i);
-      }
-      lapfov::robot::write_be_f64(7, msg.data() + 756);  // RUNNING
-      lapfov::robot::write_be_f64(1, msg.data() + 812);  // NORMAL
-      lapfov::robot::write_be_f64(1, msg.data() + 940);  // speed scaling
-      if (::send(fd, msg.data(), msg.size(), MSG_NOSIGNAL) < 0) break;
-      char buf[4096];
-      ssize_t n;
-      while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) in.append(buf, static_cast<size_t>(n));
-      if (n == 0) break;  // the client closed
-      for (size_t nl; (nl = in.find('\n')) != std::string::npos; in.erase(0, nl + 1)) {
-        const std::string line = in.substr(0, nl);
-        double v[6], acc, t;
-        if (std::sscanf(line.c_str(), "speedl([%lf,%lf,%lf,%lf,%lf,%lf],%lf,%lf)", &v[0], &v[1],
-                        &v[2], &v[3], &v[4], &v[5], &acc, &t) == 8) {
-          for (int i = 0; i < 6; ++i) twist(i) = v[i];
-          t_cmd = st.time_s;
-          ++speedl_lines;
-        } else if (line.rfind("stopl(", 0) == 0) {
-          got_stop = true;
-          twist.setZero();
-        }
-      }
-      if (st.time_s - t_cmd > 0.1) twist.setZero();  // speedl's t ran out
-      robot.command_twist(twist);
-      next += std::chrono::milliseconds(8);
-      std::this_thread::sleep_until(next);
-    }
-    ::close(fd);
-  });
+  // A stand-in for a UR controller on loopback (tests/common/fake_ur_controller.hpp).
+  lapfov::testing::FakeUrController controller;
+  ASSERT_TRUE(controller.listening());
+  const int port = controller.port();
   const fs::path dir = out_dir("urscript");
   const Result r = run("--backend urscript --ur-port " + std::to_string(port) +
                        " --perception gt --motion static --duration 10 --out " + dir.string());
-  done = true;
-  controller.join();
-  ::close(lfd);
+  controller.stop();
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
   RecordProperty("final_measured_error_px",
                  std::to_string(s["final_measured_error_px"].get<double>()));
   EXPECT_EQ(s["backend"].get<std::string>(), "urscript");
-  EXPECT_GE(speedl_lines, 1000);  // ~1250 ticks of 8 ms
-  EXPECT_TRUE(got_stop);
+  EXPECT_GE(controller.speedl_lines(), 1000);  // ~1250 ticks of 8 ms
+  EXPECT_TRUE(controller.got_stop());
   EXPECT_LT(s["final_measured_error_px"].get<double>(), 5.0);
   EXPECT_LT(s["max_rcm_error_m"].get<double>(), 1e-3);
   EXPECT_EQ(s["safety"]["fault"].get<std::string>(), "none");

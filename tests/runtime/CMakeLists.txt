@@ -1,5 +1,13 @@
 # The runtime layer's pieces: run log and report on a known log, the tip step's gating, the
-# rendered source, the typed config, and a short closed loop through Deployment.
+# rendered source, the typed config, a short closed loop through Deployment, injected faults.
 lapfov_test(test_runtime
-  SOURCES test_run_log.cpp test_tip_step.cpp test_deployment.cpp
+  SOURCES test_run_log.cpp test_tip_step.cpp test_deployment.cpp test_fault_injection.cpp
   DEPS lapfov::runtime Threads::Threads LABELS unit)
+# deploy / servo_sim as processes: hard safety ceilings, SIGTERM / SIGKILL against a fake UR.
+if(TARGET deploy AND TARGET servo_sim)
+  lapfov_test(test_deploy_reliability
+    SOURCES test_deploy_reliability.cpp
+    DEPS lapfov::runtime lapfov::robot nlohmann_json::nlohmann_json Threads::Threads
+    LABELS integration)
+  add_dependencies(test_deploy_reliability deploy servo_sim)
+endif()

@@ -14,6 +14,8 @@ class CsvWriter {
   void row(const std::vector<double>& values);
   /// Writes one row of preformatted cells.
   void row_text(const std::vector<std::string>& cells);
+  /// Hands the rows written so far to the operating system (a killed process keeps them).
+  void flush() { out_.flush(); }
   size_t columns() const { return n_; }
 
  private:

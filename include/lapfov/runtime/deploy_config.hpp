@@ -3,12 +3,14 @@
 // at the CLI edge; the runtime never re-reads strings. Defaults are the product's defaults.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "lapfov/control/safety.hpp"
 #include "lapfov/control/servo.hpp"
 #include "lapfov/planning/tip_track.hpp"
+#include "lapfov/runtime/fault_injection.hpp"
 #include "lapfov/sim/tool_script.hpp"
 
 namespace lapfov::runtime {
@@ -84,7 +86,8 @@ struct DeployConfig {
   std::string udp_host = "127.0.0.1";
   int udp_port = 5005;
 
-  std::string video_out;  ///< annotated MJPG video; empty: none
+  std::string video_out;      ///< annotated MJPG video; empty: none
+  std::vector<Fault> inject;  ///< faults injected into the run (`--inject`; tests, fault table)
 
   bool recorded() const { return source != SourceKind::kSim; }
   /// Nothing drives a robot: a recording, or the udp link (the ROS side owns the controller).

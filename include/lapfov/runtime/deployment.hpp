@@ -15,6 +15,7 @@
 //   lapfov::runtime::Deployment dep(config);   // opens the source, loads models, connects
 //   const lapfov::runtime::RunLog log = dep.run(progress);
 //   const nlohmann::json summary = lapfov::runtime::deploy_summary_json(dep, log);
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <string>
@@ -38,6 +39,17 @@ struct FrameStat {
   double gt_depth_m = NAN;
   double tip_u_px = NAN, tip_v_px = NAN, depth_m = NAN;  ///< measured
   double gt_tip_u_px = NAN, gt_tip_v_px = NAN;
+  int fault = 0;  ///< FrameFault: why the frame gave no measurement beyond "no tip"
+};
+
+/// A frame the perception refused as untrustworthy (FrameStat::fault): the control thread then
+/// gets an invalid measurement at once and the limiter ramps the arm to rest (hold).
+enum class FrameFault : int {
+  kNone = 0,
+  kFrozen = 1,       ///< a live camera delivered the very same picture again
+  kCameraError = 2,  ///< a live camera's grab failed (disconnected); retried each frame period
+  kNonFinite = 3,    ///< the tip point or depth was not finite (or depth <= 0)
+  kImplausible = 4,  ///< the tip mask covered more than TipStepOptions::max_mask_frac
 };
 
 /// A run's record. While it runs, the perception thread writes the frame fields and the control
@@ -48,10 +60,40 @@ struct RunLog {
   long camera_frames = 0, missed_frames = 0, no_tip_frames = 0, gated_frames = 0;
   long new_targets = 0, udp_sent = 0, udp_failed = 0;
   long late_ticks = 0, backend_errors = 0;
+  long frozen_frames = 0, camera_errors = 0, invalid_frames = 0;
   std::string stop_reason = "duration";
+  int stop_request = 0;  ///< the RunHooks::stop value that ended the run (a signal number); 0: none
+  /// A run-time failure that ended the run after a controlled stop (perception exception, robot
+  /// link lost, robot clock going backwards); empty: none. The log is complete up to it.
+  std::string failure;
   std::string safety_fault = "none";
   double wall_s = 0;
   cv::Mat first_frame, last_frame;  ///< annotated (BGR): green = measured tip, red = target
+};
+
+/// Receives the run's records while it runs, from run()'s calling thread (never the control
+/// thread): the ticks in order, each once, the frames likewise, and a flush() about every
+/// RunHooks::flush_period_s and at the end. The executable writes them to disk with it, so a run
+/// that is killed loses at most the last flush period.
+class RunLogSink {
+ public:
+  virtual ~RunLogSink() = default;
+  virtual void ticks(const TickRecord* first, std::size_t count) = 0;
+  virtual void frames(const FrameStat* first, std::size_t count) = 0;
+  virtual void flush() = 0;
+};
+
+/// What the caller of Deployment::run plugs in; everything is optional.
+struct RunHooks {
+  /// Called from the calling thread about every 0.1 s with the ticks done so far.
+  std::function<void(long ticks_done, long ticks_total)> progress;
+  /// A stop request the control thread reads once per tick (a relaxed load). Nonzero ends the
+  /// run in a controlled way: zero twist ramped down at the limiter's acceleration limits, then
+  /// the backend's stop (UR: stopl); the value is kept as RunLog::stop_request. A signal handler
+  /// may set it: a lock-free atomic store is async-signal-safe. The caller owns it.
+  const std::atomic<int>* stop = nullptr;
+  RunLogSink* sink = nullptr;  ///< streamed records (may be null)
+  double flush_period_s = 0.25;
 };
 
 class Deployment {
@@ -64,10 +106,13 @@ class Deployment {
   Deployment(const Deployment&) = delete;
   Deployment& operator=(const Deployment&) = delete;
 
-  /// Runs both threads to the end of the duration or of the recording. `progress` (may be empty)
-  /// is called from the calling thread about every 0.1 s with the ticks done so far.
-  /// Throws std::runtime_error when perception failed or no tick ran.
+  /// Runs both threads to the end of the duration or of the recording, a stop request or a
+  /// failure (RunLog::failure). `progress` (may be empty) is called from the calling thread about
+  /// every 0.1 s with the ticks done so far. Throws std::runtime_error when no tick ran.
   RunLog run(const std::function<void(long ticks_done, long ticks_total)>& progress = {});
+  /// The same with a stop request and a streaming sink. A stop request is no error: the log of
+  /// the ticks up to the stop is returned. The sink has every record even when run() throws.
+  RunLog run(const RunHooks& hooks);
 
   const DeployConfig& config() const;
   const char* backend_name() const;

@@ -38,10 +38,19 @@ struct TickRecord {
   std::uint32_t flags = 0;
   core::Vec6 q = core::Vec6::Zero();
   double tick_us = 0;
-  std::uint64_t frame = 0;  ///< the perception frame the measurement came from (0: none)
-  bool late = false;        ///< the loop fell more than a period behind
+  std::uint64_t frame = 0;   ///< the perception frame the measurement came from (0: none)
+  bool late = false;         ///< the loop fell more than a period behind
+  std::uint32_t events = 0;  ///< TickEvent bits: what the loop itself did about a fault
   /// The depth the convergence check uses: the true one where known, else the measured one.
   double check_depth() const { return std::isfinite(true_depth) ? true_depth : meas_depth; }
+};
+
+/// What the control loop did on a tick, beside the limiter (TickRecord::events, column `events`).
+enum TickEvent : std::uint32_t {
+  kEventMeasurementInvalid = 1u << 0,  ///< perception flagged its measurement: treated as none
+  kEventBackendError = 1u << 1,        ///< no robot state this tick: nothing was commanded
+  kEventClockFault = 1u << 2,          ///< the robot clock did not advance
+  kEventStopping = 1u << 3,            ///< ramping down to rest before the backend's stop
 };
 
 /// The record of one control period (everything but tick_us, the truth and the frame fields).

@@ -24,16 +24,20 @@ struct TipStepOptions {
   planning::TipTrackOptions track;  ///< component choice, tip rule, jump gate, bridging
   bool gt_mask = false;             ///< the source's ground-truth tip mask instead of a segmenter
   bool gt_depth = false;            ///< the source's ground-truth depth instead of a depth model
+  /// A mask covering more than this fraction of the image is no tip mask but a segmenter
+  /// failure: the frame is rejected as implausible (TipResult::implausible).
+  double max_mask_frac = 0.5;
   /// The online defaults: `gate_px` is the largest tip jump between two processed frames [px]
   /// (0 = no gate: the largest component every frame), no area limits, no tracker bridging.
   static TipStepOptions online(double gate_px, cv::Size image, int reacquire_after = 8);
 };
 
 struct TipResult {
-  bool found = false;    ///< a tip point and a finite depth
-  cv::Point2d px;        ///< tip point [px] (valid when found)
-  double depth_m = NAN;  ///< median depth inside the mask [m]
-  bool gated = false;    ///< the mask had a tip, but it was rejected (a jump)
+  bool found = false;        ///< a tip point and a finite depth
+  cv::Point2d px;            ///< tip point [px] (valid when found)
+  double depth_m = NAN;      ///< median depth inside the mask [m]
+  bool gated = false;        ///< the mask had a tip, but it was rejected (a jump)
+  bool implausible = false;  ///< the mask covers more than max_mask_frac of the image
   double seg_ms = 0, depth_ms = 0;
   cv::Mat mask;  ///< the tip mask used (CV_8UC1)
 };
@@ -46,6 +50,9 @@ class TipStep {
           const perception::DepthPredictor* depth);
   /// One frame. Throws data::DataError when the options need ground truth the frame lacks.
   TipResult process(const data::SourceFrame& frame);
+  /// The step after the segmenter, on a given tip mask (CV_8UC1, the frame's size): plausibility,
+  /// tracker, depth. process() is the segmenter's (or the ground-truth) mask through this.
+  TipResult process_mask(const data::SourceFrame& frame, const cv::Mat& mask, double seg_ms = 0);
   /// Forget the lock (next recording).
   void reset() { tracker_.reset(); }
 

@@ -1,0 +1,224 @@
+// deploy and servo_sim as processes: the hard safety ceilings refused on the command line (and
+// the explicit override), SIGTERM during a run against a fake UR controller (a controlled stop,
+// stopl, the log of every tick, the report, exit 143), and SIGKILL (the streamed log on disk
+// lacks at most the last second).
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/fake_ur_controller.hpp"
+#include "lapfov/runtime/run_log.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path out_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() /
+                     ("lapfov_test_reliability_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+// A child process running `args` (a shell word list) of the build's `tool`, its stdout and stderr
+// in `log`; `exec` makes the pid the tool's own, so signals reach it.
+pid_t spawn(const std::string& tool, const std::string& args, const fs::path& log) {
+  const std::string cmd = "exec " + std::string(LAPFOV_BIN_DIR) + "/" + tool + " " + args + " > '" +
+                          log.string() + "' 2>&1";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+struct Exit {
+  int code = -1;   // exit status, or -1 when a signal ended it
+  int signal = 0;  // the signal that ended it
+  std::string output;
+};
+
+Exit wait_for(pid_t pid, const fs::path& log) {
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  Exit e;
+  if (WIFEXITED(st)) e.code = WEXITSTATUS(st);
+  if (WIFSIGNALED(st)) e.signal = WTERMSIG(st);
+  std::ifstream in(log);
+  e.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return e;
+}
+
+Exit run_tool(const std::string& tool, const std::string& args, const std::string& name) {
+  const fs::path log = out_dir(name) / "output.txt";
+  return wait_for(spawn(tool, args, log), log);
+}
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+// The complete rows of a CSV (a killed writer may leave a partial last line), as numbers.
+struct Csv {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  int col(const std::string& name) const {
+    for (std::size_t i = 0; i < columns.size(); ++i)
+      if (columns[i] == name) return static_cast<int>(i);
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+};
+Csv read_csv(const fs::path& path) {
+  Csv c;
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::istringstream all(text.substr(0, text.rfind('\n') + 1));
+  std::string line, cell;
+  if (!std::getline(all, line)) return c;
+  std::istringstream h(line);
+  while (std::getline(h, cell, ',')) c.columns.push_back(cell);
+  while (std::getline(all, line)) {
+    std::vector<double> row;
+    std::istringstream r(line);
+    while (std::getline(r, cell, ',')) row.push_back(std::stod(cell));
+    if (row.size() == c.columns.size()) c.rows.push_back(row);
+  }
+  return c;
+}
+
+// Waits until the fake controller's clock reaches `t_s` (deploy connected and running); false
+// if the child ended or a minute passed first.
+bool wait_for_clock(const lapfov::testing::FakeUrController& ctl, pid_t pid, double t_s) {
+  for (int i = 0; i < 6000; ++i) {
+    if (ctl.time_s() >= t_s) return true;
+    int st = 0;
+    if (::waitpid(pid, &st, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+// A 20 s deploy run against a fake UR controller, signalled with `sig` once the controller's
+// clock passes `at_s`; returns the controller's time at the signal (NaN if it never got there).
+double signal_ur_run(lapfov::testing::FakeUrController& ctl, const fs::path& dir, double at_s,
+                     int sig, Exit& e) {
+  if (!ctl.listening()) return NAN;
+  const pid_t pid = spawn("deploy",
+                          "--quiet --backend urscript --perception gt --motion static "
+                          "--duration 20 --ur-port " +
+                              std::to_string(ctl.port()) + " --out " + dir.string(),
+                          dir / "output.txt");
+  const double t = wait_for_clock(ctl, pid, at_s) ? ctl.time_s() : NAN;
+  ::kill(pid, sig);
+  e = wait_for(pid, dir / "output.txt");
+  ctl.stop();
+  return t;
+}
+
+}  // namespace
+
+TEST(HardCeilings, EachLimitBeyondItsCeilingIsRefusedNamingFlagValueAndCeiling) {
+  struct Case {
+    const char* flag;
+    const char* value;
+    const char* ceiling;
+  };
+  const Case cases[] = {{"--max-linear-speed", "5", "0.25"}, {"--max-angular-speed", "2", "1"},
+                        {"--max-linear-accel", "3", "1"},    {"--max-angular-accel", "10", "4"},
+                        {"--max-rcm-error", "0.05", "0.01"}, {"--stale-after", "100", "1"}};
+  for (const char* tool : {"deploy", "servo_sim"})
+    for (const Case& c : cases) {
+      const Exit e = run_tool(tool, std::string(c.flag) + " " + c.value, "refuse");
+      EXPECT_EQ(e.code, 2) << tool << " " << c.flag << ": " << e.output;
+      EXPECT_EQ(lines(e.output), 1) << e.output;
+      const std::string want =
+          std::string(c.flag) + " " + c.value + " ";  // "--max-linear-speed 5 m/s is beyond..."
+      EXPECT_NE(e.output.find(want), std::string::npos) << e.output;
+      EXPECT_NE(e.output.find(std::string("hard ceiling ") + c.ceiling + " "), std::string::npos)
+          << e.output;
+      EXPECT_NE(e.output.find("--allow-unsafe-limits"), std::string::npos) << e.output;
+    }
+}
+
+TEST(HardCeilings, AllowUnsafeLimitsAcceptsThem) {
+  const fs::path d1 = out_dir("unsafe_servo_sim"), d2 = out_dir("unsafe_deploy");
+  Exit e = run_tool("servo_sim",
+                    "--quiet --max-linear-speed 0.5 --stale-after 2 --allow-unsafe-limits "
+                    "--duration 0.2 --out " +
+                        d1.string(),
+                    "unsafe1");
+  EXPECT_EQ(e.code, 0) << e.output;
+  e = run_tool("deploy",
+               "--quiet --perception gt --motion static --duration 0.5 --max-rcm-error 0.02 "
+               "--allow-unsafe-limits --out " +
+                   d2.string(),
+               "unsafe2");
+  EXPECT_EQ(e.code, 0) << e.output;
+  EXPECT_TRUE(fs::exists(d2 / "report.json"));
+}
+
+TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
+  lapfov::testing::FakeUrController ctl;
+  const fs::path dir = out_dir("sigterm");
+  Exit e;
+  const double t_signal = signal_ur_run(ctl, dir, 5.0, SIGTERM, e);
+  ASSERT_TRUE(std::isfinite(t_signal)) << "deploy did not run 5 s: " << e.output;
+  EXPECT_EQ(e.code, 143) << e.output;
+  EXPECT_NE(e.output.find("SIGTERM"), std::string::npos) << e.output;
+  EXPECT_TRUE(ctl.got_stop());  // stopl reached the controller
+  // The log has every tick the run made (the report's count), in order of the controller's clock
+  // (which the loop may skip ahead on when it falls behind), from seconds before the signal to
+  // after it, and ends at rest after the ramp-down (kEventStopping), before the stopl.
+  const Csv log = read_csv(dir / "deploy_log.csv");
+  ASSERT_GT(log.rows.size(), 100u);
+  const int t = log.col("time"), ev = log.col("events");
+  for (std::size_t i = 1; i < log.rows.size(); ++i)
+    ASSERT_GT(log.rows[i][t], log.rows[i - 1][t]) << "row " << i;
+  EXPECT_LT(log.rows.front()[t], t_signal - 3.0);
+  EXPECT_GE(log.rows.back()[t], t_signal);
+  EXPECT_LE(log.rows.back()[t], ctl.stop_time_s());
+  const std::vector<double>& last = log.rows.back();
+  for (const char* c : {"cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz"})
+    EXPECT_EQ(last[log.col(c)], 0.0) << c;
+  EXPECT_TRUE(static_cast<std::uint32_t>(last[ev]) & lapfov::runtime::kEventStopping);
+  std::ifstream in(dir / "report.json");
+  const auto s = nlohmann::json::parse(in);
+  EXPECT_TRUE(s["interrupted"].get<bool>());
+  EXPECT_EQ(s["stop_request"].get<int>(), SIGTERM);
+  EXPECT_EQ(s["control"]["ticks"].get<std::size_t>(), log.rows.size());
+  EXPECT_TRUE(fs::exists(dir / "report.md"));
+}
+
+TEST(DeploySignals, SigkillLosesAtMostTheLastSecondOfTheLog) {
+  lapfov::testing::FakeUrController ctl;
+  const fs::path dir = out_dir("sigkill");
+  Exit e;
+  const double t_kill = signal_ur_run(ctl, dir, 3.0, SIGKILL, e);
+  ASSERT_TRUE(std::isfinite(t_kill)) << "deploy did not run 3 s: " << e.output;
+  EXPECT_EQ(e.signal, SIGKILL);
+  const Csv log = read_csv(dir / "deploy_log.csv");
+  ASSERT_FALSE(log.rows.empty());
+  const double last = log.rows.back()[log.col("time")];
+  RecordProperty("lost_s", std::to_string(t_kill - last));
+  EXPECT_GE(last, t_kill - 1.0) << "killed at " << t_kill << " s, log ends at " << last << " s";
+  for (std::size_t i = 1; i < log.rows.size(); ++i)
+    ASSERT_GT(log.rows[i][0], log.rows[i - 1][0]) << "row " << i;
+}
