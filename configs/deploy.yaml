@@ -1,11 +1,11 @@
 # deploy, the README's main job (scripts/run_main.sh): closed loop on the simulator.
 # SI units (m, rad, s); flags override these values. `deploy --help` lists every key
-# (key = long flag without the dashes, '-' or '_').
+# (key = long flag without the dashes, '-' or '_'; docs/formats.md).
 source: sim            # rendered phantom seen from the robot's current camera pose
 backend: sim           # UR5 kinematics, scope through a fixed trocar
 perception: models     # segmenter + RoboDepth (run_main.sh falls back to gt without weights)
-seg_model: weights/seg_phantom.pt
-depth_model: weights/robodepth_phantom.pt
+seg_model: ../weights/seg_phantom.pt          # paths are relative to this file's folder
+depth_model: ../weights/robodepth_phantom.pt
 threads: 1       # one core for inference, one for rendering + control (2-core machine)
 motion: relocate       # the tool jumps every relocate_period (static | relocate | spiral)
 relocate_period: 8.0   # [s]

@@ -50,18 +50,10 @@ std::string with_extension(const std::string& path, const std::string& ext) {
 }
 
 // --out (and --png / --stats) go into folders that must exist: a typo fails before any work.
-void require_parent_folder(const std::string& flag, const std::string& path) {
-  if (path.empty()) return;
-  const fs::path parent = fs::path(path).parent_path();
-  std::error_code ec;
-  if (!parent.empty() && !fs::is_directory(parent, ec))
-    throw std::invalid_argument(flag + " " + path + ": no such folder " + parent.string());
-}
-
 void require_output_folders(const Options& o) {
-  require_parent_folder("--out", o.out);
-  require_parent_folder("--png", o.png);
-  require_parent_folder("--stats", o.stats);
+  app::require_parent_folder("--out", o.out);
+  app::require_parent_folder("--png", o.png);
+  app::require_parent_folder("--stats", o.stats);
 }
 
 cv::Size parse_size(const std::string& s) {
@@ -346,6 +338,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--threads", o.threads, "LibTorch threads");
   app.add_option("--png", o.png, "PNG path (default OUT.png)");
   app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
+  app::mark_paths(app, app::PathRole::kRead, {"--seg-model", "--inputs", "--merge"});
+  app::mark_paths(app, app::PathRole::kWrite, {"--out", "--png", "--stats"});
 }
 
 int run(const Options& o) {

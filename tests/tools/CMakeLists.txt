@@ -4,6 +4,10 @@ add_dependencies(test_tools import_sequence synth_phantom inspect_sequence)
 if(LAPFOV_WITH_TORCH AND TARGET lapfov::perception)
   target_compile_definitions(test_tools PRIVATE LAPFOV_TEST_IMPORT_SEG=1)  # --tool-seg-model
 endif()
+if(TARGET deploy)  # configs/deploy_udp.yaml run from another folder
+  target_compile_definitions(test_tools PRIVATE LAPFOV_TEST_DEPLOY=1)
+  add_dependencies(test_tools deploy)
+endif()
 lapfov_test(test_import_segmentation SOURCES test_import_segmentation.cpp
   DEPS lapfov::data opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json LABELS integration)
 add_dependencies(test_import_segmentation import_segmentation)

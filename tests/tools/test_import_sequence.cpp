@@ -305,3 +305,42 @@ TEST_F(ImportSequence, FormatsDocExamplesImport) {
   EXPECT_DOUBLE_EQ(m.T_ee_cam(2, 3), 0.30);
   EXPECT_DOUBLE_EQ(f.read_frame(m.name, 2).T_base_ee(0, 3), 0.402);
 }
+
+#ifdef LAPFOV_TEST_DEPLOY
+// The shipped configs/deploy_udp.yaml as a user runs it from another folder: its input is found
+// beside the config (../data/phantom_test.h5, the README makes it), the default models in the
+// data folder (the repository), and --out in the current folder.
+TEST(DeployConfig, UdpConfigRunsFromAnyFolder) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("lapfov_deploy_cfg_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "cfg");
+  fs::create_directories(dir / "elsewhere");
+  fs::copy_file(std::string(LAPFOV_SOURCE_DIR) + "/configs/deploy_udp.yaml",
+                dir / "cfg" / "deploy_udp.yaml");
+  ASSERT_EQ(run("synth_phantom sequences --out " + (dir / "data" / "phantom_test.h5").string() +
+                " --num-sequences 1 --frames 6 --seed 7")
+                .code,
+            0);
+  const ToolRun r =
+      run("deploy --config ../cfg/deploy_udp.yaml --quiet --out run", dir / "elsewhere");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream report(dir / "elsewhere" / "run" / "report.json");
+  ASSERT_TRUE(report) << "report.json in the current folder's run/";
+  std::stringstream ss;
+  ss << report.rdbuf();
+  // The default models came from the data folder: the report names them there.
+  EXPECT_NE(ss.str().find(std::string(LAPFOV_SOURCE_DIR) + "/weights/seg_phantom.pt"),
+            std::string::npos)
+      << ss.str().substr(0, 2000);
+  // Without the recording beside the config: refused by its resolved path, exit 2.
+  fs::remove(dir / "data" / "phantom_test.h5");
+  const ToolRun missing =
+      run("deploy --config ../cfg/deploy_udp.yaml --quiet --out run2", dir / "elsewhere");
+  EXPECT_EQ(missing.code, 2) << missing.err;
+  EXPECT_NE(missing.err.find("--input ../data/phantom_test.h5: no such file or folder"),
+            std::string::npos)
+      << missing.err;
+  fs::remove_all(dir);
+}
+#endif
