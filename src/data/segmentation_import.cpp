@@ -885,7 +885,7 @@ struct Cvat : ShapeFormat {
             throw DataError(shape.what + ": left/top/width/height/rle are not integers");
           }
         } else {
-          ++skipped_shapes;  // box, polyline, points, ellipse ...
+          if (sh.name != "tag") ++skipped_shapes;  // box, polyline, points ...; a tag is no shape
           continue;
         }
         it.shapes.push_back(std::move(shape));

@@ -329,6 +329,7 @@ TEST_F(ImportSegmentation, CvatPolygonsWithALabelFilter) {
       "      <attribute name=\"side\">left</attribute>\n    </polygon>\n"
       "    <polygon label=\"liver\" points=\"10,10;18,10;18,13\"/>\n"
       "    <box label=\"grasper\" xtl=\"0\" ytl=\"0\" xbr=\"5\" ybr=\"5\"/>\n"
+      "    <tag label=\"grasper\" source=\"manual\"/>\n"
       "    <mask label=\"hook\" rle=\"1, 2, 3, 2\" left=\"12\" top=\"1\" width=\"4\" "
       "height=\"2\"/>\n"
       "  </image>\n";
