@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <random>
 
 #include <opencv2/imgcodecs.hpp>
@@ -19,6 +20,7 @@
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/calibration.hpp"
+#include "lapfov/data/sequence.hpp"
 #include "lapfov/sim/board_scene.hpp"
 #include "lapfov/sim/scenario.hpp"
 
@@ -33,7 +35,7 @@ OUT/poses.csv (logged T_base_ee per view, t,x,y,z,qx,qy,qz,qw; optional noise) a
 OUT/truth.yaml (the true K, dist, image_size and T_ee_cam, in the calibration YAML format).)";
 
 struct Options {
-  std::string out, pattern = "views";
+  std::string out, h5, pattern = "views";
   tools::BoardArgs board;
   int views = 20, width = 640, height = 480;
   unsigned seed = 1;
@@ -69,7 +71,10 @@ void add_options(CLI::App& cli, Options& o) {
                  "std of each logged flange rotation component [deg]");
   cli.add_option("--image-noise", o.render.noise_std, "sensor noise std (in [0,1] units)");
   cli.add_option("--seed", o.seed, "random seed (same seed = same views)");
-  app::mark_paths(cli, app::PathRole::kWrite, {"--out"});
+  cli.add_option("--h5", o.h5,
+                 "also write the views as an HDF5 sequence file (lapfov.sequence/1: images, "
+                 "logged T_base_ee, K, dist, the true T_ee_cam)");
+  app::mark_paths(cli, app::PathRole::kWrite, {"--out", "--h5"});
 }
 
 // Degenerate sets, for the tools' refusals: one tilted view, then varied by `pattern`.
@@ -126,6 +131,20 @@ int run(Options o) {
   app::CsvWriter csv((fs::path(o.out) / "poses.csv").string(),
                      {"t", "x", "y", "z", "qx", "qy", "qz", "qw"});
   std::mt19937_64 noise_rng(o.seed * 7919ULL + 1);
+  std::unique_ptr<data::SequenceWriter> seq;
+  if (!o.h5.empty()) {
+    app::require_parent_folder("--h5", o.h5);
+    seq = std::make_unique<data::SequenceWriter>(o.h5);
+    data::SequenceMeta meta;
+    meta.name = "board";
+    meta.num_frames = o.views;
+    meta.width = cam.width;
+    meta.height = cam.height;
+    meta.K = cam.K();
+    meta.T_ee_cam = T_ee_cam;
+    if (cam.has_distortion()) meta.dist.assign(cam.dist.begin(), cam.dist.end());
+    seq->begin_sequence(meta);
+  }
   core::Progress prog(o.views, "rendering", "views", std::cerr);
   cv::Mat rgb, bgr;
   for (int i = 0; i < o.views; ++i) {
@@ -139,9 +158,20 @@ int run(Options o) {
                                                 o.noise_deg * M_PI / 180.0, noise_rng);
     const Eigen::Quaterniond q(Eigen::Matrix3d(T.topLeftCorner<3, 3>()));
     csv.row({i * 1.0, T(0, 3), T(1, 3), T(2, 3), q.x(), q.y(), q.z(), q.w()});
+    if (seq) {
+      data::Frame f;
+      f.image = rgb;
+      f.T_base_ee = T;
+      f.timestamp_s = i * 1.0;
+      seq->append(f);
+    }
     prog.advance();
   }
   prog.finish();
+  if (seq) {
+    seq->end_sequence();
+    seq->close();
+  }
   data::write_calibration_yaml((fs::path(o.out) / "truth.yaml").string(),
                                {cam, T_ee_cam, nullptr, nullptr, {}});
   std::printf("wrote %d views of %s to %s (fx %.2f fy %.2f cx %.2f cy %.2f px)\n", o.views,

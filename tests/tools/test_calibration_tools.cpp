@@ -51,12 +51,23 @@ fs::path synth(const fs::path& dir, const std::string& name, const std::string& 
   return out;
 }
 
-void camera_then_hand_eye(const std::string& board_args) {
+void expect_T_ee_cam_near(const fs::path& calib, const data::Calibration& truth) {
+  const auto c = data::read_calibration_yaml(calib.string());
+  const Eigen::Matrix4d d = core::inverse(truth.T_ee_cam) * c.T_ee_cam;
+  EXPECT_LT(core::rotation_angle(d.topLeftCorner<3, 3>()) * 180 / M_PI, 0.2) << calib;
+  EXPECT_LT((c.T_ee_cam.topRightCorner<3, 1>() - truth.T_ee_cam.topRightCorner<3, 1>()).norm(),
+            1e-3)
+      << calib;
+}
+
+// Folder + pose CSV, and (hdf5) the same views as an HDF5 sequence whose frames carry T_base_ee.
+void camera_then_hand_eye(const std::string& board_args, bool hdf5) {
   const fs::path dir = per_test_dir("lapfov_calib_tools_");
   const fs::path v = synth(dir, "views",
                            board_args +
-                               " --views 16 --dist -0.12,0.03,0,0,0 --cx-offset 5 "
-                               "--cy-offset -3 --pose-noise-mm 0.1 --pose-noise-deg 0.05");
+                               " --views 16 --dist -0.12,0.03,0,0,0 --cx-offset 5 --cy-offset -3 "
+                               "--pose-noise-mm 0.1 --pose-noise-deg 0.05" +
+                               (hdf5 ? " --h5 " + q(dir / "views.h5") : std::string()));
   ToolRun r = run("calibrate_camera " + q(v / "images") + " " + board_args + " --out " +
                       q(dir / "camera.yaml") + " --truth " + q(v / "truth.yaml"),
                   dir);
@@ -80,22 +91,25 @@ void camera_then_hand_eye(const std::string& board_args) {
   for (const char* m : {"tsai", "park", "horaud", "andreff", "daniilidis"})
     EXPECT_NE(r.output.find(m), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "calib.png"));
-  const auto calib = data::read_calibration_yaml((dir / "calib.yaml").string());
-  const Eigen::Matrix4d d = core::inverse(truth.T_ee_cam) * calib.T_ee_cam;
-  EXPECT_LT(core::rotation_angle(d.topLeftCorner<3, 3>()) * 180 / M_PI, 0.2);
-  EXPECT_LT((calib.T_ee_cam.topRightCorner<3, 1>() - truth.T_ee_cam.topRightCorner<3, 1>()).norm(),
-            1e-3);
-  EXPECT_LT((calib.K - cam.K).norm(), 1e-6);  // K carried over unchanged
+  expect_T_ee_cam_near(dir / "calib.yaml", truth);
+  // K carried over unchanged.
+  EXPECT_LT((data::read_calibration_yaml((dir / "calib.yaml").string()).K - cam.K).norm(), 1e-6);
+  if (!hdf5) return;
+  r = run("calibrate_hand_eye " + q(dir / "views.h5") + " " + board_args + " --camera " +
+              q(dir / "camera.yaml") + " --out " + q(dir / "calib_h5.yaml"),
+          dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  expect_T_ee_cam_near(dir / "calib_h5.yaml", truth);
 }
 
 }  // namespace
 
 TEST(CalibrationTools, ChessboardCameraThenHandEye) {
-  camera_then_hand_eye("");
+  camera_then_hand_eye("", true);
 }
 
 TEST(CalibrationTools, CharucoCameraThenHandEye) {
-  camera_then_hand_eye("--board charuco");
+  camera_then_hand_eye("--board charuco", false);
 }
 
 // Small views (320x240) keep the refusal tests fast; the board still fills a good part of them.
