@@ -32,8 +32,9 @@
 //   Images without annotations have empty masks.
 // Label names compare case-insensitively; a name that is not a class of the input is refused with
 // the list of the available ones. Polygon pixels: COCO and CVAT place a pixel's centre at
-// (x+0.5, y+0.5) and fill pixels whose centre is inside (the COCO convention); LabelMe places it
-// at (x, y) and includes the outline (what LabelMe's own export draws). Every failure is a
+// (x+0.5, y+0.5) and fill pixels whose centre is inside (COCO's pixel grid; pycocotools' own
+// rasteriser can differ on boundary pixels); LabelMe places it at (x, y) and includes the outline
+// (what LabelMe's own export draws). Every failure is a
 // DataError naming the file (and the image, shape or field).
 #include <cstdint>
 #include <memory>
