@@ -8,6 +8,7 @@ PKGS=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev
   libopencv-dev libopencv-contrib-dev
+  gstreamer1.0-plugins-base  # appsink, videotestsrc: GStreamer cameras (data::open_camera), its test
   libhdf5-dev
   libyaml-cpp-dev
   libcli11-dev

@@ -3,4 +3,4 @@ lapfov_library(data
     segmentation_folder.cpp frame_source.cpp calibration.cpp segmentation_import.cpp xml.cpp
   PUBLIC_DEPS lapfov::core opencv_core
   PRIVATE_DEPS HDF5::HDF5 yaml-cpp nlohmann_json::nlohmann_json opencv_imgcodecs opencv_videoio opencv_imgproc
-    opencv_calib3d opencv_aruco)
+    opencv_calib3d opencv_aruco Threads::Threads)

@@ -3,12 +3,17 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -276,6 +281,184 @@ std::unique_ptr<FrameSource> open_image_folder(const std::string& dir, double ra
 std::unique_ptr<FrameSource> open_hdf5_frames(const std::string& path,
                                               const Hdf5SourceOptions& opt) {
   return std::make_unique<Hdf5Source>(path, opt);
+}
+
+namespace {
+
+double monotonic_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+bool all_digits(const std::string& s) {
+  return !s.empty() &&
+         std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
+}
+
+class CameraSource final : public LiveCamera {
+ public:
+  CameraSource(const std::string& spec, const CameraOptions& opt) : spec_(spec), opt_(opt) {
+    if (spec.empty()) throw DataError("camera: empty device or pipeline");
+    if (!(opt.frame_timeout_s > 0) || !(opt.open_timeout_s > 0))
+      throw DataError("camera " + spec + ": timeouts must be positive");
+    std::string why;
+    {
+      QuietDecoder quiet;  // OpenCV's and GStreamer's own messages: the one line below says it
+      if (!open_device(&why)) throw DataError("camera " + spec_ + ": " + why);
+    }
+    const double fps = cap_.get(cv::CAP_PROP_FPS);
+    rate_ = opt.rate_hz > 0 ? opt.rate_hz : (std::isfinite(fps) && fps > 1.0 ? fps : 30.0);
+    thread_ = std::thread([this] { capture_loop(); });
+    // The first frame fixes the size; a camera that sends none in time is refused.
+    std::unique_lock<std::mutex> lock(mutex_);
+    const bool got = cv_.wait_for(lock, std::chrono::duration<double>(opt.open_timeout_s),
+                                  [this] { return !latest_.empty() || !stats_.connected; });
+    if (!got || latest_.empty()) {
+      const std::string err = stats_.last_error.empty()
+                                  ? "no frame within " + std::to_string(opt.open_timeout_s) + " s"
+                                  : stats_.last_error;
+      lock.unlock();
+      stop();
+      throw DataError("camera " + spec_ + ": " + err);
+    }
+    size_ = latest_.size();
+  }
+  ~CameraSource() override { stop(); }
+
+  bool grab(const FrameRequest&, SourceFrame& out) override {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const bool got =
+        cv_.wait_for(lock, std::chrono::duration<double>(opt_.frame_timeout_s), [this] {
+          return latest_index_ > delivered_index_ || stop_ ||
+                 (!stats_.connected && !reconnecting());
+        });
+    if (!got || latest_index_ <= delivered_index_) {
+      ++stats_.errors;
+      if (stats_.connected)
+        stats_.last_error = "no frame within " + std::to_string(opt_.frame_timeout_s) + " s";
+      return false;
+    }
+    cv::cvtColor(latest_, out.rgb, cv::COLOR_BGR2RGB);
+    out.clear_truth();
+    out.index = latest_index_;
+    out.segment = 0;
+    out.stamp_s = latest_stamp_s_;
+    delivered_index_ = latest_index_;
+    ++stats_.delivered;
+    return true;
+  }
+  bool skip() override {
+    SourceFrame scratch;
+    return grab({}, scratch);
+  }
+  double nominal_rate_hz() const override { return rate_; }
+  long frame_count() const override { return -1; }
+  cv::Size frame_size() const override { return size_; }
+  bool recorded() const override { return false; }
+  std::string describe() const override { return "camera " + spec_; }
+  CameraStats stats() const override {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return stats_;
+  }
+
+ private:
+  bool reconnecting() const { return opt_.reconnect_interval_s > 0; }
+
+  // Opens the device or pipeline and reads nothing. Called by the constructor and, after a
+  // failure, by the capture thread (which then owns cap_).
+  bool open_device(std::string* why) {
+    bool ok = false;
+    if (all_digits(spec_)) {
+      ok = cap_.open(std::stoi(spec_), cv::CAP_V4L2);
+    } else if (spec_.rfind("/dev/", 0) == 0) {
+      ok = cap_.open(spec_, cv::CAP_V4L2);
+    } else {
+      std::string pipeline = spec_;
+      if (pipeline.find("appsink") == std::string::npos)
+        pipeline += " ! videoconvert ! video/x-raw,format=BGR ! appsink";
+      ok = cap_.open(pipeline, cv::CAP_GSTREAMER);
+    }
+    ok = ok && cap_.isOpened();
+    const std::lock_guard<std::mutex> lock(mutex_);
+    stats_.connected = ok;
+    if (!ok) {
+      stats_.last_error = all_digits(spec_) || spec_.rfind("/dev/", 0) == 0
+                              ? "cannot open the V4L2 device"
+                              : "cannot open the GStreamer pipeline";
+      if (why) *why = stats_.last_error;
+    }
+    return ok;
+  }
+
+  void capture_loop() {
+    cv::Mat frame;
+    while (true) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (stop_) return;
+      }
+      const bool ok = cap_.isOpened() && cap_.read(frame) && !frame.empty();
+      const double t = monotonic_s();  // stamped as the read returns
+      if (ok) {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (latest_index_ > delivered_index_) ++stats_.dropped;
+        frame.copyTo(latest_);
+        latest_stamp_s_ = t;
+        ++latest_index_;
+        ++stats_.captured;
+        cv_.notify_all();
+        continue;
+      }
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (stats_.connected) stats_.last_error = "disconnected: cannot read a frame";
+        stats_.connected = false;
+        cv_.notify_all();
+      }
+      cap_.release();
+      if (!reconnecting()) return;
+      // Wait (interruptibly) and try again.
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        if (cv_.wait_for(lock, std::chrono::duration<double>(opt_.reconnect_interval_s),
+                         [this] { return stop_; }))
+          return;
+      }
+      if (open_device(nullptr)) {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        ++stats_.reconnects;
+      }
+    }
+  }
+
+  void stop() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+      cv_.notify_all();
+    }
+    if (thread_.joinable()) thread_.join();
+    cap_.release();
+  }
+
+  std::string spec_;
+  CameraOptions opt_;
+  cv::VideoCapture cap_;  // read only by the capture thread once it runs
+  std::thread thread_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  cv::Mat latest_;  // BGR, guarded by mutex_
+  long latest_index_ = -1, delivered_index_ = -1;
+  double latest_stamp_s_ = 0.0;
+  CameraStats stats_;
+  cv::Size size_;
+  double rate_ = 30.0;
+};
+
+}  // namespace
+
+std::unique_ptr<LiveCamera> open_camera(const std::string& spec, const CameraOptions& opt) {
+  return std::make_unique<CameraSource>(spec, opt);
 }
 
 bool is_hdf5_file(const std::string& path) {

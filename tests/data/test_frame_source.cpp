@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -367,4 +369,100 @@ TEST(FrameSourceDefault, SkipGrabsAndDrops) {
   EXPECT_EQ(f.index, 1);
   EXPECT_TRUE(src.skip());
   EXPECT_FALSE(src.skip());
+}
+
+// A live camera on GStreamer's test source (gstreamer1.0-plugins-base): frames stamped on the
+// host monotonic clock as they are captured, the latest-frame policy's drops counted exactly
+// (an index jump of k is k - 1 drops), the end of the stream reported as a failed grab.
+namespace {
+
+const char* kTestPipeline =
+    "videotestsrc is-live=true pattern=ball ! video/x-raw,width=160,height=120,framerate=30/1 ! "
+    "videoconvert ! video/x-raw,format=BGR ! appsink";
+
+std::unique_ptr<data::LiveCamera> open_test_camera(const std::string& pipeline,
+                                                   const data::CameraOptions& opt,
+                                                   std::string* why) {
+  try {
+    return data::open_camera(pipeline, opt);
+  } catch (const data::DataError& e) {
+    *why = e.what();
+    return nullptr;
+  }
+}
+
+double now_monotonic_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+TEST(LiveCamera, GStreamerTestPipelineStampsAndCountsDrops) {
+  std::string why;
+  const double t_open = now_monotonic_s();
+  auto cam = open_test_camera(kTestPipeline, {}, &why);
+  if (!cam)
+    GTEST_SKIP() << "no GStreamer test pipeline here (needs OpenCV with GStreamer and "
+                    "gstreamer1.0-plugins-base): "
+                 << why;
+  EXPECT_FALSE(cam->recorded());
+  EXPECT_EQ(cam->frame_count(), -1);
+  EXPECT_EQ(cam->frame_size(), cv::Size(160, 120));
+  EXPECT_NEAR(cam->nominal_rate_hz(), 30.0, 1e-9);
+  data::SourceFrame f;
+  long last_index = -1;
+  double last_stamp = t_open;
+  for (int i = 0; i < 8; ++i) {
+    ASSERT_TRUE(cam->grab({}, f)) << cam->stats().last_error;
+    EXPECT_EQ(f.rgb.type(), CV_8UC3);
+    EXPECT_EQ(f.rgb.size(), cv::Size(160, 120));
+    EXPECT_GT(f.index, last_index);
+    EXPECT_GT(f.stamp_s, last_stamp);         // stamped at capture, after the last one
+    EXPECT_LE(f.stamp_s, now_monotonic_s());  // and before we got it
+    last_index = f.index;
+    last_stamp = f.stamp_s;
+  }
+  // Not grabbing while the camera runs: the frames in between are dropped, and counted.
+  const auto before = cam->stats();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(cam->grab({}, f)) << cam->stats().last_error;
+  const auto after = cam->stats();
+  EXPECT_GT(f.index - last_index, 1);
+  EXPECT_EQ(after.dropped - before.dropped, f.index - last_index - 1);
+  EXPECT_EQ(after.delivered, 9);
+  EXPECT_EQ(after.errors, 0);
+  EXPECT_TRUE(after.connected);
+  EXPECT_EQ(after.captured, f.index + 1);
+}
+
+TEST(LiveCamera, EndOfStreamIsAFailedGrabWithTheReason) {
+  data::CameraOptions opt;
+  opt.reconnect_interval_s = 0;  // stays disconnected
+  std::string why;
+  auto cam = open_test_camera(
+      "videotestsrc is-live=true num-buffers=5 ! video/x-raw,width=64,height=48,framerate=30/1 ! "
+      "videoconvert ! video/x-raw,format=BGR ! appsink",
+      opt, &why);
+  if (!cam) GTEST_SKIP() << "no GStreamer test pipeline here: " << why;
+  data::SourceFrame f;
+  int ok = 0;
+  while (cam->grab({}, f)) ASSERT_LT(++ok, 6);
+  const auto st = cam->stats();
+  EXPECT_FALSE(st.connected);
+  EXPECT_EQ(st.errors, 1);
+  EXPECT_NE(st.last_error.find("disconnected"), std::string::npos) << st.last_error;
+  EXPECT_FALSE(cam->grab({}, f));  // and again, at once
+  EXPECT_EQ(cam->stats().errors, 2);
+}
+
+TEST(LiveCamera, BadDeviceOrPipelineIsADataError) {
+  for (const std::string spec : {"/dev/video_lapfov_none", "97", "no_such_gst_element ! appsink"}) {
+    try {
+      data::open_camera(spec);
+      ADD_FAILURE() << "opened " << spec;
+    } catch (const data::DataError& e) {
+      EXPECT_NE(std::string(e.what()).find("camera " + spec), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(data::open_camera(""), data::DataError);
 }

@@ -1,8 +1,8 @@
 #pragma once
 // Frame sources (SPEC §2, data layer): one interface over every place frames come from, so that
 // `deploy`, `build_heatmap` and `import_sequence` read video files, image folders and HDF5
-// sequences the same way. The rendered phantom (runtime::SimFrameSource) and a live camera are
-// further implementations of the same interface.
+// sequences the same way. The rendered phantom (runtime::SimFrameSource) and a live camera
+// (open_camera) are further implementations of the same interface.
 //
 //   auto src = lapfov::data::open_recording("clip.mp4", {});
 //   lapfov::data::SourceFrame f;
@@ -90,6 +90,47 @@ struct Hdf5SourceOptions {
 /// field. Rate: from the first played sequence's timestamps ((n-1) / span; 10 Hz without a span).
 std::unique_ptr<FrameSource> open_hdf5_frames(const std::string& path,
                                               const Hdf5SourceOptions& opt = {});
+
+/// A live camera: a V4L2 device or a GStreamer pipeline through OpenCV's videoio.
+struct CameraOptions {
+  double rate_hz = 0.0;  ///< nominal rate; 0 = what the device reports (30 Hz if it reports none)
+  double open_timeout_s = 5.0;   ///< the first frame must arrive within this at open
+  double frame_timeout_s = 1.0;  ///< grab() fails when no new frame arrives within this
+  /// After a failed read (device gone, stream ended) the capture thread reopens the camera every
+  /// this many seconds; 0 = never (every later grab() fails).
+  double reconnect_interval_s = 0.5;
+};
+
+/// What a live camera has done so far.
+struct CameraStats {
+  long captured = 0;   ///< frames read from the device
+  long delivered = 0;  ///< frames handed out by grab()
+  long dropped = 0;    ///< frames replaced by a newer one before anyone grabbed them
+  long errors = 0;     ///< failed grabs (no frame within frame_timeout_s, or disconnected)
+  long reconnects = 0;
+  bool connected = false;
+  std::string last_error;  ///< the latest read or grab failure, empty if none
+};
+
+/// A capture thread reads the camera as fast as it delivers and keeps only the latest frame
+/// (latest-frame policy: a frame nobody grabbed before the next arrived counts as dropped).
+/// Each frame is stamped when its read returns, on the host monotonic clock
+/// (std::chrono::steady_clock, seconds): SourceFrame::stamp_s; SourceFrame::index counts every
+/// captured frame, so a jump of k means k - 1 dropped. grab() returns the newest frame not yet
+/// delivered, waiting up to frame_timeout_s; it returns false (and counts an error, with the
+/// reason in stats().last_error) when none comes or the camera is disconnected, which for a live
+/// source means "this frame failed", not "the end". A live camera never drives a robot on its
+/// own: recorded() is false.
+class LiveCamera : public FrameSource {
+ public:
+  virtual CameraStats stats() const = 0;
+};
+
+/// Opens `spec`: a device index ("0"), a device path ("/dev/video2") or a GStreamer pipeline
+/// ("videotestsrc is-live=true ! video/x-raw,width=640,height=480 ! videoconvert ! appsink";
+/// one without an appsink gets "! videoconvert ! video/x-raw,format=BGR ! appsink" appended).
+/// Throws DataError "camera SPEC: ..." when it cannot be opened or sends no frame in time.
+std::unique_ptr<LiveCamera> open_camera(const std::string& spec, const CameraOptions& opt = {});
 
 /// True if `path` is a file that starts with the HDF5 signature.
 bool is_hdf5_file(const std::string& path);
