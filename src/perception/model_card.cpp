@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lapfov/data/errors.hpp"
+
 namespace lapfov::perception {
 namespace {
 
@@ -151,14 +153,17 @@ void write_model_card(const std::string& model_path, ModelCard card) {
 
 ModelCard read_model_card(const std::string& model_path) {
   const std::string path = card_path_for(model_path);
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(model_path, ec))
+    throw data::DataError(model_path + ": no such model file");
   std::ifstream in(path);
   if (!in)
-    throw std::runtime_error(path + ": model card missing (expected beside " + model_path + ")");
+    throw data::DataError(path + ": model card missing (expected beside " + model_path + ")");
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);
   } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": malformed model card: " + e.what());
+    throw data::DataError(path + ": malformed model card: " + e.what());
   }
   ModelCard c;
   try {
@@ -170,7 +175,7 @@ ModelCard read_model_card(const std::string& model_path) {
     c.dmax_m = j.value("dmax_m", 0.0);
     c.sha256 = j.at("sha256").get<std::string>();
   } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": model card field: " + e.what());
+    throw data::DataError(path + ": model card field: " + e.what());
   }
   c.extra_json = j.dump();
   return c;
@@ -180,8 +185,8 @@ ModelCard read_verified_card(const std::string& model_path) {
   ModelCard c = read_model_card(model_path);
   const std::string actual = sha256_file(model_path);
   if (actual != c.sha256)
-    throw std::runtime_error(model_path + ": sha256 " + actual + " does not match its card (" +
-                             card_path_for(model_path) + ": " + c.sha256 + ")");
+    throw data::DataError(model_path + ": sha256 " + actual + " does not match its card (" +
+                          card_path_for(model_path) + ": " + c.sha256 + ")");
   return c;
 }
 

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "lapfov/data/errors.hpp"
+
 #include <torch/csrc/jit/frontend/tracer.h>
 
 namespace lapfov::perception {
@@ -65,8 +67,8 @@ torch::jit::Module load_torchscript(const std::string& path, const torch::Device
   try {
     m = torch::jit::load(path, device);
   } catch (const c10::Error& e) {
-    throw std::runtime_error(path +
-                             ": not a loadable TorchScript file: " + e.what_without_backtrace());
+    throw data::DataError(path +
+                          ": not a loadable TorchScript file: " + e.what_without_backtrace());
   }
   m.eval();
   if (card) *card = std::move(c);

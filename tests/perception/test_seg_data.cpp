@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -329,10 +330,25 @@ TEST(ModelCard, WriteReadVerify) {
   EXPECT_EQ(r.input_width, 96);
   EXPECT_EQ(r.sha256, lp::sha256_bytes("weights"));
   EXPECT_EQ(lp::card_field(r, "arch/width_mult"), "0.125");
+  // Bad model files are bad input (exit 2 in the tools), each named for what it is.
+  auto error_of = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const lapfov::data::DataError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no DataError");
+  };
   std::ofstream(model, std::ios::app) << "!";
-  EXPECT_THROW(lp::read_verified_card(model), std::runtime_error);
+  EXPECT_NE(error_of([&] { lp::read_verified_card(model); }).find(model + ": sha256 "),
+            std::string::npos);
   fs::remove(d.path() / "m.json");
-  EXPECT_THROW(lp::read_model_card(model), std::runtime_error);
+  EXPECT_NE(error_of([&] {
+              lp::read_model_card(model);
+            }).find((d.path() / "m.json").string() + ": model card missing"),
+            std::string::npos);
+  const std::string nope = (d.path() / "nope.pt").string();
+  EXPECT_EQ(error_of([&] { lp::read_model_card(nope); }), nope + ": no such model file");
 }
 
 TEST(TipPoint, SnapMovesAnOutsideCentroidOntoTheMask) {

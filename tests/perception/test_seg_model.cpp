@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/seg_model_card.hpp"
+#include "lapfov/data/errors.hpp"
 #include "lapfov/perception/checkpoint.hpp"
 #include "lapfov/perception/model_io.hpp"
 #include "lapfov/perception/seg_infer.hpp"
@@ -127,7 +128,7 @@ TEST(Export, TorchScriptReloadMatchesEagerAtAnotherSize) {
     c ^= 0x5a;
     f.write(&c, 1);
   }
-  EXPECT_THROW(lp::load_torchscript(path), std::runtime_error);
+  EXPECT_THROW(lp::load_torchscript(path), lapfov::data::DataError);  // sha256 mismatch
   fs::remove_all(dir);
 }
 

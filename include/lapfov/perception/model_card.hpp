@@ -37,12 +37,12 @@ std::string sha256_bytes(const std::string& bytes);
 /// Computes the sha256 of `model_path` and writes the card to card_path_for(model_path).
 void write_model_card(const std::string& model_path, ModelCard card);
 
-/// Reads card_path_for(model_path). Throws std::runtime_error naming the file if it is missing
-/// or malformed.
+/// Reads card_path_for(model_path). Throws data::DataError (bad input: the tools exit 2) naming
+/// the file if the model file or its card is missing, or the card is malformed.
 ModelCard read_model_card(const std::string& model_path);
 
 /// read_model_card() and verifies that the model file's sha256 equals the card's; throws
-/// std::runtime_error naming both hashes otherwise.
+/// data::DataError naming both hashes otherwise.
 ModelCard read_verified_card(const std::string& model_path);
 
 /// Reads a value from the card's extra_json by a '/'-separated path ("arch/width_mult"), as
