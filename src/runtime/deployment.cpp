@@ -490,6 +490,7 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
   bool have = false;
   robot::RobotState st;
   long consecutive_errors = 0;
+  bool halted = false;  // ticks without a command went by: the arm is at rest (speedl's t ran out)
   double last_t = -std::numeric_limits<double>::infinity();
   bool stopping = false;  // ramping down to rest (stop request or failure), then the stop
   auto begin_stop = [&](const char* reason) {
@@ -519,6 +520,7 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
       // No state: nothing is commanded this tick (a UR halts when speedl's t runs out). The
       // record repeats the last one with a zero command, so the log has every tick.
       ++log.backend_errors;
+      halted = true;
       if (k > 0) r = log.ticks[static_cast<std::size_t>(k - 1)];
       r.t = k > 0 ? r.t + dt : 0.0;
       r.cmd.setZero();
@@ -533,6 +535,8 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
       }
     } else {
       consecutive_errors = 0;
+      if (halted) data.limiter.restart_ramp();  // ramp up from rest, not from the last command
+      halted = false;
       std::uint32_t events = stopping ? kEventStopping : 0u;
       if (!(st.time_s > last_t) && !stopping) {
         // Every age the watchdog sees is a difference of robot times: with the clock going

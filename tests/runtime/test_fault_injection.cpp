@@ -132,6 +132,10 @@ TEST(FaultInjection, PerceptionFaultsHoldTheArmAndTheLoopResumes) {
     backend_ticks += (r.events & runtime::kEventBackendError) != 0;
     if (r.events & runtime::kEventBackendError) {
       EXPECT_EQ(r.cmd.norm(), 0.0);
+    } else if (log.ticks[k - 1].events & runtime::kEventBackendError) {
+      // The link is back: the command ramps up from rest at the acceleration limits.
+      EXPECT_LE(r.cmd.head<3>().norm(), c.limits.max_linear_accel_mps2 * 0.008 * (1 + 1e-9));
+      EXPECT_LE(r.cmd.tail<3>().norm(), c.limits.max_angular_accel_radps2 * 0.008 * (1 + 1e-9));
     }
   }
   EXPECT_GT(invalid_ticks, 0);

@@ -118,6 +118,9 @@ class SafetyLimiter {
   SafetyFault fault() const noexcept { return fault_; }
   /// Clears a latched fault; the next command ramps up from zero.
   void reset() noexcept;
+  /// The arm was halted outside the limiter (robot link lost, a protective stop): the next
+  /// command ramps up from zero. A latched fault stays latched.
+  void restart_ramp() noexcept { prev_.setZero(); }
   const SafetyLimits& limits() const noexcept { return limits_; }
   const Vec6& previous_command() const noexcept { return prev_; }
 
