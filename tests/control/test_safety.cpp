@@ -4,6 +4,7 @@
 #include <limits>
 #include <random>
 
+#include "common/limiter_randomized.hpp"
 #include "lapfov/control/safety.hpp"
 
 using namespace lapfov::control;
@@ -160,97 +161,16 @@ TEST(Safety, JointLimitBandBlocksMotionTowardsTheLimitOnly) {
 }
 
 TEST(Safety, RandomizedInputsNeverProduceACommandBeyondTheLimits) {
-  // A consistent arm (q integrates the output, J = J(q)) fed random requests, with NaN, Inf and
-  // huge values injected into every field. Checked on every tick: finite output, Cartesian speed
-  // and joint velocity limits, zero output while faulted, and the acceleration limits except on
-  // the tick a fault stops the arm or where the joint limits had to rescale a blended command.
-  const SafetyLimits L;
-  const Ur5Model ur5;
-  std::mt19937 rng(2021);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_int_distribution<int> field(0, 6);
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double inf = std::numeric_limits<double>::infinity();
-  const double specials[] = {nan, inf, -inf, 1e300, -1e300, 0.0};
-  long ticks = 0, faults = 0, accel_exempt = 0, watchdog = 0;
-  for (int episode = 0; episode < 200; ++episode) {
-    SafetyLimiter lim{L};
-    Vec6 q = kQHome;
-    for (int i = 0; i < 6; ++i) q(i) += 0.5 * u(rng);
-    Vec6 prev = Vec6::Zero();
-    for (int k = 0; k < 500; ++k, ++ticks) {
-      SafetyInput in;
-      const double scale = std::pow(10.0, 2.0 * u(rng));  // 0.01x .. 100x the limits
-      for (int i = 0; i < 3; ++i) in.twist_base_ee(i) = 0.05 * scale * u(rng);
-      for (int i = 3; i < 6; ++i) in.twist_base_ee(i) = 0.35 * scale * u(rng);
-      in.q_rad = q;
-      in.J_base_ee = ur5_jacobian(ur5, q);
-      in.rcm_error_m = 0.002 * std::abs(u(rng));
-      in.measurement_age_s = u(rng) > 0.9 ? 0.5 : 0.0;
-      in.dt_s = u(rng) > 0.0 ? 0.002 : 0.008;
-      if (u(rng) > 0.98) {  // inject a special value into one field
-        const double v = specials[std::uniform_int_distribution<int>(0, 5)(rng)];
-        switch (field(rng)) {
-          case 0:
-            in.twist_base_ee(std::abs(int(6 * u(rng))) % 6) = v;
-            break;
-          case 1:
-            in.q_rad(std::abs(int(6 * u(rng))) % 6) = v;
-            break;
-          case 2:
-            in.J_base_ee(1, 4) = v;
-            break;
-          case 3:
-            in.rcm_error_m = v;
-            break;
-          case 4:
-            in.measurement_age_s = v;
-            break;
-          case 5:
-            in.dt_s = v;
-            break;
-          default:
-            in.twist_base_ee.setConstant(v);
-            break;
-        }
-      }
-      const bool was_faulted = lim.faulted();
-      const SafetyOutput out = lim.step(in);
-      const Vec6& c = out.twist_base_ee;
-      ASSERT_TRUE(c.allFinite());
-      ASSERT_LE(c.head<3>().norm(), L.max_linear_speed_mps * (1 + 1e-12));
-      ASSERT_LE(c.tail<3>().norm(), L.max_angular_speed_radps * (1 + 1e-12));
-      if (out.state == SafetyState::kFault) {
-        ++faults;
-        ASSERT_EQ(c.norm(), 0.0);
-        ASSERT_TRUE(lim.faulted());
-      } else {
-        ASSERT_FALSE(was_faulted);
-        for (int i = 0; i < 6; ++i)
-          ASSERT_LE(std::abs(out.qd_radps(i)), L.joints.qd_max_radps(i) * (1 + 1e-9));
-        if (out.flags & kWatchdog) ++watchdog;
-        if (out.flags & kJointScaledAfterAccel) {
-          ++accel_exempt;
-        } else {
-          ASSERT_LE((c - prev).head<3>().norm(),
-                    L.max_linear_accel_mps2 * in.dt_s * (1 + 1e-9) + 1e-15);
-          ASSERT_LE((c - prev).tail<3>().norm(),
-                    L.max_angular_accel_radps2 * in.dt_s * (1 + 1e-9) + 1e-15);
-        }
-        q += out.qd_radps * in.dt_s;
-      }
-      prev = c;
-      if (lim.faulted() && u(rng) > 0.95) {
-        lim.reset();
-        prev.setZero();
-      }
-    }
-  }
-  RecordProperty("ticks", std::to_string(ticks));
-  RecordProperty("fault_ticks", std::to_string(faults));
-  RecordProperty("accel_exempt_ticks", std::to_string(accel_exempt));
-  std::printf("fuzz: %ld ticks, %ld fault ticks, %ld watchdog, %ld accel-exempt\n", ticks, faults,
-              watchdog, accel_exempt);
-  EXPECT_GT(faults, 0);
-  EXPECT_GT(watchdog, 0);
+  // tests/common/limiter_randomized.hpp: 200 episodes of 500 ticks here, 10^6 ticks in
+  // scripts/limiter_randomized.sh.
+  const lapfov::testing::LimiterCheck c = lapfov::testing::check_limiter_randomized(200, 500);
+  RecordProperty("ticks", std::to_string(c.ticks));
+  RecordProperty("fault_ticks", std::to_string(c.faults));
+  RecordProperty("accel_exempt_ticks", std::to_string(c.accel_exempt));
+  std::printf("randomized: %ld ticks, %ld fault ticks, %ld watchdog, %ld accel-exempt\n", c.ticks,
+              c.faults, c.watchdog, c.accel_exempt);
+  EXPECT_EQ(c.ticks, 100000);
+  EXPECT_EQ(c.violations, 0) << c.first_violation;
+  EXPECT_GT(c.faults, 0);
+  EXPECT_GT(c.watchdog, 0);
 }
