@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -32,19 +33,29 @@ struct Options {
   std::vector<std::string> sequences;
   tools::BoardArgs board;
   data::CameraCalibrationOptions cal;
-  int every = 1, max_views = 0;
+  data::CollectOptions collect;
+  bool live = false;
   double min_tilt_deg = data::CameraCalibrationOptions{}.min_tilt_spread_rad * 180.0 / M_PI;
 };
 
 void add_options(CLI::App& cli, Options& o) {
-  cli.add_option("input", o.input, "image folder, video file or HDF5 sequence file")->required();
+  cli.add_option("input", o.input,
+                 "image folder, video file or HDF5 sequence file; with --live a camera: device "
+                 "index, /dev/videoN or a GStreamer pipeline")
+      ->required();
+  cli.add_flag("--live", o.live,
+               "the input is a live camera (data::open_camera); needs --max-views or "
+               "--max-frames");
   cli.add_option("--out", o.out, "calibration YAML to write")->required();
   cli.add_option("--figure", o.figure, "coverage/residual PNG (default: --out with .png)");
   tools::add_board_options(cli, o.board);
   cli.add_option("--distortion", o.distortion,
                  "distortion terms to estimate: none | k1k2 | k1k2p1p2 | k1k2p1p2k3");
-  cli.add_option("--every", o.every, "use every N-th frame")->check(CLI::PositiveNumber);
-  cli.add_option("--max-views", o.max_views, "stop after this many views with the board (0 = all)");
+  cli.add_option("--every", o.collect.every, "use every N-th frame")->check(CLI::PositiveNumber);
+  cli.add_option("--max-views", o.collect.max_views,
+                 "stop after this many views with the board (0 = all)");
+  cli.add_option("--max-frames", o.collect.max_frames,
+                 "stop after looking at this many frames (0 = all)");
   cli.add_option("--sequence", o.sequences, "HDF5: sequences to read (default: all)");
   cli.add_option("--min-views", o.cal.min_views, "refuse fewer distinct views");
   cli.add_option("--min-coverage", o.cal.min_coverage,
@@ -66,10 +77,17 @@ int run(Options o) {
   o.cal.min_tilt_spread_rad = o.min_tilt_deg * M_PI / 180.0;
   const std::string figure =
       o.figure.empty() ? std::filesystem::path(o.out).replace_extension(".png").string() : o.figure;
-  data::RecordingOptions ro;
-  ro.hdf5.sequences = o.sequences;
-  auto src = data::open_recording(o.input, ro);
-  const auto got = data::collect_board_views(*src, board, o.every, o.max_views, &std::cerr);
+  std::unique_ptr<data::FrameSource> src;
+  if (o.live) {
+    if (o.collect.max_views <= 0 && o.collect.max_frames <= 0)
+      throw std::invalid_argument("--live: give --max-views or --max-frames");
+    src = data::open_camera(o.input);
+  } else {
+    data::RecordingOptions ro;
+    ro.hdf5.sequences = o.sequences;
+    src = data::open_recording(o.input, ro);
+  }
+  const auto got = data::collect_board_views(*src, board, o.collect, &std::cerr);
   const auto cal = data::calibrate_camera(got.views, got.image_size, board, o.cal);
   data::write_calibration_yaml(o.out, {cal.camera, std::nullopt, &cal, nullptr, {}});
   const cv::Mat fig = data::calibration_figure(

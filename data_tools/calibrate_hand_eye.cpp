@@ -126,7 +126,7 @@ int run(Options o) {
                           o.input);
   const core::PinholeCamera camera = camera_from(o.camera, src->frame_size(), o.input);
 
-  const auto got = data::collect_board_views(*src, board, o.every, 0, &std::cerr);
+  const auto got = data::collect_board_views(*src, board, {o.every, 0, 0}, &std::cerr);
   std::vector<Eigen::Matrix4d> T_base_ee;
   if (!poses.empty()) {
     for (long i : got.frame_index) {

@@ -186,27 +186,36 @@ bool detect_board(const cv::Mat& image, const core::CalibrationBoard& board, Boa
   return found;
 }
 
-CollectedViews collect_board_views(FrameSource& src, const core::CalibrationBoard& board, int every,
-                                   int max_views, std::ostream* log) {
+CollectedViews collect_board_views(FrameSource& src, const core::CalibrationBoard& board,
+                                   const CollectOptions& o, std::ostream* log) {
   check_board(board);
+  const int every = o.every, max_views = o.max_views;
   if (every < 1) throw DataError("collect_board_views: every must be >= 1");
+  if (!src.recorded() && max_views <= 0 && o.max_frames <= 0)
+    throw DataError(src.describe() + ": a live source needs a limit (views or frames)");
   CollectedViews c;
   c.image_size = src.frame_size();
-  const long total = src.frame_count();
+  long total = src.frame_count();
+  if (o.max_frames > 0) total = total > 0 ? std::min(total, o.max_frames) : o.max_frames;
   std::unique_ptr<core::Progress> prog;
   if (log)
     prog =
         std::make_unique<core::Progress>(total > 0 ? total : 0, "board detection", "frames", *log);
   bool all_posed = true;
   SourceFrame f;
+  const auto failed = [&](long k) {
+    if (src.recorded()) return false;  // the end of a recording
+    throw DataError(src.describe() + ": no frame after " + std::to_string(k) + " (disconnected?)");
+  };
   for (long k = 0;; ++k) {
     if (max_views > 0 && static_cast<int>(c.views.size()) >= max_views) break;
+    if (o.max_frames > 0 && k >= o.max_frames) break;
     if (k % every != 0) {
-      if (!src.skip()) break;
+      if (!src.skip() && !failed(k)) break;
       if (prog) prog->advance();
       continue;
     }
-    if (!src.grab({}, f)) break;
+    if (!src.grab({}, f) && !failed(k)) break;
     ++c.frames_read;
     if (prog) prog->advance(1, std::to_string(c.views.size()) + " views");
     if (f.rgb.size() != c.image_size)

@@ -135,7 +135,28 @@ TEST(CalibrationTools, CameraBadInputsGiveOneLine) {
                          q(dir / "c.yaml"),
                      dir),
                  "orientation varies by only");
+  expect_refusal(run("calibrate_camera 0 --live --out " + q(dir / "c.yaml"), dir),
+                 "--live: give --max-views or --max-frames");
+  expect_refusal(
+      run("calibrate_camera /dev/video_lapfov_none --live --max-views 3 --out " + q(dir / "c.yaml"),
+          dir),
+      "camera /dev/video_lapfov_none: cannot open the V4L2 device");
   EXPECT_FALSE(fs::exists(dir / "c.yaml"));
+}
+
+// A live camera as the input: GStreamer's test source shows no board, so after --max-frames the
+// views are too few; the frames were read live (the progress line counts them).
+TEST(CalibrationTools, CameraFromALiveSource) {
+  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  const ToolRun r =
+      run("calibrate_camera --live 'videotestsrc is-live=true ! "
+          "video/x-raw,width=160,height=120,framerate=30/1' --max-frames 6 --out " +
+              q(dir / "c.yaml"),
+          dir);
+  if (r.output.find("cannot open the GStreamer pipeline") != std::string::npos)
+    GTEST_SKIP() << "no GStreamer test pipeline here: " << r.output;
+  expect_refusal(r, "too few views: the board was found in 0");
+  EXPECT_NE(r.output.find("done 6 frames"), std::string::npos) << r.output;
 }
 
 TEST(CalibrationTools, HandEyeBadInputsGiveOneLine) {

@@ -41,8 +41,17 @@ bool detect_board(const cv::Mat& image, const core::CalibrationBoard& board, Boa
 
 class FrameSource;
 
-/// The views a recording gives: the board found in every `every`-th frame (at most `max_views`,
-/// 0 = all), named "frame N", with the frame's logged flange pose where the source has one.
+/// Which frames collect_board_views looks at.
+struct CollectOptions {
+  int every = 1;        ///< every N-th frame
+  int max_views = 0;    ///< stop after this many views with the board (0 = no limit)
+  long max_frames = 0;  ///< stop after this many frames looked at (0 = no limit)
+};
+
+/// The views a source gives: the board found in the frames `CollectOptions` picks, named
+/// "frame N", with the frame's logged flange pose where the source has one. A recording is read
+/// to its end (or the limits); a live camera (FrameSource::recorded() false) until the limits,
+/// and a failed grab there is a DataError.
 struct CollectedViews {
   std::vector<BoardView> views;
   std::vector<long> frame_index;           ///< per view
@@ -52,7 +61,7 @@ struct CollectedViews {
 };
 /// Progress (rate, ETA) goes to `log` when given. Throws DataError if the frame size changes.
 CollectedViews collect_board_views(FrameSource& source, const core::CalibrationBoard& board,
-                                   int every = 1, int max_views = 0, std::ostream* log = nullptr);
+                                   const CollectOptions& options = {}, std::ostream* log = nullptr);
 
 enum class DistortionModel { kNone = 0, kK1K2 = 1, kK1K2P1P2 = 2, kK1K2P1P2K3 = 3 };
 inline constexpr const char* kDistortionModelNames[] = {"none", "k1k2", "k1k2p1p2", "k1k2p1p2k3"};
