@@ -4,6 +4,11 @@ add_dependencies(test_tools import_sequence synth_phantom inspect_sequence)
 if(LAPFOV_WITH_TORCH AND TARGET lapfov::perception)
   target_compile_definitions(test_tools PRIVATE LAPFOV_TEST_IMPORT_SEG=1)  # --tool-seg-model
 endif()
+if(TARGET deploy AND TARGET servo_sim AND TARGET train_seg AND TARGET train_robodepth
+   AND TARGET build_heatmap)  # every configs/*.yaml against its tool's flags
+  lapfov_test(test_configs SOURCES test_configs.cpp LABELS integration)
+  add_dependencies(test_configs deploy servo_sim train_seg train_robodepth build_heatmap)
+endif()
 if(TARGET deploy)  # configs/deploy_udp.yaml run from another folder
   target_compile_definitions(test_tools PRIVATE LAPFOV_TEST_DEPLOY=1)
   add_dependencies(test_tools deploy)
