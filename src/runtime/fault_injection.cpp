@@ -12,7 +12,7 @@ namespace lapfov::runtime {
 namespace {
 constexpr const char* kFaultNames[] = {"camera-freeze", "camera-disconnect", "perception-exception",
                                        "nan-tip",       "inf-depth",         "segment-all",
-                                       "link-drop",     "clock-back"};
+                                       "link-drop",     "clock-back",        "protective-stop"};
 
 double parse_seconds(const std::string& text, const std::string& spec) {
   std::size_t used = 0;
@@ -130,11 +130,17 @@ robot::BackendStatus FaultyBackend::read_state(robot::RobotState& state) noexcep
       shift_s_ += all[i].duration_s;
     }
   state.time_s -= shift_s_;
+  stopped_ = plan_.active(FaultKind::kProtectiveStop, t_) != nullptr;
+  if (stopped_) state.safety_mode = 3;  // UR: PROTECTIVE_STOP
   return s;
 }
 
 robot::BackendStatus FaultyBackend::command_twist(const core::Vec6& twist_base_ee) noexcept {
   if (!linked_) return robot::BackendStatus::kTimeout;
+  if (stopped_) {
+    inner_->command_twist(core::Vec6::Zero());  // held at rest by the controller; time runs on
+    return robot::BackendStatus::kNotRunning;
+  }
   return inner_->command_twist(twist_base_ee);
 }
 

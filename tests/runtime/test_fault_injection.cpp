@@ -148,8 +148,9 @@ TEST(FaultInjection, PerceptionFaultsHoldTheArmAndTheLoopResumes) {
   }
 }
 
-TEST(FaultInjection, PerceptionExceptionAndClockBackStopTheArmAndEndTheRun) {
-  for (const char* spec : {"perception-exception@1.5", "clock-back@1.5:0.5", "link-drop@1.5:2"}) {
+TEST(FaultInjection, ExceptionClockLinkLossAndProtectiveStopStopTheArmAndEndTheRun) {
+  for (const char* spec : {"perception-exception@1.5", "clock-back@1.5:0.5", "link-drop@1.5:2",
+                           "protective-stop@1.5:1"}) {
     const runtime::DeployConfig c = faulty_run({spec}, 4.0);
     runtime::Deployment dep(c);
     const runtime::RunLog log = dep.run();

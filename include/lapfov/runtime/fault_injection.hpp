@@ -27,6 +27,8 @@ enum class FaultKind {
   kSegmentAll,           ///< the segmenter marks every pixel
   kLinkDrop,             ///< no robot state arrives (read_state times out)
   kClockBack,            ///< the robot clock jumps back by DURATION seconds at TIME
+  kProtectiveStop,       ///< the robot controller stops the arm and refuses commands (UR
+                         ///< protective stop / program stopped: kNotRunning)
 };
 
 struct Fault {
@@ -79,7 +81,9 @@ class FaultyFrameSource final : public data::FrameSource {
 
 /// A robot backend with the robot faults of `plan`: during a link drop read_state() returns
 /// kTimeout and commands are not passed on (the arm is halted, its clock runs on); after a clock
-/// jump every time stamp is `duration_s` earlier. noexcept and allocation-free like the backend.
+/// jump every time stamp is `duration_s` earlier; during a protective stop the state says so
+/// (safety mode 3) and commands are refused with kNotRunning (the arm is held at rest).
+/// noexcept and allocation-free like the backend.
 class FaultyBackend final : public robot::RobotBackend {
  public:
   FaultyBackend(std::unique_ptr<robot::RobotBackend> inner, const FaultPlan& plan);
@@ -96,6 +100,7 @@ class FaultyBackend final : public robot::RobotBackend {
   const FaultPlan& plan_;
   double t_ = 0.0;        ///< the robot's own time of the last state
   bool linked_ = true;    ///< false while a link drop is on
+  bool stopped_ = false;  ///< true while a protective stop is on
   double shift_s_ = 0.0;  ///< the clock jumps applied so far
   std::vector<bool> jumped_;
 };
