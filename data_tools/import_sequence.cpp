@@ -1,4 +1,4 @@
-// import_sequence: a lab's own recording -> HDF5 sequence (SPEC §3).
+// import_sequence: a lab's own recording -> HDF5 sequence (docs/formats.md).
 //   import_sequence --images DIR | --video FILE --poses poses.csv --calib calib.yaml --out seq.h5
 //                   [--tool-seg-model weights/seg_tool.pt]   (writes /tool_mask, LibTorch builds)
 #include <unistd.h>

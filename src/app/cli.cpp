@@ -153,7 +153,9 @@ std::vector<CLI::ConfigItem> YamlConfig::from_config(std::istream& input) const 
 void add_config_option(CLI::App& app) {
   app.option_defaults()->always_capture_default();
   const CLI::Option* config =
-      app.set_config("--config", "", "YAML config file; command-line flags override its values");
+      app.set_config("--config", "",
+                     "YAML config file (keys: the long flags; paths in it are relative to its "
+                     "folder); command-line flags override its values");
   app.config_formatter(std::make_shared<YamlConfig>(&app, config));
   app.allow_config_extras(false);
 }
