@@ -11,11 +11,15 @@
 #include <sstream>
 #include <string>
 
-#include "common/run_tool.hpp"
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <iterator>
+
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/pose_import.hpp"
 
-using namespace lapfov::testing;
 namespace fs = std::filesystem;
 namespace data = lapfov::data;
 namespace core = lapfov::core;
@@ -26,8 +30,31 @@ std::string q(const fs::path& p) {
   return "'" + p.string() + "'";
 }
 
+struct ToolRun {
+  int code = -1;
+  std::string output;  // stdout and stderr
+};
+
+// One of this build's tools, its output captured in dir/tool.log.
 ToolRun run(const std::string& cmd, const fs::path& dir) {
-  return run_command(bin(cmd), dir / "tool.log", Capture::kStdoutAndStderr);
+  const fs::path log = dir / "tool.log";
+  const int st =
+      std::system((std::string(LAPFOV_BIN_DIR) + "/" + cmd + " >" + q(log) + " 2>&1").c_str());
+  ToolRun r;
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  std::ifstream in(log);
+  r.output.assign(std::istreambuf_iterator<char>(in), {});
+  return r;
+}
+
+// A fresh folder for the running test (pid + test name: ctest runs cases in parallel).
+fs::path per_test_dir() {
+  const fs::path dir =
+      fs::temp_directory_path() / ("lapfov_calib_tools_" + std::to_string(::getpid()) + "_" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
 }
 
 // The tool refused with exit code 2 and one error line naming `needle`.
@@ -62,7 +89,7 @@ void expect_T_ee_cam_near(const fs::path& calib, const data::Calibration& truth)
 
 // Folder + pose CSV, and (hdf5) the same views as an HDF5 sequence whose frames carry T_base_ee.
 void camera_then_hand_eye(const std::string& board_args, bool hdf5) {
-  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  const fs::path dir = per_test_dir();
   const fs::path v = synth(dir, "views",
                            board_args +
                                " --views 16 --dist -0.12,0.03,0,0,0 --cx-offset 5 --cy-offset -3 "
@@ -116,7 +143,7 @@ TEST(CalibrationTools, CharucoCameraThenHandEye) {
 constexpr const char* kSmall = " --width 320 --height 240 --distance-min 0.3 --distance-max 0.45";
 
 TEST(CalibrationTools, CameraBadInputsGiveOneLine) {
-  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  const fs::path dir = per_test_dir();
   expect_refusal(run("calibrate_camera " + q(dir / "nothing") + " --out " + q(dir / "c.yaml"), dir),
                  "no such file or folder");
   expect_refusal(
@@ -147,7 +174,7 @@ TEST(CalibrationTools, CameraBadInputsGiveOneLine) {
 // A live camera as the input: GStreamer's test source shows no board, so after --max-frames the
 // views are too few; the frames were read live (the progress line counts them).
 TEST(CalibrationTools, CameraFromALiveSource) {
-  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  const fs::path dir = per_test_dir();
   const ToolRun r =
       run("calibrate_camera --live 'videotestsrc is-live=true ! "
           "video/x-raw,width=160,height=120,framerate=30/1' --max-frames 6 --out " +
@@ -160,7 +187,7 @@ TEST(CalibrationTools, CameraFromALiveSource) {
 }
 
 TEST(CalibrationTools, HandEyeBadInputsGiveOneLine) {
-  const fs::path dir = per_test_dir("lapfov_calib_tools_");
+  const fs::path dir = per_test_dir();
   // The camera file: the truth synth_board wrote.
   const fs::path good = synth(dir, "good", std::string("--views 3") + kSmall);
   const std::string cam = q(good / "truth.yaml");
