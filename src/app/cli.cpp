@@ -100,6 +100,17 @@ struct ConfigReader {
   }
 };
 
+// `path` relative to the current folder when it lies below it (run from the repository, a
+// default stays `weights/seg_phantom.pt` in logs and cards), else as it is.
+std::string shortest_form(const std::string& path) {
+  std::error_code ec;
+  const fs::path cwd = fs::current_path(ec);
+  if (ec || !fs::path(path).is_absolute()) return path;
+  const fs::path rel = fs::path(path).lexically_relative(cwd);
+  if (rel.empty() || *rel.begin() == "..") return path;
+  return rel.string();
+}
+
 // Relative defaults of input paths (not set on the command line nor in the config) name files
 // under data_dir(); applied to `app` and its subcommands.
 void resolve_read_defaults(CLI::App& app, const YamlConfig& cfg) {
@@ -108,7 +119,7 @@ void resolve_read_defaults(CLI::App& app, const YamlConfig& cfg) {
     if (it == cfg.paths().end() || it->second != PathRole::kRead || opt->count() > 0) continue;
     const std::string def = opt->get_default_str();
     if (def.empty() || def.front() == '[' || fs::path(def).is_absolute()) continue;
-    opt->add_result(resolve_path(data_dir(), def));
+    opt->add_result(shortest_form(resolve_path(data_dir(), def)));
     opt->run_callback();
   }
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))

@@ -160,10 +160,10 @@ TEST_F(Cli, PathsResolveAgainstTheConfigFolderTheDataFolderOrTheCurrentFolder) {
   EXPECT_EQ(t.inputs, (std::vector<std::string>{(dir_ / "cfg" / "b.h5").string(), "/abs/c.h5"}));
   EXPECT_EQ(fs::path(t.out), dir_ / "cfg" / "results");  // outputs too, when in a config
   // Defaults: an input's lies in the data folder, an output's stays in the current folder.
-  EXPECT_EQ(fs::path(t.model), app::data_dir() / "weights/model.pt");
+  EXPECT_EQ(fs::absolute(t.model), app::data_dir() / "weights/model.pt");
   Tool d;
   ASSERT_EQ(d.run({}).code, 0);
-  EXPECT_EQ(fs::path(d.model), app::data_dir() / "weights/model.pt");
+  EXPECT_EQ(fs::absolute(d.model), app::data_dir() / "weights/model.pt");
   EXPECT_EQ(d.out, "out/run");
   EXPECT_EQ(d.input, "");  // empty: nothing to resolve
   // The command line is relative to the current folder, whatever the role.
@@ -191,8 +191,16 @@ TEST_F(Cli, DataFolderComesFromTheEnvironmentWhenSet) {
   const Result r = t.run({});
   ::unsetenv("LAPFOV_DATA_DIR");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(fs::path(t.model), dir_ / "weights/model.pt");
+  EXPECT_EQ(fs::absolute(t.model), dir_ / "weights/model.pt");
   EXPECT_EQ(app::data_dir(), built);
+  // Run from inside the data folder, a default is written relative to the current folder.
+  const fs::path here = fs::current_path();
+  fs::current_path(built);
+  Tool in_repo;
+  const Result r2 = in_repo.run({});
+  fs::current_path(here);
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  EXPECT_EQ(in_repo.model, "weights/model.pt");
 }
 
 TEST_F(Cli, BadConfigFilesAreOneLineNamingTheFile) {

@@ -9,7 +9,9 @@
 //
 // Paths: a relative path on the command line is relative to the current folder; one in a
 // --config file relative to that file's folder; the relative default of an input option
-// (`weights/seg_phantom.pt`) relative to data_dir(). See mark_paths.
+// (`weights/seg_phantom.pt`) relative to data_dir() (and then written relative to the current
+// folder when it lies below it, so that a run from the repository logs `weights/...`). See
+// mark_paths.
 #include <filesystem>
 #include <functional>
 #include <map>
