@@ -6,8 +6,9 @@
 #    weights/ and docs/ paths, executables (`build/bin/<tool>`: a target defined in CMake) and
 #    their --flags (declared as an option somewhere in the sources); in README.md every other
 #    repository-relative path must exist or be written by an earlier command (the value of --out,
-#    --contact-sheet, --video, --png, --stats, or mkdir -p) or be declared the reader's own data
-#    by a comment line `# yours: PATH ...` in the block (shown to the reader as it is).
+#    --contact-sheet, --video, --png, --stats, or mkdir -p), or be declared in the block by a
+#    comment line the reader sees: `# yours: PATH ...` (the reader's own data) or
+#    `# writes: PATH ...` (what a script in the block writes, e.g. under runs/).
 # It is a light check: it does not run the commands. One line per problem; exit 1 if any.
 #   scripts/check_docs.sh
 set -euo pipefail
@@ -110,7 +111,7 @@ for doc in docs:
         if lang not in ("sh", "bash", "shell", "console"):
             continue
         for _, line in block:
-            if line.strip().startswith("# yours:"):
+            if line.strip().startswith(("# yours:", "# writes:")):
                 created.update(os.path.normpath(w) for w in line.split(":", 1)[1].split())
         for n, cmd in commands(block):
             try:
@@ -142,7 +143,8 @@ for doc in docs:
                     elif p.startswith(checked_prefixes) or strict:
                         inside = any(p == c or p.startswith(c + os.sep) for c in created)
                         if not os.path.exists(p) and not inside:
-                            problems.append(f"{where}: {w}: no such file, and no earlier command writes it")
+                            problems.append(f"{where}: {w}: no such file, and no earlier command writes it "
+                                        "(declare it with '# yours: PATH' or '# writes: PATH')")
                 prev = w
 
 for p in problems:
