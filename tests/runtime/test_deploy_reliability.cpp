@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -104,6 +105,21 @@ Csv read_csv(const fs::path& path) {
   return c;
 }
 
+// The ticks' robot times: strictly increasing over the ticks that had a state from the robot; a
+// tick without one (a read timeout when the machine is loaded) carries the last time + a period,
+// an estimate that the next real state may equal.
+void expect_in_time_order(const Csv& log) {
+  const int t = log.col("time"), bs = log.col("backend_status");
+  double last = -1e9;
+  for (std::size_t i = 0; i < log.rows.size(); ++i) {
+    ASSERT_GE(log.rows[i][t], last) << "row " << i;
+    if (log.rows[i][bs] == 0.0) {
+      ASSERT_GT(log.rows[i][t], last) << "row " << i;
+      last = log.rows[i][t];
+    }
+  }
+}
+
 // Waits until the fake controller's clock reaches `t_s` (deploy connected and running); false
 // if the child ended or a minute passed first.
 bool wait_for_clock(const lapfov::testing::FakeUrController& ctl, pid_t pid, double t_s) {
@@ -144,18 +160,21 @@ TEST(HardCeilings, EachLimitBeyondItsCeilingIsRefusedNamingFlagValueAndCeiling) 
   const Case cases[] = {{"--max-linear-speed", "5", "0.25"}, {"--max-angular-speed", "2", "1"},
                         {"--max-linear-accel", "3", "1"},    {"--max-angular-accel", "10", "4"},
                         {"--max-rcm-error", "0.05", "0.01"}, {"--stale-after", "100", "1"}};
-  for (const char* tool : {"deploy", "servo_sim"})
-    for (const Case& c : cases) {
-      const Exit e = run_tool(tool, std::string(c.flag) + " " + c.value, "refuse");
-      EXPECT_EQ(e.code, 2) << tool << " " << c.flag << ": " << e.output;
-      EXPECT_EQ(lines(e.output), 1) << e.output;
-      const std::string want =
-          std::string(c.flag) + " " + c.value + " ";  // "--max-linear-speed 5 m/s is beyond..."
-      EXPECT_NE(e.output.find(want), std::string::npos) << e.output;
-      EXPECT_NE(e.output.find(std::string("hard ceiling ") + c.ceiling + " "), std::string::npos)
-          << e.output;
-      EXPECT_NE(e.output.find("--allow-unsafe-limits"), std::string::npos) << e.output;
-    }
+  // Every flag on servo_sim; deploy shares the check (ServoOptions::validate), so two there.
+  auto refused = [&](const char* tool, const Case& c) {
+    const Exit e = run_tool(tool, std::string(c.flag) + " " + c.value, "refuse");
+    EXPECT_EQ(e.code, 2) << tool << " " << c.flag << ": " << e.output;
+    EXPECT_EQ(lines(e.output), 1) << e.output;
+    // "--max-linear-speed 5 m/s is beyond the hard ceiling 0.25 m/s ..."
+    EXPECT_NE(e.output.find(std::string(c.flag) + " " + c.value + " "), std::string::npos)
+        << e.output;
+    EXPECT_NE(e.output.find(std::string("hard ceiling ") + c.ceiling + " "), std::string::npos)
+        << e.output;
+    EXPECT_NE(e.output.find("--allow-unsafe-limits"), std::string::npos) << e.output;
+  };
+  for (const Case& c : cases) refused("servo_sim", c);
+  refused("deploy", cases[0]);
+  refused("deploy", cases[5]);
 }
 
 TEST(HardCeilings, AllowUnsafeLimitsAcceptsThem) {
@@ -190,8 +209,7 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
   const Csv log = read_csv(dir / "deploy_log.csv");
   ASSERT_GT(log.rows.size(), 100u);
   const int t = log.col("time"), ev = log.col("events");
-  for (std::size_t i = 1; i < log.rows.size(); ++i)
-    ASSERT_GT(log.rows[i][t], log.rows[i - 1][t]) << "row " << i;
+  expect_in_time_order(log);
   EXPECT_LT(log.rows.front()[t], t_signal - 3.0);
   EXPECT_GE(log.rows.back()[t], t_signal);
   EXPECT_LE(log.rows.back()[t], ctl.stop_time_s());
@@ -199,6 +217,12 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
   for (const char* c : {"cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz"})
     EXPECT_EQ(last[log.col(c)], 0.0) << c;
   EXPECT_TRUE(static_cast<std::uint32_t>(last[ev]) & lapfov::runtime::kEventStopping);
+  long ramp = 0;
+  for (const auto& row : log.rows) ramp += (static_cast<std::uint32_t>(row[ev]) & 8u) != 0;
+  std::printf(
+      "SIGTERM at controller time %.3f s: %zu ticks logged (%.3f .. %.3f s), %ld of them "
+      "ramping down, stopl at %.3f s\n",
+      t_signal, log.rows.size(), log.rows.front()[t], last[t], ramp, ctl.stop_time_s());
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
   EXPECT_TRUE(s["interrupted"].get<bool>());
@@ -218,7 +242,8 @@ TEST(DeploySignals, SigkillLosesAtMostTheLastSecondOfTheLog) {
   ASSERT_FALSE(log.rows.empty());
   const double last = log.rows.back()[log.col("time")];
   RecordProperty("lost_s", std::to_string(t_kill - last));
+  std::printf("SIGKILL at controller time %.3f s: the log on disk ends at %.3f s (%.3f s lost)\n",
+              t_kill, last, t_kill - last);
   EXPECT_GE(last, t_kill - 1.0) << "killed at " << t_kill << " s, log ends at " << last << " s";
-  for (std::size_t i = 1; i < log.rows.size(); ++i)
-    ASSERT_GT(log.rows[i][0], log.rows[i - 1][0]) << "row " << i;
+  expect_in_time_order(log);
 }

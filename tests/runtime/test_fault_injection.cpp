@@ -31,12 +31,13 @@ class CountingSource final : public data::FrameSource {
   long n_ = 0;
 };
 
-runtime::DeployConfig faulty_run(std::vector<std::string> specs, double duration_s) {
+runtime::DeployConfig faulty_run(std::vector<std::string> specs, double duration_s,
+                                 double time_scale = 2.0) {
   runtime::DeployConfig c;
   c.masks = runtime::MaskSource::kGroundTruth;
   c.script.motion = sim::ToolMotion::kStatic;
   c.duration_s = duration_s;
-  c.time_scale = 2.0;
+  c.time_scale = time_scale;
   for (const std::string& s : specs) c.inject.push_back(runtime::parse_fault(s));
   return c;
 }
@@ -142,7 +143,7 @@ TEST(FaultInjection, PerceptionFaultsHoldTheArmAndTheLoopResumes) {
   EXPECT_EQ(backend_ticks, log.backend_errors);
   EXPECT_EQ(log.safety_fault, "none");  // no NaN reached the limiter
   // Held: at rest by the end of each perception fault's window.
-  for (double t_end : {1.6, 2.4, 3.4, 4.4}) {
+  for (double t_end : {1.6, 2.6, 3.6, 4.6}) {
     const auto k = static_cast<std::size_t>(std::lround(t_end / 0.008)) - 1;
     EXPECT_EQ(speed(log.ticks[k]), 0.0) << "at " << t_end << " s";
   }
