@@ -110,11 +110,12 @@ TEST(FaultInjection, RobotWrapperDropsTheLinkAndTurnsTheClockBack) {
 
 TEST(FaultInjection, PerceptionFaultsHoldTheArmAndTheLoopResumes) {
   // Faults the loop rides out: each detected within a frame, the arm held at rest (commands
-  // ramped to zero), the loop back on the tip when it ends, and every tick logged.
+  // ramped to zero), the loop back on the tip when it ends, and every tick logged. Real time
+  // (time scale 1): each 0.6 s window spans several frames even on a loaded machine.
   const runtime::DeployConfig c =
-      faulty_run({"camera-freeze@1.0:0.6", "nan-tip@2.0:0.4", "segment-all@3.0:0.4",
-                  "camera-disconnect@4:0.4", "link-drop@5.0:0.1"},
-                 6.0);
+      faulty_run({"camera-freeze@1.0:0.6", "nan-tip@2.0:0.6", "segment-all@3.0:0.6",
+                  "camera-disconnect@4:0.6", "link-drop@5.0:0.1"},
+                 6.0, 1.0);
   runtime::Deployment dep(c);
   const runtime::RunLog log = dep.run();
   EXPECT_EQ(log.failure, "");
