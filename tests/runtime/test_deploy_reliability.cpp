@@ -1,7 +1,7 @@
 // deploy and servo_sim as processes: the hard safety ceilings refused on the command line (and
 // the explicit override), SIGTERM during a run against a fake UR controller (a controlled stop,
-// stopl, the log of every tick, the report, exit 143), and SIGKILL (the streamed log on disk
-// lacks at most the last second).
+// stopl, the log of every tick, the report, exit 143), SIGKILL (the streamed log on disk lacks
+// at most the last second), and SIGINT on the simulated arm (exit 130).
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -246,4 +246,38 @@ TEST(DeploySignals, SigkillLosesAtMostTheLastSecondOfTheLog) {
               t_kill, last, t_kill - last);
   EXPECT_GE(last, t_kill - 1.0) << "killed at " << t_kill << " s, log ends at " << last << " s";
   expect_in_time_order(log);
+}
+
+TEST(DeploySignals, SigintOnTheSimulatorExits130WithTheReportMarkedInterrupted) {
+  // The simulated arm paces itself by the wall clock; the signal goes once the streamed log on
+  // disk shows 2 s of robot time (the log is written while the run goes).
+  const fs::path dir = out_dir("sigint");
+  const pid_t pid =
+      spawn("deploy", "--quiet --perception gt --motion static --duration 20 --out " + dir.string(),
+            dir / "output.txt");
+  bool running = false;
+  for (int i = 0; i < 6000 && !running; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const Csv log = read_csv(dir / "deploy_log.csv");
+    running = !log.rows.empty() && log.rows.back()[log.col("time")] >= 2.0;
+    int st = 0;
+    if (::waitpid(pid, &st, WNOHANG) == pid) break;
+  }
+  ASSERT_TRUE(running) << "no streamed log reached 2 s";
+  ::kill(pid, SIGINT);
+  const Exit e = wait_for(pid, dir / "output.txt");
+  EXPECT_EQ(e.code, 130) << e.output;
+  EXPECT_NE(e.output.find("SIGINT"), std::string::npos) << e.output;
+  const Csv log = read_csv(dir / "deploy_log.csv");
+  ASSERT_FALSE(log.rows.empty());
+  const int t = log.col("time");
+  for (std::size_t i = 1; i < log.rows.size(); ++i)  // the simulator's clock: every tick
+    ASSERT_NEAR(log.rows[i][t] - log.rows[i - 1][t], 0.008, 1e-9) << "row " << i;
+  EXPECT_LT(log.rows.back()[t], 19.0);
+  EXPECT_EQ(log.rows.back()[log.col("cmd_wz")], 0.0);
+  std::ifstream in(dir / "report.json");
+  const auto s = nlohmann::json::parse(in);
+  EXPECT_TRUE(s["interrupted"].get<bool>());
+  EXPECT_EQ(s["stop_request"].get<int>(), SIGINT);
+  EXPECT_EQ(s["control"]["ticks"].get<std::size_t>(), log.rows.size());
 }
