@@ -77,6 +77,7 @@ struct Shared {
   robot::LatestValue<Measurement> measurement;
   std::atomic<bool> stop{false};  // the control loop has ended: perception ends too
   std::atomic<bool> perception_failed{false};
+  std::atomic<bool> sink_failed{false};  // the log sink threw: stop, the log cannot be kept
   std::atomic<bool> source_ended{false};
   std::atomic<long> ticks_done{0};  // ticks whose records are complete (release / acquire)
   std::mutex frames_mutex;          // guards RunLog::frames (perception appends, run() streams)
@@ -508,6 +509,8 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
         begin_stop("stop request");
       } else if (sh.perception_failed.load(std::memory_order_relaxed)) {
         begin_stop("perception failure");
+      } else if (sh.sink_failed.load(std::memory_order_relaxed)) {
+        begin_stop("log writer failure");
       } else if (sh.source_ended.load(std::memory_order_relaxed)) {
         log.stop_reason = "end of recording";
         break;
@@ -630,18 +633,24 @@ RunLog Deployment::run(const RunHooks& hooks) {
   const TickRecord* ticks = log.ticks.data();
   std::size_t ticks_sent = 0, frames_sent = 0;
   std::vector<FrameStat> new_frames;
+  std::string sink_error;
   auto stream = [&] {
-    if (!hooks.sink) return;
-    const auto done = static_cast<std::size_t>(sh.ticks_done.load(std::memory_order_acquire));
-    if (done > ticks_sent) hooks.sink->ticks(ticks + ticks_sent, done - ticks_sent);
-    ticks_sent = std::max(ticks_sent, done);
-    {
-      const std::lock_guard<std::mutex> lock(sh.frames_mutex);
-      new_frames.assign(log.frames.begin() + static_cast<long>(frames_sent), log.frames.end());
-      frames_sent = log.frames.size();
+    if (!hooks.sink || !sink_error.empty()) return;
+    try {
+      const auto done = static_cast<std::size_t>(sh.ticks_done.load(std::memory_order_acquire));
+      if (done > ticks_sent) hooks.sink->ticks(ticks + ticks_sent, done - ticks_sent);
+      ticks_sent = std::max(ticks_sent, done);
+      {
+        const std::lock_guard<std::mutex> lock(sh.frames_mutex);
+        new_frames.assign(log.frames.begin() + static_cast<long>(frames_sent), log.frames.end());
+        frames_sent = log.frames.size();
+      }
+      if (!new_frames.empty()) hooks.sink->frames(new_frames.data(), new_frames.size());
+      hooks.sink->flush();
+    } catch (const std::exception& e) {  // e.g. disk full: stop the arm, the log is not kept
+      sink_error = e.what();
+      sh.sink_failed = true;
     }
-    if (!new_frames.empty()) hooks.sink->frames(new_frames.data(), new_frames.size());
-    hooks.sink->flush();
   };
   std::thread perception([&] { d.perception_loop(sh, log, error); });
   std::thread control([&] { d.control_loop(sh, log, data, hooks.stop); });
@@ -660,6 +669,7 @@ RunLog Deployment::run(const RunHooks& hooks) {
   stream();
   log.ticks.resize(static_cast<std::size_t>(sh.ticks_done.load()));
   if (!error.empty()) log.failure = "perception: " + error;
+  if (!sink_error.empty()) log.failure = "log writer: " + sink_error;
   if (log.ticks.empty()) throw std::runtime_error("no control tick ran (" + log.stop_reason + ")");
   log.safety_fault = ctl::to_string(data.limiter.fault());
   log.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();

@@ -164,3 +164,25 @@ TEST(FaultInjection, ExceptionClockLinkLossAndProtectiveStopStopTheArmAndEndTheR
     EXPECT_GE(static_cast<double>(log.ticks.size()), 1.5 * c.rate_hz) << spec;  // ran until it
   }
 }
+
+TEST(FaultInjection, AFailingLogSinkStopsTheArmAndEndsTheRun) {
+  // A log that cannot be kept (disk full) is a failure: the arm is ramped to rest and stopped.
+  struct FullDisk final : runtime::RunLogSink {
+    long calls = 0;
+    void ticks(const runtime::TickRecord*, std::size_t) override {
+      if (++calls == 3) throw std::runtime_error("no space left on device");
+    }
+    void frames(const runtime::FrameStat*, std::size_t) override {}
+    void flush() override {}
+  } sink;
+  runtime::Deployment dep(faulty_run({}, 6.0));
+  runtime::RunHooks hooks;
+  hooks.sink = &sink;
+  const runtime::RunLog log = dep.run(hooks);
+  EXPECT_EQ(log.failure, "log writer: no space left on device");
+  EXPECT_EQ(log.stop_reason, "log writer failure");
+  ASSERT_FALSE(log.ticks.empty());
+  EXPECT_LT(static_cast<long>(log.ticks.size()), dep.config().ticks());
+  EXPECT_EQ(log.ticks.back().cmd.norm(), 0.0);
+  EXPECT_EQ(sink.calls, 3);  // nothing more is handed to a failed sink
+}

@@ -1,6 +1,7 @@
 #pragma once
 // Streaming CSV writer with a header row (per-tick logs, per-image metrics, training curves).
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -15,7 +16,11 @@ class CsvWriter {
   /// Writes one row of preformatted cells.
   void row_text(const std::vector<std::string>& cells);
   /// Hands the rows written so far to the operating system (a killed process keeps them).
-  void flush() { out_.flush(); }
+  /// Throws std::runtime_error naming the path when writing has failed (e.g. disk full).
+  void flush() {
+    out_.flush();
+    if (!out_) throw std::runtime_error("cannot write '" + path_ + "'");
+  }
   size_t columns() const { return n_; }
 
  private:
