@@ -58,8 +58,8 @@ cv::Mat SegmentationModel::predict_mask(const cv::Mat& rgb) const {
 }
 
 void set_inference_threads(int n) {
-  if (n < 1) throw std::invalid_argument("set_inference_threads: n must be >= 1");
-  torch::set_num_threads(n);
+  if (n < 0) throw std::invalid_argument("--threads must be >= 0 (0 = LibTorch default)");
+  if (n > 0) torch::set_num_threads(n);
 }
 
 }  // namespace lapfov::perception

@@ -32,7 +32,7 @@ class SegmentationModel {
 };
 
 /// LibTorch intra-op threads for this process (torch::set_num_threads), for tools that do not
-/// include torch headers. n >= 1.
+/// include torch headers; 0 leaves LibTorch's default (std::invalid_argument if n < 0).
 void set_inference_threads(int n);
 
 }  // namespace lapfov::perception
