@@ -1,4 +1,4 @@
-// View generator per-frame cost at the camera size 320x256 (SPEC §10, issue 6: <= 0.5 ms).
+// View generator per-frame cost at the camera size 320x256 (SPEC §10: <= 0.5 ms).
 // ViewGenerator::compute_target (reward image + exact Q0.95 by bucket selection + nearest
 // candidate, preallocated buffers) is timed against the obvious implementation of the same rule
 // (reward image into a fresh vector, std::sort for the percentile: reference_target), and against

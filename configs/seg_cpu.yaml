@@ -1,4 +1,4 @@
-# Tip segmentation, CPU profile: trains on a 2-core machine in well under an hour (issue 3). The
+# Tip segmentation, CPU profile: trains on a 2-core machine in well under an hour. The
 # first of three phases (then configs/seg_cpu_lowlr.yaml and configs/seg_cpu_fullframe.yaml, as
 # scripts/train_seg_phantom.sh runs them).
 # UNet11 at 1/8 width (8..64 encoder channels, 4 decoder filters), no

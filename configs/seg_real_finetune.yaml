@@ -1,4 +1,4 @@
-# Real-data path (issue 3): fine-tune the phantom model on CholecSeg8k video01 frames.
+# Real-data path: fine-tune the phantom model on CholecSeg8k video01 frames.
 # Use with --data ../shared/data/real/cholecseg8k_video01 --holdout-last 5: frames 0-14 train,
 # 15-19 are held out. Their masks cover whole instruments (not just the tip), so this also
 # re-targets the network. The held-out frames are the test frames, so they must not select the

@@ -1,4 +1,4 @@
-# Real-data baseline (issue 3): the same network and schedule as seg_real_finetune.yaml, trained
+# Real-data baseline: the same network and schedule as seg_real_finetune.yaml, trained
 # on the real frames alone from random weights (no phantom pre-training).
 # Use with --data ../shared/data/real/cholecseg8k_video01 --holdout-last 5: frames 0-14 train,
 # 15-19 are held out. Their masks cover whole instruments (not just the tip), so this also

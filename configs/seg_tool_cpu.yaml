@@ -1,4 +1,4 @@
-# Whole-instrument (shaft + tip) segmenter for the cylinder baseline's tool mask (issue 4: the
+# Whole-instrument (shaft + tip) segmenter for the cylinder baseline's tool mask (the
 # baseline fits the shaft's two contour lines from the tool mask's edges; on recorded video there
 # is no ground-truth mask, so a segmenter supplies it). Same network and loss as the tip segmenter's
 # CPU profile (configs/seg_cpu.yaml), one stage on 160x128 crops. Data:

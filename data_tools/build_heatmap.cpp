@@ -334,8 +334,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--max-bridge", o.track.max_bridge_frames,
                  "frames the CSRT tracker may bridge after the last detection; 0 = no tracker");
   app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]");
-  app.add_option("--device", o.device, "cpu | cuda[:N]");
-  app.add_option("--threads", o.threads, "LibTorch threads");
+  lapfov::app::add_compute_options(app, o.threads, &o.device);
   app.add_option("--png", o.png, "PNG path (default OUT.png)");
   app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
   app::mark_paths(app, app::PathRole::kRead, {"--seg-model", "--inputs", "--merge"});

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The real-video run of issue 6: build_heatmap over ../shared/data/real/video3.mp4 (854x480, 81
+# The real-video heatmap: build_heatmap over ../shared/data/real/video3.mp4 (854x480, 81
 # frames, two instruments) with the segmenter fine-tuned on real frames, then the PNG into
 # docs/figures. The heatmap file stays under runs/ (it holds a real frame; real data never goes
 # into the repository).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Table I on the phantom, CPU profile (issue 3): render the segmentation sets, train UNet11 with
+# Table I on the phantom, CPU profile: render the segmentation sets, train UNet11 with
 # configs/seg_cpu.yaml, evaluate on Set 1 / Set 2 and publish weights/seg_phantom.pt + card.
 # Killing this script and rerunning it resumes training from the last checkpoint.
 #

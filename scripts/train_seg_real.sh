@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The real-data path (issue 3): fine-tune weights/seg_phantom.pt on the CholecSeg8k video01
+# The real-data path: fine-tune weights/seg_phantom.pt on the CholecSeg8k video01
 # frames (the last 5 of 20 held out), train the same network on those frames from scratch for
 # comparison, evaluate both on the held-out frames, publish weights/seg_real.pt + card.
 #

@@ -1,4 +1,4 @@
-# RoboDepth executables (issue 4): thin main()s over lapfov::perception. train_robodepth,
+# RoboDepth executables: thin main()s over lapfov::perception. train_robodepth,
 # eval_depth and robodepth_ensemble include no torch headers; warp_check uses the torch warping
 # directly.
 lapfov_executable(train_robodepth SOURCES ${CMAKE_CURRENT_LIST_DIR}/train_robodepth.cpp

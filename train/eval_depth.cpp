@@ -100,8 +100,7 @@ void add_options(CLI::App& app, Options& o) {
                  "whole-instrument segmenter: the cylinder fits its predicted mask's edges instead "
                  "of the GT tool mask's");
   app.add_option("--depth-bins,--bins", o.edges, "tip-depth bin edges [m]");
-  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)");
-  app.add_option("--device", o.device, "cpu | cuda[:N]");
+  lapfov::app::add_compute_options(app, o.threads, &o.device);
   app.add_option("--qualitative", o.num_qualitative, "frames in qualitative.png");
   add_motion_scale_options(app, o);
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead,

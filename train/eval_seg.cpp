@@ -51,8 +51,7 @@ void add_options(CLI::App& app, Options& o) {
                  "evaluate only the last N ids (sorted) of each set: the frames train_seg "
                  "--holdout-last N held out")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--device", o.device, "cpu | cuda[:N]");
-  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)");
+  lapfov::app::add_compute_options(app, o.threads, &o.device);
   app.add_option("--tip-mode", o.tip_mode,
                  "tip point for ITPA: largest (centroid of the largest connected component, "
                  "SPEC) | whole (centroid of the mask) | snapped (largest, moved onto the mask)")

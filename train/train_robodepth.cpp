@@ -114,7 +114,7 @@ void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
       ->check(CLI::IsMember({"best", "last"}))
       ->excludes(keep);
   app.add_option("--seed", o.seed, "random seed");
-  app.add_option("--threads", o.num_threads, "LibTorch intra-op threads (0 = LibTorch default)");
+  lapfov::app::add_compute_options(app, o.num_threads);
   app.add_flag("--resume,!--no-resume", o.resume,
                "continue from the checkpoint in OUT if there is one (default); --no-resume "
                "deletes it and starts over");

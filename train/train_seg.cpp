@@ -83,8 +83,7 @@ void add_training_options(CLI::App& app, Options& opt) {
   app.add_option("--w-lovasz", o.w_lovasz, "loss weight of Lovasz-softmax");
   app.add_option("--w-gdl", o.w_gdl, "loss weight of generalized Dice");
   app.add_option("--seed", o.seed, "random seed (init, order, augmentation)");
-  app.add_option("--device", o.device, "cpu | cuda[:N]");
-  app.add_option("--threads", o.threads, "LibTorch intra-op threads (0 = LibTorch default)");
+  lapfov::app::add_compute_options(app, o.threads, &o.device);
   app.add_option("--checkpoint-every", o.checkpoint_every_batches,
                  "checkpoint every N batches (and at every epoch end)");
   app.add_flag("--keep-best,!--keep-last", o.keep_best,

@@ -22,25 +22,15 @@ ControlOutput control_period(const ControlModel& model, ControlData& data,
   out.misorientation_rad =
       fit.ok ? std::abs(misorientation_rad(fit.A)) : std::numeric_limits<double>::quiet_NaN();
 
-  ServoInput in;
-  in.T_base_ee = state.T_base_ee;
-  in.tip_px = m.tip_px;
-  in.tip_depth_m = m.tip_depth_m;
-  in.target_px = m.target_px;
-  in.target_depth_m = m.target_depth_m;
-  in.dt_s = state.dt_s;
-  in.A_cam_to_nls = fit.A;
-  in.affine_valid = fit.ok;
+  // ServoInput: flange pose, tip pixel and depth, dt, target pixel and depth, MRC affine map.
+  const ServoInput in{state.T_base_ee, m.tip_px,         m.tip_depth_m, state.dt_s,
+                      m.target_px,     m.target_depth_m, fit.A,         fit.ok};
   out.servo_status = servo_tick(model.servo, data.servo, in);
 
-  SafetyInput sin;
-  sin.twist_base_ee = data.servo.twist_base_ee;
-  sin.q_rad = state.q_rad;
-  sin.J_base_ee = ur5_jacobian(model.ur5, state.q_rad);
-  sin.rcm_error_m = data.servo.e_r_m.norm();
   // The limiter treats a non-finite age as a fault: "never measured" is an age past any limit.
-  sin.measurement_age_s = std::isfinite(m.age_s) ? m.age_s : 1e9;
-  sin.dt_s = state.dt_s;
+  const double age_s = std::isfinite(m.age_s) ? m.age_s : 1e9;
+  const SafetyInput sin{data.servo.twist_base_ee, state.q_rad, ur5_jacobian(model.ur5, state.q_rad),
+                        data.servo.e_r_m.norm(),  age_s,       state.dt_s};
   out.safety = data.limiter.step(sin);
   return out;
 }

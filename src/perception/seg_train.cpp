@@ -21,6 +21,14 @@
 
 namespace lapfov::perception {
 namespace fs = std::filesystem;
+
+// JSON forms (model card, checkpoint state): one key per field, named as the field.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(AugmentOptions, enabled, hflip_p, vflip_p, scale_min, scale_max,
+                                   rotate_deg, brightness, contrast, hue_deg, gamma_min, gamma_max,
+                                   blur_p, blur_sigma_max_px, noise_sigma_max, crop_height,
+                                   crop_width, crop_tip_p)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SegEpochRecord, epoch, train_loss, train_ce, train_lovasz,
+                                   train_gdl, val_loss, val_iou, val_dice, val_itpa, epoch_time_s)
 using nlohmann::json;
 
 void SegTrainOptions::validate() const {
@@ -65,25 +73,6 @@ std::vector<size_t> epoch_order(size_t n, std::uint64_t seed, int epoch) {
   return idx;
 }
 
-json augment_json(const AugmentOptions& a) {
-  return {{"enabled", a.enabled},
-          {"hflip_p", a.hflip_p},
-          {"vflip_p", a.vflip_p},
-          {"scale_min", a.scale_min},
-          {"scale_max", a.scale_max},
-          {"rotate_deg", a.rotate_deg},
-          {"brightness", a.brightness},
-          {"contrast", a.contrast},
-          {"hue_deg", a.hue_deg},
-          {"gamma_min", a.gamma_min},
-          {"gamma_max", a.gamma_max},
-          {"blur_p", a.blur_p},
-          {"blur_sigma_max_px", a.blur_sigma_max_px},
-          {"noise_sigma_max", a.noise_sigma_max},
-          {"crop", {a.crop_height, a.crop_width}},
-          {"crop_tip_p", a.crop_tip_p}};
-}
-
 // Everything that changes the result (not device/threads/checkpoint cadence), as recorded in
 // the model card; checkpoint_config() is what a resumed run must share.
 json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
@@ -101,7 +90,7 @@ json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
           {"keep_best", o.keep_best},
           {"init_model", o.init_model},
           {"data", o.data_description},
-          {"augment", augment_json(o.augment)}};
+          {"augment", o.augment}};
 }
 
 // The epochs already trained are a prefix of a longer run (nothing depends on the total), so a
@@ -109,29 +98,6 @@ json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
 json checkpoint_config(json config) {
   config.erase("epochs");
   return config;
-}
-
-json record_json(const SegEpochRecord& r) {
-  return {{"epoch", r.epoch},         {"train_loss", r.train_loss},
-          {"train_ce", r.train_ce},   {"train_lovasz", r.train_lovasz},
-          {"train_gdl", r.train_gdl}, {"val_loss", r.val_loss},
-          {"val_iou", r.val_iou},     {"val_dice", r.val_dice},
-          {"val_itpa", r.val_itpa},   {"epoch_time_s", r.epoch_time_s}};
-}
-
-SegEpochRecord record_from(const json& j) {
-  SegEpochRecord r;
-  r.epoch = j.at("epoch");
-  r.train_loss = j.at("train_loss");
-  r.train_ce = j.at("train_ce");
-  r.train_lovasz = j.at("train_lovasz");
-  r.train_gdl = j.at("train_gdl");
-  r.val_loss = j.at("val_loss");
-  r.val_iou = j.at("val_iou");
-  r.val_dice = j.at("val_dice");
-  r.val_itpa = j.at("val_itpa");
-  r.epoch_time_s = j.at("epoch_time_s");
-  return r;
 }
 
 struct Batch {
@@ -164,32 +130,9 @@ struct RunState {
   std::vector<SegEpochRecord> history;
 };
 
-json state_json(const RunState& s) {
-  json h = json::array();
-  for (const auto& r : s.history) h.push_back(record_json(r));
-  return {
-      {"epoch", s.epoch},           {"next_batch", s.next_batch},     {"sum_loss", s.sum_loss},
-      {"sum_ce", s.sum_ce},         {"sum_lovasz", s.sum_lovasz},     {"sum_gdl", s.sum_gdl},
-      {"sum_count", s.sum_count},   {"epoch_time_s", s.epoch_time_s}, {"elapsed_s", s.elapsed_s},
-      {"best_epoch", s.best_epoch}, {"best_val_iou", s.best_val_iou}, {"history", h}};
-}
-
-RunState state_from(const json& j) {
-  RunState s;
-  s.epoch = j.at("epoch");
-  s.next_batch = j.at("next_batch");
-  s.sum_loss = j.at("sum_loss");
-  s.sum_ce = j.at("sum_ce");
-  s.sum_lovasz = j.at("sum_lovasz");
-  s.sum_gdl = j.at("sum_gdl");
-  s.sum_count = j.at("sum_count");
-  s.epoch_time_s = j.at("epoch_time_s");
-  s.elapsed_s = j.at("elapsed_s");
-  s.best_epoch = j.at("best_epoch");
-  s.best_val_iou = j.at("best_val_iou");
-  for (const auto& r : j.at("history")) s.history.push_back(record_from(r));
-  return s;
-}
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RunState, epoch, next_batch, sum_loss, sum_ce, sum_lovasz,
+                                   sum_gdl, sum_count, epoch_time_s, elapsed_s, best_epoch,
+                                   best_val_iou, history)
 
 // The architecture: the options', or the init model's (from its card) when fine-tuning, whose
 // TorchScript module is loaded into `init`.
@@ -295,7 +238,7 @@ SegRun::SegRun(const SegTrainOptions& options, const torch::Device& dev,
 void resume_or_restart(SegRun& r) {
   if (!r.opt.resume) r.ckpt.remove();
   if (r.ckpt.exists()) {
-    r.st = state_from(r.ckpt.load(checkpoint_config(r.config), r.ckpt_modules, r.optim));
+    r.st = r.ckpt.load(checkpoint_config(r.config), r.ckpt_modules, r.optim).get<RunState>();
     r.st.complete = r.st.epoch >= r.opt.epochs;
     r.res.resumed = true;
     r.log << "resuming " << r.out.string() << " at epoch " << r.st.epoch + 1 << ", batch "
@@ -306,7 +249,7 @@ void resume_or_restart(SegRun& r) {
 
 void save_checkpoint(SegRun& r) {
   r.st.elapsed_s = r.elapsed_before + r.call_elapsed();
-  r.ckpt.save(checkpoint_config(r.config), state_json(r.st), r.ckpt_modules, r.optim);
+  r.ckpt.save(checkpoint_config(r.config), json(r.st), r.ckpt_modules, r.optim);
 }
 
 void fill_result(SegRun& r) {

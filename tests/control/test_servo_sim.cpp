@@ -8,14 +8,17 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/run_tool.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 const std::string kSim = std::string(LAPFOV_BIN_DIR) + "/servo_sim";
 
 int run(const std::string& args) {
-  const int rc = std::system((kSim + " --quiet " + args + " > /dev/null 2>&1").c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  const fs::path log =
+      fs::temp_directory_path() / ("lapfov_test_servo_sim_" + std::to_string(::getpid()) + ".log");
+  return lapfov::testing::run_command(kSim + " --quiet " + args, log).code;
 }
 
 fs::path out_dir(const std::string& name) {

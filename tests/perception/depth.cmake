@@ -1,4 +1,4 @@
-# RoboDepth tests (issue 4).
+# RoboDepth tests.
 lapfov_test(test_depth_warp SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_depth_warp.cpp
   DEPS lapfov::perception LABELS unit)
 lapfov_test(test_motion_scale SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_motion_scale.cpp

@@ -1,4 +1,4 @@
-# Tip segmentation tests (issue 3).
+# Tip segmentation tests.
 lapfov_test(test_seg_loss SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_seg_loss.cpp
   DEPS lapfov::perception LABELS unit)
 lapfov_test(test_seg_data SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_seg_data.cpp

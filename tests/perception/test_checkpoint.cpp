@@ -11,6 +11,7 @@
 #include <torch/torch.h>
 #include <nlohmann/json.hpp>
 
+#include "common/run_tool.hpp"
 #include "lapfov/perception/checkpoint.hpp"
 
 namespace fs = std::filesystem;
@@ -19,14 +20,8 @@ using nlohmann::json;
 
 namespace {
 
-// Per test and process: ctest runs tests in parallel processes.
 fs::path temp_dir() {
-  const fs::path p =
-      fs::temp_directory_path() / ("lapfov_ckpt_" + std::to_string(::getpid()) + "_" +
-                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
+  return lapfov::testing::per_test_dir("lapfov_ckpt_");
 }
 
 // Parameters and a BatchNorm buffer, so both kinds of tensor are covered.

@@ -13,6 +13,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "common/run_tool.hpp"
+
 #include "lapfov/data/sequence.hpp"
 #include "test_depth_scene.hpp"
 
@@ -71,19 +73,9 @@ std::string write_sequence(const std::string& name, int frames, double pose_scal
   return path;
 }
 
-struct Run {
-  int code;
-  std::string out;
-};
-
-Run run(const std::string& args) {
-  const fs::path log = kDir / "cmd.log";
-  const std::string cmd = std::string(LAPFOV_BIN_DIR) + "/" + args + " > " + log.string() + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(rc), ss.str()};
+lapfov::testing::ToolRun run(const std::string& args) {
+  using namespace lapfov::testing;
+  return run_command(bin(args), kDir / "cmd.log", Capture::kStdoutAndStderr);
 }
 
 class DepthCli : public ::testing::Test {
@@ -103,20 +95,20 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   const std::string out = (kDir / "train").string();
   auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out + " --epochs 1" +
                kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("steps/s"), std::string::npos) << r.out;  // progress with rate
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("steps/s"), std::string::npos) << r.output;  // progress with rate
   for (const char* f : {"robodepth.pt", "robodepth.json", "curves.csv", "val_curves.csv",
                         "curves.png", "best.pt", "checkpoint/state.json"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   r = run("train_robodepth --data " + seq + " --out " + out + " --epochs 2" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("resuming"), std::string::npos) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resuming"), std::string::npos) << r.output;
   const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
   EXPECT_EQ(card["training"]["epochs_run"].get<int>(), 2);
 
   const std::string ev = (kDir / "eval").string();
   r = run("eval_depth --depth-model " + out + "/robodepth.pt --data " + seq + " --out " + ev);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream js(ev + "/depth_eval.json");
   std::stringstream text;
   text << js.rdbuf();
@@ -132,7 +124,7 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
 
   const std::string wc = (kDir / "warp").string();
   r = run("warp_check --data " + seq + " -m 0 -n 4 --out " + wc);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto w = nlohmann::json::parse(std::ifstream(wc + "/warp_check.json"));
   EXPECT_LT(w["mean_error_valid"].get<double>(), 0.25 * w["mean_error_without_warp"].get<double>());
 }
@@ -142,7 +134,7 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   const std::string out = (kDir / "train_aug").string();
   auto r = run("train_robodepth --data " + seq + " --out " + out +
                " --epochs 1 --pair-sampling level --aug-hflip 1 --color-jitter 0.2" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
   const auto& t = card["training"]["config"];
   EXPECT_EQ(t["pair_sampling"].get<std::string>(), "level") << card.dump(1);
@@ -150,10 +142,10 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   EXPECT_DOUBLE_EQ(t["color_jitter"].get<double>(), 0.2);
   r = run("train_robodepth --data " + seq + " --out " + out + " --pair-sampling random" + kTiny);
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.out.find("pair-sampling"), std::string::npos) << r.out;
+  EXPECT_NE(r.output.find("pair-sampling"), std::string::npos) << r.output;
   r = run("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny);
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.out.find("color-jitter"), std::string::npos) << r.out;
+  EXPECT_NE(r.output.find("color-jitter"), std::string::npos) << r.output;
 }
 
 // A run stopped after an epoch and started again trains the later epochs exactly as the
@@ -164,12 +156,12 @@ TEST_F(DepthCli, ResumeIsEpochExactAndChecksTheConfiguration) {
   const std::string clean = (kDir / "clean").string(), split = (kDir / "split").string();
   const std::string aug = std::string(" --aug-hflip 0.5 --color-jitter 0.2") + kTiny;
   auto r = run("train_robodepth --data " + seq + " --out " + clean + " --epochs 3" + aug);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 1" + aug);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 3" + aug);
-  ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("resuming"), std::string::npos) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resuming"), std::string::npos) << r.output;
   // curves.csv rows without the elapsed time: epoch, step, loss, its terms, lr.
   auto curves = [](const std::string& dir) {
     std::ifstream in(dir + "/curves.csv");
@@ -183,11 +175,11 @@ TEST_F(DepthCli, ResumeIsEpochExactAndChecksTheConfiguration) {
 
   r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 3 --lr 0.001" + aug);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find("'learning_rate'"), std::string::npos) << r.out;
+  EXPECT_NE(r.output.find("'learning_rate'"), std::string::npos) << r.output;
   r = run("train_robodepth --data " + seq + " --out " + split +
           " --epochs 1 --lr 0.001 --no-resume" + aug);
-  EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_EQ(r.out.find("resuming"), std::string::npos) << r.out;
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("resuming"), std::string::npos) << r.output;
 }
 
 // --tool-weight trains, is recorded in the card, and needs the training files' tool masks.
@@ -196,7 +188,7 @@ TEST_F(DepthCli, ToolWeightTrainsIsRecordedAndNeedsToolMasks) {
   const std::string out = (kDir / "train_tool").string();
   auto r = run("train_robodepth --data " + seq + " --out " + out +
                " --epochs 1 --tool-weight 4 --tool-dilate-px 1" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
   const auto& loss = card["training"]["config"]["loss"];
   EXPECT_DOUBLE_EQ(loss["tool_weight"].get<double>(), 4.0) << card.dump(1);
@@ -204,12 +196,12 @@ TEST_F(DepthCli, ToolWeightTrainsIsRecordedAndNeedsToolMasks) {
   const std::string bare = write_sequence("no_tool.h5", 9, 1.0, /*tool_masks=*/false);
   r = run("train_robodepth --data " + bare + " --out " + (kDir / "train_bare").string() +
           " --epochs 1 --tool-weight 4" + kTiny);
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("/sequences/s0: no tool_mask"), std::string::npos) << r.out;
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("/sequences/s0: no tool_mask"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(kDir / "train_bare" / "robodepth.pt"));
   r = run("train_robodepth --data " + bare + " --out " + (kDir / "train_bare").string() +
           " --epochs 1" + kTiny);  // without the weight the masks are not needed
-  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.code, 0) << r.output;
 }
 
 TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
@@ -223,14 +215,14 @@ TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
   for (const auto& c : cases) {
     const auto r =
         run("train_robodepth --data " + c.file + " --out " + out + " --epochs 1" + kTiny);
-    EXPECT_EQ(r.code, 2) << r.out;
-    EXPECT_NE(r.out.find("train_robodepth: error:"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("/sequences/s0"), std::string::npos) << r.out;
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("train_robodepth: error:"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("/sequences/s0"), std::string::npos) << r.output;
   }
   const auto r = run("eval_depth --data " + cases[0].file + " --out " + out);
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("--depth-model"), std::string::npos);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--depth-model"), std::string::npos);
 }
 
 // The exported model is the best-validated epoch's: re-measured by eval_depth on the validation
@@ -241,7 +233,7 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   const std::string out = (kDir / "best").string();
   auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
                " --epochs 4 --lr 3e-3" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream vc(out + "/val_curves.csv");
   std::string line;
   std::getline(vc, line);
@@ -262,13 +254,13 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   const std::string ev = (kDir / "best_eval").string();
   r = run("eval_depth --method net --depth-model " + out + "/robodepth.pt --data " + seq +
           " --out " + ev);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
   EXPECT_NEAR(j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(), best, 1e-4);
 
   r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
           "_last --epochs 4 --lr 3e-3 --export last" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto last = nlohmann::json::parse(std::ifstream(out + "_last/robodepth.json"));
   EXPECT_EQ(last["training"]["exported_epoch"].get<int>(), 4);
 
@@ -276,12 +268,12 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   // re-measured, scores what the card says (the live weights would score something else).
   r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
           "_ema --epochs 2 --lr 3e-3 --ema-decay 0.9" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto ema = nlohmann::json::parse(std::ifstream(out + "_ema/robodepth.json"));
   EXPECT_DOUBLE_EQ(ema["training"]["config"]["ema_decay"].get<double>(), 0.9);
   r = run("eval_depth --method net --depth-model " + out + "_ema/robodepth.pt --data " + seq +
           " --out " + ev + "_ema");
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto je = nlohmann::json::parse(std::ifstream(ev + "_ema/depth_eval.json"));
   EXPECT_NEAR(je["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(),
               ema["metrics"]["val_tip_abs_rel"].get<double>(), 1e-4);
@@ -296,14 +288,14 @@ TEST_F(DepthCli, EvaluatesWithSegmenterMasks) {
   const std::string ev = (kDir / "segmasks_eval").string();
   auto r = run("eval_depth --method cylinder --data " + seq + " --out " + ev + " --tip-seg-model " +
                seg + " --tool-seg-model " + seg);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
   EXPECT_EQ(j["tip_mask_source"].get<std::string>(), seg);
   EXPECT_EQ(j["tool_mask_source"].get<std::string>(), seg);
   r = run("eval_depth --method cylinder --data " + seq + " --out " + ev +
           " --tool-seg-model /nonexistent/seg.pt");
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.out.find("/nonexistent/seg"), std::string::npos) << r.out;
+  EXPECT_NE(r.output.find("/nonexistent/seg"), std::string::npos) << r.output;
 }
 
 // The test-time motion scale is a third method on the same frames: causal (frames before the gap
@@ -314,7 +306,7 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
   const std::string ev = (kDir / "motion_eval").string();
   auto r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " +
                ev + " --motion-scale-gap 4 --motion-scale-roi 10 --motion-scale-min-baseline 0");
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
   ASSERT_EQ(j["methods"].size(), 2u);
   EXPECT_NE(j["methods"][1]["method"].get<std::string>().find("motion scale"), std::string::npos);
@@ -343,7 +335,7 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
   r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " + ev +
           " --motion-scale-gap -1");
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.out.find("motion-scale-gap"), std::string::npos) << r.out;
+  EXPECT_NE(r.output.find("motion-scale-gap"), std::string::npos) << r.output;
 }
 
 // robodepth_ensemble end to end: a one-member ensemble scores what its member scores through
@@ -354,12 +346,12 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   const std::string shipped = std::string(LAPFOV_SOURCE_DIR) + "/weights/robodepth_phantom.pt";
   const std::string ens = (kDir / "ens1.pt").string();
   auto r = run("robodepth_ensemble --model " + shipped + " --out " + ens);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto tip_abs_rel = [&](const std::string& model, const std::string& name) {
     const std::string ev = (kDir / name).string();
     const auto e =
         run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " + ev);
-    EXPECT_EQ(e.code, 0) << e.out;
+    EXPECT_EQ(e.code, 0) << e.output;
     const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
     return j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>();
   };
@@ -367,7 +359,7 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
 
   const std::string flip = (kDir / "ens_flip.pt").string();
   r = run("robodepth_ensemble --model " + shipped + " " + shipped + " --flip --out " + flip);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const auto card = nlohmann::json::parse(std::ifstream((kDir / "ens_flip.json").string()));
   EXPECT_EQ(card["kind"].get<std::string>(), "depth") << card.dump(1);
   ASSERT_TRUE(card.contains("ensemble")) << card.dump(1);
@@ -380,16 +372,16 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   const std::string seq_tiny = write_sequence("ensemble_tiny.h5", 9);
   const std::string tiny = (kDir / "ens_tiny").string();
   r = run("train_robodepth --data " + seq_tiny + " --out " + tiny + " --epochs 1" + kTiny);
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.output;
   const std::string bad = (kDir / "ens_bad.pt").string();
   r = run("robodepth_ensemble --model " + shipped + " " + tiny + "/robodepth.pt --out " + bad);
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find(tiny + "/robodepth.pt: input 64x64"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("share the input contract"), std::string::npos) << r.out;
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(tiny + "/robodepth.pt: input 64x64"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("share the input contract"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(bad));
   r = run("robodepth_ensemble --model " + shipped + " /nonexistent/member.pt --out " + bad);
-  EXPECT_NE(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("/nonexistent/member.pt"), std::string::npos) << r.out;
+  EXPECT_NE(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/member.pt"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(bad));
 }
 

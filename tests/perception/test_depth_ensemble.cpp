@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "common/run_tool.hpp"
 #include "lapfov/perception/depth_ensemble.hpp"
 #include "lapfov/perception/depth_net.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
@@ -48,14 +49,7 @@ Member export_member(const fs::path& dir, const std::string& name, int seed, int
 
 class DepthEnsemble : public ::testing::Test {
  protected:
-  void SetUp() override {
-    // One folder per process and test: ctest runs each test case as its own process, in parallel.
-    dir_ = fs::temp_directory_path() /
-           ("lapfov_test_depth_ensemble_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = lapfov::testing::per_test_dir("lapfov_test_depth_ensemble_"); }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };

@@ -87,13 +87,24 @@ std::string export_small_net(DepthNet& net, const std::string& tag, fs::path* di
   return path;
 }
 
-TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
-  torch::manual_seed(1);
-  DepthNet net(small_options());
+// A seeded small net, exported (export_small_net) and reloaded; the folder goes with the fixture.
+class ExportedDepthNet : public ::testing::Test {
+ protected:
+  void export_seeded(std::uint64_t seed, const std::string& tag) {
+    torch::manual_seed(seed);
+    net = DepthNet(small_options());
+    path = export_small_net(net, tag, &dir);
+    jm = load_torchscript(path);
+  }
+  ~ExportedDepthNet() override { fs::remove_all(dir); }
+  DepthNet net{nullptr};
   fs::path dir;
-  const std::string path = export_small_net(net, "export", &dir);
+  std::string path;
+  torch::jit::Module jm;
+};
 
-  auto jm = load_torchscript(path);
+TEST_F(ExportedDepthNet, ReloadGivesIdenticalDepth) {
+  export_seeded(1, "export");
   net->eval();
   torch::NoGradGuard ng;
   for (auto shape : {std::vector<int64_t>{1, 3, 64, 96}, std::vector<int64_t>{2, 3, 128, 160}}) {
@@ -116,18 +127,13 @@ TEST(DepthNet, ExportReloadGivesIdenticalDepth) {
   cv::minMaxLoc(d, &lo, &hi);
   EXPECT_GE(lo, 0.01 - 1e-6);
   EXPECT_LE(hi, 1.0 + 1e-6);
-  fs::remove_all(dir);
 }
 
 // DepthPredictor::predict is the network's own forward on the documented input, built here by
 // hand: area resize to the card's size, R, G, B planes, divided by 255; the depth is resized
 // (bilinear) back to the image. A BGR image, or the same tensor without /255, gives another depth.
-TEST(DepthNet, PredictEqualsTheNetworkOnTheDocumentedInput) {
-  torch::manual_seed(2);
-  DepthNet net(small_options());
-  fs::path dir;
-  const std::string path = export_small_net(net, "predict", &dir);
-  auto jm = load_torchscript(path);
+TEST_F(ExportedDepthNet, PredictEqualsTheNetworkOnTheDocumentedInput) {
+  export_seeded(2, "predict");
   DepthPredictor pred(path);
   torch::NoGradGuard ng;
 
@@ -175,7 +181,6 @@ TEST(DepthNet, PredictEqualsTheNetworkOnTheDocumentedInput) {
     EXPECT_GT(bgr_gap, 1e-3) << size;
     EXPECT_GT(raw_gap, 1e-3) << size;
   }
-  fs::remove_all(dir);
 }
 
 // The exported file also loads in Debian's python3-torch with the same outputs (SPEC §3). Skipped

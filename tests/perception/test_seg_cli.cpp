@@ -11,34 +11,22 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/run_tool.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
 const std::string kBin = LAPFOV_BIN_DIR;
 
-struct CmdResult {
-  int code;
-  std::string err;
-};
-
-CmdResult run_cmd(const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = args + " >/dev/null 2>" + err.string();
-  const int st = std::system(cmd.c_str());
-  std::ifstream in(err);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st), ss.str()};
+lapfov::testing::ToolRun run_cmd(const std::string& command, const fs::path& dir) {
+  return lapfov::testing::run_command(command, dir / "stderr.txt");
 }
 
 class SegCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("lapfov_segcli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    dir_ = lapfov::testing::per_test_dir("lapfov_segcli_");
     fs::create_directories(dir_ / "set" / "images");
     fs::create_directories(dir_ / "set" / "masks");
   }
@@ -53,7 +41,7 @@ class SegCli : public ::testing::Test {
     cv::imwrite((dir_ / "set/images" / (id + ".png")).string(), img);
     cv::imwrite((dir_ / "set/masks" / (id + ".png")).string(), m);
   }
-  CmdResult train(const std::string& more = "", const std::string& epochs = "1") {
+  lapfov::testing::ToolRun train(const std::string& more = "", const std::string& epochs = "1") {
     return run_cmd(kBin + "/train_seg --data " + (dir_ / "set").string() + " --out " +
                        (dir_ / "out").string() + " --holdout-last 1 --epochs " + epochs +
                        " --width-mult 0.125 --input-height 64 "
@@ -61,7 +49,7 @@ class SegCli : public ::testing::Test {
                        more,
                    dir_);
   }
-  CmdResult eval() {
+  lapfov::testing::ToolRun eval() {
     return run_cmd(kBin + "/eval_seg --seg-model " + (dir_ / "none.pt").string() + " --data " +
                        (dir_ / "set").string() + " --out " + (dir_ / "eval").string(),
                    dir_);
@@ -69,10 +57,10 @@ class SegCli : public ::testing::Test {
   fs::path dir_;
 };
 
-void expect_error(const CmdResult& r, const std::string& fragment) {
+void expect_error(const lapfov::testing::ToolRun& r, const std::string& fragment) {
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.err.find("error:"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find(fragment), std::string::npos) << r.err;
+  EXPECT_NE(r.output.find("error:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(fragment), std::string::npos) << r.output;
 }
 
 }  // namespace
@@ -122,17 +110,17 @@ TEST_F(SegCli, KilledRunResumesWithTheSameCommand) {
   for (const char* id : {"a", "bb", "ccc", "d", "ee"}) write(id);
   // Long enough that SIGKILL lands mid-training; checkpoints every batch.
   const std::string cmd = "--checkpoint-every 1";
-  const CmdResult killed =
+  const lapfov::testing::ToolRun killed =
       run_cmd("timeout -s KILL 10 " + kBin + "/train_seg --data " + (dir_ / "set").string() +
                   " --out " + (dir_ / "out").string() +
                   " --holdout-last 1 --epochs 2000 --width-mult 0.125 --input-height 64 "
                   "--input-width 96 --threads 1 " +
                   cmd,
               dir_);
-  ASSERT_EQ(killed.code, 137) << killed.err;  // killed, not finished
-  ASSERT_TRUE(fs::exists(dir_ / "out/checkpoint/state.json")) << killed.err;
-  const CmdResult again = train(cmd + " --stop-after-batches 1", "2000");
-  EXPECT_EQ(again.code, 0) << again.err;
-  EXPECT_NE(again.err.find("resuming"), std::string::npos) << again.err;
-  EXPECT_EQ(again.err.find("at epoch 1, batch 0"), std::string::npos) << again.err;
+  ASSERT_EQ(killed.code, 137) << killed.output;  // killed, not finished
+  ASSERT_TRUE(fs::exists(dir_ / "out/checkpoint/state.json")) << killed.output;
+  const lapfov::testing::ToolRun again = train(cmd + " --stop-after-batches 1", "2000");
+  EXPECT_EQ(again.code, 0) << again.output;
+  EXPECT_NE(again.output.find("resuming"), std::string::npos) << again.output;
+  EXPECT_EQ(again.output.find("at epoch 1, batch 0"), std::string::npos) << again.output;
 }

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "common/run_tool.hpp"
 #include "common/seg_model_card.hpp"
 #include "known_mixture.hpp"
 #include "lapfov/data/heatmap_io.hpp"
@@ -110,14 +111,10 @@ class BuildHeatmap : public ::testing::Test {
   }
 
   static int tool(const std::string& args, std::string* err = nullptr) {
-    const std::string log = (dir_ / "stderr.txt").string();
-    const int rc =
-        std::system((std::string(LAPFOV_BIN_DIR) + "/build_heatmap " + args + " 2>" + log).c_str());
-    if (err) {
-      std::ifstream f(log);
-      err->assign(std::istreambuf_iterator<char>(f), {});
-    }
-    return WEXITSTATUS(rc);
+    using namespace lapfov::testing;
+    const ToolRun r = run_command(bin("build_heatmap " + args), dir_ / "stderr.txt");
+    if (err) *err = r.output;
+    return r.code;
   }
   static std::string path(const std::string& name) { return (dir_ / name).string(); }
 

@@ -91,12 +91,9 @@ struct Field {
 // Every field with a distinct value (no two doubles share a byte pattern; every byte of the
 // sequence and status differs), so a swapped or shifted field cannot match by accident.
 TipPacket distinct() {
-  TipPacket p;
+  TipPacket p = sample();
   p.sequence = 0x0A0B0C0Du;
   p.stamp_s = 1234.5678125;
-  p.tip_u_px = 161.25;
-  p.tip_v_px = 97.5;
-  p.tip_depth_m = 0.0934;
   p.target_u_px = -3.75;
   p.target_v_px = 255.125;
   p.target_depth_m = 0.1175;

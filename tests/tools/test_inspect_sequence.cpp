@@ -6,34 +6,23 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/run_tool.hpp"
 #include "data/sequence_fixtures.hpp"
 
 using namespace lapfov::testing;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string err;
-};
-
-Result inspect(const std::string& file) {
-  const std::string log = (tmp_dir() / "inspect.log").string();
-  const std::string cmd = std::string(LAPFOV_BIN_DIR) + "/inspect_sequence --read-frames " + file +
-                          " > /dev/null 2> " + log;
-  const int st = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(st), ss.str()};
+ToolRun inspect(const std::string& file) {
+  return run_command(bin("inspect_sequence --read-frames " + file), tmp_dir() / "inspect.log");
 }
 
 void expect_one_line(const std::string& file, const std::vector<std::string>& needles) {
-  const Result r = inspect(file);
+  const ToolRun r = inspect(file);
   EXPECT_NE(r.code, 0) << file;
   for (const auto& n : needles)
-    EXPECT_NE(r.err.find(n), std::string::npos) << "missing '" << n << "' in: " << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.output.find(n), std::string::npos) << "missing '" << n << "' in: " << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
 }
 
 std::vector<double> identity_poses(int n) {

@@ -7,6 +7,7 @@
 //     return lapfov::app::tool_main<Options>(argc, argv, {"eval_seg", kAbout}, add_options, run);
 //   }
 // \endcode
+#include <string>
 #include <utility>
 
 #include <CLI/CLI.hpp>
@@ -20,6 +21,13 @@ struct ToolInfo {
   const char* name;
   const char* about;
 };
+
+/// `--threads` (LibTorch intra-op threads; 0 leaves LibTorch's default) and, for a tool that can
+/// run on a GPU, `--device` (cpu | cuda[:N]): the same flags and meaning in every executable.
+inline void add_compute_options(CLI::App& app, int& threads, std::string* device = nullptr) {
+  app.add_option("--threads", threads, "LibTorch intra-op threads (0 = LibTorch default)");
+  if (device) app.add_option("--device", *device, "cpu | cuda[:N]");
+}
 
 /// Silences video-decoder logging, builds the CLI with `--config` (YAML) and every option's
 /// default shown, calls `add_options(app, options)`, parses, and returns `run(options)` through

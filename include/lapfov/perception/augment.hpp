@@ -1,5 +1,5 @@
 #pragma once
-// Training-time augmentation for tip segmentation (issue 3): one affine warp for flip, scale,
+// Training-time augmentation for tip segmentation: one affine warp for flip, scale,
 // rotation, crop and resize to the network input, then photometric jitter (brightness, contrast,
 // hue, gamma), Gaussian blur and sensor noise. The phantom's Set 1 differs from training in
 // lighting and Set 2 in background, which is what the photometric jitter is for.

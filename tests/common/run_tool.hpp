@@ -1,0 +1,55 @@
+#pragma once
+// Runs a command line through the shell the way a user would, for the executables' tests: its
+// exit code (128 + the signal if one killed it) and what it printed; and a folder per test.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace lapfov::testing {
+
+struct ToolRun {
+  int code = -1;
+  std::string output;  ///< what the command wrote to the captured stream(s)
+};
+
+enum class Capture { kStderr, kStdoutAndStderr };
+
+/// Runs `command` (`sh -c`), its output redirected into `log` (overwritten; pick a per-process
+/// path), and returns the exit code and that output.
+inline ToolRun run_command(const std::string& command, const std::filesystem::path& log,
+                           Capture capture = Capture::kStderr) {
+  const std::string redirect = capture == Capture::kStderr ? " >/dev/null 2>'" + log.string() + "'"
+                                                           : " >'" + log.string() + "' 2>&1";
+  const int st = std::system((command + redirect).c_str());
+  ToolRun r;
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  std::ifstream in(log);
+  r.output.assign(std::istreambuf_iterator<char>(in), {});
+  return r;
+}
+
+/// A fresh folder for the running test, `<temp>/<prefix><pid>_<test name>` (ctest runs test cases
+/// as parallel processes, so the pid and the name keep them apart); an old one is emptied.
+inline std::filesystem::path per_test_dir(const std::string& prefix) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() /
+      (prefix + std::to_string(::getpid()) + "_" +
+       ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+/// `LAPFOV_BIN_DIR/<tool_and_args>`: an executable of this build.
+inline std::string bin(const std::string& tool_and_args) {
+  return std::string(LAPFOV_BIN_DIR) + "/" + tool_and_args;
+}
+
+}  // namespace lapfov::testing
