@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <iterator>
 
+#include "common/run_tool.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/pose_import.hpp"
 
@@ -30,31 +31,16 @@ std::string q(const fs::path& p) {
   return "'" + p.string() + "'";
 }
 
-struct ToolRun {
-  int code = -1;
-  std::string output;  // stdout and stderr
-};
+using lapfov::testing::ToolRun;
 
-// One of this build's tools, its output captured in dir/tool.log.
+// One of this build's tools, stdout and stderr captured in dir/tool.log.
 ToolRun run(const std::string& cmd, const fs::path& dir) {
-  const fs::path log = dir / "tool.log";
-  const int st =
-      std::system((std::string(LAPFOV_BIN_DIR) + "/" + cmd + " >" + q(log) + " 2>&1").c_str());
-  ToolRun r;
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-  std::ifstream in(log);
-  r.output.assign(std::istreambuf_iterator<char>(in), {});
-  return r;
+  using namespace lapfov::testing;
+  return run_command(bin(cmd), dir / "tool.log", Capture::kStdoutAndStderr);
 }
 
-// A fresh folder for the running test (pid + test name: ctest runs cases in parallel).
 fs::path per_test_dir() {
-  const fs::path dir =
-      fs::temp_directory_path() / ("lapfov_calib_tools_" + std::to_string(::getpid()) + "_" +
-                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return lapfov::testing::per_test_dir("lapfov_calib_tools_");
 }
 
 // The tool refused with exit code 2 and one error line naming `needle`.

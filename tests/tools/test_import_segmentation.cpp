@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/run_tool.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
 
 namespace fs = std::filesystem;
@@ -21,25 +22,14 @@ using nlohmann::json;
 
 namespace {
 
-struct ToolRun {
-  int code;
-  std::string err, out;
-};
+using lapfov::testing::Capture;
+using lapfov::testing::ToolRun;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-ToolRun run(const std::string& args) {
-  const std::string stem =
-      (fs::temp_directory_path() / ("lapfov_impseg_" + std::to_string(::getpid()))).string();
-  const std::string cmd = std::string(LAPFOV_BIN_DIR) + "/import_segmentation " + args + " > " +
-                          stem + ".out 2> " + stem + ".err";
-  const int st = std::system(cmd.c_str());
-  return {WEXITSTATUS(st), slurp(stem + ".err"), slurp(stem + ".out")};
+ToolRun run(const std::string& args, Capture capture = Capture::kStderr) {
+  const fs::path log =
+      fs::temp_directory_path() / ("lapfov_impseg_" + std::to_string(::getpid()) + ".log");
+  return lapfov::testing::run_command(lapfov::testing::bin("import_segmentation " + args), log,
+                                      capture);
 }
 
 // A textured RGB test image, different per seed (stored BGR on disk as OpenCV writes it).
@@ -99,10 +89,10 @@ class ImportSegmentation : public ::testing::Test {
                      const std::map<std::string, std::pair<cv::Mat, cv::Mat>>& expected,
                      const std::string& summary_part) {
     const ToolRun r = run(args + " --out " + p(out));
-    ASSERT_EQ(r.code, 0) << r.err;
-    EXPECT_NE(r.err.find(summary_part), std::string::npos) << r.err;
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find(summary_part), std::string::npos) << r.output;
     lapfov::data::SegmentationFolder set(p(out));
-    ASSERT_EQ(set.size(), expected.size()) << r.err;
+    ASSERT_EQ(set.size(), expected.size()) << r.output;
     for (size_t i = 0; i < set.size(); ++i) {
       const auto s = set.load(i);
       const auto e = expected.find(s.id);
@@ -117,9 +107,11 @@ class ImportSegmentation : public ::testing::Test {
   }
   void expect_error(const std::string& args, const std::string& needle) {
     const ToolRun r = run(args);
-    EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
-    EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos)
+        << "expected '" << needle << "' in: " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1)
+        << "one line expected: " << r.output;
   }
   fs::path dir_;
 };
@@ -458,22 +450,23 @@ TEST_F(ImportSegmentation, ListLabelsPrintsClassesAndWritesNothing) {
              R"({"images": [], "annotations": [],
                  "categories": [{"id": 1, "name": "grasper"}, {"id": 2, "name": "hook"}]})");
   ToolRun r = run("--format coco --input " + p("coco/i.json") + " --list-labels");
-  EXPECT_NE(r.err.find("no image"), std::string::npos) << r.err;  // nothing to import
+  EXPECT_NE(r.output.find("no image"), std::string::npos) << r.output;  // nothing to import
   write_text(dir_ / "labelme" / "a.json",
              R"({"imagePath": "a.png", "imageWidth": 4, "imageHeight": 4, "imageData": null,
                  "shapes": [{"label": "hook", "points": [[0, 0], [3, 0], [3, 3]]},
                             {"label": "grasper", "points": [[0, 0], [3, 0], [3, 3]]}]})");
   write_rgb(dir_ / "labelme" / "a.png", test_image(4, 4, 0));
-  r = run("--format labelme --input " + p("labelme") + " --list-labels --labels nonesuch");
-  EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("classes of " + p("labelme") + " (labelme): grasper, hook"),
+  r = run("--format labelme --input " + p("labelme") + " --list-labels --labels nonesuch",
+          Capture::kStdoutAndStderr);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("classes of " + p("labelme") + " (labelme): grasper, hook"),
             std::string::npos)
-      << r.out;
+      << r.output;
   EXPECT_FALSE(fs::exists(dir_ / "labelme" / "images"));
   // Paths in a config file are relative to its folder.
   write_text(dir_ / "labelme" / "import.yaml", "format: labelme\ninput: .\nout: ../from_config\n");
   r = run("--config " + p("labelme/import.yaml"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(lapfov::data::SegmentationFolder(p("from_config")).ids(),
             std::vector<std::string>{"a"});
 }
