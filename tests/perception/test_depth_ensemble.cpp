@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/run_tool.hpp"
+#include "lapfov/data/errors.hpp"
 #include "lapfov/perception/depth_ensemble.hpp"
 #include "lapfov/perception/depth_net.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
@@ -116,8 +117,13 @@ TEST_F(DepthEnsemble, MembersThatDoNotShareTheContractAreRefusedByName) {
     EXPECT_NE(std::string(e.what()).find("wide.pt"), std::string::npos) << e.what();
   }
   EXPECT_THROW(export_depth_ensemble({a.path, seg.path}, {}, out), std::invalid_argument);
-  EXPECT_THROW(export_depth_ensemble({a.path, (dir_ / "missing.pt").string()}, {}, out),
-               std::runtime_error);
+  try {  // a missing member file is bad input, named
+    export_depth_ensemble({a.path, (dir_ / "missing.pt").string()}, {}, out);
+    FAIL() << "a missing member accepted";
+  } catch (const lapfov::data::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.pt: no such model file"), std::string::npos)
+        << e.what();
+  }
   DepthEnsembleOptions bad_extra;
   bad_extra.extra_json = "[1, 2";  // not JSON at all
   EXPECT_THROW(export_depth_ensemble({a.path}, bad_extra, out), std::invalid_argument);
