@@ -181,7 +181,17 @@ int run(const Options& o) {
               << rt::report_number(summary["final_depth_m"]) << " m, max RCM "
               << summary["max_rcm_error_m"].get<double>() * 1e3 << " mm, misorientation max "
               << rt::report_number(summary["misorientation_max_deg"]) << " deg, perception "
-              << summary["perception"]["rate_hz"].get<double>() << " Hz -> " << o.out_dir << "\n";
+              << summary["perception"]["rate_hz"].get<double>() << " Hz"
+              << (config.dry_run() ? " (dry run: closed-loop figures not applicable)" : "")
+              << " -> " << o.out_dir << "\n";
+  if (config.live_camera() && !o.quiet)
+    std::cout << "deploy: live camera, dry run (no robot driven): "
+              << summary["perception"]["frames_processed"] << " frames processed of "
+              << log.camera_frames << " captured, " << log.missed_frames << " dropped, "
+              << log.camera_errors << " camera errors, " << log.wall_s << " s wall time\n";
+  if (!log.camera_end.empty())
+    std::cerr << "deploy: camera stream ended after " << log.ticks.size() * dep.period_s() << " s ("
+              << log.camera_end << "): run ended, logs and report in " << o.out_dir << "\n";
   if (log.stop_request != 0) {
     std::cerr << "deploy: stopped by " << (log.stop_request == SIGINT ? "SIGINT" : "SIGTERM")
               << ": arm at rest, logs and report in " << o.out_dir << "\n";
@@ -196,8 +206,10 @@ void add_options(CLI::App& app, Options& o) {
   rt::DeployConfig& c = o.c;
   app.add_option("--source", o.source,
                  "camera: sim (rendered phantom, closed loop) | video | folder | hdf5 (recorded: "
-                 "the robot is not driven)");
-  app.add_option("--input", c.input, "video file / image folder / HDF5 sequence file");
+                 "the robot is not driven) | camera (live, --duration s of wall time; dry run)");
+  app.add_option("--input", c.input,
+                 "video file / image folder / HDF5 sequence file; camera: device index, "
+                 "/dev/videoN or GStreamer pipeline");
   app.add_option("--sequence", c.sequence, "hdf5: sequence name (default: the first)");
   app.add_option("--backend", o.backend,
                  "robot: sim (UR5 kinematics) | urscript (UR real-time interface) | udp (send "

@@ -8,7 +8,7 @@
 namespace lapfov::runtime {
 
 namespace {
-constexpr const char* kSourceNames[] = {"sim", "video", "folder", "hdf5"};
+constexpr const char* kSourceNames[] = {"sim", "video", "folder", "hdf5", "camera"};
 constexpr const char* kBackendNames[] = {"sim", "urscript", "udp"};
 constexpr const char* kMaskNames[] = {"models", "gt"};
 constexpr const char* kDepthSourceNames[] = {"model", "gt"};
@@ -56,12 +56,17 @@ long DeployConfig::ticks() const {
 
 void DeployConfig::validate() const {
   auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
-  if (recorded() && input.empty())
+  if ((recorded() || live_camera()) && input.empty())
     fail(std::string("--source ") + to_string(source) + " needs --input");
   if (recorded() && backend == BackendKind::kUrScript)
     fail("--backend urscript with a recorded --source: a recording must never drive a robot");
-  if (gt_depth() && (source == SourceKind::kVideo || source == SourceKind::kFolder))
+  if (live_camera() && backend == BackendKind::kUrScript)
+    fail("--backend urscript with --source camera: a live-camera run is dry in this version");
+  if (gt_depth() && (source == SourceKind::kVideo || source == SourceKind::kFolder ||
+                     source == SourceKind::kCamera))
     fail("--perception gt / --depth-source gt need ground truth: --source sim or hdf5");
+  if (live_camera() && time_scale != 1.0)
+    fail("--time-scale with --source camera: a live camera runs in wall time (1)");
   if (rate_hz != 125 && rate_hz != 500) fail("--rate must be 125 or 500");
   // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
   if (!(duration_s > 0.0 && duration_s * rate_hz <= 150000.0))

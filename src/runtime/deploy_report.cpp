@@ -7,9 +7,10 @@
 namespace lapfov::runtime {
 
 std::vector<std::string> frame_log_columns() {
-  return {"t_capture_s", "tip_found",   "tip_u_px",        "tip_v_px",     "depth_m",
-          "gt_tip_u_px", "gt_tip_v_px", "gt_depth_m",      "tip_error_px", "depth_error_m",
-          "latency_ms",  "frame_ms",    "segmentation_ms", "depth_ms",     "fault"};
+  return {"t_capture_s",  "tip_found",   "tip_u_px",        "tip_v_px",     "depth_m",
+          "gt_tip_u_px",  "gt_tip_v_px", "gt_depth_m",      "tip_error_px", "depth_error_m",
+          "latency_ms",   "frame_ms",    "segmentation_ms", "depth_ms",     "fault",
+          "host_stamp_s", "source_frame"};
 }
 
 void frame_log_row(const FrameStat& f, std::vector<double>& row) {
@@ -27,7 +28,9 @@ void frame_log_row(const FrameStat& f, std::vector<double>& row) {
          f.grab_ms,
          f.seg_ms,
          f.depth_ms,
-         static_cast<double>(f.fault)};
+         static_cast<double>(f.fault),
+         f.host_stamp_s,
+         static_cast<double>(f.source_frame)};
 }
 
 std::string deploy_title(const Deployment& dep) {
@@ -74,7 +77,11 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                      : nlohmann::json()},
       {"target", dep.target_description()},
       {"tip_mode", planning::to_string(c.tip_rule)},
-      {"motion", c.source == SourceKind::kSim ? sim::to_string(c.script.motion) : "recorded"},
+      {"motion", c.source == SourceKind::kSim ? sim::to_string(c.script.motion)
+                 : c.live_camera()            ? "live camera"
+                                              : "recorded"},
+      {"dry_run", c.dry_run()},
+      {"closed_loop", c.dry_run() ? "not applicable: dry run, no robot driven" : "yes"},
       {"orientation", control::to_string(c.orientation)},
       {"rate_hz", c.rate_hz},
       {"camera_rate_hz", dep.camera_rate_hz()},
@@ -132,9 +139,17 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
        << "): the arm was ramped to rest and stopped; the log ends there.\n\n";
   if (!log.failure.empty())
     md << "**Failed**: " << log.failure << " (the arm was stopped; the log ends there).\n\n";
-  md << deploy_title(dep) << ", " << num(s["duration_s"]) << " s simulated (" << log.stop_reason
+  md << deploy_title(dep) << ", " << num(s["duration_s"])
+     << (c.live_camera() ? " s of wall time (" : " s simulated (") << log.stop_reason
      << "), target: " << dep.target_description() << ".\n";
   if (!dep.scene_note().empty()) md << "\n" << dep.scene_note() << ".\n";
+  if (c.live_camera())
+    md << "\nLive camera, dry run: " << P["frames_processed"] << " frames processed of "
+       << P["camera_frames"] << " captured (" << P["dropped_frames"]
+       << " dropped: newer frame arrived first), " << P["camera_errors"]
+       << " camera errors. No robot was driven: the error, convergence, depth and RCM figures "
+          "below are the controller's view of a nominal start pose, not a closed loop (not "
+          "applicable).\n";
   md << "\nErrors are " << s["errors_are"].get<std::string>() << ".\n\n"
      << loop_summary_markdown(s, c.target_depth_m, c.depth_lo_m, c.depth_hi_m, c.converged_px)
      << "| perception rate [Hz] (camera " << num(s["camera_rate_hz"]) << " Hz) | "

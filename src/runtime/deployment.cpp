@@ -54,6 +54,11 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+// The host monotonic clock [s], the clock of a live camera's capture stamps.
+double monotonic_s() {
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+
 struct RobotSnapshot {
   double time_s = -1.0;
   Mat4 T_base_ee = Mat4::Identity();
@@ -143,6 +148,7 @@ struct Deployment::Impl {
   core::PinholeCamera cam;
   std::unique_ptr<sim::PhantomScene> scene;
   std::unique_ptr<data::FrameSource> source;
+  data::LiveCamera* camera = nullptr;  // --source camera: the live camera inside `source`
   Mat4 T_base_cam0 = Mat4::Identity();
   Vec3 trocar = Vec3::Zero(), plane_p = Vec3::Zero(), plane_n = Vec3::UnitZ();
   Vec6 q0 = Vec6::Zero();
@@ -212,12 +218,20 @@ void Deployment::Impl::open_source() {
     cam = core::PinholeCamera::from_K(meta.K, meta.width, meta.height);
     T_ee_cam = meta.T_ee_cam;
     T_base_cam0 = file.poses(name).front() * T_ee_cam;
+  } else if (cfg.live_camera()) {
+    data::CameraOptions co;
+    co.reconnect_interval_s = 0.0;  // a disconnect or the end of the stream ends the run
+    auto live = data::open_camera(cfg.input, co);
+    camera = live.get();
+    source = std::move(live);
   } else {
     source = cfg.source == SourceKind::kVideo
                  ? data::open_video(cfg.input)
                  : data::open_image_folder(cfg.input, cfg.camera_rate_hz);
-    // Video and image folders carry no poses: a nominal start pose (servo_sim's trocar, a
-    // 25-degree oblique view) for the dry controller and the MRC reference.
+  }
+  if (cfg.source != SourceKind::kHdf5) {
+    // Video, image folders and a live camera carry no poses: a nominal start pose (servo_sim's
+    // trocar, a 25-degree oblique view) for the dry controller and the MRC reference.
     const cv::Size size = source->frame_size();
     cam = core::PinholeCamera::from_hfov(size.width, size.height, cfg.hfov_deg * kDeg);
     T_base_cam0 = core::camera_through_trocar(Vec3(0.40, 0.0, 0.16),
@@ -227,7 +241,8 @@ void Deployment::Impl::open_source() {
   trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
   plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, cfg.target_depth_m));
   plane_n = -T_base_cam0.block<3, 1>(0, 2);
-  scene_note = std::string("recorded source: the robot is not driven (dry run on the ") +
+  scene_note = std::string(cfg.live_camera() ? "live camera" : "recorded source") +
+               ": the robot is not driven (dry run on the " +
                (cfg.source == SourceKind::kHdf5 ? "logged" : "start") + " pose)";
 }
 
@@ -347,7 +362,8 @@ const std::string& Deployment::scene_note() const {
   return impl_->scene_note;
 }
 double Deployment::camera_rate_hz() const {
-  return impl_->cfg.recorded() ? impl_->source->nominal_rate_hz() : impl_->cfg.camera_rate_hz;
+  return impl_->cfg.source != SourceKind::kSim ? impl_->source->nominal_rate_hz()
+                                               : impl_->cfg.camera_rate_hz;
 }
 bool Deployment::has_truth() const {
   return impl_->cfg.source == SourceKind::kSim;
@@ -438,13 +454,16 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     cv::Mat previous;  // a live camera's last picture: the very same one again means frozen
     while (!sh.stop.load()) {
       if (sh.robot_state.read(snap)) have_snap = true;
-      if (!have_snap || snap.time_s + 1e-9 < next_t) {
+      // A live camera sets the pace itself: grab() waits for its next frame.
+      if (!have_snap || (!camera && snap.time_s + 1e-9 < next_t)) {
         std::this_thread::sleep_for(std::chrono::microseconds(500));
         continue;
       }
-      // Latest-frame policy: camera frames that arrived while we were busy are skipped.
-      const long behind = static_cast<long>(std::floor((snap.time_s - next_t) * rate + 1e-9));
-      log.camera_frames += behind + 1;
+      // Latest-frame policy: camera frames that arrived while we were busy are skipped (a live
+      // camera counts them itself, below).
+      const long behind =
+          camera ? 0 : static_cast<long>(std::floor((snap.time_s - next_t) * rate + 1e-9));
+      log.camera_frames += camera ? 0 : behind + 1;
       log.missed_frames += behind;
       next_t += (behind + 1) / rate;
       bool ended = false;
@@ -455,7 +474,24 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
       m.frame += 1;
       m.t_capture_s = snap.time_s;
       FrameStat st;
-      st.t_capture_s = snap.time_s;
+      if (camera && ended) {
+        const data::CameraStats cs = camera->stats();
+        if (!cs.connected) {  // gone for good (no reconnects): end the run, with the reason
+          log.camera_end = cs.last_error.empty() ? "disconnected" : cs.last_error;
+          sh.source_ended = true;
+          break;
+        }
+      } else if (camera) {
+        // The capture stamp (host monotonic) onto the robot clock: the robot time now, less the
+        // frame's age.
+        if (sh.robot_state.read(snap)) m.t_capture_s = snap.time_s;
+        m.t_capture_s -= std::max(0.0, monotonic_s() - f.stamp_s);
+        st.host_stamp_s = f.stamp_s;
+        st.source_frame = f.index;
+        log.missed_frames += f.index - log.camera_frames;  // captured, never grabbed
+        log.camera_frames = f.index + 1;
+      }
+      st.t_capture_s = m.t_capture_s;
       if (ended && !live) {
         sh.source_ended = true;
         break;
@@ -471,7 +507,8 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         process_frame(sh, step, f, m, log, st);
         st.grab_ms = grab_ms;
       }
-      st.latency_ms = ms_since(t0);
+      // A live camera's latency runs from the frame's capture (grab() waits for the next one).
+      st.latency_ms = camera && !ended ? 1e3 * (monotonic_s() - f.stamp_s) : ms_since(t0);
       const std::lock_guard<std::mutex> lock(sh.frames_mutex);
       log.frames.push_back(st);
     }
@@ -512,7 +549,7 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
       } else if (sh.sink_failed.load(std::memory_order_relaxed)) {
         begin_stop("log writer failure");
       } else if (sh.source_ended.load(std::memory_order_relaxed)) {
-        log.stop_reason = "end of recording";
+        log.stop_reason = camera ? "camera stream ended" : "end of recording";
         break;
       }
     }

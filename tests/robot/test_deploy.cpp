@@ -10,13 +10,18 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "common/fake_ur_controller.hpp"
+#include "lapfov/data/errors.hpp"
+#include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/heatmap_io.hpp"
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/robot/udp_bridge.hpp"
@@ -113,7 +118,9 @@ TEST(Deploy, BadInputGivesOneLineAndANonZeroExit) {
   }
   for (const char* args :
        {"--rate 250", "--motion zigzag", "--backend ros", "--source video",
-        "--source video --input x.mp4 --backend urscript", "--config /nonexistent.yaml"}) {
+        "--source video --input x.mp4 --backend urscript", "--config /nonexistent.yaml",
+        "--source camera", "--source camera --input 0 --backend urscript",
+        "--source camera --input 0 --time-scale 0.5"}) {
     const Result r = run(std::string(args) + " --out " + dir.string());
     EXPECT_EQ(r.code, 2) << args << ": " << r.output;
     EXPECT_EQ(lines(r.output), 1) << args << ": " << r.output;
@@ -289,4 +296,113 @@ TEST(Deploy, UrScriptBackendClosesTheLoopAgainstAFakeController) {
   EXPECT_LT(s["final_measured_error_px"].get<double>(), 5.0);
   EXPECT_LT(s["max_rcm_error_m"].get<double>(), 1e-3);
   EXPECT_EQ(s["safety"]["fault"].get<std::string>(), "none");
+}
+
+// A live camera: GStreamer's test source (gstreamer1.0-plugins-base) through data::open_camera.
+// The run is dry (nothing drives a robot) and lasts --duration s of wall time; each frame's
+// capture stamp (host monotonic) and camera index go into the per-frame log. The phantom-trained
+// models find no tip in the test pattern: what is checked is the plumbing, not tips.
+namespace {
+
+std::string camera_pipeline(int num_buffers) {
+  return "videotestsrc is-live=true pattern=ball num-buffers=" + std::to_string(num_buffers) +
+         " ! video/x-raw,width=320,height=256,framerate=30/1 ! videoconvert ! appsink";
+}
+
+// Empty if the pipeline opens here, else why not (as test_frame_source.cpp decides).
+std::string camera_unavailable() {
+  try {
+    lapfov::data::open_camera(camera_pipeline(30));
+    return "";
+  } catch (const lapfov::data::DataError& e) {
+    return e.what();
+  }
+}
+
+// deploy on the test pipeline with `num_buffers` frames for `duration_s`, the shipped phantom
+// models, into `dir`; its report.json.
+nlohmann::json run_camera(int num_buffers, double duration_s, const fs::path& dir, Result& r) {
+  const std::string w = std::string(LAPFOV_SOURCE_DIR) + "/weights/";
+  r = run("--source camera --input '" + camera_pipeline(num_buffers) +
+          "' --perception models --seg-model " + w + "seg_phantom.pt --depth-model " + w +
+          "robodepth_phantom.pt --duration " + std::to_string(duration_s) + " --out " +
+          dir.string());
+  std::ifstream in(dir / "report.json");
+  return r.code == 0 ? nlohmann::json::parse(in) : nlohmann::json();
+}
+
+// The per-frame log's column `name`, one value per row.
+std::vector<double> frame_log_column(const fs::path& csv, const std::string& name) {
+  std::ifstream in(csv);
+  std::string line, cell;
+  std::getline(in, line);
+  std::stringstream header(line);
+  int col = -1;
+  for (int i = 0; std::getline(header, cell, ','); ++i)
+    if (cell == name) col = i;
+  std::vector<double> v;
+  if (col < 0) return v;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    for (int i = 0; std::getline(row, cell, ','); ++i)
+      if (i == col) v.push_back(std::stod(cell));
+  }
+  return v;
+}
+
+// Skipped, with the reason, where the test pipeline cannot be opened.
+class DeployLiveCamera : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string why = camera_unavailable();
+    if (!why.empty()) GTEST_SKIP() << "no GStreamer test pipeline here: " << why;
+  }
+};
+
+}  // namespace
+
+TEST_F(DeployLiveCamera, RunsDryForTheDurationWithStampedFrames) {
+  const fs::path dir = out_dir("camera");
+  Result r;
+  // 600 buffers at 30 Hz outlast the 3 s run: it ends by its duration.
+  const auto s = run_camera(600, 3.0, dir, r);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(s["source"].get<std::string>(), "camera");
+  EXPECT_EQ(s["backend"].get<std::string>(), "dry");  // no robot command sent anywhere
+  EXPECT_TRUE(s["dry_run"].get<bool>());
+  EXPECT_NE(s["closed_loop"].get<std::string>().find("not applicable"), std::string::npos);
+  EXPECT_EQ(s["stop_reason"].get<std::string>(), "duration");
+  EXPECT_NEAR(s["duration_s"].get<double>(), 3.0, 0.01);
+  const long processed = s["perception"]["frames_processed"].get<long>();
+  const long captured = s["perception"]["camera_frames"].get<long>();
+  const long dropped = s["perception"]["dropped_frames"].get<long>();
+  EXPECT_GT(processed, 0);
+  EXPECT_EQ(s["perception"]["camera_errors"].get<long>(), 0);
+  // Every frame the camera captured up to the last one grabbed was grabbed or dropped.
+  EXPECT_EQ(captured, processed + dropped);
+  const auto stamps = frame_log_column(dir / "perception_log.csv", "host_stamp_s");
+  const auto index = frame_log_column(dir / "perception_log.csv", "source_frame");
+  ASSERT_EQ(static_cast<long>(stamps.size()), processed);
+  ASSERT_EQ(index.size(), stamps.size());
+  for (std::size_t i = 1; i < stamps.size(); ++i) {
+    EXPECT_GT(stamps[i], stamps[i - 1]) << "frame " << i;
+    EXPECT_GT(index[i], index[i - 1]) << "frame " << i;
+  }
+  // The stamps span the run's wall time, not more.
+  EXPECT_LT(stamps.back() - stamps.front(), s["wall_time_s"].get<double>());
+  std::ifstream md(dir / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(md)), {});
+  EXPECT_NE(report.find("Live camera, dry run"), std::string::npos) << report;
+}
+
+TEST_F(DeployLiveCamera, EndOfStreamEndsTheRunWithALine) {
+  const fs::path dir = out_dir("camera_eos");
+  Result r;
+  // 45 buffers (1.5 s) then the end of the stream, long before --duration 30.
+  const auto s = run_camera(45, 30.0, dir, r);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("deploy: camera stream ended"), std::string::npos) << r.output;
+  EXPECT_EQ(s["stop_reason"].get<std::string>(), "camera stream ended");
+  EXPECT_LT(s["duration_s"].get<double>(), 30.0);
+  EXPECT_LE(s["perception"]["camera_frames"].get<long>(), 45);
 }

@@ -34,6 +34,25 @@ TEST(DeployConfig, ParsesOnceAndRefusesInconsistentRuns) {
   runtime::DeployConfig r;
   r.rate_hz = 200;
   EXPECT_THROW(r.validate(), std::invalid_argument);
+  // A live camera: parsed by name, never drives a robot, needs --input, runs in wall time.
+  runtime::DeployConfig cam;
+  cam.source = runtime::parse_source_kind("camera");
+  EXPECT_EQ(cam.source, runtime::SourceKind::kCamera);
+  EXPECT_STREQ(runtime::to_string(cam.source), "camera");
+  EXPECT_TRUE(cam.live_camera());
+  EXPECT_FALSE(cam.recorded());
+  EXPECT_TRUE(cam.dry_run());                           // with the default backend (sim) too
+  EXPECT_THROW(cam.validate(), std::invalid_argument);  // no --input
+  cam.input = "0";
+  EXPECT_NO_THROW(cam.validate());
+  cam.backend = runtime::BackendKind::kUrScript;
+  EXPECT_THROW(cam.validate(), std::invalid_argument);  // dry in this version
+  cam.backend = runtime::BackendKind::kSim;
+  cam.time_scale = 0.5;
+  EXPECT_THROW(cam.validate(), std::invalid_argument);  // wall time
+  cam.time_scale = 1.0;
+  cam.depth = runtime::DepthSource::kGroundTruth;
+  EXPECT_THROW(cam.validate(), std::invalid_argument);  // a camera has no ground truth
 }
 
 TEST(SimFrameSource, RendersFromTheRequestedPoseWithTruth) {

@@ -15,7 +15,7 @@
 
 namespace lapfov::runtime {
 
-enum class SourceKind { kSim, kVideo, kFolder, kHdf5 };
+enum class SourceKind { kSim, kVideo, kFolder, kHdf5, kCamera };
 enum class BackendKind { kSim, kUrScript, kUdp };
 enum class MaskSource { kSegmenter, kGroundTruth };  ///< `--perception models | gt`
 enum class DepthSource { kModel, kGroundTruth };
@@ -41,7 +41,7 @@ struct DeployConfig {
 
   // camera
   SourceKind source = SourceKind::kSim;
-  std::string input;             ///< file / folder of a recorded source
+  std::string input;             ///< file / folder of a recorded source; camera: device or pipeline
   std::string sequence;          ///< hdf5: sequence name (empty: the first)
   double camera_rate_hz = 15.0;  ///< sim and folder sources
   int image_width = 320, image_height = 256;
@@ -89,9 +89,16 @@ struct DeployConfig {
   std::string video_out;      ///< annotated MJPG video; empty: none
   std::vector<Fault> inject;  ///< faults injected into the run (`--inject`; tests, fault table)
 
-  bool recorded() const { return source != SourceKind::kSim; }
-  /// Nothing drives a robot: a recording, or the udp link (the ROS side owns the controller).
-  bool dry_run() const { return recorded() || backend == BackendKind::kUdp; }
+  /// A video file, image folder or HDF5 sequence.
+  bool recorded() const {
+    return source == SourceKind::kVideo || source == SourceKind::kFolder ||
+           source == SourceKind::kHdf5;
+  }
+  /// A live camera (data::open_camera): frames arrive in wall time.
+  bool live_camera() const { return source == SourceKind::kCamera; }
+  /// Nothing drives a robot: a recording, a live camera (this version runs it dry), or the udp
+  /// link (the ROS side owns the controller).
+  bool dry_run() const { return recorded() || live_camera() || backend == BackendKind::kUdp; }
   bool gt_depth() const {
     return masks == MaskSource::kGroundTruth || depth == DepthSource::kGroundTruth;
   }

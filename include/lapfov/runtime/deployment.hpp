@@ -32,6 +32,10 @@ namespace lapfov::runtime {
 /// Per processed frame (perception thread; may allocate).
 struct FrameStat {
   double t_capture_s = 0;
+  /// A live camera: the frame's capture stamp on the host monotonic clock [s] and its running
+  /// index among the frames the camera captured (a jump of k: k - 1 dropped); NaN / -1 otherwise.
+  double host_stamp_s = NAN;
+  long source_frame = -1;
   double latency_ms = 0, grab_ms = 0, seg_ms = 0, depth_ms = 0;
   bool tip_found = false;
   double tip_err_px = NAN;   ///< measured tip vs the ground-truth mask's tip point
@@ -61,6 +65,9 @@ struct RunLog {
   long new_targets = 0, udp_sent = 0, udp_failed = 0;
   long late_ticks = 0, backend_errors = 0;
   long frozen_frames = 0, camera_errors = 0, invalid_frames = 0;
+  /// A live camera that went away (disconnect, end of stream): the camera's reason; the run ends
+  /// there (stop_reason "camera stream ended"). Empty: it did not.
+  std::string camera_end;
   std::string stop_reason = "duration";
   int stop_request = 0;  ///< the RunHooks::stop value that ended the run (a signal number); 0: none
   /// A run-time failure that ended the run after a controlled stop (perception exception, robot
