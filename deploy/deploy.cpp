@@ -141,11 +141,12 @@ void write_figure(const std::string& path, const rt::Deployment& dep, const rt::
 int run(const Options& o) {
   install_stop_signals();
   const rt::DeployConfig config = to_config(o);
+  rt::Deployment dep(config);  // sources, models and backend checked before anything is written
   std::filesystem::create_directories(o.out_dir);
-  rt::Deployment dep(config);
   if (!o.quiet) {
-    std::cerr << "deploy: source " << o.source << ", backend " << dep.backend_name()
-              << ", perception " << o.perception
+    std::cerr << "deploy: source " << o.source << ", backend " << o.backend
+              << (config.dry_run() ? " (dry run: no robot driven)" : "") << ", perception "
+              << o.perception
               << (config.masks == rt::MaskSource::kSegmenter && config.gt_depth() ? " (GT depth)"
                                                                                   : "")
               << ", target " << dep.target_description() << ", " << config.duration_s << " s at "

@@ -68,7 +68,8 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
   s.update({
       {"tool", "deploy"},
       {"source", to_string(c.source)},
-      {"backend", dep.backend_name()},
+      {"backend", dep.backend_name()},  // what ran: "dry" when nothing drives a robot
+      {"backend_requested", to_string(c.backend)},
       {"perception_mode", to_string(c.masks)},
       {"depth_source", c.gt_depth() ? "gt" : "model"},
       {"models", c.masks == MaskSource::kSegmenter

@@ -177,6 +177,8 @@ struct Deployment::Impl {
                      RunLog& log, FrameStat& st);
   void publish_invalid(Shared& sh, Measurement& m, FrameStat& st, FrameFault why, RunLog& log);
   void control_loop(Shared& sh, RunLog& log, ctl::ControlData& data, const std::atomic<int>* stop);
+  static bool record_missing_state(RunLog& log, long k, double dt, robot::BackendStatus bs,
+                                   bool stopping, long consecutive_errors);
 };
 
 void Deployment::Impl::open_source() {
@@ -518,6 +520,26 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
   }
 }
 
+// Tick k without a robot state: nothing is commanded (a UR halts when speedl's t runs out). The
+// record repeats the last one with a zero command, so the log has every tick. True when the link
+// counts as lost (more than 25 ticks in a row, or disconnected): the run ends.
+bool Deployment::Impl::record_missing_state(RunLog& log, long k, double dt, robot::BackendStatus bs,
+                                            bool stopping, long consecutive_errors) {
+  TickRecord& r = log.ticks[static_cast<std::size_t>(k)];
+  ++log.backend_errors;
+  if (k > 0) r = log.ticks[static_cast<std::size_t>(k - 1)];
+  r.t = k > 0 ? r.t + dt : 0.0;
+  r.cmd.setZero();
+  r.req.setZero();
+  r.backend_status = static_cast<int>(bs);
+  r.events = kEventBackendError | (stopping ? kEventStopping : 0u);
+  r.late = false;
+  if (consecutive_errors <= 25 && bs != robot::BackendStatus::kDisconnected) return false;
+  log.stop_reason = std::string("backend: ") + robot::to_string(bs);
+  log.failure = "robot link lost (" + std::string(robot::to_string(bs)) + ")";
+  return true;
+}
+
 void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& data,
                                     const std::atomic<int>* stop) {
   const double dt = backend->period_s();
@@ -557,22 +579,8 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
     const robot::BackendStatus bs = backend->read_state(st);
     bool end = false;
     if (bs != robot::BackendStatus::kOk) {
-      // No state: nothing is commanded this tick (a UR halts when speedl's t runs out). The
-      // record repeats the last one with a zero command, so the log has every tick.
-      ++log.backend_errors;
       halted = true;
-      if (k > 0) r = log.ticks[static_cast<std::size_t>(k - 1)];
-      r.t = k > 0 ? r.t + dt : 0.0;
-      r.cmd.setZero();
-      r.req.setZero();
-      r.backend_status = static_cast<int>(bs);
-      r.events = kEventBackendError | (stopping ? kEventStopping : 0u);
-      r.late = false;
-      if (++consecutive_errors > 25 || bs == robot::BackendStatus::kDisconnected) {
-        log.stop_reason = std::string("backend: ") + robot::to_string(bs);
-        log.failure = "robot link lost (" + std::string(robot::to_string(bs)) + ")";
-        end = true;
-      }
+      end = record_missing_state(log, k, dt, bs, stopping, ++consecutive_errors);
     } else {
       consecutive_errors = 0;
       if (halted) data.limiter.restart_ramp();  // ramp up from rest, not from the last command

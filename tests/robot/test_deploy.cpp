@@ -20,6 +20,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/fake_ur_controller.hpp"
+#include "common/run_tool.hpp"
 #include "lapfov/data/errors.hpp"
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/heatmap_io.hpp"
@@ -32,21 +33,13 @@ namespace fs = std::filesystem;
 namespace {
 const std::string kDeploy = std::string(LAPFOV_BIN_DIR) + "/deploy";
 
-struct Result {
-  int code = -1;
-  std::string output;
-};
+using Result = lapfov::testing::ToolRun;
 
 Result run(const std::string& args) {
   const fs::path log = fs::temp_directory_path() /
                        ("lapfov_test_deploy_output_" + std::to_string(::getpid()) + ".txt");
-  const int rc =
-      std::system((kDeploy + " --quiet " + args + " > " + log.string() + " 2>&1").c_str());
-  Result r;
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  std::ifstream in(log);
-  r.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  return r;
+  return lapfov::testing::run_command(kDeploy + " --quiet " + args, log,
+                                      lapfov::testing::Capture::kStdoutAndStderr);
 }
 
 fs::path out_dir(const std::string& name) {
@@ -106,6 +99,7 @@ TEST(Deploy, BadInputGivesOneLineAndANonZeroExit) {
     EXPECT_EQ(r.code, 2);
     EXPECT_EQ(lines(r.output), 1) << r.output;
     EXPECT_NE(r.output.find("/nonexistent/seg.pt"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir)) << "a refused run created its output folder";
   }
   {
     const fs::path junk = dir / "not_a_video.mp4";
@@ -222,7 +216,10 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
   EXPECT_TRUE(increasing);
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
-  EXPECT_EQ(s["backend"].get<std::string>(), "dry");
+  EXPECT_EQ(s["backend"].get<std::string>(), "dry");  // what ran: no robot driven here
+  EXPECT_EQ(s["backend_requested"].get<std::string>(), "udp");
+  EXPECT_TRUE(s["dry_run"].get<bool>());
+  EXPECT_NE(s["closed_loop"].get<std::string>().find("not applicable"), std::string::npos);
   EXPECT_GE(s["perception"]["udp_sent"].get<long>(), good);
 }
 
