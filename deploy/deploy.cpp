@@ -32,17 +32,9 @@ buffers; safety limiter always between controller and robot. All units SI (m, ra
 unless a flag says deg/px. Writes <out>/deploy_log.csv, report.json, report.md, errors.png.)";
 
 struct Options : lapfov::deploy::ServoOptions {
-  Options() {
-    // The flags both loops share start at deploy's defaults, which DeployConfig defines (the
-    // phantom's motion script, the watchdog that covers the CPU perception latency).
-    script = c.script;
-    limits = c.limits;
-    rate_hz = c.rate_hz;
-    target_depth_m = c.target_depth_m;
-    depth_lo_m = c.depth_lo_m;
-    depth_hi_m = c.depth_hi_m;
-    converged_px = c.converged_px;
-  }
+  // The loop settings both executables share start at deploy's defaults, which DeployConfig
+  // defines (the phantom's motion script, the watchdog that covers the CPU perception latency).
+  Options() { static_cast<rt::LoopSettings&>(*this) = c; }
   rt::DeployConfig c;  // the fields the flags set directly
   std::string source = "sim", backend = "sim", perception = "models", depth_source = "model";
   std::string motion = "relocate", depth_rule = "fixed", tip_mode = "largest";
@@ -60,7 +52,7 @@ rt::DeployConfig to_config(const Options& o) {
   c.depth = rt::parse_depth_source(o.depth_source);
   c.depth_rule = rt::parse_depth_rule(o.depth_rule);
   c.tip_rule = lapfov::planning::parse_tip_rule(o.tip_mode);
-  c.script = o.script;
+  static_cast<rt::LoopSettings&>(c) = o;
   c.script.motion = lapfov::sim::parse_tool_motion(o.motion);
   if (!o.target_px.empty()) {
     if (o.target_px.size() != 2) throw std::invalid_argument("--target-px needs 2 values (u v)");
@@ -71,12 +63,6 @@ rt::DeployConfig to_config(const Options& o) {
   c.gains = m.gains;
   c.orientation = m.orientation;
   c.jacobian = m.jacobian;
-  c.limits = o.limits;
-  c.rate_hz = o.rate_hz;
-  c.target_depth_m = o.target_depth_m;
-  c.depth_lo_m = o.depth_lo_m;
-  c.depth_hi_m = o.depth_hi_m;
-  c.converged_px = o.converged_px;
   for (const std::string& spec : o.inject) c.inject.push_back(rt::parse_fault(spec));
   return c;
 }

@@ -9,6 +9,7 @@
 #include "lapfov/control/safety.hpp"
 #include "lapfov/control/servo.hpp"
 #include "lapfov/core/se3.hpp"
+#include "lapfov/runtime/loop_settings.hpp"
 #include "lapfov/sim/tool_script.hpp"
 
 namespace CLI {
@@ -21,18 +22,12 @@ namespace lapfov::deploy {
 /// task, control rate, target depth band, motion-script shape, convergence threshold and the
 /// safety limits. Defaults are servo_sim's; an executable with other defaults sets them before
 /// add_servo_options (CLI11 captures defaults at registration).
-struct ServoOptions {
+struct ServoOptions : runtime::LoopSettings {
+  ServoOptions() { script = servo_sim_script(); }
   std::string orientation = "mrc", jacobian = "full";
-  int rate_hz = 125;
   std::vector<double> K_s{3e-3, 1.0, 1.0, 1.0};
   std::vector<double> K_r{0.5, 0.5};
   double k_theta = 1.0, k_d = 0.1, ki_theta = 0.0, insertion_unit_m = 1e-3;
-  double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
-  /// The motion script's shape (its motion kind and duration are the executable's).
-  sim::ToolScriptOptions script = servo_sim_script();
-  double converged_px = 5.0;
-  /// Safety limits: the defaults are control::SafetyLimits' own (SPEC §9), defined there only.
-  control::SafetyLimits limits;
   static sim::ToolScriptOptions servo_sim_script();
   /// Rate, gain sizes, target depth band and script (std::invalid_argument naming the flag).
   void validate() const;

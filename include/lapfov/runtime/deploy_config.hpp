@@ -11,6 +11,7 @@
 #include "lapfov/control/servo.hpp"
 #include "lapfov/planning/tip_track.hpp"
 #include "lapfov/runtime/fault_injection.hpp"
+#include "lapfov/runtime/loop_settings.hpp"
 #include "lapfov/sim/tool_script.hpp"
 
 namespace lapfov::runtime {
@@ -36,7 +37,9 @@ const char* to_string(DepthRule k) noexcept;
 /// so the limiter's 0.2 s default would stop the arm between frames.
 inline constexpr double kDeployStaleAfterS = 0.5;
 
-struct DeployConfig {
+/// The loop settings (LoopSettings: rate, target depth band, convergence, limits, motion script)
+/// and everything else a run is made of.
+struct DeployConfig : LoopSettings {
   DeployConfig();
 
   // camera
@@ -49,7 +52,6 @@ struct DeployConfig {
   double start_depth_m = 0.13;  ///< sim: tip depth of the start view [m]
   double insertion_m = 0.08;    ///< recorded sources: trocar this far behind the lens [m]
   unsigned seed = 3;
-  sim::ToolScriptOptions script;  ///< sim: the instrument's motion
 
   // perception
   MaskSource masks = MaskSource::kSegmenter;
@@ -66,17 +68,13 @@ struct DeployConfig {
   std::string heatmap;                       ///< view generator over it; empty: fixed target
   std::optional<Eigen::Vector2d> target_px;  ///< fixed target (default: the image centre)
   DepthRule depth_rule = DepthRule::kFixed;
-  double target_depth_m = 0.10, depth_lo_m = 0.08, depth_hi_m = 0.12;
 
   // control
-  int rate_hz = 125;
   double duration_s = 24.0;
   double time_scale = 1.0;  ///< simulated seconds per wall second
   control::ServoGains gains;
   control::OrientationMode orientation = control::OrientationMode::kMrc;
   control::ImageJacobian jacobian = control::ImageJacobian::kFull;
-  control::SafetyLimits limits;
-  double converged_px = 5.0;
 
   // robot
   BackendKind backend = BackendKind::kSim;
