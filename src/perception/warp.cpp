@@ -52,20 +52,22 @@ WarpResult warp_to_target(const torch::Tensor& image_src, const torch::Tensor& d
   return {sampled, valid, uv.view({B, 2, H, W}).permute({0, 2, 3, 1})};
 }
 
-torch::Tensor to_tensor(const Eigen::Matrix4d& T) {
-  auto out = torch::empty({4, 4}, torch::kFloat32);
+namespace {
+template <int N>
+torch::Tensor square_to_tensor(const Eigen::Matrix<double, N, N>& M) {
+  auto out = torch::empty({N, N}, torch::kFloat32);
   auto a = out.accessor<float, 2>();
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) a[r][c] = static_cast<float>(T(r, c));
+  for (int r = 0; r < N; ++r)
+    for (int c = 0; c < N; ++c) a[r][c] = static_cast<float>(M(r, c));
   return out;
 }
+}  // namespace
 
+torch::Tensor to_tensor(const Eigen::Matrix4d& T) {
+  return square_to_tensor<4>(T);
+}
 torch::Tensor to_tensor(const Eigen::Matrix3d& K) {
-  auto out = torch::empty({3, 3}, torch::kFloat32);
-  auto a = out.accessor<float, 2>();
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) a[r][c] = static_cast<float>(K(r, c));
-  return out;
+  return square_to_tensor<3>(K);
 }
 
 Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, int width, int height, int new_width,

@@ -16,6 +16,14 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
+
+// The frame's ground truth `what`, or a DataError naming the frame when the source has none.
+const cv::Mat& ground_truth(const data::SourceFrame& f, const cv::Mat& truth, const char* what) {
+  if (truth.empty())
+    throw data::DataError("frame " + std::to_string(f.index) + ": no ground-truth " + what);
+  return truth;
+}
+
 }  // namespace
 
 TipStepOptions TipStepOptions::online(double gate_px, cv::Size image, int reacquire_after) {
@@ -40,14 +48,8 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
 
 TipResult TipStep::process(const data::SourceFrame& f) {
   const auto t0 = Clock::now();
-  cv::Mat mask;
-  if (opt_.gt_mask) {
-    if (f.gt_tip_mask.empty())
-      throw data::DataError("frame " + std::to_string(f.index) + ": no ground-truth tip mask");
-    mask = f.gt_tip_mask;
-  } else {
-    mask = seg_->predict_mask(f.rgb);
-  }
+  const cv::Mat mask =
+      opt_.gt_mask ? ground_truth(f, f.gt_tip_mask, "tip mask") : seg_->predict_mask(f.rgb);
   return process_mask(f, mask, ms_since(t0));
 }
 
@@ -64,14 +66,8 @@ TipResult TipStep::process_mask(const data::SourceFrame& f, const cv::Mat& mask,
   const auto t1 = Clock::now();
   if (obs.source != planning::TipSource::kNone) {
     r.px = obs.px;
-    cv::Mat depth;
-    if (opt_.gt_depth) {
-      if (f.gt_depth.empty())
-        throw data::DataError("frame " + std::to_string(f.index) + ": no ground-truth depth");
-      depth = f.gt_depth;
-    } else {
-      depth = depth_->predict(f.rgb);
-    }
+    const cv::Mat depth =
+        opt_.gt_depth ? ground_truth(f, f.gt_depth, "depth") : depth_->predict(f.rgb);
     r.depth_m = perception::median_in_mask(depth, r.mask);
     r.found = std::isfinite(r.depth_m);
   }
