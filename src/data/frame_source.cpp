@@ -76,6 +76,16 @@ class QuietDecoder {
   int saved_;
 };
 
+// A recorded frame's bookkeeping: no ground truth, frame `next` of segment 0 stamped at
+// next / rate_hz; `next` moves on.
+void deliver_recorded(SourceFrame& out, long& next, double rate_hz) {
+  out.clear_truth();
+  out.index = next;
+  out.segment = 0;
+  out.stamp_s = static_cast<double>(next) / rate_hz;
+  ++next;
+}
+
 class VideoSource final : public FrameSource {
  public:
   VideoSource(const std::string& path, bool count_frames) : path_(path) {
@@ -114,11 +124,7 @@ class VideoSource final : public FrameSource {
       cv::cvtColor(first_, out.rgb, cv::COLOR_BGR2RGB);
       first_.release();
     }
-    out.clear_truth();
-    out.index = next_;
-    out.segment = 0;
-    out.stamp_s = static_cast<double>(next_) / fps_;
-    ++next_;
+    deliver_recorded(out, next_, fps_);
     return true;
   }
   bool skip() override {
@@ -163,11 +169,7 @@ class FolderSource final : public FrameSource {
       throw DataError(files_[next_] + ": image is " + size_str(bgr.size()) + ", the first (" +
                       files_[0] + ") is " + size_str(size_));
     cv::cvtColor(bgr, out.rgb, cv::COLOR_BGR2RGB);
-    out.clear_truth();
-    out.index = next_;
-    out.segment = 0;
-    out.stamp_s = static_cast<double>(next_) / rate_;
-    ++next_;
+    deliver_recorded(out, next_, rate_);
     return true;
   }
   bool skip() override {
