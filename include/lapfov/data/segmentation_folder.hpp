@@ -1,6 +1,6 @@
 #pragma once
 // EndoVis-style segmentation folders (SPEC §3): DIR/images/<id>.png + DIR/masks/<id>.png,
-// mask 0 = background, >0 = instrument tip. Owned by the segmentation work (issue 3).
+// mask 0 = background, >0 = instrument tip.
 //
 //   lapfov::data::SegmentationFolder set("phantom/set1");   // lists and pairs files, throws
 //   for (size_t i = 0; i < set.size(); ++i) {
