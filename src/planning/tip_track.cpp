@@ -31,6 +31,8 @@ void TipTrackOptions::validate() const {
   if (!(min_area_frac >= 0.0) || !(max_area_frac > min_area_frac) || max_area_frac > 1.0)
     throw std::invalid_argument("need 0 <= min_area_frac < max_area_frac <= 1");
   if (max_bridge_frames < 0) throw std::invalid_argument("max_bridge_frames must be >= 0");
+  if (yield_to_largest_after < 0)
+    throw std::invalid_argument("yield_to_largest_after must be >= 0");
   if (!(box_diag > 0.0) || box_diag > 0.5)
     throw std::invalid_argument("box_diag must be in (0, 0.5]");
 }
@@ -115,7 +117,8 @@ struct TipTracker::Impl {
   int frames_since_last = 0;  // frames since the last accepted/bridged position
   int consecutive_rejects = 0;
   int bridged_run = 0;
-  cv::Mat last_frame;  // frame of the last accepted detection (lazy tracker init)
+  int largest_elsewhere = 0;  // consecutive frames with the largest component beyond the gate
+  cv::Mat last_frame;         // frame of the last accepted detection (lazy tracker init)
   cv::Ptr<cv::Tracker> tracker;
   cv::Point2d box_offset;  // tip - box centre at init, in box units
   bool tracker_failed = false;
@@ -247,12 +250,27 @@ TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask
     int best = largest_component(m.stats, n);
     cv::Point2d best_px = point_of(best);
     if (m.opt.nearest_component && m.have_last && n > 2) {
+      const int largest = best;
+      const cv::Point2d largest_px = best_px;
       double best_d = std::numeric_limits<double>::infinity();
       for (int i = 1; i < n; ++i) {
         const cv::Point2d p = point_of(i);
         const double d = cv::norm(p - m.last_px);
         if (d < best_d) best = i, best_d = d, best_px = p;
       }
+      if (best != largest && m.is_jump(largest_px, mask.size())) {
+        if (m.opt.yield_to_largest_after > 0 &&
+            ++m.largest_elsewhere >= m.opt.yield_to_largest_after) {
+          m.have_last = false;  // a fresh acquisition: no gate against the old lock
+          m.largest_elsewhere = 0;
+          best = largest;
+          best_px = largest_px;
+        }
+      } else {
+        m.largest_elsewhere = 0;
+      }
+    } else {
+      m.largest_elsewhere = 0;
     }
     det = TipDetection{best_px, m.stats.at<int>(best, cv::CC_STAT_AREA)};
   }

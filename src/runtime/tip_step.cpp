@@ -33,6 +33,9 @@ TipStepOptions TipStepOptions::online(double gate_px, cv::Size image, int reacqu
   o.track.nearest_component = gate_px > 0.0;
   o.track.max_jump_diag_per_frame = gate_px > 0.0 ? gate_px / diag : 0.0;
   o.track.reacquire_after = reacquire_after;
+  // A lock that fell on a stray blob (after the tool was unseen long enough for the gate to open)
+  // lets go once the segmenter's largest component has stayed elsewhere as long.
+  o.track.yield_to_largest_after = gate_px > 0.0 ? reacquire_after : 0;
   o.track.min_area_frac = 0.0;
   o.track.max_area_frac = 1.0;
   o.track.max_bridge_frames = 0;

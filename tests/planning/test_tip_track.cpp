@@ -158,6 +158,32 @@ TEST(TipTrackerMask, KeepsTheComponentNearTheLockAgainstALargerStrayBlob) {
   EXPECT_TRUE(o.rejected_detection);
 }
 
+// A lock on a stray speck (taken while the tool was unseen) is let go once the largest component
+// has stayed beyond the gate for yield_to_largest_after frames; with 0 the speck keeps it.
+TEST(TipTrackerMask, YieldsAStrayLockToTheLargestComponentSeenElsewhere) {
+  const cv::Size s(320, 240);
+  const cv::Mat frame(s, CV_8UC3, cv::Scalar(80, 60, 50));
+  for (const int yield_after : {0, 3}) {
+    TipTrackOptions opt;
+    opt.max_bridge_frames = 0;
+    opt.max_jump_diag_per_frame = 40.0 / std::hypot(320.0, 240.0);
+    opt.reacquire_after = 3;
+    opt.yield_to_largest_after = yield_after;
+    TipTracker t(opt);
+    ASSERT_EQ(t.update_mask(frame, blob_mask(s, {{{24, 43}, 3}})).source, TipSource::kSegmenter);
+    const cv::Mat both = blob_mask(s, {{{24, 43}, 3}, {{200, 150}, 10}});  // the tool, 205 px off
+    for (int k = 1; k <= 6; ++k) {
+      const TipObservation o = t.update_mask(frame, both);
+      ASSERT_EQ(o.source, TipSource::kSegmenter) << "frame " << k;
+      const bool yielded = yield_after > 0 && k >= yield_after;
+      EXPECT_NEAR(o.px.x, yielded ? 200 : 24, 0.5) << "yield after " << yield_after << ", " << k;
+    }
+  }
+  TipTrackOptions bad;
+  bad.yield_to_largest_after = -1;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
 TEST(TipTrackerMask, RejectsAJumpThenReacquiresAfterConsecutiveRejections) {
   const cv::Size s(320, 240);
   const cv::Mat frame(s, CV_8UC3, cv::Scalar(80, 60, 50));

@@ -38,6 +38,10 @@ struct TipTrackOptions {
   /// While locked, take the mask component whose tip point is nearest the last tip (else the
   /// largest): a stray blob elsewhere (a highlight, the shaft at the field stop) cannot win.
   bool nearest_component = true;
+  /// With nearest_component: after this many consecutive frames in which the largest component
+  /// lies beyond the jump gate from the lock, the lock is dropped and the largest is acquired, so
+  /// a stray blob the lock fell onto cannot hold it while the tool is seen elsewhere (0 = never).
+  int yield_to_largest_after = 0;
   /// A detection farther than this from the last tip (fraction of the image diagonal per elapsed
   /// frame, capped at 1 diagonal) is a jump and rejected; <= 0 disables the check.
   double max_jump_diag_per_frame = 0.1;
