@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/fake_ur_controller.hpp"
+#include "common/run_tool.hpp"
 #include "lapfov/runtime/run_log.hpp"
 
 namespace fs = std::filesystem;
@@ -65,9 +66,12 @@ Exit wait_for(pid_t pid, const fs::path& log) {
   return e;
 }
 
-Exit run_tool(const std::string& tool, const std::string& args, const std::string& name) {
-  const fs::path log = out_dir(name) / "output.txt";
-  return wait_for(spawn(tool, args, log), log);
+// A tool run to its end (no signal sent): the shared runner.
+lapfov::testing::ToolRun run_tool(const std::string& tool, const std::string& args,
+                                  const std::string& name) {
+  using namespace lapfov::testing;
+  return run_command(bin(tool + " " + args), out_dir(name) / "output.txt",
+                     Capture::kStdoutAndStderr);
 }
 
 int lines(const std::string& s) {
@@ -162,7 +166,7 @@ TEST(HardCeilings, EachLimitBeyondItsCeilingIsRefusedNamingFlagValueAndCeiling) 
                         {"--max-rcm-error", "0.05", "0.01"}, {"--stale-after", "100", "1"}};
   // Every flag on servo_sim; deploy shares the check (ServoOptions::validate), so two there.
   auto refused = [&](const char* tool, const Case& c) {
-    const Exit e = run_tool(tool, std::string(c.flag) + " " + c.value, "refuse");
+    const auto e = run_tool(tool, std::string(c.flag) + " " + c.value, "refuse");
     EXPECT_EQ(e.code, 2) << tool << " " << c.flag << ": " << e.output;
     EXPECT_EQ(lines(e.output), 1) << e.output;
     // "--max-linear-speed 5 m/s is beyond the hard ceiling 0.25 m/s ..."
@@ -179,7 +183,7 @@ TEST(HardCeilings, EachLimitBeyondItsCeilingIsRefusedNamingFlagValueAndCeiling) 
 
 TEST(HardCeilings, AllowUnsafeLimitsAcceptsThem) {
   const fs::path d1 = out_dir("unsafe_servo_sim"), d2 = out_dir("unsafe_deploy");
-  Exit e = run_tool("servo_sim",
+  auto e = run_tool("servo_sim",
                     "--quiet --max-linear-speed 0.5 --stale-after 2 --allow-unsafe-limits "
                     "--duration 0.2 --out " +
                         d1.string(),
@@ -218,7 +222,8 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
     EXPECT_EQ(last[log.col(c)], 0.0) << c;
   EXPECT_TRUE(static_cast<std::uint32_t>(last[ev]) & lapfov::runtime::kEventStopping);
   long ramp = 0;
-  for (const auto& row : log.rows) ramp += (static_cast<std::uint32_t>(row[ev]) & 8u) != 0;
+  for (const auto& row : log.rows)
+    ramp += (static_cast<std::uint32_t>(row[ev]) & lapfov::runtime::kEventStopping) != 0;
   std::printf(
       "SIGTERM at controller time %.3f s: %zu ticks logged (%.3f .. %.3f s), %ld of them "
       "ramping down, stopl at %.3f s\n",
