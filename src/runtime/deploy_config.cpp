@@ -62,6 +62,10 @@ void DeployConfig::validate() const {
     fail("--backend urscript with a recorded --source: a recording must never drive a robot");
   if (live_camera() && backend == BackendKind::kUrScript)
     fail("--backend urscript with --source camera: a live-camera run is dry in this version");
+  if (!inject.empty() && backend == BackendKind::kUrScript)
+    fail(
+        "--inject with --backend urscript: injected robot faults command the backend outside the "
+        "safety limiter; rehearse faults on --backend sim");
   if (gt_depth() && (source == SourceKind::kVideo || source == SourceKind::kFolder ||
                      source == SourceKind::kCamera))
     fail("--perception gt / --depth-source gt need ground truth: --source sim or hdf5");

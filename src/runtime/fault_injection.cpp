@@ -82,16 +82,21 @@ TipResult FaultPlan::process(TipStep& step, const data::SourceFrame& frame, doub
 
 FaultyFrameSource::FaultyFrameSource(std::unique_ptr<data::FrameSource> inner,
                                      const FaultPlan& plan)
-    : inner_(std::move(inner)), plan_(plan) {}
+    : inner_(std::move(inner)), plan_(plan) {
+  for (const Fault& f : plan_.faults()) freezes_ = freezes_ || f.kind == FaultKind::kCameraFreeze;
+}
 
 bool FaultyFrameSource::grab(const data::FrameRequest& req, data::SourceFrame& out) {
+  // The inner source is always read, so a live camera keeps pacing the loop and its frame index
+  // stays real while a camera fault hides or replaces what it delivered.
+  const bool got = inner_->grab(req, out);
   if (plan_.active(FaultKind::kCameraDisconnect, req.t_s)) return false;
+  if (!got) return false;
+  if (!freezes_) return true;
   if (have_last_ && plan_.active(FaultKind::kCameraFreeze, req.t_s)) {
     // The same picture again (deep copies: the caller may write into its frame's buffers).
     out.rgb = last_.rgb.clone();
-    out.index = last_.index;
     out.segment = last_.segment;
-    out.stamp_s = last_.stamp_s;
     out.has_pose = last_.has_pose;
     out.T_base_ee = last_.T_base_ee;
     out.gt_depth = last_.gt_depth.clone();
@@ -99,7 +104,6 @@ bool FaultyFrameSource::grab(const data::FrameRequest& req, data::SourceFrame& o
     out.true_depth_m = last_.true_depth_m;
     return true;
   }
-  if (!inner_->grab(req, out)) return false;
   last_ = out;
   last_.rgb = out.rgb.clone();
   last_.gt_depth = out.gt_depth.clone();

@@ -114,7 +114,7 @@ TEST(Deploy, BadInputGivesOneLineAndANonZeroExit) {
        {"--rate 250", "--motion zigzag", "--backend ros", "--source video",
         "--source video --input x.mp4 --backend urscript", "--config /nonexistent.yaml",
         "--source camera", "--source camera --input 0 --backend urscript",
-        "--source camera --input 0 --time-scale 0.5"}) {
+        "--source camera --input 0 --time-scale 0.5", "--backend urscript --inject link-drop@1"}) {
     const Result r = run(std::string(args) + " --out " + dir.string());
     EXPECT_EQ(r.code, 2) << args << ": " << r.output;
     EXPECT_EQ(lines(r.output), 1) << args << ": " << r.output;

@@ -73,13 +73,17 @@ TEST(FaultInjection, CameraWrapperFreezesAndDisconnects) {
   runtime::FaultyFrameSource cam(std::make_unique<CountingSource>(), plan);
   data::SourceFrame a, b;
   ASSERT_TRUE(cam.grab({0.5, {}}, a));
-  ASSERT_TRUE(cam.grab({1.2, {}}, b));  // frozen: the same picture again
-  EXPECT_EQ(b.index, a.index);
+  // Frozen: the same picture again, under the source's own next frame index (the inner source is
+  // still read, so a live camera keeps its pace and its count).
+  ASSERT_TRUE(cam.grab({1.2, {}}, b));
+  EXPECT_EQ(b.index, a.index + 1);
   EXPECT_EQ(cv::norm(a.rgb, b.rgb, cv::NORM_INF), 0.0);
-  ASSERT_TRUE(cam.grab({2.5, {}}, b));  // thawed
-  EXPECT_GT(b.index, a.index);
-  EXPECT_FALSE(cam.grab({3.5, {}}, b));  // disconnected
-  EXPECT_TRUE(cam.grab({4.0, {}}, b));   // back
+  ASSERT_TRUE(cam.grab({2.5, {}}, b));  // thawed: a new picture
+  EXPECT_EQ(b.index, a.index + 2);
+  EXPECT_GT(cv::norm(a.rgb, b.rgb, cv::NORM_INF), 0.0);
+  EXPECT_FALSE(cam.grab({3.5, {}}, b));  // disconnected: the frame read is not delivered
+  ASSERT_TRUE(cam.grab({4.0, {}}, b));   // back
+  EXPECT_EQ(b.index, a.index + 4);
 }
 
 TEST(FaultInjection, RobotWrapperDropsTheLinkAndTurnsTheClockBack) {

@@ -75,8 +75,9 @@ class FaultyFrameSource final : public data::FrameSource {
  private:
   std::unique_ptr<data::FrameSource> inner_;
   const FaultPlan& plan_;
-  data::SourceFrame last_;
+  data::SourceFrame last_;  // kept only when the plan freezes the camera
   bool have_last_ = false;
+  bool freezes_ = false;  // the plan has a camera-freeze fault
 };
 
 /// A robot backend with the robot faults of `plan`: during a link drop read_state() returns
