@@ -125,6 +125,9 @@ SegmentationFolderWriter::~SegmentationFolderWriter() {
     fs::remove(fs::path(dir_) / "images" / (id + ".png"), ec);
     fs::remove(fs::path(dir_) / "masks" / (id + ".png"), ec);
   }
+  // The folders too, where nothing else is in them (fs::remove leaves a non-empty folder alone).
+  for (const char* sub : {"images", "masks"}) fs::remove(fs::path(dir_) / sub, ec);
+  fs::remove(fs::path(dir_), ec);
 }
 
 void SegmentationFolderWriter::write(const SegmentationSample& s) {
@@ -133,7 +136,8 @@ void SegmentationFolderWriter::write(const SegmentationSample& s) {
   if (std::find(written_.begin(), written_.end(), s.id) != written_.end())
     throw DataError(dir_ + ": sample id '" + s.id + "' written twice (two inputs share a name)");
   if (s.image.type() != CV_8UC3 || s.mask.type() != CV_8UC1 || s.image.size() != s.mask.size())
-    throw DataError(dir_ + ": sample '" + s.id + "': image must be 8-bit RGB and mask 8-bit of "
+    throw DataError(dir_ + ": sample '" + s.id +
+                    "': image must be 8-bit RGB and mask 8-bit of "
                     "the same size");
   double hi = 0;
   cv::minMaxLoc(s.mask, nullptr, &hi);

@@ -112,6 +112,7 @@ class ImportSegmentation : public ::testing::Test {
         << "expected '" << needle << "' in: " << r.output;
     EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1)
         << "one line expected: " << r.output;
+    EXPECT_FALSE(fs::exists(dir_ / "x" / "images")) << args << ": a refused import wrote images";
   }
   fs::path dir_;
 };
