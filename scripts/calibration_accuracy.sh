@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Calibration accuracy against the board renderer's ground truth (docs/RESULTS.md §8): for a
+# Calibration accuracy against the board renderer's ground truth (docs/RESULTS.md §9): for a
 # chessboard and a ChArUco board and several seeds, synth_board renders 20 views (640x480,
 # 60 deg, k1 = -0.12, k2 = 0.03, off-centre principal point, logged flange poses with 0.1 mm /
 # 0.05 deg noise per axis), then calibrate_camera and calibrate_hand_eye run on them and print

@@ -254,7 +254,7 @@ TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask
       const cv::Point2d largest_px = best_px;
       double best_d = std::numeric_limits<double>::infinity();
       for (int i = 1; i < n; ++i) {
-        const cv::Point2d p = point_of(i);
+        const cv::Point2d p = i == largest ? largest_px : point_of(i);
         const double d = cv::norm(p - m.last_px);
         if (d < best_d) best = i, best_d = d, best_px = p;
       }

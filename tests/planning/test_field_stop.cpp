@@ -153,6 +153,8 @@ TEST(FieldStop, RealFrames) {
     }
   std::printf("video01 single-frame fits: %d of %d, worst centre/radius deviation %.1f px\n",
               fitted, static_cast<int>(frames.size()), worst);
+  EXPECT_EQ(fitted, static_cast<int>(frames.size()));  // every frame alone finds the circle
+  EXPECT_LT(worst, 8.0);                               // and agrees with the 20-frame fit
   int differ = 0, with_tool = 0;
   for (size_t i = 0; i < images.size(); ++i) {
     const cv::Mat m =
@@ -170,8 +172,10 @@ TEST(FieldStop, RealFrames) {
   }
   std::printf("video01: the rules differ by > 5 px on %d of %d frames with an instrument\n", differ,
               with_tool);
+  EXPECT_GT(with_tool, 0);
+  EXPECT_LE(differ, 2);  // the circle runs near the border where video01's instruments enter
   cv::VideoCapture cap((real / "video3.mp4").string());
-  if (!cap.isOpened()) return;
+  ASSERT_TRUE(cap.isOpened()) << real / "video3.mp4";
   std::vector<cv::Mat> clip;
   cv::Mat bgr, rgb;
   while (clip.size() < 25 && cap.read(bgr)) {
@@ -179,10 +183,9 @@ TEST(FieldStop, RealFrames) {
     clip.push_back(rgb.clone());
   }
   const auto s3 = detect_field_stop(clip);
-  if (s3)
-    std::printf("video3 (%d frames %dx%d): centre (%.1f, %.1f) radius %.1f px, rms %.2f px\n",
-                static_cast<int>(clip.size()), clip[0].cols, clip[0].rows, s3->centre_px.x,
-                s3->centre_px.y, s3->radius_px, s3->rms_px);
-  else
-    std::printf("video3 (%d frames): no field stop found\n", static_cast<int>(clip.size()));
+  ASSERT_TRUE(s3) << "video3: no field stop found";
+  EXPECT_LT(s3->rms_px, 2.0);
+  std::printf("video3 (%d frames %dx%d): centre (%.1f, %.1f) radius %.1f px, rms %.2f px\n",
+              static_cast<int>(clip.size()), clip[0].cols, clip[0].rows, s3->centre_px.x,
+              s3->centre_px.y, s3->radius_px, s3->rms_px);
 }
