@@ -146,51 +146,17 @@ SequenceScene make_sequence_scene(TissueStyle style, const SequenceProtocol& pr,
     const Mat4 T0 = core::camera_through_trocar(sc.trocar_base, dir0, dist - d0, Vec3::UnitX());
     if (lens_clearance(sc.tool, T0) > 0.035) break;  // keep the shaft clear of the lens
   }
-  const Vec3 e1 = dir0.unitOrthogonal(), e2 = dir0.cross(e1);
   const double L0 = dist - d0;
   const Vec3 x_hint =
       core::exp_so3(dir0 * (20.0 * M_PI / 180.0) * (2 * u(rng) - 1)) * up.cross(dir0);
 
-  // Smooth random path in (pivot angle 1, pivot angle 2, insertion), sum of sinusoids.
   // Amplitudes keep the tool inside ~60% of the half field of view and the depth in range.
-  const double ang_amp = 0.35 * std::tan(35.0 * M_PI / 180.0) * d0 / dist;
-  const double ins_amp = std::min(0.3 * d0, std::min(d0 - 0.044, 0.159 - d0));
-  double f[3][3], ph[3][3], a[3][3];
-  for (int k = 0; k < 3; ++k)
-    for (int h = 0; h < 3; ++h) {
-      f[k][h] = (h + 1) * (0.6 + 0.8 * u(rng));
-      ph[k][h] = 2 * M_PI * u(rng);
-      a[k][h] = std::pow(0.5, h) * (0.5 + 0.5 * u(rng));
-    }
-  auto path = [&](double s) {
-    double v[3];
-    for (int k = 0; k < 3; ++k) {
-      double sum = 0, norm = 0;
-      for (int h = 0; h < 3; ++h)
-        sum += a[k][h] * std::sin(f[k][h] * s + ph[k][h]), norm += a[k][h];
-      v[k] = sum / norm;
-    }
-    const Vec3 dir = (dir0 + ang_amp * (v[0] * e1 + v[1] * e2)).normalized();
-    const double L = L0 + ins_amp * v[2];
-    return std::make_pair(dir, L);
-  };
-  // Walk the path at fine resolution and emit a pose every `step_m` of camera travel.
-  sc.T_base_cam.clear();
-  double s = 0.0;
-  auto [dir, L] = path(0.0);
-  Vec3 last = sc.trocar_base + L * dir;  // camera centre of the last emitted frame
-  sc.T_base_cam.push_back(core::camera_through_trocar(sc.trocar_base, dir, L, x_hint));
-  const double ds = 1e-4;
-  while (static_cast<int>(sc.T_base_cam.size()) < pr.frames && s < 1e4) {
-    s += ds;
-    auto [d2, L2] = path(s);
-    const Vec3 c = sc.trocar_base + L2 * d2;
-    // Emit when the camera is one step (straight-line distance) from the previous frame.
-    if ((c - last).norm() >= pr.step_m) {
-      last = c;
-      sc.T_base_cam.push_back(core::camera_through_trocar(sc.trocar_base, d2, L2, x_hint));
-    }
-  }
+  core::PivotPathOptions po_path;
+  po_path.frames = pr.frames;
+  po_path.step_m = pr.step_m;
+  po_path.pivot_amplitude = 0.35 * std::tan(35.0 * M_PI / 180.0) * d0 / dist;
+  po_path.insertion_amplitude_m = std::min(0.3 * d0, std::min(d0 - 0.044, 0.159 - d0));
+  sc.T_base_cam = core::pivot_path(sc.trocar_base, dir0, L0, x_hint, po_path, rng);
   // Logged robot poses, optionally noisy (the sequence files carry T_base_ee).
   const Mat4 T_cam_ee = core::inverse(pr.T_ee_cam);
   std::normal_distribution<double> n(0.0, 1.0);

@@ -1,6 +1,9 @@
 #pragma once
 // Remote-centre-of-motion geometry for a straight (0 degree) scope whose optical axis is the
 // shaft axis: the camera z axis passes through the trocar when the RCM constraint holds.
+#include <random>
+#include <vector>
+
 #include "lapfov/core/se3.hpp"
 
 namespace lapfov::core {
@@ -29,5 +32,24 @@ inline Mat4 camera_through_trocar(const Vec3& p_base_trocar, const Vec3& view_di
   const Mat3 R = rotation_from_z_and_x_hint(view_dir_base, x_hint_base);
   return make_transform(R, p_base_trocar + insertion_m * R.col(2));
 }
+
+/// A smooth random scope path through a trocar: pivoting about it in two angles and moving in and
+/// out along the shaft (each coordinate a normalised sum of three sinusoids), sampled every
+/// `step_m` of camera-centre travel. This is the RoboDepth collection protocol (SPEC §5): the
+/// phantom's sequences are rendered along it and `record_sequence` drives the arm along it.
+struct PivotPathOptions {
+  int frames = 120;                  ///< poses to emit, the start included
+  double step_m = 0.001;             ///< straight-line camera-centre distance between poses [m]
+  double pivot_amplitude = 0.05;     ///< largest sideways offset of the view direction (~rad)
+  double insertion_amplitude_m = 0;  ///< largest change of the insertion depth [m]
+};
+
+/// Camera poses along such a path, starting at the camera that looks along `view_dir0_base` (a unit
+/// vector) from
+/// `insertion0_m` past the trocar, camera x axis near `x_hint_base` throughout. Draws 27 numbers
+/// from `rng` (the path's frequencies, phases and weights).
+std::vector<Mat4> pivot_path(const Vec3& p_base_trocar, const Vec3& view_dir0_base,
+                             double insertion0_m, const Vec3& x_hint_base,
+                             const PivotPathOptions& opt, std::mt19937_64& rng);
 
 }  // namespace lapfov::core
