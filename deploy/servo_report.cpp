@@ -31,6 +31,10 @@ void ServoOptions::validate() const {
     throw std::invalid_argument("need 0 < --depth-lo <= --target-depth <= --depth-hi");
   if (!(converged_px > 0.0)) throw std::invalid_argument("--converged-px must be > 0");
   script.validate();
+  validate_safety_options(limits);
+}
+
+void validate_safety_options(const control::SafetyLimits& limits) {
   if (!limits.allow_unsafe_limits)
     if (const auto e = control::first_ceiling_excess(limits)) {
       const auto [flag, unit] = limit_flag(e->field);
@@ -95,14 +99,18 @@ void add_servo_options(CLI::App& app, ServoOptions& o) {
   app.add_option("--relocate-step", o.script.relocate_step_m, "relocation distance scale [m]");
   app.add_option("--converged-px", o.converged_px,
                  "convergence: image error below this [px] and depth in the interval");
-  app.add_option("--max-linear-speed", o.limits.max_linear_speed_mps, "safety [m/s]");
-  app.add_option("--max-angular-speed", o.limits.max_angular_speed_radps, "safety [rad/s]");
-  app.add_option("--max-linear-accel", o.limits.max_linear_accel_mps2, "safety [m/s^2]");
-  app.add_option("--max-angular-accel", o.limits.max_angular_accel_radps2, "safety [rad/s^2]");
-  app.add_option("--max-rcm-error", o.limits.max_rcm_error_m, "safety: RCM-error stop [m]");
-  app.add_option("--stale-after", o.limits.stale_after_s,
+  add_safety_options(app, o.limits);
+}
+
+void add_safety_options(CLI::App& app, control::SafetyLimits& limits) {
+  app.add_option("--max-linear-speed", limits.max_linear_speed_mps, "safety [m/s]");
+  app.add_option("--max-angular-speed", limits.max_angular_speed_radps, "safety [rad/s]");
+  app.add_option("--max-linear-accel", limits.max_linear_accel_mps2, "safety [m/s^2]");
+  app.add_option("--max-angular-accel", limits.max_angular_accel_radps2, "safety [rad/s^2]");
+  app.add_option("--max-rcm-error", limits.max_rcm_error_m, "safety: RCM-error stop [m]");
+  app.add_option("--stale-after", limits.stale_after_s,
                  "safety watchdog: a measurement older than this [s] ramps the command down");
-  app.add_flag("--allow-unsafe-limits", o.limits.allow_unsafe_limits,
+  app.add_flag("--allow-unsafe-limits", limits.allow_unsafe_limits,
                "accept --max-* / --stale-after beyond a laparoscope holder's hard ceilings "
                "(control::kSafetyCeilings, docs/deploy.md)");
 }

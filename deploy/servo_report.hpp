@@ -37,6 +37,12 @@ struct ServoOptions : runtime::LoopSettings {
 /// --insertion-unit, --target-depth, --depth-lo, --depth-hi, --spiral-*, --relocate-*,
 /// --converged-px and the --max-* / --stale-after safety limits on `app`, bound to `o`.
 void add_servo_options(CLI::App& app, ServoOptions& o);
+/// The --max-* / --stale-after safety limits and --allow-unsafe-limits alone (add_servo_options
+/// includes them), for a tool that drives the arm without the servo.
+void add_safety_options(CLI::App& app, control::SafetyLimits& limits);
+/// Refuses a limit beyond its hard ceiling (naming flag, value and ceiling) unless
+/// --allow-unsafe-limits, then SafetyLimits::validate().
+void validate_safety_options(const control::SafetyLimits& limits);
 
 /// The controller part of `model` from the options: gains, orientation task and image Jacobian
 /// (throws std::invalid_argument on a wrong --ks/--kr size or an unknown mode). Camera, trocar,
