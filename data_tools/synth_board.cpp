@@ -135,15 +135,7 @@ int run(Options o) {
   if (!o.h5.empty()) {
     app::require_parent_folder("--h5", o.h5);
     seq = std::make_unique<data::SequenceWriter>(o.h5);
-    data::SequenceMeta meta;
-    meta.name = "board";
-    meta.num_frames = o.views;
-    meta.width = cam.width;
-    meta.height = cam.height;
-    meta.K = cam.K();
-    meta.T_ee_cam = T_ee_cam;
-    if (cam.has_distortion()) meta.dist.assign(cam.dist.begin(), cam.dist.end());
-    seq->begin_sequence(meta);
+    seq->begin_sequence(data::camera_sequence_meta("board", o.views, cam, T_ee_cam));
   }
   core::Progress prog(o.views, "rendering", "views", std::cerr);
   cv::Mat rgb, bgr;

@@ -163,13 +163,8 @@ int run_sequences(const SeqOpts& o) {
     sim::SequenceScene sc = sim::make_sequence_scene(style, pr, seq_seed);
     char name[32];
     std::snprintf(name, sizeof name, "seq%03d", idx);
-    data::SequenceMeta meta;
-    meta.name = name;
-    meta.num_frames = static_cast<int>(sc.T_base_cam.size());
-    meta.height = ro0.camera.height;
-    meta.width = ro0.camera.width;
-    meta.K = ro0.camera.K();
-    meta.T_ee_cam = pr.T_ee_cam;
+    data::SequenceMeta meta = data::camera_sequence_meta(
+        name, static_cast<int>(sc.T_base_cam.size()), ro0.camera, pr.T_ee_cam);
     meta.has_depth = meta.has_tip_mask = meta.has_tool_mask = true;
     writer.begin_sequence(meta);
     renderer.mutable_options().exposure = sc.exposure;

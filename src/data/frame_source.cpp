@@ -76,17 +76,32 @@ class QuietDecoder {
   int saved_;
 };
 
-// A recorded frame's bookkeeping: no ground truth, frame `next` of segment 0 stamped at
-// next / rate_hz; `next` moves on.
-void deliver_recorded(SourceFrame& out, long& next, double rate_hz) {
-  out.clear_truth();
-  out.index = next;
-  out.segment = 0;
-  out.stamp_s = static_cast<double>(next) / rate_hz;
-  ++next;
-}
+// What the video, folder and HDF5 sources share: a frame size, rate and count fixed at open, the
+// index of the frame delivered next, and never a robot to drive.
+class RecordedSource : public FrameSource {
+ public:
+  double nominal_rate_hz() const override { return rate_; }
+  long frame_count() const override { return count_; }
+  cv::Size frame_size() const override { return size_; }
+  bool recorded() const override { return true; }
 
-class VideoSource final : public FrameSource {
+ protected:
+  // A frame's bookkeeping without ground truth: frame `next_` of segment 0, stamped at
+  // next_ / rate; `next_` moves on.
+  void deliver(SourceFrame& out) {
+    out.clear_truth();
+    out.index = next_;
+    out.segment = 0;
+    out.stamp_s = static_cast<double>(next_) / rate_;
+    ++next_;
+  }
+
+  cv::Size size_;
+  double rate_ = 0.0;
+  long count_ = -1, next_ = 0;
+};
+
+class VideoSource final : public RecordedSource {
  public:
   VideoSource(const std::string& path, bool count_frames) : path_(path) {
     require_exists(path);
@@ -106,7 +121,7 @@ class VideoSource final : public FrameSource {
     }
     size_ = first_.size();
     const double fps = cap_.get(cv::CAP_PROP_FPS);
-    fps_ = std::isfinite(fps) && fps > 1.0 ? fps : 25.0;
+    rate_ = std::isfinite(fps) && fps > 1.0 ? fps : 25.0;
     if (!count_frames) {
       const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
       count_ = std::isfinite(n) && n >= 1.0 ? static_cast<long>(n) : -1;
@@ -124,7 +139,7 @@ class VideoSource final : public FrameSource {
       cv::cvtColor(first_, out.rgb, cv::COLOR_BGR2RGB);
       first_.release();
     }
-    deliver_recorded(out, next_, fps_);
+    deliver(out);
     return true;
   }
   bool skip() override {
@@ -136,10 +151,6 @@ class VideoSource final : public FrameSource {
     ++next_;
     return true;
   }
-  double nominal_rate_hz() const override { return fps_; }
-  long frame_count() const override { return count_; }
-  cv::Size frame_size() const override { return size_; }
-  bool recorded() const override { return true; }
   std::string describe() const override { return path_; }
 
  private:
@@ -147,40 +158,35 @@ class VideoSource final : public FrameSource {
   cv::VideoCapture cap_;
   cv::Mat first_;  // decoded at open, delivered by the first grab()
   cv::Mat bgr_;
-  cv::Size size_;
-  double fps_ = 25.0;
-  long count_ = -1, next_ = 0;
 };
 
-class FolderSource final : public FrameSource {
+class FolderSource final : public RecordedSource {
  public:
-  FolderSource(const std::string& dir, double rate_hz) : dir_(dir), rate_(rate_hz) {
+  FolderSource(const std::string& dir, double rate_hz) : dir_(dir) {
     if (!(std::isfinite(rate_hz) && rate_hz > 0.0))
       throw std::invalid_argument(dir + ": frame rate must be > 0, got " + std::to_string(rate_hz));
     require_exists(dir);
     files_ = list_images(dir);
     size_ = decode(0).size();
+    rate_ = rate_hz;
+    count_ = static_cast<long>(files_.size());
   }
 
   bool grab(const FrameRequest&, SourceFrame& out) override {
-    if (next_ >= static_cast<long>(files_.size())) return false;
+    if (next_ >= count_) return false;
     const cv::Mat& bgr = decode(next_);
     if (bgr.size() != size_)
       throw DataError(files_[next_] + ": image is " + size_str(bgr.size()) + ", the first (" +
                       files_[0] + ") is " + size_str(size_));
     cv::cvtColor(bgr, out.rgb, cv::COLOR_BGR2RGB);
-    deliver_recorded(out, next_, rate_);
+    deliver(out);
     return true;
   }
   bool skip() override {
-    if (next_ >= static_cast<long>(files_.size())) return false;
+    if (next_ >= count_) return false;
     ++next_;
     return true;
   }
-  double nominal_rate_hz() const override { return rate_; }
-  long frame_count() const override { return static_cast<long>(files_.size()); }
-  cv::Size frame_size() const override { return size_; }
-  bool recorded() const override { return true; }
   std::string describe() const override { return dir_; }
 
  private:
@@ -191,17 +197,15 @@ class FolderSource final : public FrameSource {
   }
 
   std::string dir_;
-  double rate_;
   std::vector<std::string> files_;
   cv::Mat bgr_;
-  cv::Size size_;
-  long next_ = 0;
 };
 
-class Hdf5Source final : public FrameSource {
+class Hdf5Source final : public RecordedSource {
  public:
   Hdf5Source(const std::string& path, const Hdf5SourceOptions& opt)
       : file_(require_exists(path)), opt_(opt) {
+    count_ = 0;
     names_ = opt.sequences.empty() ? file_.names() : opt.sequences;
     for (const auto& n : names_) {
       const SequenceMeta& m = file_.meta(n);  // throws naming an unknown sequence
@@ -244,10 +248,6 @@ class Hdf5Source final : public FrameSource {
     ++next_;
     return true;
   }
-  double nominal_rate_hz() const override { return rate_; }
-  long frame_count() const override { return count_; }
-  cv::Size frame_size() const override { return size_; }
-  bool recorded() const override { return true; }
   std::string describe() const override { return file_.path(); }
 
  private:
@@ -265,9 +265,6 @@ class Hdf5Source final : public FrameSource {
   std::vector<std::string> names_;
   size_t seq_ = 0;
   int in_seq_ = 0;
-  long count_ = 0, next_ = 0;
-  double rate_ = 10.0;
-  cv::Size size_;
 };
 
 }  // namespace

@@ -179,6 +179,20 @@ struct SequenceFile::Impl {
   }
 };
 
+SequenceMeta camera_sequence_meta(const std::string& name, int num_frames,
+                                  const core::PinholeCamera& camera,
+                                  const Eigen::Matrix4d& T_ee_cam) {
+  SequenceMeta m;
+  m.name = name;
+  m.num_frames = num_frames;
+  m.height = camera.height;
+  m.width = camera.width;
+  m.K = camera.K();
+  m.T_ee_cam = T_ee_cam;
+  if (camera.has_distortion()) m.dist.assign(camera.dist.begin(), camera.dist.end());
+  return m;
+}
+
 SequenceFile::SequenceFile(const std::string& path) : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
   {

@@ -70,6 +70,14 @@ inline std::string write_valid(const fs::path& p, std::vector<data::Frame>* fram
   return p.string();
 }
 
+/// `n` identity poses, laid out as the T_base_ee dataset stores them ([n,4,4] row-major).
+inline std::vector<double> identity_poses(int n) {
+  std::vector<double> p(16 * n, 0.0);
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < 4; ++d) p[16 * i + 5 * d] = 1.0;
+  return p;
+}
+
 // Rewrites one dataset of sequence "a" with the given type/shape/content.
 inline void replace_dataset(const std::string& file, const std::string& field, hid_t type,
                             std::vector<hsize_t> dims, const void* data) {

@@ -30,6 +30,17 @@ std::string error_of(const std::string& file) {
   return "";
 }
 
+// SequenceFile refuses a fresh valid file `name` whose /sequences/a/<field> replace_dataset has
+// replaced (type -1: removed), with a message containing each of `parts`.
+void expect_refused_with(const std::string& name, const std::string& field, hid_t type,
+                         std::vector<hsize_t> dims, const void* data,
+                         std::initializer_list<const char*> parts) {
+  const auto file = write_valid(tmp_dir() / name);
+  replace_dataset(file, field, type, std::move(dims), data);
+  const auto err = error_of(file);
+  for (const char* part : parts) EXPECT_NE(err.find(part), std::string::npos) << err;
+}
+
 }  // namespace
 
 TEST(Sequence, RoundTripIsExact) {
@@ -63,6 +74,23 @@ TEST(Sequence, RoundTripIsExact) {
   EXPECT_THROW(f.read_frame("a", 4), std::out_of_range);
 }
 
+TEST(Sequence, CameraMetaCarriesSizeIntrinsicsAndDistortionOnlyWhenThereIsSome) {
+  core::PinholeCamera cam = core::PinholeCamera::from_hfov(64, 48, 1.0);
+  const Eigen::Matrix4d T = core::make_transform(core::exp_so3({0.1, 0, 0}), {0, 0, 0.02});
+  const data::SequenceMeta plain = data::camera_sequence_meta("p", 5, cam, T);
+  EXPECT_EQ(plain.name, "p");
+  EXPECT_EQ(plain.num_frames, 5);
+  EXPECT_EQ(plain.width, 64);
+  EXPECT_EQ(plain.height, 48);
+  EXPECT_EQ(plain.K, cam.K());
+  EXPECT_EQ(plain.T_ee_cam, T);
+  EXPECT_TRUE(plain.dist.empty());
+  EXPECT_FALSE(plain.has_depth || plain.has_tip_mask || plain.has_tool_mask);
+  cam.dist = {0.1, -0.02, 0.001, 0.0, 0.003};
+  EXPECT_EQ(data::camera_sequence_meta("d", 5, cam, T).dist,
+            (std::vector<double>{0.1, -0.02, 0.001, 0.0, 0.003}));
+}
+
 TEST(Sequence, ReadsOnlyTheRequestedLabelFields) {
   const fs::path p = tmp_dir() / "fields.h5";
   std::vector<data::Frame> frames;
@@ -87,65 +115,36 @@ TEST(Sequence, ReadsOnlyTheRequestedLabelFields) {
 }
 
 TEST(Sequence, RejectsMissingDataset) {
-  const auto file = write_valid(tmp_dir() / "missing.h5");
-  replace_dataset(file, "T_ee_cam", -1, {}, nullptr);
-  const auto err = error_of(file);
-  EXPECT_NE(err.find("missing.h5"), std::string::npos) << err;
-  EXPECT_NE(err.find("/sequences/a/T_ee_cam"), std::string::npos) << err;
-  EXPECT_NE(err.find("missing dataset"), std::string::npos) << err;
+  expect_refused_with("missing.h5", "T_ee_cam", -1, {}, nullptr,
+                      {"missing.h5", "/sequences/a/T_ee_cam", "missing dataset"});
 }
 
 TEST(Sequence, RejectsWrongDtype) {
-  const auto file = write_valid(tmp_dir() / "dtype.h5");
-  std::vector<float> poses(4 * 16, 0.f);
-  replace_dataset(file, "T_base_ee", H5T_NATIVE_FLOAT, {4, 4, 4}, poses.data());
-  const auto err = error_of(file);
-  EXPECT_NE(err.find("/sequences/a/T_base_ee"), std::string::npos) << err;
-  EXPECT_NE(err.find("wrong dtype float32, expected float64"), std::string::npos) << err;
+  const std::vector<float> poses(4 * 16, 0.f);
+  expect_refused_with("dtype.h5", "T_base_ee", H5T_NATIVE_FLOAT, {4, 4, 4}, poses.data(),
+                      {"/sequences/a/T_base_ee", "wrong dtype float32, expected float64"});
 }
 
 TEST(Sequence, RejectsWrongShape) {
-  const auto file = write_valid(tmp_dir() / "shape.h5");
-  std::vector<float> depth(4 * 6 * 7, 0.f);
-  replace_dataset(file, "depth", H5T_NATIVE_FLOAT, {4, 6, 7}, depth.data());
-  const auto err = error_of(file);
-  EXPECT_NE(err.find("/sequences/a/depth"), std::string::npos) << err;
-  EXPECT_NE(err.find("wrong shape [4,6,7], expected [4,6,8]"), std::string::npos) << err;
+  const std::vector<float> depth(4 * 6 * 7, 0.f);
+  expect_refused_with("shape.h5", "depth", H5T_NATIVE_FLOAT, {4, 6, 7}, depth.data(),
+                      {"/sequences/a/depth", "wrong shape [4,6,7], expected [4,6,8]"});
 }
 
 TEST(Sequence, RejectsFrameCountMismatch) {
-  const auto file = write_valid(tmp_dir() / "count.h5");
-  std::vector<double> poses(3 * 16, 0.0);
-  for (int i = 0; i < 3; ++i)
-    for (int d = 0; d < 4; ++d) poses[16 * i + 5 * d] = 1.0;
-  replace_dataset(file, "T_base_ee", H5T_NATIVE_DOUBLE, {3, 4, 4}, poses.data());
-  const auto err = error_of(file);
-  EXPECT_NE(err.find("/sequences/a/T_base_ee"), std::string::npos) << err;
-  EXPECT_NE(err.find("frame-count mismatch: 3 poses for 4 images"), std::string::npos) << err;
+  expect_refused_with("count.h5", "T_base_ee", H5T_NATIVE_DOUBLE, {3, 4, 4},
+                      identity_poses(3).data(),
+                      {"/sequences/a/T_base_ee", "frame-count mismatch: 3 poses for 4 images"});
 }
 
 TEST(Sequence, RejectsNonFiniteAndNonRigidPose) {
-  std::vector<double> poses(4 * 16, 0.0);
-  for (int i = 0; i < 4; ++i)
-    for (int d = 0; d < 4; ++d) poses[16 * i + 5 * d] = 1.0;
-  {
-    const auto file = write_valid(tmp_dir() / "nan.h5");
-    auto p = poses;
-    p[16 * 2 + 3] = std::nan("");
-    replace_dataset(file, "T_base_ee", H5T_NATIVE_DOUBLE, {4, 4, 4}, p.data());
-    const auto err = error_of(file);
-    EXPECT_NE(err.find("/sequences/a/T_base_ee: frame 2"), std::string::npos) << err;
-    EXPECT_NE(err.find("non-finite"), std::string::npos) << err;
-  }
-  {
-    const auto file = write_valid(tmp_dir() / "scaled.h5");
-    auto p = poses;
-    p[16 * 1 + 0] = 1.5;  // scaled, not a rotation
-    replace_dataset(file, "T_base_ee", H5T_NATIVE_DOUBLE, {4, 4, 4}, p.data());
-    const auto err = error_of(file);
-    EXPECT_NE(err.find("/sequences/a/T_base_ee: frame 1"), std::string::npos) << err;
-    EXPECT_NE(err.find("orthonormal"), std::string::npos) << err;
-  }
+  std::vector<double> nan = identity_poses(4), scaled = identity_poses(4);
+  nan[16 * 2 + 3] = std::nan("");
+  scaled[16 * 1 + 0] = 1.5;  // not a rotation
+  expect_refused_with("nan.h5", "T_base_ee", H5T_NATIVE_DOUBLE, {4, 4, 4}, nan.data(),
+                      {"/sequences/a/T_base_ee: frame 2", "non-finite"});
+  expect_refused_with("scaled.h5", "T_base_ee", H5T_NATIVE_DOUBLE, {4, 4, 4}, scaled.data(),
+                      {"/sequences/a/T_base_ee: frame 1", "orthonormal"});
 }
 
 TEST(Sequence, RejectsTruncatedFile) {

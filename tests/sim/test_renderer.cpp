@@ -115,13 +115,7 @@ TEST(Renderer, ReprojectionWithLoggedPosesLandsWhereTheSurfaceIsDrawn) {
                                .string();
   {
     data::SequenceWriter w(path);
-    data::SequenceMeta m;
-    m.name = "s";
-    m.num_frames = pr.frames;
-    m.height = cam.height;
-    m.width = cam.width;
-    m.K = cam.K();
-    m.T_ee_cam = pr.T_ee_cam;
+    data::SequenceMeta m = data::camera_sequence_meta("s", pr.frames, cam, pr.T_ee_cam);
     m.has_depth = true;
     w.begin_sequence(m);
     for (int i = 0; i < pr.frames; ++i) {

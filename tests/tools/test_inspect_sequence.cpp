@@ -25,13 +25,6 @@ void expect_one_line(const std::string& file, const std::vector<std::string>& ne
   EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
 }
 
-std::vector<double> identity_poses(int n) {
-  std::vector<double> p(16 * n, 0.0);
-  for (int i = 0; i < n; ++i)
-    for (int d = 0; d < 4; ++d) p[16 * i + 5 * d] = 1.0;
-  return p;
-}
-
 }  // namespace
 
 TEST(InspectSequence, AcceptsAValidFile) {

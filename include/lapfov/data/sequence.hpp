@@ -26,6 +26,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "lapfov/core/camera.hpp"
 #include "lapfov/data/errors.hpp"
 
 namespace lapfov::data {
@@ -41,6 +42,12 @@ struct SequenceMeta {
   std::vector<double> dist;  ///< empty = no distortion
   bool has_depth = false, has_tip_mask = false, has_tool_mask = false;
 };
+
+/// The metadata of `num_frames` frames from `camera` (its size, K and, when it has any, its
+/// distortion) mounted at `T_ee_cam`; no ground-truth field is set.
+SequenceMeta camera_sequence_meta(const std::string& name, int num_frames,
+                                  const core::PinholeCamera& camera,
+                                  const Eigen::Matrix4d& T_ee_cam);
 
 /// Which label fields read_frame decodes; the image and the pose always come. Each field is a
 /// separate gzip-compressed dataset, so reading only what a caller uses saves its decode (on the
