@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "common/run_tool.hpp"
 #include "lapfov/app/cli.hpp"
 #include "lapfov/core/spelling.hpp"
 
@@ -62,19 +63,17 @@ struct Tool {
   }
 };
 
-class Cli : public ::testing::Test {
+class Cli : public lapfov::testing::DirTest {
  protected:
+  Cli() : DirTest("lapfov_cli_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("lapfov_cli_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    DirTest::SetUp();
     fs::create_directories(dir_ / "cfg");
   }
-  void TearDown() override { fs::remove_all(dir_); }
   std::string write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name) << text;
-    return (dir_ / name).string();
+    return p(name);
   }
-  fs::path dir_;
 };
 
 std::size_t lines(const std::string& s) {

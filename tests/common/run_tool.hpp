@@ -1,6 +1,7 @@
 #pragma once
 // Runs a command line through the shell the way a user would, for the executables' tests: its
-// exit code (128 + the signal if one killed it) and what it printed; and a folder per test.
+// exit code (128 + the signal if one killed it) and what it printed; and a folder per test (as a
+// path, or as a fixture).
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -46,6 +48,21 @@ inline std::filesystem::path per_test_dir(const std::string& prefix) {
   std::filesystem::create_directories(dir);
   return dir;
 }
+
+/// A test fixture whose every test gets a fresh per_test_dir(prefix) as `dir_`, removed after
+/// it; p(name) is a path in it. A derived fixture's SetUp calls DirTest::SetUp() first.
+class DirTest : public ::testing::Test {
+ protected:
+  explicit DirTest(std::string prefix) : prefix_(std::move(prefix)) {}
+  void SetUp() override { dir_ = per_test_dir(prefix_); }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+
+  std::filesystem::path dir_;
+
+ private:
+  std::string prefix_;
+};
 
 /// `LAPFOV_BIN_DIR/<tool_and_args>`: an executable of this build.
 inline std::string bin(const std::string& tool_and_args) {

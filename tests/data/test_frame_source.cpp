@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "common/run_tool.hpp"
 #include "data/sequence_fixtures.hpp"
 #include "lapfov/data/frame_source.hpp"
 
@@ -54,17 +55,9 @@ std::string data_error(F&& f) {
   return "";
 }
 
-class FrameSource : public ::testing::Test {
+class FrameSource : public lapfov::testing::DirTest {
  protected:
-  void SetUp() override {
-    // One folder per process: ctest runs the test cases as parallel processes.
-    dir_ = fs::temp_directory_path() / ("lapfov_fs_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  FrameSource() : DirTest("lapfov_fs_") {}
 
   std::string write_video() const {
     const std::string path = p("clip.avi");
@@ -119,8 +112,6 @@ class FrameSource : public ::testing::Test {
     w.close();
     return path;
   }
-
-  fs::path dir_;
 };
 
 }  // namespace

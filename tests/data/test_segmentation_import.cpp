@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <random>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -26,6 +27,13 @@ std::string error_of(F&& f) {
     return e.what();
   }
   return "(no error)";
+}
+
+// `f` throws a DataError whose message contains `part`.
+template <class F>
+void expect_error(F&& f, const std::string& part) {
+  const std::string what = error_of(std::forward<F>(f));
+  EXPECT_NE(what.find(part), std::string::npos) << what;
 }
 
 }  // namespace
@@ -68,14 +76,13 @@ TEST(CocoRle, EncodeDecodeRoundTripOnRandomMasks) {
 }
 
 TEST(CocoRle, RejectsBadRuns) {
-  EXPECT_NE(error_of([] {
-              coco_rle_to_mask({1, 2, 3}, 2, 2, "a.json");
-            }).find("a.json: RLE counts sum to 6, not h*w = 2*2 = 4"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { coco_rle_decode_string("0X", "a"); }).find("ends inside a count"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { coco_rle_decode_string("1 2", "a"); }).find("outside '0'..'o'"),
-            std::string::npos);
+  expect_error(
+      [] {
+        coco_rle_to_mask({1, 2, 3}, 2, 2, "a.json");
+      },
+      "a.json: RLE counts sum to 6, not h*w = 2*2 = 4");
+  expect_error([] { coco_rle_decode_string("0X", "a"); }, "ends inside a count");
+  expect_error([] { coco_rle_decode_string("1 2", "a"); }, "outside '0'..'o'");
 }
 
 TEST(FillPolygon, CornerOriginFillsPixelsWhoseCentreIsInside) {
@@ -115,18 +122,21 @@ TEST(FillPolygon, CentreOriginIncludesTheOutline) {
 
 TEST(FillPolygon, RejectsVerticesOutsideTheImageAndDegeneratePolygons) {
   cv::Mat m = cv::Mat::zeros(10, 12, CV_8UC1);
-  EXPECT_NE(error_of([&] {
-              fill_polygon(m, {{0, 0}, {12.5, 0}, {0, 10}}, PixelConvention::kCornerOrigin, "s");
-            }).find("s: polygon vertex (12.5, 0) outside the 12x10 image"),
-            std::string::npos);
-  EXPECT_NE(error_of([&] {
-              fill_polygon(m, {{0, 0}, {11.5, 0}, {0, 10}}, PixelConvention::kCentreOrigin, "s");
-            }).find("polygon vertex (0, 10) outside"),
-            std::string::npos);
-  EXPECT_NE(error_of([&] {
-              fill_polygon(m, {{0, 0}, {1, 1}}, PixelConvention::kCornerOrigin, "s");
-            }).find("2 vertices"),
-            std::string::npos);
+  expect_error(
+      [&] {
+        fill_polygon(m, {{0, 0}, {12.5, 0}, {0, 10}}, PixelConvention::kCornerOrigin, "s");
+      },
+      "s: polygon vertex (12.5, 0) outside the 12x10 image");
+  expect_error(
+      [&] {
+        fill_polygon(m, {{0, 0}, {11.5, 0}, {0, 10}}, PixelConvention::kCentreOrigin, "s");
+      },
+      "polygon vertex (0, 10) outside");
+  expect_error(
+      [&] {
+        fill_polygon(m, {{0, 0}, {1, 1}}, PixelConvention::kCornerOrigin, "s");
+      },
+      "2 vertices");
 }
 
 TEST(Xml, ParsesElementsAttributesEntitiesAndComments) {
@@ -148,20 +158,16 @@ TEST(Xml, ParsesElementsAttributesEntitiesAndComments) {
 }
 
 TEST(Xml, MalformedInputNamesTheLine) {
-  EXPECT_NE(error_of([] {
-              parse_xml("<a>\n<b></a>", "f.xml");
-            }).find("f.xml:2: malformed XML: </a> closes <b> (line 2)"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { parse_xml("<a>\n<b/>\n", "f.xml"); }).find("<a> (line 1) is not closed"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { parse_xml("<a x=1/>", "f.xml"); }).find("is not quoted"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { parse_xml("<a>&nbsp;</a>", "f.xml"); }).find("unknown entity &nbsp;"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { parse_xml("<a/><b/>", "f.xml"); }).find("content after the root"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { parse_xml("", "f.xml"); }).find("expected the root element"),
-            std::string::npos);
+  struct Case {
+    const char* xml;
+    const char* error;
+  };
+  for (const Case& c :
+       {Case{"<a>\n<b></a>", "f.xml:2: malformed XML: </a> closes <b> (line 2)"},
+        Case{"<a>\n<b/>\n", "<a> (line 1) is not closed"}, Case{"<a x=1/>", "is not quoted"},
+        Case{"<a>&nbsp;</a>", "unknown entity &nbsp;"}, Case{"<a/><b/>", "content after the root"},
+        Case{"", "expected the root element"}})
+    expect_error([&] { parse_xml(c.xml, "f.xml"); }, c.error);
 }
 
 TEST(SegmentationFolderWriter, WritesAReadableFolderAndRemovesItUnlessFinished) {
@@ -173,7 +179,7 @@ TEST(SegmentationFolderWriter, WritesAReadableFolderAndRemovesItUnlessFinished) 
   {
     SegmentationFolderWriter w(dir.string());
     w.write(s);
-    EXPECT_NE(error_of([&] { w.write(s); }).find("'a' written twice"), std::string::npos);
+    expect_error([&] { w.write(s); }, "'a' written twice");
   }  // not finished: removed
   EXPECT_FALSE(fs::exists(dir / "images" / "a.png"));
   {
@@ -186,9 +192,7 @@ TEST(SegmentationFolderWriter, WritesAReadableFolderAndRemovesItUnlessFinished) 
   EXPECT_EQ(cv::countNonZero(back.mask != s.mask), 0);
   EXPECT_EQ(cv::imread((dir / "masks" / "a.png").string(), cv::IMREAD_UNCHANGED).at<uchar>(1, 2),
             255);
-  EXPECT_NE(error_of([&] {
-              SegmentationFolderWriter again(dir.string());
-            }).find("already holds a segmentation set"),
-            std::string::npos);
+  expect_error([&] { SegmentationFolderWriter again(dir.string()); },
+               "already holds a segmentation set");
   fs::remove_all(dir);
 }

@@ -62,6 +62,16 @@ void set_width_attr(const std::string& path, double w) {
   H5Fclose(f);
 }
 
+// read_heatmap(path) throws a DataError whose message contains `part`.
+void expect_load_error(const std::string& path, const std::string& part) {
+  try {
+    read_heatmap(path);
+    ADD_FAILURE() << path << ": loaded, expected an error with \"" << part << "\"";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 
 TEST(HeatmapIo, RoundTrip) {
@@ -90,12 +100,7 @@ TEST(HeatmapIo, PartialHasNoHeatmap) {
   f.heatmap = cv::Mat();
   write_heatmap_file(p, f);
   EXPECT_TRUE(read_heatmap_file(p).partial);
-  try {
-    read_heatmap(p);
-    FAIL();
-  } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("partial"), std::string::npos) << e.what();
-  }
+  expect_load_error(p, "partial");
   fs::remove(p);
 }
 
@@ -103,12 +108,7 @@ TEST(HeatmapIo, NanAtLoadIsAClearError) {
   const std::string p = tmp("nan.h5");
   write_heatmap_file(p, sample_file());
   poke_heatmap(p, NAN);
-  try {
-    read_heatmap(p);
-    FAIL();
-  } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("/heatmap: contains NaN"), std::string::npos) << e.what();
-  }
+  expect_load_error(p, "/heatmap: contains NaN");
   fs::remove(p);
 }
 
@@ -116,13 +116,7 @@ TEST(HeatmapIo, WrongSizeAtLoadIsAClearError) {
   const std::string p = tmp("size.h5");
   write_heatmap_file(p, sample_file());
   set_width_attr(p, 64);
-  try {
-    read_heatmap(p);
-    FAIL();
-  } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("does not match the image size"), std::string::npos)
-        << e.what();
-  }
+  expect_load_error(p, "does not match the image size");
   fs::remove(p);
 }
 

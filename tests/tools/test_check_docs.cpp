@@ -1,21 +1,19 @@
 // scripts/check_docs.sh, the docs-against-the-tree check CI runs, on made-up trees.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <string>
-#include <utility>
+
+#include "common/run_tool.hpp"
 
 namespace fs = std::filesystem;
+using lapfov::testing::Capture;
 
 // scripts/check_docs.sh on a small made-up tree: every kind of broken reference is reported, a
 // clean tree passes.
 TEST(CheckDocs, ReportsEveryKindOfBrokenReference) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("lapfov_check_docs_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const fs::path dir = lapfov::testing::per_test_dir("lapfov_check_docs_");
   fs::create_directories(dir / "scripts");
   fs::create_directories(dir / "docs");
   fs::create_directories(dir / "configs");
@@ -28,29 +26,25 @@ TEST(CheckDocs, ReportsEveryKindOfBrokenReference) {
   std::ofstream(dir / "docs" / "f.md") << "# F\n## Exit codes\n[back](../README.md)\n";
   auto check = [&](const std::string& readme) {
     std::ofstream(dir / "README.md") << readme;
-    const fs::path log = dir / "log.txt";
-    const int st = std::system(
-        ((dir / "scripts" / "check_docs.sh").string() + " > " + log.string() + " 2>&1").c_str());
-    std::ifstream in(log);
-    return std::make_pair(WEXITSTATUS(st), std::string((std::istreambuf_iterator<char>(in)),
-                                                       std::istreambuf_iterator<char>()));
+    return lapfov::testing::run_command((dir / "scripts" / "check_docs.sh").string(),
+                                        dir / "log.txt", Capture::kStdoutAndStderr);
   };
   const auto ok = check(
       "# T\n[f](docs/f.md#exit-codes) [t](#t)\n```sh\nbuild/bin/tool --out data/x.h5 --seed 1\n"
       "build/bin/tool --config configs/a.yaml --out data/x.h5/y\n# yours: mine/\n"
       "build/bin/tool --out mine/z\n```\n");
-  EXPECT_EQ(ok.first, 0) << ok.second;
+  EXPECT_EQ(ok.code, 0) << ok.output;
   const auto bad = check(
       "# T\n[s](../shared/SPEC.md) [a](docs/f.md#nope) [g](docs/gone.md)\n```sh\n"
       "build/bin/tool --seeed 1 --config configs/b.yaml\nbuild/bin/nosuch --out y\n"
       "scripts/run_main.sh\nbuild/bin/tool --out z data/never.h5\n```\n");
-  EXPECT_EQ(bad.first, 1) << bad.second;
+  EXPECT_EQ(bad.code, 1) << bad.output;
   for (const char* needle :
        {"link ../shared/SPEC.md: points outside the repository",
         "link docs/f.md#nope: no heading #nope in docs/f.md", "link docs/gone.md: no such file",
         "tool --seeed: no such option in the sources", "configs/b.yaml: no such file",
         "no executable target 'nosuch' in CMake", "scripts/run_main.sh: no such file",
         "data/never.h5: no such file, and no earlier command writes it"})
-    EXPECT_NE(bad.second.find(needle), std::string::npos) << needle << "\n" << bad.second;
+    EXPECT_NE(bad.output.find(needle), std::string::npos) << needle << "\n" << bad.output;
   fs::remove_all(dir);
 }

@@ -74,15 +74,9 @@ std::string base64(const std::vector<uchar>& bytes) {
   return out;
 }
 
-class ImportSegmentation : public ::testing::Test {
+class ImportSegmentation : public lapfov::testing::DirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("lapfov_impseg_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  ImportSegmentation() : DirTest("lapfov_impseg_") {}
 
   // Imports and checks every written sample against `expected` (id -> mask 0/1, image).
   void expect_import(const std::string& args, const std::string& out,
@@ -114,7 +108,6 @@ class ImportSegmentation : public ::testing::Test {
         << "one line expected: " << r.output;
     EXPECT_FALSE(fs::exists(dir_ / "x" / "images")) << args << ": a refused import wrote images";
   }
-  fs::path dir_;
 };
 
 }  // namespace

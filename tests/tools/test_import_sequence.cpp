@@ -11,36 +11,27 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/run_tool.hpp"
 #include "lapfov/data/sequence.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct ToolRun {
-  int code;
-  std::string err;
-};
+using lapfov::testing::ToolRun;
 
 // Runs `args` (a tool name and its arguments) from the folder `cwd` (empty: this one).
 ToolRun run(const std::string& args, const fs::path& cwd = {}) {
-  const fs::path log =
-      fs::temp_directory_path() / ("lapfov_tool_" + std::to_string(::getpid()) + ".log");
-  const std::string cmd = (cwd.empty() ? "" : "cd '" + cwd.string() + "' && ") +
-                          std::string(LAPFOV_BIN_DIR) + "/" + args + " > /dev/null 2> " +
-                          log.string();
-  const int st = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(st), ss.str()};
+  return lapfov::testing::run_command(
+      (cwd.empty() ? "" : "cd '" + cwd.string() + "' && ") + lapfov::testing::bin(args),
+      fs::temp_directory_path() / ("lapfov_tool_" + std::to_string(::getpid()) + ".log"));
 }
 
-class ImportSequence : public ::testing::Test {
+class ImportSequence : public lapfov::testing::DirTest {
  protected:
+  ImportSequence() : DirTest("lapfov_import_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("lapfov_import_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    DirTest::SetUp();
     fs::create_directories(dir_ / "img");
     for (int i = 0; i < 3; ++i) {
       cv::Mat im(24, 32, CV_8UC3, cv::Scalar(10 * i, 20, 30 + i));
@@ -56,7 +47,6 @@ class ImportSequence : public ::testing::Test {
   void write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name) << text;
   }
-  std::string p(const std::string& name) const { return (dir_ / name).string(); }
   // What an import left in the folder under the output's name (out.h5, out.h5.partial-*).
   std::vector<std::string> outputs() const {
     std::vector<std::string> found;
@@ -68,9 +58,10 @@ class ImportSequence : public ::testing::Test {
   // Each mistake: exit 2, one line holding `needle`, and no output file, partial or not.
   void expect_refused(const std::string& c, const std::string& needle) const {
     const ToolRun r = run(c);
-    EXPECT_EQ(r.code, 2) << c << "\n" << r.err;
-    EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+    EXPECT_EQ(r.code, 2) << c << "\n" << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << "stderr: " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1)
+        << "one line expected: " << r.output;
     EXPECT_TRUE(outputs().empty()) << c << " left " << outputs().front();
   }
   std::string cmd(const std::string& poses, const std::string& calib,
@@ -78,14 +69,13 @@ class ImportSequence : public ::testing::Test {
     return "import_sequence " + (src.empty() ? "--images " + p("img") : src) + " --poses " + poses +
            " --calib " + calib + " --out " + p("out.h5");
   }
-  fs::path dir_;
 };
 
 }  // namespace
 
 TEST_F(ImportSequence, RoundTripOfImagesAndPoses) {
   const ToolRun r = run(cmd(p("poses.csv"), p("calib.yaml")));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   lapfov::data::SequenceFile f(p("out.h5"));
   ASSERT_EQ(f.names().size(), 1u);
   const auto& m = f.meta(f.names()[0]);
@@ -125,7 +115,7 @@ TEST_F(ImportSequence, WritesToolMasksFromASegmenter) {
   const std::string model = std::string(LAPFOV_SOURCE_DIR) + "/weights/seg_tool_phantom.pt";
   const ToolRun r = run(cmd(p("poses.csv"), p("calib.yaml"), "--images " + p("phantom")) +
                         " --tool-seg-model " + model);
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   lapfov::data::SequenceFile f(p("out.h5"));
   const auto& m = f.meta(f.names()[0]);
   EXPECT_TRUE(m.has_tool_mask);
@@ -141,7 +131,7 @@ TEST_F(ImportSequence, WritesToolMasksFromASegmenter) {
   const ToolRun bad = run(cmd(p("poses.csv"), p("calib.yaml")) + " --tool-seg-model " +
                           p("calib.yaml"));  // not a model: refused by name
   EXPECT_NE(bad.code, 0);
-  EXPECT_NE(bad.err.find("calib"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.output.find("calib"), std::string::npos) << bad.output;
 }
 #endif
 
@@ -178,7 +168,7 @@ TEST(SynthPhantom, HelpAndBadFlags) {
               .string() +
           " --frames 1");
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
+  EXPECT_NE(r.output.find("--frames"), std::string::npos) << r.output;
 }
 
 TEST(SynthPhantom, WritesAReadableSequenceFile) {
@@ -186,7 +176,7 @@ TEST(SynthPhantom, WritesAReadableSequenceFile) {
       fs::temp_directory_path() / ("lapfov_synth_" + std::to_string(::getpid()) + ".h5");
   const ToolRun r = run("synth_phantom sequences --out " + out.string() +
                         " --num-sequences 2 --frames 5 --seed 3");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   lapfov::data::SequenceFile f(out.string());
   ASSERT_EQ(f.names().size(), 2u);
   const auto& m = f.meta("seq000");
@@ -261,7 +251,7 @@ TEST_F(ImportSequence, ConfigPathsResolveAgainstTheConfigFolderFromAnyFolder) {
         "images: ../img\nposes: ../poses.csv\ncalib: ../calib.yaml\nout: ../out.h5\n"
         "name: from_config\n");
   const ToolRun r = run("import_sequence --config ../cfg/import.yaml", dir_ / "elsewhere");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   lapfov::data::SequenceFile f(p("out.h5"));
   EXPECT_EQ(f.names(), std::vector<std::string>{"from_config"});
   EXPECT_TRUE(fs::is_empty(dir_ / "elsewhere"));
@@ -296,7 +286,7 @@ TEST_F(ImportSequence, FormatsDocExamplesImport) {
                 cv::Mat(256, 320, CV_8UC3, cv::Scalar(0, 0, 0)));
   const ToolRun r =
       run(cmd(p("doc_poses.csv"), p("doc_calib.yaml"), "--images " + p("doc_frames")));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   lapfov::data::SequenceFile f(p("out.h5"));
   const auto& m = f.meta(f.names()[0]);
   EXPECT_EQ(m.num_frames, 3);
@@ -311,9 +301,7 @@ TEST_F(ImportSequence, FormatsDocExamplesImport) {
 // beside the config (../data/phantom_test.h5, the README makes it), the default models in the
 // data folder (the repository), and --out in the current folder.
 TEST(DeployConfig, UdpConfigRunsFromAnyFolder) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("lapfov_deploy_cfg_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const fs::path dir = lapfov::testing::per_test_dir("lapfov_deploy_cfg_");
   fs::create_directories(dir / "cfg");
   fs::create_directories(dir / "elsewhere");
   fs::copy_file(std::string(LAPFOV_SOURCE_DIR) + "/configs/deploy_udp.yaml",
@@ -324,7 +312,7 @@ TEST(DeployConfig, UdpConfigRunsFromAnyFolder) {
             0);
   const ToolRun r =
       run("deploy --config ../cfg/deploy_udp.yaml --quiet --out run", dir / "elsewhere");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream report(dir / "elsewhere" / "run" / "report.json");
   ASSERT_TRUE(report) << "report.json in the current folder's run/";
   std::stringstream ss;
@@ -337,10 +325,10 @@ TEST(DeployConfig, UdpConfigRunsFromAnyFolder) {
   fs::remove(dir / "data" / "phantom_test.h5");
   const ToolRun missing =
       run("deploy --config ../cfg/deploy_udp.yaml --quiet --out run2", dir / "elsewhere");
-  EXPECT_EQ(missing.code, 2) << missing.err;
-  EXPECT_NE(missing.err.find("--input ../data/phantom_test.h5: no such file or folder"),
+  EXPECT_EQ(missing.code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("--input ../data/phantom_test.h5: no such file or folder"),
             std::string::npos)
-      << missing.err;
+      << missing.output;
   fs::remove_all(dir);
 }
 #endif
