@@ -12,6 +12,7 @@ endif()
 option(LAPFOV_WITH_TORCH "Build the perception layer and its tools (needs LibTorch)" ON)
 option(LAPFOV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LAPFOV_BUILD_BENCH "Build the Google Benchmark harnesses" ON)
+option(LAPFOV_BUILD_FUZZ "Build the libFuzzer targets under fuzz/ (clang; scripts/fuzz.sh)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -40,6 +41,18 @@ if(LAPFOV_WITH_TORCH)
   endif()
 endif()
 
+if(LAPFOV_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LAPFOV_BUILD_FUZZ needs clang (libFuzzer): configure with "
+                        "-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  # Everything is built with libFuzzer's coverage and ASan/UBSan (any UB aborts); the fuzz
+  # targets add libFuzzer's main (fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(src)
 add_subdirectory(data_tools)
 add_subdirectory(train)
@@ -50,6 +63,11 @@ if(LAPFOV_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
+endif()
+
+# The fuzz targets: fuzzers (LAPFOV_BUILD_FUZZ) or, in the test build, their corpus replays.
+if(LAPFOV_BUILD_FUZZ OR LAPFOV_BUILD_TESTS)
+  add_subdirectory(fuzz)
 endif()
 
 if(LAPFOV_BUILD_BENCH)

@@ -1,6 +1,6 @@
 lapfov_test(test_core SOURCES core/test_se3.cpp core/test_enum_names.cpp DEPS lapfov::core)
 # Every folder is listed: a missing one is a CMake error, never a silently smaller suite.
-foreach(sub app data sim control robot planning tools)
+foreach(sub app data sim control robot planning tools fuzz)
   add_subdirectory(${sub})
 endforeach()
 if(LAPFOV_WITH_TORCH)

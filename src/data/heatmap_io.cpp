@@ -22,11 +22,24 @@ long* stat_field(HeatmapStats& s, int i) {
   return fields[i];
 }
 
+// Sizes a file may declare: a heatmap or histogram side, and the values of one dataset (the
+// reader allocates what the file declares before reading it).
+constexpr double kMaxSide = 1 << 16;
+constexpr hsize_t kMaxValues = hsize_t{1} << 26;
+
+// A numeric attribute holding one value; false when absent or of another shape or type (H5Aread
+// would write every element of an array attribute into `out`).
 bool read_double_attr(hid_t loc, const std::string& name, double* out) {
   h5::QuietErrors quiet;
   if (H5Aexists(loc, name.c_str()) <= 0) return false;
   Handle attr(H5Aopen(loc, name.c_str(), H5P_DEFAULT), H5Aclose);
-  return attr.valid() && H5Aread(attr.get(), H5T_NATIVE_DOUBLE, out) >= 0;
+  if (!attr.valid()) return false;
+  Handle space(H5Aget_space(attr.get()), H5Sclose);
+  Handle type(H5Aget_type(attr.get()), H5Tclose);
+  const H5T_class_t cls = H5Tget_class(type.get());
+  if (H5Sget_simple_extent_npoints(space.get()) != 1 || (cls != H5T_FLOAT && cls != H5T_INTEGER))
+    return false;
+  return H5Aread(attr.get(), H5T_NATIVE_DOUBLE, out) >= 0;
 }
 
 void write_mat(hid_t file, const std::string& name, Kind k, const cv::Mat& m, int channels,
@@ -54,11 +67,29 @@ cv::Mat read_mat(hid_t file, const std::string& name, Kind k, int cv_type, size_
     throw DataError(path + ": /" + name + ": has " + std::to_string(d.size()) +
                     " dimensions, expected " + std::to_string(ndims));
   if (d[0] == 0 || d[1] == 0) throw DataError(path + ": /" + name + ": is empty");
-  cv::Mat m(static_cast<int>(d[0]), static_cast<int>(d[1]), cv_type);
-  if (ndims == 3 && d[2] != static_cast<hsize_t>(m.channels()))
+  const hsize_t channels = static_cast<hsize_t>(CV_MAT_CN(cv_type));
+  if (ndims == 3 && d[2] != channels)
     throw DataError(path + ": /" + name + ": last dimension is " + std::to_string(d[2]) +
-                    ", expected " + std::to_string(m.channels()));
-  h5::read_all(ds.get(), k, m.data);
+                    ", expected " + std::to_string(channels));
+  if (d[0] > kMaxValues || d[1] > kMaxValues / d[0] / channels)
+    throw DataError(path + ": /" + name + ": " + std::to_string(d[0]) + "x" + std::to_string(d[1]) +
+                    " is larger than a heatmap file holds (" + std::to_string(kMaxValues) +
+                    " values)");
+  // Unfiltered data is copied from the file as stored: libhdf5 1.10 reads past its own buffer
+  // when the stored size is smaller than the shape (an unfiltered chunk of 18 bytes read as 512:
+  // found by fuzz/fuzz_heatmap_h5.cpp). Every file the writer makes stores at least the shape.
+  const hsize_t bytes = d[0] * d[1] * channels * H5Tget_size(type.get());
+  Handle dcpl(H5Dget_create_plist(ds.get()), H5Pclose);
+  if (H5Pget_nfilters(dcpl.get()) == 0 && H5Dget_storage_size(ds.get()) < bytes)
+    throw DataError(path + ": /" + name + ": " + std::to_string(H5Dget_storage_size(ds.get())) +
+                    " bytes stored for a " + std::to_string(d[0]) + "x" + std::to_string(d[1]) +
+                    " dataset of " + std::to_string(bytes) + " bytes");
+  cv::Mat m(static_cast<int>(d[0]), static_cast<int>(d[1]), cv_type);
+  try {
+    h5::read_all(ds.get(), k, m.data);
+  } catch (const std::exception& e) {
+    throw DataError(path + ": /" + name + ": " + e.what());
+  }
   return m;
 }
 
@@ -118,14 +149,18 @@ HeatmapFile read_heatmap_file(const std::string& path) {
   HeatmapFile f;
   double v = 0.0;
   f.partial = read_double_attr(root, "partial", &v) && v != 0.0;
-  if (!read_double_attr(root, "image_width", &v) || !(v >= 1.0))
+  if (!read_double_attr(root, "image_width", &v) || !(v >= 1.0 && v <= kMaxSide))
     throw DataError(path + ": attribute image_width missing or invalid");
   f.image_width = static_cast<int>(v);
-  if (!read_double_attr(root, "image_height", &v) || !(v >= 1.0))
+  if (!read_double_attr(root, "image_height", &v) || !(v >= 1.0 && v <= kMaxSide))
     throw DataError(path + ": attribute image_height missing or invalid");
   f.image_height = static_cast<int>(v);
-  for (int i = 0; i < 6; ++i)
-    if (read_double_attr(root, kStatNames[i], &v)) *stat_field(f.stats, i) = static_cast<long>(v);
+  for (int i = 0; i < 6; ++i) {
+    if (!read_double_attr(root, kStatNames[i], &v)) continue;
+    if (!(v >= 0.0 && v <= 0x1p53))  // a count: also keeps the conversion to long defined
+      throw DataError(path + ": attribute " + kStatNames[i] + " is not a count");
+    *stat_field(f.stats, i) = static_cast<long>(v);
+  }
   read_double_attr(root, "bandwidth_u", &f.bandwidth_u);
   read_double_attr(root, "bandwidth_v", &f.bandwidth_v);
   std::istringstream src(h5::read_string_attr(root, "sources"));

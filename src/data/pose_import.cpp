@@ -213,6 +213,10 @@ Calibration read_calibration_yaml(const std::string& path, bool require_T_ee_cam
   if (!root.IsMap()) throw DataError(path + ": the top level must be a map of K, T_ee_cam, ...");
   const std::vector<std::string> keys = {"K", "dist", "image_size", "T_ee_cam", "residuals"};
   for (const auto& kv : root) {
+    if (!kv.first.IsScalar())
+      throw DataError(path + ":" + std::to_string(kv.first.Mark().line + 1) +
+                      ": a key must be a name (calibration keys: K, dist, image_size, T_ee_cam, "
+                      "residuals)");
     const std::string key = kv.first.as<std::string>();
     if (std::find(keys.begin(), keys.end(), key) == keys.end())
       throw DataError(path + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown key '" +

@@ -70,7 +70,8 @@ UrParseStatus parse_ur_realtime(const std::uint8_t* data, std::size_t size,
   s.program_state = read_be_f64(data + O::kProgramState);
   if (!std::isfinite(s.time_s) || !s.q_actual_rad.allFinite() || !s.qd_actual_radps.allFinite() ||
       !s.tool_vector_actual.allFinite() || !std::isfinite(s.robot_mode) ||
-      !std::isfinite(s.safety_mode) || !std::isfinite(s.speed_scaling))
+      !std::isfinite(s.safety_mode) || !std::isfinite(s.speed_scaling) ||
+      !std::isfinite(s.program_state))
     return UrParseStatus::kNonFinite;
   out = s;
   return UrParseStatus::kOk;

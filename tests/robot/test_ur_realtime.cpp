@@ -132,6 +132,26 @@ TEST(UrRealtime, RejectsOldVersionsTruncationDesyncAndNonFinite) {
   EXPECT_EQ(s.time_s, -1);  // untouched on failure
 }
 
+// Found by fuzz/fuzz_ur_state.cpp: a NaN program state was accepted. Each field the parser
+// reads, NaN or infinite, rejects the message.
+TEST(UrRealtime, EveryFieldReadNonFiniteIsRejected) {
+  using O = UrRealtimeOffsets;
+  std::vector<std::size_t> offsets = {O::kTime, O::kRobotMode, O::kSafetyMode, O::kSpeedScaling,
+                                      O::kProgramState};
+  for (std::size_t i = 0; i < 6; ++i)
+    for (std::size_t base : {O::kQActual, O::kQdActual, O::kToolVectorActual})
+      offsets.push_back(base + 8 * i);
+  for (const std::size_t off : offsets) {
+    for (const double bad :
+         {std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::infinity()}) {
+      auto m = make_message(1116, 1.0, kQ);
+      write_be_f64(bad, m.data() + off);
+      UrRealtimeState s;
+      EXPECT_EQ(parse_ur_realtime(m.data(), m.size(), s), UrParseStatus::kNonFinite) << off;
+    }
+  }
+}
+
 TEST(UrRealtime, BigEndianHelpersRoundTrip) {
   std::uint8_t b[8];
   write_be_f64(1.0, b);  // IEEE 754 1.0 = 0x3FF0000000000000

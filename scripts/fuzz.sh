@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Fuzzes every parser of outside input (fuzz/, libFuzzer). Builds the fuzz targets in build-fuzz
+# with clang-14 (the libraries with libFuzzer's coverage and ASan/UBSan, no LibTorch), runs each
+# for SECONDS (default 20) from its seed corpus fuzz/corpus/<target>/, replays that corpus and
+# the inputs of past findings fuzz/regressions/<target>/, and prints one row per target: inputs
+# executed, coverage (libFuzzer's cov: edges, ft: features), crashes.
+#   scripts/fuzz.sh [SECONDS]          (BUILD_DIR=build-fuzz, JOBS=nproc)
+# A crash's input is kept in BUILD_DIR/fuzz-runs/<target>/ (the exit status is then 1). New
+# corpus entries go there too, never into fuzz/corpus/. Inputs that crash inside libhdf5 itself
+# are kept in fuzz/known_hdf5/ and not replayed (docs/RESULTS.md).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECONDS_PER_TARGET=${1:-20}
+BUILD_DIR=${BUILD_DIR:-build-fuzz}
+JOBS=${JOBS:-$(nproc)}
+TARGETS=(sequence_h5 heatmap_h5 pose_csv calibration_yaml config_yaml model_card ur_state
+         udp_packet)
+export CCACHE_BASEDIR="$PWD"
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DLAPFOV_BUILD_FUZZ=ON \
+  -DLAPFOV_WITH_TORCH=OFF -DLAPFOV_BUILD_TESTS=OFF -DLAPFOV_BUILD_BENCH=OFF >/dev/null
+cmake --build "$BUILD_DIR" -j "$JOBS" --target fuzzers
+# A file may declare any size: a request libhdf5 cannot satisfy is a failed read (malloc gives
+# NULL, as glibc does for a terabyte), not an abort; operator new still throws (a finding when
+# it escapes a reader). Leaks inside libhdf5 are suppressed (fuzz/lsan.supp).
+export ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=1
+export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan.supp:print_suppressions=0
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+
+stat() { sed -n "s/^stat::$1: *//p" "$2" | tail -1; }
+status=0
+rows=()
+for t in "${TARGETS[@]}"; do
+  run="$BUILD_DIR/fuzz-runs/$t"
+  rm -rf "$run"
+  mkdir -p "$run/corpus" "$run/artifacts"
+  bin="$BUILD_DIR/fuzz/fuzz_$t"
+  inputs=("fuzz/corpus/$t")
+  [ -d "fuzz/regressions/$t" ] && inputs+=("fuzz/regressions/$t")
+  "$bin" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 -timeout=25 \
+    -rss_limit_mb=4096 -artifact_prefix="$run/artifacts/" "$run/corpus" "fuzz/corpus/$t" \
+    >"$run/fuzz.log" 2>&1 || true
+  # Replay: the seed corpus and past findings, each input once (no mutation).
+  replay=ok
+  "$bin" -runs=0 -rss_limit_mb=4096 -artifact_prefix="$run/artifacts/replay-" "${inputs[@]}" \
+    >"$run/replay.log" 2>&1 || replay=FAILED
+  execs=$(stat number_of_executed_units "$run/fuzz.log")
+  cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$run/fuzz.log" | tail -1 || true)
+  crashes=$(find "$run/artifacts" -type f | wc -l)
+  [ "$crashes" -eq 0 ] && [ "$replay" = ok ] || status=1
+  rows+=("$(printf '| %-16s | %10s | %-18s | %7s | %-6s |' "$t" "${execs:-?}" "${cov:-?}" \
+    "$crashes" "$replay")")
+done
+echo
+echo "fuzz: ${SECONDS_PER_TARGET} s per target ($BUILD_DIR/fuzz-runs/<target>/fuzz.log)"
+printf '| %-16s | %10s | %-18s | %7s | %-6s |\n' target executions coverage crashes replay
+echo "|------------------|------------|--------------------|---------|--------|"
+printf '%s\n' "${rows[@]}"
+exit $status

@@ -1,0 +1,143 @@
+// Inputs the fuzz targets (fuzz/, scripts/fuzz.sh) found to break a reader, each now refused as
+// bad input (data::DataError, exit 2 in the tools), plus the neighbours of each finding written
+// on purpose. The crashing inputs themselves are replayed by ctest's fuzz_replay.* tests.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/run_tool.hpp"
+#include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/data/pose_import.hpp"
+
+namespace data = lapfov::data;
+
+namespace {
+
+class FuzzFindings : public lapfov::testing::DirTest {
+ protected:
+  FuzzFindings() : DirTest("lapfov_test_fuzz_findings") {}
+
+  // A valid heatmap file, then `edit` applied to it through the HDF5 C API (read-write).
+  std::string heatmap_with(const std::function<void(hid_t)>& edit) {
+    data::HeatmapFile f;
+    f.image_width = 16;
+    f.image_height = 12;
+    f.heatmap = cv::Mat::zeros(12, 16, CV_32FC1);
+    f.heatmap.at<float>(5, 7) = 1.0f;
+    f.tip_histogram = cv::Mat::zeros(8, 8, CV_64FC1);
+    const std::string path = p("heatmap.h5");
+    data::write_heatmap_file(path, f);
+    const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    EXPECT_GE(file, 0);
+    edit(file);
+    H5Fclose(file);
+    return path;
+  }
+
+  static void expect_refused(const std::string& path, const std::string& what) {
+    try {
+      data::read_heatmap_file(path);
+      FAIL() << "accepted; expected a DataError with '" << what << "'";
+    } catch (const data::DataError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  }
+};
+
+// Replaces the root attribute `name` by one of `n` doubles.
+void set_attr(hid_t file, const char* name, const std::vector<double>& v) {
+  H5Adelete(file, name);
+  const hsize_t n = v.size();
+  const hid_t space = v.size() == 1 ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr);
+  const hid_t attr = H5Acreate2(file, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(attr, H5T_NATIVE_DOUBLE, v.data());
+  H5Aclose(attr);
+  H5Sclose(space);
+}
+
+// Replaces /heatmap by a float dataset of `dims` whose storage `dcpl` describes (never written).
+void replace_heatmap(hid_t file, std::vector<hsize_t> dims, hid_t dcpl) {
+  H5Ldelete(file, "heatmap", H5P_DEFAULT);
+  const hid_t space = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
+  const hid_t ds =
+      H5Dcreate2(file, "heatmap", H5T_NATIVE_FLOAT, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  EXPECT_GE(ds, 0);
+  H5Dclose(ds);
+  H5Sclose(space);
+}
+
+}  // namespace
+
+// fuzz/regressions/calibration_yaml/key_not_a_scalar.yaml: a map key that is itself a list made
+// yaml-cpp's conversion throw out of the reader (not a DataError: exit 1, not 2).
+TEST_F(FuzzFindings, CalibrationKeyThatIsNotANameIsRefused) {
+  const std::string found =
+      std::string(LAPFOV_SOURCE_DIR) + "/fuzz/regressions/calibration_yaml/key_not_a_scalar.yaml";
+  EXPECT_THROW(data::read_calibration_yaml(found), data::DataError);
+  const std::string path = p("calib.yaml");
+  std::ofstream(path) << "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\n[T_ee_cam]: 1\n";
+  try {
+    data::read_calibration_yaml(path);
+    FAIL() << "accepted";
+  } catch (const data::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ":2: a key must be a name"), std::string::npos)
+        << e.what();
+  }
+}
+
+// The fuzzer's first heatmap crash: a dataset whose data cannot be read (here stored in an
+// external file that does not exist) escaped as std::runtime_error.
+TEST_F(FuzzFindings, HeatmapWhoseDataCannotBeReadIsBadInput) {
+  const std::string path = heatmap_with([](hid_t file) {
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_external(dcpl, "no_such_file.raw", 0, 12 * 16 * sizeof(float));
+    replace_heatmap(file, {12, 16}, dcpl);
+    H5Pclose(dcpl);
+  });
+  expect_refused(path, "/heatmap: HDF5 read failed");
+}
+
+// A file declares the sizes the reader allocates: a 2^20 x 2^20 heatmap (4 TiB, chunked and
+// never written, so the file stays small) is refused before any allocation.
+TEST_F(FuzzFindings, HeatmapDeclaringAHugeDatasetIsRefused) {
+  const std::string path = heatmap_with([](hid_t file) {
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    const hsize_t chunk[2] = {64, 64};
+    H5Pset_chunk(dcpl, 2, chunk);
+    replace_heatmap(file, {hsize_t{1} << 20, hsize_t{1} << 20}, dcpl);
+    H5Pclose(dcpl);
+  });
+  expect_refused(path, "/heatmap: 1048576x1048576 is larger than a heatmap file holds");
+}
+
+// Numeric attributes: a size beyond int (its conversion was undefined), a count that is NaN or
+// negative, and an array where one value belongs (H5Aread wrote every element into one double).
+TEST_F(FuzzFindings, HeatmapAttributesOutOfRangeOrOfTheWrongShapeAreRefused) {
+  expect_refused(heatmap_with([](hid_t f) { set_attr(f, "image_width", {1e300}); }),
+                 "attribute image_width missing or invalid");
+  expect_refused(heatmap_with([](hid_t f) {
+                   set_attr(f, "image_height", {12, 12, 12, 12});
+                 }),
+                 "attribute image_height missing or invalid");
+  expect_refused(heatmap_with([](hid_t f) { set_attr(f, "detections", {std::nan("")}); }),
+                 "attribute detections is not a count");
+  expect_refused(heatmap_with([](hid_t f) { set_attr(f, "missed", {-1}); }),
+                 "attribute missed is not a count");
+  // The file the edits start from is accepted.
+  EXPECT_EQ(data::read_heatmap_file(heatmap_with([](hid_t) {})).image_width, 16);
+}
+
+// fuzz/regressions/heatmap_h5/unfiltered_chunk_stored_short.h5: /tip_histogram's filter pipeline
+// emptied, its 8x8 float64 chunk stored in 18 bytes; libhdf5 read 512 bytes from that buffer
+// (ASan: heap-buffer-overflow inside H5Dread). Refused before the read.
+TEST_F(FuzzFindings, HeatmapWithUnfilteredDataStoredShortIsRefused) {
+  const std::string found = std::string(LAPFOV_SOURCE_DIR) +
+                            "/fuzz/regressions/heatmap_h5/unfiltered_chunk_stored_short.h5";
+  expect_refused(found, "/tip_histogram: 18 bytes stored for a 8x8 dataset of 512 bytes");
+}
