@@ -63,22 +63,29 @@ struct Tool {
   }
 };
 
+std::size_t lines(const std::string& s) {
+  return std::count(s.begin(), s.end(), '\n');
+}
+
 class Cli : public lapfov::testing::DirTest {
  protected:
-  Cli() : DirTest("lapfov_cli_") {}
-  void SetUp() override {
-    DirTest::SetUp();
-    fs::create_directories(dir_ / "cfg");
-  }
+  Cli() : DirTest("lapfov_cli_", {"cfg"}) {}
   std::string write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name) << text;
     return p(name);
   }
+  // A fresh Tool given `--config <name>` holding `yaml`: refused before the body runs (exit 2),
+  // in one line containing `part`.
+  void expect_config_refused(const std::string& name, const std::string& yaml,
+                             const std::string& part) {
+    Tool t;
+    const Result r = t.run({"--config", write(name, yaml)});
+    EXPECT_EQ(r.code, 2) << name;
+    EXPECT_FALSE(r.ran) << name;
+    EXPECT_EQ(lines(r.err), 1u) << r.err;
+    EXPECT_NE(r.err.find(part), std::string::npos) << r.err;
+  }
 };
-
-std::size_t lines(const std::string& s) {
-  return std::count(s.begin(), s.end(), '\n');
-}
 
 }  // namespace
 
@@ -95,31 +102,17 @@ TEST(Spelling, EditDistanceAndClosestName) {
 }
 
 TEST_F(Cli, UnknownConfigKeyIsOneLineWithFileLineAndClosestKey) {
-  const std::string cfg = write("cfg/run.yaml", "# a comment\nmotion: spiral\nmotoin: static\n");
-  Tool t;
-  const Result r = t.run({"--config", cfg});
-  EXPECT_EQ(r.code, 2);
-  EXPECT_FALSE(r.ran);
-  EXPECT_EQ(lines(r.err), 1u) << r.err;
-  EXPECT_NE(r.err.find(cfg + ":3: unknown key 'motoin'; did you mean 'motion' (--motion)?"),
-            std::string::npos)
-      << r.err;
+  expect_config_refused(
+      "cfg/run.yaml", "# a comment\nmotion: spiral\nmotoin: static\n",
+      p("cfg/run.yaml") + ":3: unknown key 'motoin'; did you mean 'motion' (--motion)?");
   // Underscore keys get an underscore suggestion; nested keys are shown as written.
-  Tool t2;
-  const Result r2 = t2.run({"--config", write("cfg/b.yaml", "relocate_perod: [1, 2]\n")});
-  EXPECT_EQ(r2.code, 2);
-  EXPECT_NE(r2.err.find(":1: unknown key 'relocate_perod'; did you mean 'relocate_period' "
-                        "(--relocate-period)?"),
-            std::string::npos)
-      << r2.err;
-  Tool t3;
-  const Result r3 = t3.run({"--config", write("cfg/c.yaml", "seg:\n  modle: a.pt\n")});
-  EXPECT_EQ(r3.code, 2);
-  EXPECT_NE(r3.err.find(":2: unknown key 'seg.modle'; did you mean 'seg-model'"), std::string::npos)
-      << r3.err;
+  expect_config_refused("cfg/b.yaml", "relocate_perod: [1, 2]\n",
+                        ":1: unknown key 'relocate_perod'; did you mean 'relocate_period' "
+                        "(--relocate-period)?");
+  expect_config_refused("cfg/c.yaml", "seg:\n  modle: a.pt\n",
+                        ":2: unknown key 'seg.modle'; did you mean 'seg-model'");
   // `config` and `help` are not keys.
-  Tool t4;
-  EXPECT_EQ(t4.run({"--config", write("cfg/d.yaml", "config: other.yaml\n")}).code, 2);
+  expect_config_refused("cfg/d.yaml", "config: other.yaml\n", "unknown key 'config'");
 }
 
 TEST_F(Cli, KnownKeysSetFlagsAndTheCommandLineWins) {
@@ -203,16 +196,9 @@ TEST_F(Cli, DataFolderComesFromTheEnvironmentWhenSet) {
 }
 
 TEST_F(Cli, BadConfigFilesAreOneLineNamingTheFile) {
-  Tool t;
-  const Result yaml = t.run({"--config", write("cfg/broken.yaml", "motion: [spiral\n")});
-  EXPECT_EQ(yaml.code, 2);
-  EXPECT_EQ(lines(yaml.err), 1u) << yaml.err;
-  EXPECT_NE(yaml.err.find("broken.yaml: invalid YAML"), std::string::npos) << yaml.err;
-  Tool t2;
-  const Result list = t2.run({"--config", write("cfg/list.yaml", "- motion\n- spiral\n")});
-  EXPECT_EQ(list.code, 2);
-  EXPECT_NE(list.err.find("list.yaml: the top level of the YAML must be a map"), std::string::npos)
-      << list.err;
+  expect_config_refused("cfg/broken.yaml", "motion: [spiral\n", "broken.yaml: invalid YAML");
+  expect_config_refused("cfg/list.yaml", "- motion\n- spiral\n",
+                        "list.yaml: the top level of the YAML must be a map");
   Tool t3;
   const Result missing = t3.run({"--config", (dir_ / "nope.yaml").string()});
   EXPECT_EQ(missing.code, 2);

@@ -11,6 +11,7 @@
 #include <iterator>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -49,12 +50,17 @@ inline std::filesystem::path per_test_dir(const std::string& prefix) {
   return dir;
 }
 
-/// A test fixture whose every test gets a fresh per_test_dir(prefix) as `dir_`, removed after
-/// it; p(name) is a path in it. A derived fixture's SetUp calls DirTest::SetUp() first.
+/// A test fixture whose every test gets a fresh per_test_dir(prefix) as `dir_`, holding the
+/// (empty) `subfolders`, removed after it; p(name) is a path in it. A derived fixture's SetUp
+/// calls DirTest::SetUp() first.
 class DirTest : public ::testing::Test {
  protected:
-  explicit DirTest(std::string prefix) : prefix_(std::move(prefix)) {}
-  void SetUp() override { dir_ = per_test_dir(prefix_); }
+  explicit DirTest(std::string prefix, std::vector<std::string> subfolders = {})
+      : prefix_(std::move(prefix)), subfolders_(std::move(subfolders)) {}
+  void SetUp() override {
+    dir_ = per_test_dir(prefix_);
+    for (const std::string& sub : subfolders_) std::filesystem::create_directories(dir_ / sub);
+  }
   void TearDown() override { std::filesystem::remove_all(dir_); }
   std::string p(const std::string& name) const { return (dir_ / name).string(); }
 
@@ -62,6 +68,7 @@ class DirTest : public ::testing::Test {
 
  private:
   std::string prefix_;
+  std::vector<std::string> subfolders_;
 };
 
 /// `LAPFOV_BIN_DIR/<tool_and_args>`: an executable of this build.

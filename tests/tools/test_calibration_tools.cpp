@@ -179,31 +179,20 @@ TEST(CalibrationTools, HandEyeBadInputsGiveOneLine) {
   const std::string cam = q(good / "truth.yaml");
   const fs::path tr =
       synth(dir, "translate", std::string("--views 6 --pattern translate") + kSmall);
-  expect_refusal(run("calibrate_hand_eye " + q(tr / "images") + " --poses " + q(tr / "poses.csv") +
-                         " --camera " + cam + " --out " + q(dir / "h.yaml"),
-                     dir),
-                 "pure translation");
+  // calibrate_hand_eye on the images of `views`, with `poses` (empty: no --poses) and `camera`.
+  auto hand_eye = [&](const fs::path& views, const std::string& poses, const std::string& camera) {
+    return run("calibrate_hand_eye " + q(views / "images") +
+                   (poses.empty() ? "" : " --poses " + poses) + " --camera " + camera + " --out " +
+                   q(dir / "h.yaml"),
+               dir);
+  };
+  expect_refusal(hand_eye(tr, q(tr / "poses.csv"), cam), "pure translation");
   const fs::path ax = synth(dir, "axis", std::string("--views 6 --pattern one-axis") + kSmall);
-  expect_refusal(run("calibrate_hand_eye " + q(ax / "images") + " --poses " + q(ax / "poses.csv") +
-                         " --camera " + cam + " --out " + q(dir / "h.yaml"),
-                     dir),
-                 "about one axis");
-  expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --camera " + cam + " --out " +
-                         q(dir / "h.yaml"),
-                     dir),
-                 "--poses");
-  expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --poses " +
-                         q(tr / "poses.csv") + " --camera " + cam + " --out " + q(dir / "h.yaml"),
-                     dir),
-                 "frame-count mismatch");
-  expect_refusal(
-      run("calibrate_hand_eye " + q(good / "images") + " --poses " + q(good / "poses.csv") +
-              " --camera " + q(dir / "none.yaml") + " --out " + q(dir / "h.yaml"),
-          dir),
-      "cannot open calibration file");
-  expect_refusal(run("calibrate_hand_eye " + q(good / "images") + " --poses " +
-                         q(good / "poses.csv") + " --camera " + cam + " --out " + q(dir / "h.yaml"),
-                     dir),
-                 "too few pose-logged views");
+  expect_refusal(hand_eye(ax, q(ax / "poses.csv"), cam), "about one axis");
+  expect_refusal(hand_eye(good, "", cam), "--poses");
+  expect_refusal(hand_eye(good, q(tr / "poses.csv"), cam), "frame-count mismatch");
+  expect_refusal(hand_eye(good, q(good / "poses.csv"), q(dir / "none.yaml")),
+                 "cannot open calibration file");
+  expect_refusal(hand_eye(good, q(good / "poses.csv"), cam), "too few pose-logged views");
   EXPECT_FALSE(fs::exists(dir / "h.yaml"));
 }

@@ -108,6 +108,13 @@ class ImportSegmentation : public lapfov::testing::DirTest {
         << "one line expected: " << r.output;
     EXPECT_FALSE(fs::exists(dir_ / "x" / "images")) << args << ": a refused import wrote images";
   }
+  // expect_error on `--format <format> --input <input> [<more>] --out x`.
+  void expect_refused(const std::string& format, const std::string& input,
+                      const std::string& needle, const std::string& more = "") {
+    expect_error("--format " + format + " --input " + input + (more.empty() ? "" : " " + more) +
+                     " --out " + p("x"),
+                 needle);
+  }
 };
 
 }  // namespace
@@ -139,23 +146,22 @@ TEST_F(ImportSegmentation, EndoVis17PerInstrumentMasksUnion) {
   expect_import("--format endovis17 --input " + ds.string() + " --labels right_prograsp_forceps",
                 "out_right", right_only, "classes: Right_Prograsp_Forceps");
 
-  expect_error("--format endovis17 --input " + p("ev17") + " --labels Scissors --out " + p("x"),
-               "unknown label 'Scissors'; available: Left_Prograsp_Forceps, Other, "
-               "Right_Prograsp_Forceps");
+  expect_refused("endovis17", p("ev17"),
+                 "unknown label 'Scissors'; available: Left_Prograsp_Forceps, Other, "
+                 "Right_Prograsp_Forceps",
+                 "--labels Scissors");
   fs::remove(ds / "ground_truth" / "Other_labels" / "frame001.png");
-  expect_error("--format endovis17 --input " + p("ev17") + " --labels Other --out " + p("x"),
-               "Other_labels/frame001.png: missing mask for image");
+  expect_refused("endovis17", p("ev17"), "Other_labels/frame001.png: missing mask for image",
+                 "--labels Other");
   write_raw(ds / "ground_truth" / "Left_Prograsp_Forceps_labels" / "frame001.png",
             cv::Mat::zeros(h + 1, w, CV_8UC1));
-  expect_error("--format endovis17 --input " + p("ev17") + " --out " + p("x"),
-               "frame001.png: mask size 20x17 differs from image size 20x16");
+  expect_refused("endovis17", p("ev17"),
+                 "frame001.png: mask size 20x17 differs from image size 20x16");
   EXPECT_FALSE(fs::exists(dir_ / "x" / "images" / "instrument_dataset_1_frame000.png"))
       << "a failed import must not leave half a folder";
-  expect_error("--format endovis17 --input " + p("nowhere") + " --out " + p("x"),
-               "nowhere: input folder does not exist");
+  expect_refused("endovis17", p("nowhere"), "nowhere: input folder does not exist");
   fs::remove_all(ds / "ground_truth");
-  expect_error("--format endovis17 --input " + p("ev17") + " --out " + p("x"),
-               "ground_truth: missing folder");
+  expect_refused("endovis17", p("ev17"), "ground_truth: missing folder");
 }
 
 // ---------------------------------------------------------------- EndoVis 2018
@@ -189,11 +195,9 @@ TEST_F(ImportSegmentation, EndoVis18ColourCodedClasses) {
                 {{"seq_3_frame000", {thread, img}}}, "classes: thread");
 
   write_text(seq / "labels.json", R"([{"name": "x", "color": [0, 0, 0], "classid": 0},)");
-  expect_error("--format endovis18 --input " + p("ev18") + " --out " + p("x"),
-               "labels.json: malformed JSON: parse error at line 1");
+  expect_refused("endovis18", p("ev18"), "labels.json: malformed JSON: parse error at line 1");
   fs::remove(seq / "labels.json");
-  expect_error("--format endovis18 --input " + p("ev18") + " --out " + p("x"),
-               "seq_3/labels.json: missing");
+  expect_refused("endovis18", p("ev18"), "seq_3/labels.json: missing");
 }
 
 // ---------------------------------------------------------------- CholecSeg8k
@@ -233,11 +237,12 @@ TEST_F(ImportSegmentation, CholecSeg8kWatershedAndColourMasks) {
       {{"video01_00080_frame_000080", {gb0, img0}}, {"video01_00080_frame_000081", {gb1, img1}}},
       "classes: Gallbladder");
 
-  expect_error("--format cholecseg8k --input " + p("cholec") + " --labels Hook --out " + p("x"),
-               "unknown label 'Hook'; available: Black Background, Abdominal Wall, Liver");
+  expect_refused("cholecseg8k", p("cholec"),
+                 "unknown label 'Hook'; available: Black Background, Abdominal Wall, Liver",
+                 "--labels Hook");
   write_rgb(clip / "frame_82_endo.png", img0);
-  expect_error("--format cholecseg8k --input " + p("cholec") + " --out " + p("x"),
-               "frame_82_endo_watershed_mask.png: missing mask for image");
+  expect_refused("cholecseg8k", p("cholec"),
+                 "frame_82_endo_watershed_mask.png: missing mask for image");
 }
 
 // ---------------------------------------------------------------- LabelMe
@@ -283,16 +288,15 @@ TEST_F(ImportSegmentation, LabelMePolygonsRectanglesAndEmbeddedImages) {
 
   a["shapes"][0]["points"][1] = {31, 3};
   write_text(lm / "a.json", a.dump());
-  expect_error("--format labelme --input " + lm.string() + " --out " + p("x"),
-               "a.json: shape 0 ('grasper'): polygon vertex (31, 3) outside the 30x20 image");
+  expect_refused("labelme", lm.string(),
+                 "a.json: shape 0 ('grasper'): polygon vertex (31, 3) outside the 30x20 image");
   a["shapes"][0]["points"][1] = {9, 3};
   a["imageWidth"] = 31;
   write_text(lm / "a.json", a.dump());
-  expect_error("--format labelme --input " + lm.string() + " --out " + p("x"),
-               "a.json: annotated size 31x20 differs from image size 30x20");
+  expect_refused("labelme", lm.string(),
+                 "a.json: annotated size 31x20 differs from image size 30x20");
   write_text(lm / "a.json", "{\"shapes\": [");
-  expect_error("--format labelme --input " + lm.string() + " --out " + p("x"),
-               "a.json: malformed JSON");
+  expect_refused("labelme", lm.string(), "a.json: malformed JSON");
 }
 
 // ---------------------------------------------------------------- CVAT for images 1.1
@@ -329,22 +333,20 @@ TEST_F(ImportSegmentation, CvatPolygonsWithALabelFilter) {
                     (cv_dir / "imgs").string() + " --labels grasper,hook",
                 "out", {{"f0", {fg, img}}}, "2 shapes, 1 of another kind skipped");
 
-  expect_error("--format cvat --input " + (cv_dir / "annotations.xml").string() + " --images " +
-                   (cv_dir / "imgs").string() + " --labels grasper,clipper --out " + p("x"),
-               "unknown label 'clipper'; available: grasper, liver, hook");
+  expect_refused("cvat", (cv_dir / "annotations.xml").string(),
+                 "unknown label 'clipper'; available: grasper, liver, hook",
+                 "--images " + (cv_dir / "imgs").string() + " --labels grasper,clipper");
   write_text(cv_dir / "bad.xml", xml_head + "  <image id=\"0\" name=\"f0.png\">\n</annotations>\n");
-  expect_error("--format cvat --input " + (cv_dir / "bad.xml").string() + " --out " + p("x"),
-               "bad.xml:10: malformed XML: </annotations> closes <image> (line 9)");
+  expect_refused("cvat", (cv_dir / "bad.xml").string(),
+                 "bad.xml:10: malformed XML: </annotations> closes <image> (line 9)");
   write_text(cv_dir / "range.xml",
              xml_head +
                  "<image id=\"0\" name=\"f0.png\" width=\"20\" height=\"14\">"
                  "<polygon label=\"grasper\" points=\"2,2;21,2;2,6\"/></image></annotations>");
-  expect_error("--format cvat --input " + (cv_dir / "range.xml").string() + " --images " +
-                   (cv_dir / "imgs").string() + " --out " + p("x"),
-               "polygon vertex (21, 2) outside the 20x14 image");
-  expect_error(
-      "--format cvat --input " + (cv_dir / "annotations.xml").string() + " --out " + p("x"),
-      "f0.png does not exist");
+  expect_refused("cvat", (cv_dir / "range.xml").string(),
+                 "polygon vertex (21, 2) outside the 20x14 image",
+                 "--images " + (cv_dir / "imgs").string());
+  expect_refused("cvat", (cv_dir / "annotations.xml").string(), "f0.png does not exist");
 }
 
 // ---------------------------------------------------------------- COCO instances
@@ -431,10 +433,9 @@ TEST_F(ImportSegmentation, CocoPolygonsAndBothRleForms) {
   expect_error(with([](json& b) { b.erase("categories"); }), "missing field 'categories'");
   expect_error(base + " --labels Grasper,scalpel,clip --out " + p("x"),
                "unknown labels 'scalpel', 'clip'; available: grasper, hook, liver");
-  expect_error("--format coco --input " + (co / "none.json").string() + " --out " + p("x"),
-               "none.json: annotation file does not exist");
-  expect_error("--format yolo --input " + (co / "instances.json").string() + " --out " + p("x"),
-               "--format must be endovis17|endovis18|cholecseg8k|labelme|cvat|coco, got 'yolo'");
+  expect_refused("coco", (co / "none.json").string(), "none.json: annotation file does not exist");
+  expect_refused("yolo", (co / "instances.json").string(),
+                 "--format must be endovis17|endovis18|cholecseg8k|labelme|cvat|coco, got 'yolo'");
   // An existing set is never overwritten.
   expect_error(base + " --out " + p("out"), "already holds a segmentation set");
 }

@@ -29,10 +29,9 @@ ToolRun run(const std::string& args, const fs::path& cwd = {}) {
 
 class ImportSequence : public lapfov::testing::DirTest {
  protected:
-  ImportSequence() : DirTest("lapfov_import_") {}
+  ImportSequence() : DirTest("lapfov_import_", {"img"}) {}
   void SetUp() override {
     DirTest::SetUp();
-    fs::create_directories(dir_ / "img");
     for (int i = 0; i < 3; ++i) {
       cv::Mat im(24, 32, CV_8UC3, cv::Scalar(10 * i, 20, 30 + i));
       cv::imwrite((dir_ / "img" / ("f" + std::to_string(i) + ".png")).string(), im);
