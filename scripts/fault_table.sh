@@ -81,3 +81,69 @@ for kind in kinds:
           f"| {pv:.4f} / {pw:.4f} | {av:.3f} / {aw:.3f} | {', '.join(map(str, sorted(rcs)))} "
           f"| {complete}/{runs} |")
 PY
+
+# udp-burst: deploy's UDP link to the ROS-side receiver (--backend udp, a dry run: nothing comes
+# back into deploy) carries nine malformed datagrams before every tip packet for 1 s. A receiver
+# written from include/lapfov/robot/udp_bridge.hpp's Python recipe listens; the row gives what it
+# refused and received against report.json's udp_malformed / udp_sent, deploy's exit status, and
+# the logs' completeness. The motion columns do not apply (no robot is driven).
+for ((i = 1; i <= RUNS; i++)); do
+  dir="$OUT/udp-burst_$i"
+  rm -rf "$dir" "$dir.port"
+  python3 - "$dir.port" "$dir.rx.json" <<'PY' &
+import json, math, socket, struct, sys, zlib
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.bind(("127.0.0.1", 0))
+s.settimeout(20.0)  # until deploy has started sending
+open(sys.argv[1], "w").write(str(s.getsockname()[1]))
+counts, seqs = {}, []
+while True:
+    try:
+        d = s.recv(2048)
+    except socket.timeout:
+        break
+    s.settimeout(2.0)  # then until it has gone quiet
+    if len(d) != 76:
+        why = "truncated" if len(d) < 76 else "bad_length"
+    else:
+        magic, ver, length, seq, *f, status, crc = struct.unpack("<4sHHIdddddddII", d)
+        why = ("bad_magic" if magic != b"LFTP" else
+               "bad_checksum" if zlib.crc32(d[:72]) != crc else
+               "bad_version" if ver != 1 else "bad_length" if length != 76 else
+               "non_finite" if not all(map(math.isfinite, f)) else "ok")
+        if why == "ok":
+            seqs.append(seq)
+    counts[why] = counts.get(why, 0) + 1
+json.dump({"counts": counts, "in_order": seqs == sorted(set(seqs))}, open(sys.argv[2], "w"))
+PY
+  for _ in $(seq 100); do [ -s "$dir.port" ] && break; sleep 0.1; done
+  set +e
+  "$BIN/deploy" --quiet --perception gt --backend udp --udp-port "$(cat "$dir.port")" \
+    --duration 6 --camera-rate 15 --seed "$i" --inject "udp-burst@$AT:1" --out "$dir" \
+    > "$dir.txt" 2>&1
+  echo $? > "$dir.rc"
+  set -e
+  wait
+done
+python3 - "$OUT" "$RUNS" <<'PY'
+import csv, json, sys
+out, runs = sys.argv[1], int(sys.argv[2])
+rcs, complete, refused, malformed, got, sent, ordered = set(), 0, 0, 0, 0, 0, True
+for i in range(1, runs + 1):
+    d = f"{out}/udp-burst_{i}"
+    rcs.add(int(open(d + ".rc").read()))
+    rep = json.load(open(d + "/report.json"))
+    rx = json.load(open(d + ".rx.json"))
+    rows = list(csv.DictReader(open(d + "/deploy_log.csv")))
+    frames = list(csv.DictReader(open(d + "/perception_log.csv")))
+    complete += (len(rows) == rep["control"]["ticks"]
+                 and len(frames) == rep["perception"]["frames_processed"])
+    refused += sum(v for k, v in rx["counts"].items() if k != "ok")
+    got += rx["counts"].get("ok", 0)
+    malformed += rep["perception"]["udp_malformed"]
+    sent += rep["perception"]["udp_sent"]
+    ordered = ordered and rx["in_order"]
+print(f"| udp-burst | receiver: {refused}/{malformed} malformed refused, {got}/{sent} valid "
+      f"received{' in order' if ordered else ', OUT OF ORDER'}; deploy unaffected | {runs} "
+      f"| n/a | n/a | n/a | n/a | {', '.join(map(str, sorted(rcs)))} | {complete}/{runs} |")
+PY

@@ -66,6 +66,9 @@ void DeployConfig::validate() const {
     fail(
         "--inject with --backend urscript: injected robot faults command the backend outside the "
         "safety limiter; rehearse faults on --backend sim");
+  for (const Fault& f : inject)
+    if (f.kind == FaultKind::kUdpBurst && backend != BackendKind::kUdp)
+      fail("--inject " + to_string(f) + " needs --backend udp (the bursts go into its link)");
   if (gt_depth() && (source == SourceKind::kVideo || source == SourceKind::kFolder ||
                      source == SourceKind::kCamera))
     fail("--perception gt / --depth-source gt need ground truth: --source sim or hdf5");

@@ -119,7 +119,8 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                      {"depth_absrel_vs_gt_mean", nullable(mean_finite(depth_rel))},
                      {"new_targets", log.new_targets},
                      {"udp_sent", log.udp_sent},
-                     {"udp_failed", log.udp_failed}};
+                     {"udp_failed", log.udp_failed},
+                     {"udp_malformed", log.udp_malformed}};
   s["control"]["backend_errors"] = log.backend_errors;
   nlohmann::json inj = nlohmann::json::array();
   for (const Fault& f : c.inject) inj.push_back(to_string(f));

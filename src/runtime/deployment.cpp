@@ -427,7 +427,11 @@ void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::Sour
     ++log.no_tip_frames;  // nothing published: the control side sees the age grow
   }
   const bool found = tip.found && finite;
-  if (udp) udp->send(tip_packet(m, found, cfg.recorded())) ? ++log.udp_sent : ++log.udp_failed;
+  if (udp) {
+    const robot::TipPacket packet = tip_packet(m, found, cfg.recorded());
+    log.udp_malformed += faults.send_udp_burst(*udp, packet, m.t_capture_s);
+    udp->send(packet) ? ++log.udp_sent : ++log.udp_failed;
+  }
   // Annotated frames: the video (optional), the first and the latest (report figures).
   cv::Mat bgr;
   cv::cvtColor(f.rgb, bgr, cv::COLOR_RGB2BGR);

@@ -1,6 +1,7 @@
 #include "lapfov/runtime/fault_injection.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -10,9 +11,9 @@
 namespace lapfov::runtime {
 
 namespace {
-constexpr const char* kFaultNames[] = {"camera-freeze", "camera-disconnect", "perception-exception",
-                                       "nan-tip",       "inf-depth",         "segment-all",
-                                       "link-drop",     "clock-back",        "protective-stop"};
+constexpr const char* kFaultNames[] = {
+    "camera-freeze", "camera-disconnect", "perception-exception", "nan-tip",         "inf-depth",
+    "segment-all",   "link-drop",         "clock-back",           "protective-stop", "udp-burst"};
 
 double parse_seconds(const std::string& text, const std::string& spec) {
   std::size_t used = 0;
@@ -27,7 +28,53 @@ double parse_seconds(const std::string& text, const std::string& spec) {
                                 "' is not a time >= 0 [s] (KIND@TIME[:DURATION])");
   return v;
 }
+
+// Byte offsets of the tip packet (include/lapfov/robot/udp_bridge.hpp's table).
+constexpr std::size_t kVersionAt = 4, kLengthAt = 6, kDepthAt = 36, kCrcAt = 72;
+
+void put_le(std::vector<std::uint8_t>& b, std::size_t at, std::uint64_t v, int bytes) {
+  for (int i = 0; i < bytes; ++i, v >>= 8) b[at + i] = static_cast<std::uint8_t>(v & 0xff);
+}
+// `b` with its checksum made right again (the fault is then in a field, not in transit).
+std::vector<std::uint8_t> resealed(std::vector<std::uint8_t> b) {
+  put_le(b, kCrcAt, robot::crc32(b.data(), kCrcAt), 4);
+  return b;
+}
 }  // namespace
+
+std::vector<MalformedDatagram> malformed_tip_datagrams(const robot::TipPacket& p) {
+  using S = robot::PacketStatus;
+  const robot::TipPacketBytes enc = robot::encode_tip_packet(p);
+  const std::vector<std::uint8_t> good(enc.begin(), enc.end());
+  std::vector<MalformedDatagram> out;
+  out.push_back({{}, S::kTruncated});
+  out.push_back({{good.begin(), good.begin() + 40}, S::kTruncated});
+  std::vector<std::uint8_t> b = good;
+  b.push_back(0);
+  out.push_back({b, S::kBadLength});
+  b = good;
+  b.resize(1000, 0xAB);  // beyond the receiver's buffer: its real size still shows (MSG_TRUNC)
+  out.push_back({b, S::kBadLength});
+  b = good;
+  put_le(b, kLengthAt, robot::kTipPacketBytes - 1, 2);
+  out.push_back({resealed(b), S::kBadLength});
+  b = good;
+  b[0] = 'X';
+  out.push_back({b, S::kBadMagic});
+  b = good;
+  b[20] ^= 0xFF;  // a bit error in transit: the checksum no longer matches
+  out.push_back({b, S::kBadChecksum});
+  b = good;
+  put_le(b, kVersionAt, robot::kTipPacketVersion + 1, 2);
+  out.push_back({resealed(b), S::kBadVersion});
+  b = good;
+  std::uint64_t nan_bits = 0;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::memcpy(&nan_bits, &nan, sizeof nan);
+  put_le(b, kDepthAt, nan_bits, 8);
+  out.push_back({resealed(b), S::kNonFinite});
+  return out;
+}
 
 const char* to_string(FaultKind k) noexcept {
   return core::enum_name(k, kFaultNames);
@@ -61,6 +108,14 @@ const Fault* FaultPlan::active(FaultKind kind, double t_s) const {
   for (const Fault& f : faults_)
     if (f.kind == kind && f.active(t_s)) return &f;
   return nullptr;
+}
+
+int FaultPlan::send_udp_burst(robot::UdpSender& tx, const robot::TipPacket& p, double t_s) const {
+  if (active(FaultKind::kUdpBurst, t_s) == nullptr) return 0;
+  int sent = 0;
+  for (const MalformedDatagram& d : malformed_tip_datagrams(p))
+    sent += tx.send_raw(d.bytes.data(), d.bytes.size()) ? 1 : 0;
+  return sent;
 }
 
 TipResult FaultPlan::process(TipStep& step, const data::SourceFrame& frame, double t_s) {

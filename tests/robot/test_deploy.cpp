@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -221,6 +222,50 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
   EXPECT_TRUE(s["dry_run"].get<bool>());
   EXPECT_NE(s["closed_loop"].get<std::string>().find("not applicable"), std::string::npos);
   EXPECT_GE(s["perception"]["udp_sent"].get<long>(), good);
+}
+
+// --inject udp-burst: before every tip packet the link carries nine malformed datagrams. The
+// receiver refuses each and counts its reason; every valid packet still arrives, in order; deploy
+// itself (which receives nothing) runs to the end and reports what it sent.
+TEST(Deploy, UdpBurstOfMalformedDatagramsIsRefusedAndValidPacketsStillArrive) {
+  using lapfov::robot::PacketStatus;
+  lapfov::robot::UdpReceiver rx("127.0.0.1", 0);
+  const fs::path dir = out_dir("udp_burst");
+  std::atomic<bool> done{false};
+  long good = 0;
+  bool increasing = true;
+  std::thread listener([&] {
+    lapfov::robot::TipPacket p;
+    std::uint32_t last_seq = 0;
+    for (;;) {
+      const auto st = rx.receive(p, 0.5);
+      if (st == PacketStatus::kTimeout && done) break;
+      if (st != PacketStatus::kOk) continue;
+      increasing = increasing && (good == 0 || p.sequence > last_seq);
+      last_seq = p.sequence;
+      ++good;
+    }
+  });
+  const Result r =
+      run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
+          " --duration 2 --camera-rate 15 --inject udp-burst@0.5:1 --out " + dir.string());
+  done = true;
+  listener.join();
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "report.json");
+  const nlohmann::json s = nlohmann::json::parse(in)["perception"];
+  const long sent = s["udp_sent"].get<long>(), malformed = s["udp_malformed"].get<long>();
+  EXPECT_EQ(good, sent);
+  EXPECT_TRUE(increasing);
+  ASSERT_GT(malformed, 0);
+  ASSERT_EQ(malformed % 9, 0);  // whole bursts, one per packet in the fault's second
+  const long bursts = malformed / 9;
+  EXPECT_LT(bursts, sent);  // packets outside the fault came alone
+  EXPECT_EQ(rx.rejected(PacketStatus::kTruncated), 2 * bursts);
+  EXPECT_EQ(rx.rejected(PacketStatus::kBadLength), 3 * bursts);
+  for (const PacketStatus st : {PacketStatus::kBadMagic, PacketStatus::kBadChecksum,
+                                PacketStatus::kBadVersion, PacketStatus::kNonFinite})
+    EXPECT_EQ(rx.rejected(st), bursts) << lapfov::robot::to_string(st);
 }
 
 TEST(Deploy, Hdf5ReplayRunsDryOnTheLoggedPosesWithGroundTruth) {

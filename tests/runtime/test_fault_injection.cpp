@@ -67,6 +67,35 @@ TEST(FaultInjection, SpecsParseAndRoundTripAndBadOnesAreNamed) {
   }
 }
 
+// A udp-burst is made of datagrams a receiver must refuse, each for a known reason (the reasons
+// ctest's Deploy.UdpBurst test counts at a real receiver); it needs a UDP link to go into.
+TEST(FaultInjection, UdpBurstDatagramsAreEachRefusedForTheirReason) {
+  robot::TipPacket p;
+  p.sequence = 7;
+  p.stamp_s = 1.5;
+  p.tip_u_px = 160;
+  p.tip_depth_m = 0.09;
+  p.status = robot::kTipValid | robot::kDepthValid;
+  const auto burst = runtime::malformed_tip_datagrams(p);
+  EXPECT_EQ(burst.size(), 9u);
+  for (const runtime::MalformedDatagram& d : burst) {
+    robot::TipPacket out;
+    out.sequence = 99;
+    EXPECT_EQ(robot::decode_tip_packet(d.bytes.data(), d.bytes.size(), out), d.refused_as)
+        << d.bytes.size() << " bytes, expected " << robot::to_string(d.refused_as);
+    EXPECT_EQ(out.sequence, 99u);  // nothing decoded
+  }
+  const auto enc = robot::encode_tip_packet(p);
+  robot::TipPacket back;
+  EXPECT_EQ(robot::decode_tip_packet(enc.data(), enc.size(), back), robot::PacketStatus::kOk);
+  EXPECT_EQ(runtime::parse_fault("udp-burst@2:3").kind, FaultKind::kUdpBurst);
+  runtime::DeployConfig c;
+  c.inject = {runtime::parse_fault("udp-burst@1")};
+  EXPECT_THROW(c.validate(), std::invalid_argument);  // the sim backend has no UDP link
+  c.backend = runtime::BackendKind::kUdp;
+  EXPECT_NO_THROW(c.validate());
+}
+
 TEST(FaultInjection, CameraWrapperFreezesAndDisconnects) {
   const runtime::FaultPlan plan(
       {runtime::parse_fault("camera-freeze@1:1"), runtime::parse_fault("camera-disconnect@3:1")});

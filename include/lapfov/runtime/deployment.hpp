@@ -63,6 +63,7 @@ struct RunLog {
   std::vector<FrameStat> frames;
   long camera_frames = 0, missed_frames = 0, no_tip_frames = 0, gated_frames = 0;
   long new_targets = 0, udp_sent = 0, udp_failed = 0;
+  long udp_malformed = 0;  ///< malformed datagrams sent by an injected udp-burst
   long late_ticks = 0, backend_errors = 0;
   long frozen_frames = 0, camera_errors = 0, invalid_frames = 0;
   /// A live camera that went away (disconnect, end of stream): the camera's reason; the run ends

@@ -8,12 +8,14 @@
 //   auto cam = std::make_unique<FaultyFrameSource>(std::move(source), plan);
 //   auto arm = std::make_unique<FaultyBackend>(std::move(backend), plan);
 //   TipResult r = plan.process(step, frame, t);   // the tip step with its faults
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/robot/backend.hpp"
+#include "lapfov/robot/udp_bridge.hpp"
 #include "lapfov/runtime/tip_step.hpp"
 
 namespace lapfov::runtime {
@@ -29,6 +31,8 @@ enum class FaultKind {
   kClockBack,            ///< the robot clock jumps back by DURATION seconds at TIME
   kProtectiveStop,       ///< the robot controller stops the arm and refuses commands (UR
                          ///< protective stop / program stopped: kNotRunning)
+  kUdpBurst,  ///< each tip packet to the UDP receiver comes after a burst of malformed datagrams
+              ///< (malformed_tip_datagrams); needs --backend udp
 };
 
 struct Fault {
@@ -54,11 +58,25 @@ class FaultPlan {
   const Fault* active(FaultKind kind, double t_s) const;
   /// The tip step with the tip-step faults of time `t_s` applied.
   TipResult process(TipStep& step, const data::SourceFrame& frame, double t_s);
+  /// During a udp-burst fault at `t_s`, sends malformed_tip_datagrams(p) through `tx` (before
+  /// the caller sends `p` itself); returns how many were sent, 0 outside the fault.
+  int send_udp_burst(robot::UdpSender& tx, const robot::TipPacket& p, double t_s) const;
 
  private:
   std::vector<Fault> faults_;
   std::vector<bool> thrown_;  ///< per fault: kPerceptionException already raised
 };
+
+/// The malformed datagrams of a udp-burst, made from the valid packet `p`, each with the reason
+/// robot::UdpReceiver refuses it: empty and cut short (kTruncated); one byte over, larger than a
+/// receiver's buffer, and a length field of 75 with its checksum recomputed (kBadLength); a wrong
+/// magic (kBadMagic); a flipped payload byte (kBadChecksum); version 2 (kBadVersion) and a NaN
+/// depth (kNonFinite), checksums recomputed.
+struct MalformedDatagram {
+  std::vector<std::uint8_t> bytes;
+  robot::PacketStatus refused_as;
+};
+std::vector<MalformedDatagram> malformed_tip_datagrams(const robot::TipPacket& p);
 
 /// A camera with the camera faults of `plan` (it shares the plan: the caller keeps it alive).
 class FaultyFrameSource final : public data::FrameSource {
