@@ -78,6 +78,18 @@ lapfov::testing::ToolRun run(const std::string& args) {
   return run_command(bin(args), kDir / "cmd.log", Capture::kStdoutAndStderr);
 }
 
+// `args` fails (a non-zero exit) with a message that contains `needle`.
+void expect_failure(const std::string& args, const std::string& needle) {
+  const auto r = run(args);
+  EXPECT_NE(r.code, 0) << args << "\n" << r.output;
+  EXPECT_NE(r.output.find(needle), std::string::npos) << r.output;
+}
+
+// A model the repository ships in weights/.
+std::string shipped_model(const std::string& file) {
+  return std::string(LAPFOV_SOURCE_DIR) + "/weights/" + file;
+}
+
 class DepthCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -140,12 +152,11 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   EXPECT_EQ(t["pair_sampling"].get<std::string>(), "level") << card.dump(1);
   EXPECT_DOUBLE_EQ(t["hflip_p"].get<double>(), 1.0);
   EXPECT_DOUBLE_EQ(t["color_jitter"].get<double>(), 0.2);
-  r = run("train_robodepth --data " + seq + " --out " + out + " --pair-sampling random" + kTiny);
-  EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.output.find("pair-sampling"), std::string::npos) << r.output;
-  r = run("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny);
-  EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.output.find("color-jitter"), std::string::npos) << r.output;
+  expect_failure(
+      "train_robodepth --data " + seq + " --out " + out + " --pair-sampling random" + kTiny,
+      "pair-sampling");
+  expect_failure("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny,
+                 "color-jitter");
 }
 
 // A run stopped after an epoch and started again trains the later epochs exactly as the
@@ -284,7 +295,7 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
 // one clear error.
 TEST_F(DepthCli, EvaluatesWithSegmenterMasks) {
   const std::string seq = write_sequence("segmasks.h5", 5);
-  const std::string seg = std::string(LAPFOV_SOURCE_DIR) + "/weights/seg_phantom.pt";
+  const std::string seg = shipped_model("seg_phantom.pt");
   const std::string ev = (kDir / "segmasks_eval").string();
   auto r = run("eval_depth --method cylinder --data " + seq + " --out " + ev + " --tip-seg-model " +
                seg + " --tool-seg-model " + seg);
@@ -292,17 +303,16 @@ TEST_F(DepthCli, EvaluatesWithSegmenterMasks) {
   const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
   EXPECT_EQ(j["tip_mask_source"].get<std::string>(), seg);
   EXPECT_EQ(j["tool_mask_source"].get<std::string>(), seg);
-  r = run("eval_depth --method cylinder --data " + seq + " --out " + ev +
-          " --tool-seg-model /nonexistent/seg.pt");
-  EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.output.find("/nonexistent/seg"), std::string::npos) << r.output;
+  expect_failure("eval_depth --method cylinder --data " + seq + " --out " + ev +
+                     " --tool-seg-model /nonexistent/seg.pt",
+                 "/nonexistent/seg");
 }
 
 // The test-time motion scale is a third method on the same frames: causal (frames before the gap
 // keep x1 and get no estimate), counted in the report; a negative gap is one clear error.
 TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
   const std::string seq = write_sequence("motion.h5", 9);
-  const std::string model = std::string(LAPFOV_SOURCE_DIR) + "/weights/robodepth_phantom.pt";
+  const std::string model = shipped_model("robodepth_phantom.pt");
   const std::string ev = (kDir / "motion_eval").string();
   auto r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " +
                ev + " --motion-scale-gap 4 --motion-scale-roi 10 --motion-scale-min-baseline 0");
@@ -332,10 +342,9 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
     EXPECT_NEAR(scaled, net * scale, 1e-5 + 1e-4 * scaled) << line;
   }
   EXPECT_EQ(rows, 9);
-  r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " + ev +
-          " --motion-scale-gap -1");
-  EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.output.find("motion-scale-gap"), std::string::npos) << r.output;
+  expect_failure("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " +
+                     ev + " --motion-scale-gap -1",
+                 "motion-scale-gap");
 }
 
 // robodepth_ensemble end to end: a one-member ensemble scores what its member scores through
@@ -343,7 +352,7 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
 // input size or a missing file is one clear error that writes nothing.
 TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   const std::string seq = write_sequence("ensemble.h5", 5);
-  const std::string shipped = std::string(LAPFOV_SOURCE_DIR) + "/weights/robodepth_phantom.pt";
+  const std::string shipped = shipped_model("robodepth_phantom.pt");
   const std::string ens = (kDir / "ens1.pt").string();
   auto r = run("robodepth_ensemble --model " + shipped + " --out " + ens);
   ASSERT_EQ(r.code, 0) << r.output;
@@ -379,9 +388,8 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   EXPECT_NE(r.output.find(tiny + "/robodepth.pt: input 64x64"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("share the input contract"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(bad));
-  r = run("robodepth_ensemble --model " + shipped + " /nonexistent/member.pt --out " + bad);
-  EXPECT_NE(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("/nonexistent/member.pt"), std::string::npos) << r.output;
+  expect_failure("robodepth_ensemble --model " + shipped + " /nonexistent/member.pt --out " + bad,
+                 "/nonexistent/member.pt");
   EXPECT_FALSE(fs::exists(bad));
 }
 
