@@ -7,6 +7,7 @@
 # status and whether the logs are complete. Prints a Markdown table.
 #
 #   scripts/fault_table.sh [BUILD_DIR] [RUNS] [OUT_DIR]
+#   FAULTS="udp-burst nan-tip" scripts/fault_table.sh ...   (only these rows)
 source "$(dirname "$0")/lib.sh"
 RUNS="${2:-3}"
 OUT="${3:-$ROOT/out/fault_table}"
@@ -19,6 +20,16 @@ declare -A SPEC=(
   [protective-stop]="protective-stop@$AT:1")
 KINDS=(camera-freeze camera-disconnect nan-tip inf-depth segment-all link-drop perception-exception
        link-lost clock-back protective-stop)
+UDP_BURST=1
+if [ -n "${FAULTS:-}" ]; then
+  read -ra wanted <<< "$FAULTS"
+  KINDS=()
+  UDP_BURST=0
+  for k in "${wanted[@]}"; do
+    if [ "$k" = udp-burst ]; then UDP_BURST=1; elif [ -n "${SPEC[$k]:-}" ]; then KINDS+=("$k")
+    else echo "fault_table.sh: unknown fault '$k' in FAULTS" >&2; exit 2; fi
+  done
+fi
 mkdir -p "$OUT"
 for kind in "${KINDS[@]}"; do
   for ((i = 1; i <= RUNS; i++)); do
@@ -87,6 +98,7 @@ PY
 # written from include/lapfov/robot/udp_bridge.hpp's Python recipe listens; the row gives what it
 # refused and received against report.json's udp_malformed / udp_sent, deploy's exit status, and
 # the logs' completeness. The motion columns do not apply (no robot is driven).
+[ "$UDP_BURST" = 1 ] || exit 0
 for ((i = 1; i <= RUNS; i++)); do
   dir="$OUT/udp-burst_$i"
   rm -rf "$dir" "$dir.port"
