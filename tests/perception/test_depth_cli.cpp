@@ -102,20 +102,34 @@ constexpr const char* kTiny =
     " --width-mult 0.125 --input-height 64 --input-width 64 --batch-size 2 --max-pairs-per-epoch 4 "
     "--threads 1";
 
+// The train_robodepth command line for `seq` into `out` with `args` (" --epochs 1 ...") and the
+// tiny network; train() runs it.
+std::string train_command(const std::string& seq, const std::string& out, const std::string& args) {
+  return "train_robodepth --data " + seq + " --out " + out + args + kTiny;
+}
+lapfov::testing::ToolRun train(const std::string& seq, const std::string& out,
+                               const std::string& args) {
+  return run(train_command(seq, out, args));
+}
+
+// A JSON file a tool wrote (a model card, a report).
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(std::ifstream(path));
+}
+
 TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   const std::string seq = write_sequence("ok.h5", 9);
   const std::string out = (kDir / "train").string();
-  auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out + " --epochs 1" +
-               kTiny);
+  auto r = train(seq, out, " --val " + seq + " --epochs 1");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("steps/s"), std::string::npos) << r.output;  // progress with rate
   for (const char* f : {"robodepth.pt", "robodepth.json", "curves.csv", "val_curves.csv",
                         "curves.png", "best.pt", "checkpoint/state.json"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
-  r = run("train_robodepth --data " + seq + " --out " + out + " --epochs 2" + kTiny);
+  r = train(seq, out, " --epochs 2");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("resuming"), std::string::npos) << r.output;
-  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  const auto card = read_json(out + "/robodepth.json");
   EXPECT_EQ(card["training"]["epochs_run"].get<int>(), 2);
 
   const std::string ev = (kDir / "eval").string();
@@ -137,26 +151,22 @@ TEST_F(DepthCli, TrainResumeEvalAndWarpCheck) {
   const std::string wc = (kDir / "warp").string();
   r = run("warp_check --data " + seq + " -m 0 -n 4 --out " + wc);
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto w = nlohmann::json::parse(std::ifstream(wc + "/warp_check.json"));
+  const auto w = read_json(wc + "/warp_check.json");
   EXPECT_LT(w["mean_error_valid"].get<double>(), 0.25 * w["mean_error_without_warp"].get<double>());
 }
 
 TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
   const std::string seq = write_sequence("aug.h5", 9);
   const std::string out = (kDir / "train_aug").string();
-  auto r = run("train_robodepth --data " + seq + " --out " + out +
-               " --epochs 1 --pair-sampling level --aug-hflip 1 --color-jitter 0.2" + kTiny);
+  auto r = train(seq, out, " --epochs 1 --pair-sampling level --aug-hflip 1 --color-jitter 0.2");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  const auto card = read_json(out + "/robodepth.json");
   const auto& t = card["training"]["config"];
   EXPECT_EQ(t["pair_sampling"].get<std::string>(), "level") << card.dump(1);
   EXPECT_DOUBLE_EQ(t["hflip_p"].get<double>(), 1.0);
   EXPECT_DOUBLE_EQ(t["color_jitter"].get<double>(), 0.2);
-  expect_failure(
-      "train_robodepth --data " + seq + " --out " + out + " --pair-sampling random" + kTiny,
-      "pair-sampling");
-  expect_failure("train_robodepth --data " + seq + " --out " + out + " --color-jitter 1.5" + kTiny,
-                 "color-jitter");
+  expect_failure(train_command(seq, out, " --pair-sampling random"), "pair-sampling");
+  expect_failure(train_command(seq, out, " --color-jitter 1.5"), "color-jitter");
 }
 
 // A run stopped after an epoch and started again trains the later epochs exactly as the
@@ -165,12 +175,12 @@ TEST_F(DepthCli, LevelSamplingAndAugmentationTrainAndAreRecordedInTheCard) {
 TEST_F(DepthCli, ResumeIsEpochExactAndChecksTheConfiguration) {
   const std::string seq = write_sequence("resume.h5", 9);
   const std::string clean = (kDir / "clean").string(), split = (kDir / "split").string();
-  const std::string aug = std::string(" --aug-hflip 0.5 --color-jitter 0.2") + kTiny;
-  auto r = run("train_robodepth --data " + seq + " --out " + clean + " --epochs 3" + aug);
+  const std::string aug = " --aug-hflip 0.5 --color-jitter 0.2";
+  auto r = train(seq, clean, " --epochs 3" + aug);
   ASSERT_EQ(r.code, 0) << r.output;
-  r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 1" + aug);
+  r = train(seq, split, " --epochs 1" + aug);
   ASSERT_EQ(r.code, 0) << r.output;
-  r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 3" + aug);
+  r = train(seq, split, " --epochs 3" + aug);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("resuming"), std::string::npos) << r.output;
   // curves.csv rows without the elapsed time: epoch, step, loss, its terms, lr.
@@ -184,11 +194,10 @@ TEST_F(DepthCli, ResumeIsEpochExactAndChecksTheConfiguration) {
   ASSERT_EQ(a.size(), 4u);  // header + one row per epoch
   EXPECT_EQ(a, b);
 
-  r = run("train_robodepth --data " + seq + " --out " + split + " --epochs 3 --lr 0.001" + aug);
+  r = train(seq, split, " --epochs 3 --lr 0.001" + aug);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("'learning_rate'"), std::string::npos) << r.output;
-  r = run("train_robodepth --data " + seq + " --out " + split +
-          " --epochs 1 --lr 0.001 --no-resume" + aug);
+  r = train(seq, split, " --epochs 1 --lr 0.001 --no-resume" + aug);
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(r.output.find("resuming"), std::string::npos) << r.output;
 }
@@ -197,21 +206,19 @@ TEST_F(DepthCli, ResumeIsEpochExactAndChecksTheConfiguration) {
 TEST_F(DepthCli, ToolWeightTrainsIsRecordedAndNeedsToolMasks) {
   const std::string seq = write_sequence("tool.h5", 9);
   const std::string out = (kDir / "train_tool").string();
-  auto r = run("train_robodepth --data " + seq + " --out " + out +
-               " --epochs 1 --tool-weight 4 --tool-dilate-px 1" + kTiny);
+  auto r = train(seq, out, " --epochs 1 --tool-weight 4 --tool-dilate-px 1");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  const auto card = read_json(out + "/robodepth.json");
   const auto& loss = card["training"]["config"]["loss"];
   EXPECT_DOUBLE_EQ(loss["tool_weight"].get<double>(), 4.0) << card.dump(1);
   EXPECT_EQ(loss["tool_dilate_px"].get<int>(), 1);
   const std::string bare = write_sequence("no_tool.h5", 9, 1.0, /*tool_masks=*/false);
-  r = run("train_robodepth --data " + bare + " --out " + (kDir / "train_bare").string() +
-          " --epochs 1 --tool-weight 4" + kTiny);
+  r = train(bare, (kDir / "train_bare").string(), " --epochs 1 --tool-weight 4");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("/sequences/s0: no tool_mask"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(kDir / "train_bare" / "robodepth.pt"));
-  r = run("train_robodepth --data " + bare + " --out " + (kDir / "train_bare").string() +
-          " --epochs 1" + kTiny);  // without the weight the masks are not needed
+  // Without the weight the masks are not needed.
+  r = train(bare, (kDir / "train_bare").string(), " --epochs 1");
   EXPECT_EQ(r.code, 0) << r.output;
 }
 
@@ -224,8 +231,7 @@ TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
                                 {write_sequence("still.h5", 5, 0.0), "no baseline"},
                                 {write_sequence("mm.h5", 5, 1000.0), "millimetres"}};
   for (const auto& c : cases) {
-    const auto r =
-        run("train_robodepth --data " + c.file + " --out " + out + " --epochs 1" + kTiny);
+    const auto r = train(c.file, out, " --epochs 1");
     EXPECT_EQ(r.code, 2) << r.output;
     EXPECT_NE(r.output.find("train_robodepth: error:"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(c.expect), std::string::npos) << r.output;
@@ -242,8 +248,7 @@ TEST_F(DepthCli, UnusableSequencesFailWithOneClearLine) {
 TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
   const std::string seq = write_sequence("best.h5", 9);
   const std::string out = (kDir / "best").string();
-  auto r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
-               " --epochs 4 --lr 3e-3" + kTiny);
+  auto r = train(seq, out, " --val " + seq + " --epochs 4 --lr 3e-3");
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream vc(out + "/val_curves.csv");
   std::string line;
@@ -259,33 +264,31 @@ TEST_F(DepthCli, ExportsTheBestValidatedEpoch) {
     if (tip < best) best = tip, best_epoch = epoch;
   }
   ASSERT_EQ(rows, 4);
-  const auto card = nlohmann::json::parse(std::ifstream(out + "/robodepth.json"));
+  const auto card = read_json(out + "/robodepth.json");
   EXPECT_EQ(card["training"]["exported_epoch"].get<int>(), best_epoch);
   EXPECT_NEAR(card["metrics"]["val_tip_abs_rel"].get<double>(), best, 1e-9);
   const std::string ev = (kDir / "best_eval").string();
   r = run("eval_depth --method net --depth-model " + out + "/robodepth.pt --data " + seq +
           " --out " + ev);
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+  const auto j = read_json(ev + "/depth_eval.json");
   EXPECT_NEAR(j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(), best, 1e-4);
 
-  r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
-          "_last --epochs 4 --lr 3e-3 --export last" + kTiny);
+  r = train(seq, out + "_last", " --val " + seq + " --epochs 4 --lr 3e-3 --export last");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto last = nlohmann::json::parse(std::ifstream(out + "_last/robodepth.json"));
+  const auto last = read_json(out + "_last/robodepth.json");
   EXPECT_EQ(last["training"]["exported_epoch"].get<int>(), 4);
 
   // With weight averaging the averaged weights are what is validated and exported: the export,
   // re-measured, scores what the card says (the live weights would score something else).
-  r = run("train_robodepth --data " + seq + " --val " + seq + " --out " + out +
-          "_ema --epochs 2 --lr 3e-3 --ema-decay 0.9" + kTiny);
+  r = train(seq, out + "_ema", " --val " + seq + " --epochs 2 --lr 3e-3 --ema-decay 0.9");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto ema = nlohmann::json::parse(std::ifstream(out + "_ema/robodepth.json"));
+  const auto ema = read_json(out + "_ema/robodepth.json");
   EXPECT_DOUBLE_EQ(ema["training"]["config"]["ema_decay"].get<double>(), 0.9);
   r = run("eval_depth --method net --depth-model " + out + "_ema/robodepth.pt --data " + seq +
           " --out " + ev + "_ema");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto je = nlohmann::json::parse(std::ifstream(ev + "_ema/depth_eval.json"));
+  const auto je = read_json(ev + "_ema/depth_eval.json");
   EXPECT_NEAR(je["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>(),
               ema["metrics"]["val_tip_abs_rel"].get<double>(), 1e-4);
 }
@@ -300,7 +303,7 @@ TEST_F(DepthCli, EvaluatesWithSegmenterMasks) {
   auto r = run("eval_depth --method cylinder --data " + seq + " --out " + ev + " --tip-seg-model " +
                seg + " --tool-seg-model " + seg);
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+  const auto j = read_json(ev + "/depth_eval.json");
   EXPECT_EQ(j["tip_mask_source"].get<std::string>(), seg);
   EXPECT_EQ(j["tool_mask_source"].get<std::string>(), seg);
   expect_failure("eval_depth --method cylinder --data " + seq + " --out " + ev +
@@ -317,7 +320,7 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
   auto r = run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " +
                ev + " --motion-scale-gap 4 --motion-scale-roi 10 --motion-scale-min-baseline 0");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+  const auto j = read_json(ev + "/depth_eval.json");
   ASSERT_EQ(j["methods"].size(), 2u);
   EXPECT_NE(j["methods"][1]["method"].get<std::string>().find("motion scale"), std::string::npos);
   EXPECT_EQ(j["methods"][1]["frames"], j["methods"][0]["frames"]);
@@ -361,7 +364,7 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
     const auto e =
         run("eval_depth --method net --depth-model " + model + " --data " + seq + " --out " + ev);
     EXPECT_EQ(e.code, 0) << e.output;
-    const auto j = nlohmann::json::parse(std::ifstream(ev + "/depth_eval.json"));
+    const auto j = read_json(ev + "/depth_eval.json");
     return j["methods"][0]["tip_depth"]["overall"]["abs_rel_mean"].get<double>();
   };
   EXPECT_NEAR(tip_abs_rel(ens, "ens1_eval"), tip_abs_rel(shipped, "shipped_eval"), 1e-5);
@@ -369,7 +372,7 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   const std::string flip = (kDir / "ens_flip.pt").string();
   r = run("robodepth_ensemble --model " + shipped + " " + shipped + " --flip --out " + flip);
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto card = nlohmann::json::parse(std::ifstream((kDir / "ens_flip.json").string()));
+  const auto card = read_json((kDir / "ens_flip.json").string());
   EXPECT_EQ(card["kind"].get<std::string>(), "depth") << card.dump(1);
   ASSERT_TRUE(card.contains("ensemble")) << card.dump(1);
   EXPECT_TRUE(card["ensemble"]["flip"].get<bool>());
@@ -380,7 +383,7 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
 
   const std::string seq_tiny = write_sequence("ensemble_tiny.h5", 9);
   const std::string tiny = (kDir / "ens_tiny").string();
-  r = run("train_robodepth --data " + seq_tiny + " --out " + tiny + " --epochs 1" + kTiny);
+  r = train(seq_tiny, tiny, " --epochs 1");
   ASSERT_EQ(r.code, 0) << r.output;
   const std::string bad = (kDir / "ens_bad.pt").string();
   r = run("robodepth_ensemble --model " + shipped + " " + tiny + "/robodepth.pt --out " + bad);
