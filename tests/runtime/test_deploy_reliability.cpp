@@ -136,21 +136,35 @@ bool wait_for_clock(const lapfov::testing::FakeUrController& ctl, pid_t pid, dou
   return false;
 }
 
-// A 20 s deploy run against a fake UR controller, signalled with `sig` once the controller's
-// clock passes `at_s`; returns the controller's time at the signal (NaN if it never got there).
-double signal_ur_run(lapfov::testing::FakeUrController& ctl, const fs::path& dir, double at_s,
-                     int sig, Exit& e) {
-  if (!ctl.listening()) return NAN;
+// What a deploy run against the fake UR controller did when signalled.
+struct SignalledRun {
+  fs::path dir;           ///< its --out folder
+  double t_signal = NAN;  ///< the controller's clock when the signal went
+  Exit exit;
+  bool got_stop = false;     ///< stopl reached the controller
+  double stop_time_s = NAN;  ///< the controller's clock at the stopl
+};
+
+// A 20 s deploy run (urscript backend, into out_dir(name)) against a fake UR controller,
+// signalled with `sig` once the controller's clock passes `at_s`; a fatal failure when it never
+// got there.
+void signal_ur_run(const std::string& name, double at_s, int sig, SignalledRun& run) {
+  lapfov::testing::FakeUrController ctl;
+  ASSERT_TRUE(ctl.listening()) << "the fake UR controller does not listen";
+  run.dir = out_dir(name);
   const pid_t pid = spawn("deploy",
                           "--quiet --backend urscript --perception gt --motion static "
                           "--duration 20 --ur-port " +
-                              std::to_string(ctl.port()) + " --out " + dir.string(),
-                          dir / "output.txt");
-  const double t = wait_for_clock(ctl, pid, at_s) ? ctl.time_s() : NAN;
+                              std::to_string(ctl.port()) + " --out " + run.dir.string(),
+                          run.dir / "output.txt");
+  run.t_signal = wait_for_clock(ctl, pid, at_s) ? ctl.time_s() : NAN;
   ::kill(pid, sig);
-  e = wait_for(pid, dir / "output.txt");
+  run.exit = wait_for(pid, run.dir / "output.txt");
   ctl.stop();
-  return t;
+  run.got_stop = ctl.got_stop();
+  run.stop_time_s = ctl.stop_time_s();
+  ASSERT_TRUE(std::isfinite(run.t_signal))
+      << "deploy did not run " << at_s << " s: " << run.exit.output;
 }
 
 }  // namespace
@@ -199,14 +213,14 @@ TEST(HardCeilings, AllowUnsafeLimitsAcceptsThem) {
 }
 
 TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
-  lapfov::testing::FakeUrController ctl;
-  const fs::path dir = out_dir("sigterm");
-  Exit e;
-  const double t_signal = signal_ur_run(ctl, dir, 5.0, SIGTERM, e);
-  ASSERT_TRUE(std::isfinite(t_signal)) << "deploy did not run 5 s: " << e.output;
+  SignalledRun run;
+  ASSERT_NO_FATAL_FAILURE(signal_ur_run("sigterm", 5.0, SIGTERM, run));
+  const fs::path& dir = run.dir;
+  const double t_signal = run.t_signal;
+  const Exit& e = run.exit;
   EXPECT_EQ(e.code, 143) << e.output;
   EXPECT_NE(e.output.find("SIGTERM"), std::string::npos) << e.output;
-  EXPECT_TRUE(ctl.got_stop());  // stopl reached the controller
+  EXPECT_TRUE(run.got_stop);
   // The log has every tick the run made (the report's count), in order of the controller's clock
   // (which the loop may skip ahead on when it falls behind), from seconds before the signal to
   // after it, and ends at rest after the ramp-down (kEventStopping), before the stopl.
@@ -216,7 +230,7 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
   expect_in_time_order(log);
   EXPECT_LT(log.rows.front()[t], t_signal - 3.0);
   EXPECT_GE(log.rows.back()[t], t_signal);
-  EXPECT_LE(log.rows.back()[t], ctl.stop_time_s());
+  EXPECT_LE(log.rows.back()[t], run.stop_time_s);
   const std::vector<double>& last = log.rows.back();
   for (const char* c : {"cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz"})
     EXPECT_EQ(last[log.col(c)], 0.0) << c;
@@ -227,7 +241,7 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
   std::printf(
       "SIGTERM at controller time %.3f s: %zu ticks logged (%.3f .. %.3f s), %ld of them "
       "ramping down, stopl at %.3f s\n",
-      t_signal, log.rows.size(), log.rows.front()[t], last[t], ramp, ctl.stop_time_s());
+      t_signal, log.rows.size(), log.rows.front()[t], last[t], ramp, run.stop_time_s);
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
   EXPECT_TRUE(s["interrupted"].get<bool>());
@@ -237,13 +251,11 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
 }
 
 TEST(DeploySignals, SigkillLosesAtMostTheLastSecondOfTheLog) {
-  lapfov::testing::FakeUrController ctl;
-  const fs::path dir = out_dir("sigkill");
-  Exit e;
-  const double t_kill = signal_ur_run(ctl, dir, 3.0, SIGKILL, e);
-  ASSERT_TRUE(std::isfinite(t_kill)) << "deploy did not run 3 s: " << e.output;
-  EXPECT_EQ(e.signal, SIGKILL);
-  const Csv log = read_csv(dir / "deploy_log.csv");
+  SignalledRun run;
+  ASSERT_NO_FATAL_FAILURE(signal_ur_run("sigkill", 3.0, SIGKILL, run));
+  const double t_kill = run.t_signal;
+  EXPECT_EQ(run.exit.signal, SIGKILL);
+  const Csv log = read_csv(run.dir / "deploy_log.csv");
   ASSERT_FALSE(log.rows.empty());
   const double last = log.rows.back()[log.col("time")];
   RecordProperty("lost_s", std::to_string(t_kill - last));
