@@ -115,9 +115,7 @@ void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
       ->excludes(keep);
   app.add_option("--seed", o.seed, "random seed");
   lapfov::app::add_compute_options(app, o.num_threads);
-  app.add_flag("--resume,!--no-resume", o.resume,
-               "continue from the checkpoint in OUT if there is one (default); --no-resume "
-               "deletes it and starts over");
+  lapfov::app::add_resume_flag(app, o.resume);
 }
 
 // OUT/curves.png: the training loss and, with --val, the validation AbsRel.

@@ -92,9 +92,7 @@ void add_training_options(CLI::App& app, Options& opt) {
                  "TorchScript model (with card) to start from: fine-tuning");
   app.add_option("--stop-after-batches", o.stop_after_batches,
                  "stop after N batches in this call, as if killed (for testing resume)");
-  app.add_flag("--resume,!--no-resume", o.resume,
-               "continue from the checkpoint in OUT if there is one (default); --no-resume "
-               "deletes it and starts over");
+  lapfov::app::add_resume_flag(app, o.resume);
 }
 
 void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {

@@ -29,6 +29,14 @@ inline void add_compute_options(CLI::App& app, int& threads, std::string* device
   if (device) app.add_option("--device", *device, "cpu | cuda[:N]");
 }
 
+/// `--resume` / `--no-resume` of a trainer that checkpoints into its output folder: continue from
+/// the checkpoint there if there is one (the default), or delete it and start over.
+inline void add_resume_flag(CLI::App& app, bool& resume) {
+  app.add_flag("--resume,!--no-resume", resume,
+               "continue from the checkpoint in OUT if there is one (default); --no-resume "
+               "deletes it and starts over");
+}
+
 /// Silences video-decoder logging, builds the CLI with `--config` (YAML) and every option's
 /// default shown, calls `add_options(app, options)`, parses, and returns `run(options)` through
 /// run_main's error convention (0 success, 1 run-time failure, 2 bad input/usage).
