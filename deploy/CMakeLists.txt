@@ -14,4 +14,7 @@ if(TARGET lapfov::runtime)
   lapfov_executable(deploy SOURCES deploy.cpp
     DEPS lapfov::runtime lapfov_servo_report lapfov::app nlohmann_json::nlohmann_json
          opencv_imgcodecs)
+  # record_sequence (SPEC §4): pose-logged recording on the robot (runtime::Recorder).
+  lapfov_executable(record_sequence SOURCES record_sequence.cpp
+    DEPS lapfov::runtime lapfov_servo_report lapfov::app nlohmann_json::nlohmann_json)
 endif()

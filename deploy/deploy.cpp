@@ -95,21 +95,6 @@ class CsvLogs final : public rt::RunLogSink {
   std::vector<double> row_;
 };
 
-// SIGINT / SIGTERM: the handler only stores the signal; the control thread polls it each tick
-// and brings the arm to rest. SA_RESETHAND: a second signal ends the process at once.
-std::atomic<int> g_stop_signal{0};
-extern "C" void on_stop_signal(int sig) {
-  g_stop_signal.store(sig);
-}
-void install_stop_signals() {
-  struct sigaction sa {};
-  sa.sa_handler = on_stop_signal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = SA_RESETHAND;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
-
 void write_figure(const std::string& path, const rt::Deployment& dep, const rt::RunLog& log) {
   const rt::DeployConfig& c = dep.config();
   lapfov::deploy::ErrorTrace trace;
@@ -125,7 +110,7 @@ void write_figure(const std::string& path, const rt::Deployment& dep, const rt::
 }
 
 int run(const Options& o) {
-  install_stop_signals();
+  const std::atomic<int>& stop_signal = lapfov::deploy::install_stop_signals();
   const rt::DeployConfig config = to_config(o);
   rt::Deployment dep(config);  // sources, models and backend checked before anything is written
   std::filesystem::create_directories(o.out_dir);
@@ -149,7 +134,7 @@ int run(const Options& o) {
     progress.advance(done - shown);
     shown = done;
   };
-  hooks.stop = &g_stop_signal;
+  hooks.stop = &stop_signal;
   hooks.sink = &logs;
   const rt::RunLog log = dep.run(hooks);
   if (!o.quiet) progress.finish();

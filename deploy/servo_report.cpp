@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -113,6 +114,23 @@ void add_safety_options(CLI::App& app, control::SafetyLimits& limits) {
   app.add_flag("--allow-unsafe-limits", limits.allow_unsafe_limits,
                "accept --max-* / --stale-after beyond a laparoscope holder's hard ceilings "
                "(control::kSafetyCeilings, docs/deploy.md)");
+}
+
+namespace {
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_stop_signal(int sig) {
+  g_stop_signal.store(sig);
+}
+}  // namespace
+
+const std::atomic<int>& install_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  return g_stop_signal;
 }
 
 void ErrorTrace::push(double t, double eu, double ev, double ed, double mis_deg, double rcm_m) {

@@ -2,6 +2,7 @@
 // Shared by the two closed-loop executables, servo_sim and deploy (SPEC §4, §9): the controller,
 // motion-script and safety options both take (same flags, same meaning) and the error-versus-time
 // figure (paper Fig. 7 layout). The log layout and the report figures are runtime's (run_log.hpp).
+#include <atomic>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,10 @@ void add_servo_options(CLI::App& app, ServoOptions& o);
 /// The --max-* / --stale-after safety limits and --allow-unsafe-limits alone (add_servo_options
 /// includes them), for a tool that drives the arm without the servo.
 void add_safety_options(CLI::App& app, control::SafetyLimits& limits);
+/// SIGINT / SIGTERM: the handler only stores the signal number in the returned flag (a lock-free
+/// store is async-signal-safe); the control thread polls it each tick and brings the arm to rest.
+/// SA_RESETHAND: a second signal ends the process at once.
+const std::atomic<int>& install_stop_signals();
 /// Refuses a limit beyond its hard ceiling (naming flag, value and ceiling) unless
 /// --allow-unsafe-limits, then SafetyLimits::validate().
 void validate_safety_options(const control::SafetyLimits& limits);

@@ -48,9 +48,11 @@ Handle open_dataset(hid_t loc, const std::string& name) {
   return Handle(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
 }
 
-Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vector<hsize_t>& d,
-                      const std::vector<hsize_t>& chunk, int deflate_level) {
-  Handle space(H5Screate_simple(static_cast<int>(d.size()), d.data(), nullptr), H5Sclose);
+namespace {
+Handle make_dataset(hid_t loc, const std::string& name, Kind k, const std::vector<hsize_t>& d,
+                    const std::vector<hsize_t>& maxd, const std::vector<hsize_t>& chunk,
+                    int deflate_level) {
+  Handle space(H5Screate_simple(static_cast<int>(d.size()), d.data(), maxd.data()), H5Sclose);
   Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
   if (!chunk.empty()) {
     H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
@@ -64,6 +66,36 @@ Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vec
             H5Dclose);
   if (!ds.valid()) throw std::runtime_error("cannot create dataset '" + name + "'");
   return ds;
+}
+}  // namespace
+
+Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vector<hsize_t>& d,
+                      const std::vector<hsize_t>& chunk, int deflate_level) {
+  return make_dataset(loc, name, k, d, d, chunk, deflate_level);
+}
+
+Handle create_growing_dataset(hid_t loc, const std::string& name, Kind k,
+                              const std::vector<hsize_t>& d, const std::vector<hsize_t>& chunk,
+                              int deflate_level) {
+  std::vector<hsize_t> start = d, maxd = d;
+  start[0] = 0;
+  maxd[0] = H5S_UNLIMITED;
+  return make_dataset(loc, name, k, start, maxd, chunk, deflate_level);
+}
+
+void append_row(hid_t dset, Kind k, const void* data) {
+  std::vector<hsize_t> d = dims(dset);
+  d[0] += 1;
+  if (H5Dset_extent(dset, d.data()) < 0) throw std::runtime_error("HDF5 extend failed");
+  write_rows(dset, k, d[0] - 1, 1, data);
+}
+
+void write_matrix(hid_t loc, const std::string& name, const Eigen::MatrixXd& M) {
+  Handle ds =
+      create_dataset(loc, name, Kind::kF64,
+                     {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, {}, 0);
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = M;
+  write_all(ds.get(), Kind::kF64, rows.data());
 }
 
 void write_all(hid_t dset, Kind k, const void* data) {

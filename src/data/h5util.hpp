@@ -6,6 +6,8 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/data/errors.hpp"
 
@@ -86,6 +88,15 @@ Handle open_dataset(hid_t loc, const std::string& name);
 Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vector<hsize_t>& dims,
                       const std::vector<hsize_t>& chunk, int deflate_level);
 
+/// A chunked dataset of `dims` whose first dimension starts at 0 and grows without bound
+/// (append_row); `chunk` must be given.
+Handle create_growing_dataset(hid_t loc, const std::string& name, Kind k,
+                              const std::vector<hsize_t>& dims, const std::vector<hsize_t>& chunk,
+                              int deflate_level);
+/// Grows the first dimension by one and writes `data` as that last row.
+void append_row(hid_t dset, Kind k, const void* data);
+/// A new f64 dataset [rows, cols] holding M, row-major.
+void write_matrix(hid_t loc, const std::string& name, const Eigen::MatrixXd& M);
 /// Writes the whole dataset (sizes must match).
 void write_all(hid_t dset, Kind k, const void* data);
 /// Reads the whole dataset into `data` (sizes must match).

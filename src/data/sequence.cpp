@@ -62,6 +62,7 @@ struct SequenceFile::Impl {
     Handle images, depth, tip, tool;
   };
   std::map<std::string, Datasets> dsets;
+  bool recovered = false;  // a recording that was never closed (SequenceRecorder, killed)
 
   [[noreturn]] void fail(const std::string& seq, const std::string& field,
                          const std::string& msg) const {
@@ -102,20 +103,29 @@ struct SequenceFile::Impl {
 
     ds.images = open_checked(group.get(), name, {"images", Kind::kU8, true}, {0, 0, 0, 3});
     const auto idims = h5::dims(ds.images.get());
-    m.num_frames = static_cast<int>(idims[0]);
-    m.height = static_cast<int>(idims[1]);
-    m.width = static_cast<int>(idims[2]);
-    const hsize_t N = idims[0], H = idims[1], W = idims[2];
+    Handle t_ds = open_checked(group.get(), name, {"timestamps", Kind::kF64, true}, {0});
+    // An unclosed recording writes each frame's timestamp last: their count is the complete
+    // frames, and a field may hold one more, partly written, row.
+    const hsize_t N = recovered ? h5::dims(t_ds.get())[0] : idims[0], H = idims[1], W = idims[2];
+    m.num_frames = static_cast<int>(N);
+    m.height = static_cast<int>(H);
+    m.width = static_cast<int>(W);
+    m.recovered = recovered;
+    auto check_rows = [&](const Handle& d, const char* field, const char* what) {
+      const hsize_t n = h5::dims(d.get())[0];
+      if (recovered ? n < N : n != N)
+        fail(name, field,
+             "frame-count mismatch: " + std::to_string(n) + " " + what + " for " +
+                 std::to_string(N) + (recovered ? " timestamps" : " images"));
+    };
+    if (recovered && N == 0) fail(name, "", "an interrupted recording with no complete frame");
+    check_rows(ds.images, "images", "images");
 
     Handle pose_ds = open_checked(group.get(), name, {"T_base_ee", Kind::kF64, true}, {0, 4, 4});
-    const hsize_t Np = h5::dims(pose_ds.get())[0];
-    if (Np != N)
-      fail(name, "T_base_ee",
-           "frame-count mismatch: " + std::to_string(Np) + " poses for " + std::to_string(N) +
-               " images");
+    check_rows(pose_ds, "T_base_ee", "poses");
     std::vector<double> buf(N * 16);
     try {
-      h5::read_all(pose_ds.get(), Kind::kF64, buf.data());
+      if (N > 0) h5::read_rows(pose_ds.get(), Kind::kF64, 0, N, buf.data());
     } catch (const std::exception& e) {
       fail(name, "T_base_ee", e.what());
     }
@@ -155,21 +165,21 @@ struct SequenceFile::Impl {
         if (!std::isfinite(v)) fail(name, "dist", "non-finite coefficient");
     }
 
-    Handle t_ds = open_checked(group.get(), name, {"timestamps", Kind::kF64, true}, {0});
-    if (h5::dims(t_ds.get())[0] != N)
-      fail(name, "timestamps",
-           "frame-count mismatch: " + std::to_string(h5::dims(t_ds.get())[0]) + " timestamps for " +
-               std::to_string(N) + " images");
+    check_rows(t_ds, "timestamps", "timestamps");
     std::vector<double>& T = stamps[name];
     T.resize(N);
-    h5::read_all(t_ds.get(), Kind::kF64, T.data());
+    if (N > 0) h5::read_rows(t_ds.get(), Kind::kF64, 0, N, T.data());
     for (hsize_t i = 0; i < N; ++i)
       if (!std::isfinite(T[i]))
         fail(name, "timestamps", "non-finite at frame " + std::to_string(i));
 
-    ds.depth = open_checked(group.get(), name, {"depth", Kind::kF32, false}, {N, H, W});
-    ds.tip = open_checked(group.get(), name, {"tip_mask", Kind::kU8, false}, {N, H, W});
-    ds.tool = open_checked(group.get(), name, {"tool_mask", Kind::kU8, false}, {N, H, W});
+    const hsize_t rows = recovered ? 0 : N;  // recovered: at least N, checked below
+    ds.depth = open_checked(group.get(), name, {"depth", Kind::kF32, false}, {rows, H, W});
+    ds.tip = open_checked(group.get(), name, {"tip_mask", Kind::kU8, false}, {rows, H, W});
+    ds.tool = open_checked(group.get(), name, {"tool_mask", Kind::kU8, false}, {rows, H, W});
+    if (ds.depth.valid()) check_rows(ds.depth, "depth", "depth maps");
+    if (ds.tip.valid()) check_rows(ds.tip, "tip_mask", "tip masks");
+    if (ds.tool.valid()) check_rows(ds.tool, "tool_mask", "tool masks");
     m.has_depth = ds.depth.valid();
     m.has_tip_mask = ds.tip.valid();
     m.has_tool_mask = ds.tool.valid();
@@ -204,6 +214,13 @@ SequenceFile::SequenceFile(const std::string& path) : impl_(std::make_unique<Imp
       throw DataError(path + ": not an HDF5 file (or truncated)");
     }
     impl_->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (!impl_->file.valid()) {
+      // A SequenceRecorder file that was never closed (killed, or still recording) is marked
+      // open-for-writing; HDF5's single-writer/multiple-reader mode reads it consistently.
+      impl_->file =
+          Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT), H5Fclose);
+      impl_->recovered = impl_->file.valid();
+    }
   }
   if (!impl_->file.valid())
     throw DataError(path + ": cannot open HDF5 file (truncated or corrupt?)");
@@ -354,19 +371,11 @@ void SequenceWriter::begin_sequence(const SequenceMeta& m) {
     s.tool = h5::create_dataset(s.group.get(), "tool_mask", Kind::kU8, {N, H, W}, {1, H, W}, 1);
   s.poses_ds = h5::create_dataset(s.group.get(), "T_base_ee", Kind::kF64, {N, 4, 4}, {}, 0);
   s.stamps_ds = h5::create_dataset(s.group.get(), "timestamps", Kind::kF64, {N}, {}, 0);
-  {
-    Handle K = h5::create_dataset(s.group.get(), "K", Kind::kF64, {3, 3}, {}, 0);
-    double buf[9];
-    mat_to_rowmajor(m.K, buf);
-    h5::write_all(K.get(), Kind::kF64, buf);
-    Handle X = h5::create_dataset(s.group.get(), "T_ee_cam", Kind::kF64, {4, 4}, {}, 0);
-    double xb[16];
-    mat_to_rowmajor(m.T_ee_cam, xb);
-    h5::write_all(X.get(), Kind::kF64, xb);
-    if (!m.dist.empty()) {
-      Handle D = h5::create_dataset(s.group.get(), "dist", Kind::kF64, {m.dist.size()}, {}, 0);
-      h5::write_all(D.get(), Kind::kF64, m.dist.data());
-    }
+  h5::write_matrix(s.group.get(), "K", m.K);
+  h5::write_matrix(s.group.get(), "T_ee_cam", m.T_ee_cam);
+  if (!m.dist.empty()) {
+    Handle D = h5::create_dataset(s.group.get(), "dist", Kind::kF64, {m.dist.size()}, {}, 0);
+    h5::write_all(D.get(), Kind::kF64, m.dist.data());
   }
   s.pose_buf.assign(16 * N, 0.0);
   s.stamp_buf.assign(N, 0.0);

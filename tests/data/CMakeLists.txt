@@ -1,4 +1,4 @@
-lapfov_test(test_data SOURCES test_sequence.cpp DEPS lapfov::data HDF5::HDF5)
+lapfov_test(test_data SOURCES test_sequence.cpp test_sequence_recorder.cpp DEPS lapfov::data HDF5::HDF5)
 lapfov_test(test_frame_source SOURCES test_frame_source.cpp
   DEPS lapfov::data HDF5::HDF5 opencv_videoio opencv_imgcodecs opencv_imgproc)
 lapfov_test(test_segmentation_import SOURCES test_segmentation_import.cpp

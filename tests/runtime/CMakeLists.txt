@@ -2,7 +2,8 @@
 # rendered source, the typed config, a short closed loop through Deployment, injected faults.
 lapfov_test(test_runtime
   SOURCES test_run_log.cpp test_tip_step.cpp test_deployment.cpp test_fault_injection.cpp
-  DEPS lapfov::runtime Threads::Threads LABELS unit)
+          test_recorder.cpp
+  DEPS lapfov::runtime Threads::Threads opencv_imgproc LABELS unit)
 # deploy / servo_sim as processes: hard safety ceilings, SIGTERM / SIGKILL against a fake UR.
 if(TARGET deploy AND TARGET servo_sim)
   lapfov_test(test_deploy_reliability
@@ -10,4 +11,10 @@ if(TARGET deploy AND TARGET servo_sim)
     DEPS lapfov::runtime lapfov::robot nlohmann_json::nlohmann_json Threads::Threads
     LABELS integration)
   add_dependencies(test_deploy_reliability deploy servo_sim)
+endif()
+# record_sequence as a process: warp_check on its recording, SIGKILL / SIGTERM, bad input.
+if(TARGET record_sequence)
+  lapfov_test(test_record_sequence SOURCES test_record_sequence.cpp
+    DEPS lapfov::data nlohmann_json::nlohmann_json LABELS integration)
+  add_dependencies(test_record_sequence record_sequence warp_check inspect_sequence)
 endif()

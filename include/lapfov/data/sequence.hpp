@@ -12,7 +12,8 @@
 //                    /tip_mask   u8  [N,H,W]    optional
 //                    /tool_mask  u8  [N,H,W]    optional
 //
-// Frames are read and written one at a time; a dataset is never loaded whole.
+// Frames are read and written one at a time; a dataset is never loaded whole. A live recording
+// of unknown length is written by data::SequenceRecorder (sequence_recorder.hpp), crash-safe.
 //
 //   lapfov::data::SequenceFile f("seqs.h5");           // validates every sequence on open
 //   for (const auto& name : f.names()) {
@@ -41,6 +42,9 @@ struct SequenceMeta {
   Eigen::Matrix4d T_ee_cam = Eigen::Matrix4d::Identity();
   std::vector<double> dist;  ///< empty = no distortion
   bool has_depth = false, has_tip_mask = false, has_tool_mask = false;
+  /// Read from a recording that was never closed (data::SequenceRecorder killed or still
+  /// running): its frames up to the last complete one.
+  bool recovered = false;
 };
 
 /// The metadata of `num_frames` frames from `camera` (its size, K and, when it has any, its

@@ -1,0 +1,236 @@
+// record_sequence: pose-logged recording on the robot (SPEC §4, §5's RoboDepth protocol). Drives
+// the scope through its trocar in ~1 mm stops and writes a frame at each, or follows an arm moved
+// by hand; every frame gets the flange pose interpolated at its capture time. The output is a
+// lapfov.sequence/1 file written frame by frame: killed part-way, it keeps every frame reported.
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "lapfov/app/tool_main.hpp"
+#include "lapfov/data/pose_import.hpp"
+#include "lapfov/robot/sim_robot.hpp"
+#include "lapfov/robot/ur_realtime.hpp"
+#include "lapfov/runtime/recorder.hpp"
+#include "lapfov/runtime/sim_source.hpp"
+#include "lapfov/sim/phantom_scene.hpp"
+#include "lapfov/sim/scenario.hpp"
+#include "servo_report.hpp"
+
+namespace rt = lapfov::runtime;
+using lapfov::core::Mat4;
+using lapfov::core::Vec3;
+
+namespace {
+
+constexpr char kAbout[] =
+    R"(record_sequence: a pose-logged sequence recorded on the robot (SPEC §4).
+drive: the arm moves the scope through its trocar along a smooth random path (pivot and
+insertion, the RoboDepth protocol), stopping every --step-mm; at each stop the first frame
+captured after the arm settled is written. follow: nothing is commanded (move the arm by hand,
+e.g. UR freedrive); every frame (or every --min-step-mm of camera travel) is written. Each frame
+gets the flange pose interpolated at its capture time. The file is written frame by frame and
+stays readable if the recording is killed. Units SI unless a flag says mm/deg/px.)";
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Options {
+  std::string mode = "drive", source = "sim", input, calibration, backend = "sim";
+  std::string out, name = "rec000";
+  std::string ur_host = "127.0.0.1";
+  int ur_port = 30003;
+  double speedl_time_s = 0.1;
+  int rate_hz = 125;
+  int frames = 120;
+  double step_mm = 1.0, pivot_deg = 6.0, insertion_mm = 10.0;
+  unsigned path_seed = 1, seed = 3;
+  double move_speed = 0.01, stop_timeout = 5.0, duration = 30.0, min_step_mm = 0.0;
+  bool truth = false, quiet = false;
+  double camera_rate = 30.0, start_depth = 0.10, hfov_deg = 70.0, insertion = 0.08;
+  int image_width = 320, image_height = 256;
+  double time_scale = 1.0;
+  lapfov::control::SafetyLimits limits;
+};
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("--mode", o.mode, "drive | follow")->check(CLI::IsMember({"drive", "follow"}));
+  app.add_option("--source", o.source, "sim (rendered phantom) | camera")
+      ->check(CLI::IsMember({"sim", "camera"}));
+  app.add_option("--input", o.input, "camera: device index, /dev/videoN or a GStreamer pipeline");
+  app.add_option("--calibration", o.calibration,
+                 "calibration YAML (K, dist, image_size, T_ee_cam; docs/formats.md); required "
+                 "with --source camera; with sim it is what the file records (the renderer keeps "
+                 "its exact camera)");
+  app.add_option("--backend", o.backend, "sim | urscript")
+      ->check(CLI::IsMember({"sim", "urscript"}));
+  app.add_option("--ur-host", o.ur_host, "urscript: controller IPv4 address");
+  app.add_option("--ur-port", o.ur_port, "urscript: real-time interface port");
+  app.add_option("--speedl-time", o.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
+  app.add_option("--rate", o.rate_hz, "control rate [Hz]")->check(CLI::IsMember({125, 500}));
+  app.add_option("--out", o.out, "sequence file (HDF5) to write")->required();
+  app.add_option("--name", o.name, "sequence name in the file");
+  app.add_option("--frames", o.frames, "drive: stops (= frames) on the path");
+  app.add_option("--step-mm", o.step_mm, "drive: camera travel between stops [mm]");
+  app.add_option("--pivot-deg", o.pivot_deg, "drive: largest pivot away from the start view [deg]");
+  app.add_option("--insertion-mm", o.insertion_mm, "drive: largest change of insertion [mm]");
+  app.add_option("--path-seed", o.path_seed, "drive: seed of the path");
+  app.add_option("--move-speed", o.move_speed, "drive: flange cruise speed between stops [m/s]");
+  app.add_option("--stop-timeout", o.stop_timeout, "drive: a stop not reached by then fails [s]");
+  app.add_option("--duration", o.duration, "follow: recording time [s]");
+  app.add_option("--min-step-mm", o.min_step_mm,
+                 "follow: camera travel between written frames [mm] (0 = every frame)");
+  app.add_flag("--truth", o.truth, "sim: also write the rendered depth and tip mask");
+  app.add_option("--seed", o.seed, "sim: scene and noise seed");
+  app.add_option("--camera-rate", o.camera_rate, "sim: camera frame rate [Hz]");
+  app.add_option("--start-depth", o.start_depth, "sim: tip depth of the start view [m]");
+  app.add_option("--hfov-deg", o.hfov_deg, "sim: horizontal field of view [deg]");
+  app.add_option("--image-width", o.image_width, "sim camera width [px]");
+  app.add_option("--image-height", o.image_height, "sim camera height [px]");
+  app.add_option("--insertion", o.insertion,
+                 "camera source: the trocar (RCM) is this far behind the lens at the start [m]");
+  app.add_option("--time-scale", o.time_scale, "sim backend: simulated seconds per wall second");
+  lapfov::deploy::add_safety_options(app, o.limits);
+  app.add_flag("--quiet", o.quiet, "no per-frame lines");
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--calibration"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
+}
+
+int run(const Options& o) {
+  const std::atomic<int>& stop_signal = lapfov::deploy::install_stop_signals();
+  lapfov::deploy::validate_safety_options(o.limits);
+  rt::RecordConfig c;
+  c.mode = rt::parse_record_mode(o.mode);
+  c.out = o.out;
+  c.sequence = o.name;
+  c.limits = o.limits;
+  c.path.frames = o.frames;
+  c.path.step_m = o.step_mm * 1e-3;
+  c.path.pivot_amplitude = std::tan(o.pivot_deg * kDeg);
+  c.path.insertion_amplitude_m = o.insertion_mm * 1e-3;
+  c.path_seed = o.path_seed;
+  c.move_speed_mps = o.move_speed;
+  c.stop_timeout_s = o.stop_timeout;
+  c.duration_s = o.duration;
+  c.min_step_m = o.min_step_mm * 1e-3;
+  c.truth = o.truth;
+  c.time_scale = o.time_scale;
+  const double dt = 1.0 / o.rate_hz;
+  const bool sim = o.source == "sim";
+  if (!sim && o.calibration.empty())
+    throw std::invalid_argument("--source camera needs --calibration (K, dist, T_ee_cam)");
+  if (!sim && o.input.empty()) throw std::invalid_argument("--source camera needs --input");
+  if (o.truth && !sim) throw std::invalid_argument("--truth needs --source sim");
+
+  // The camera the file records: the calibration, or the renderer's own.
+  const auto true_cam =
+      lapfov::core::PinholeCamera::from_hfov(o.image_width, o.image_height, o.hfov_deg * kDeg);
+  c.camera = true_cam;
+  c.T_ee_cam = lapfov::sim::default_T_ee_cam();
+  if (!o.calibration.empty()) {
+    const lapfov::data::Calibration cal = lapfov::data::read_calibration_yaml(o.calibration);
+    const cv::Size size = sim ? cv::Size(o.image_width, o.image_height) : cv::Size();
+    c.camera =
+        lapfov::core::PinholeCamera::from_K(cal.K, cal.image_width ? cal.image_width : size.width,
+                                            cal.image_height ? cal.image_height : size.height);
+    c.dist = cal.dist;
+    c.T_ee_cam = cal.T_ee_cam;
+  }
+
+  // The robot, and the scene (sim) or camera.
+  std::unique_ptr<lapfov::sim::PhantomScene> scene;
+  std::unique_ptr<lapfov::data::FrameSource> source;
+  std::unique_ptr<lapfov::robot::RobotBackend> backend;
+  lapfov::robot::RobotState s0;
+  if (sim) {
+    lapfov::sim::PhantomSceneOptions so;
+    so.seed = o.seed;
+    so.image_width = o.image_width;
+    so.image_height = o.image_height;
+    so.hfov_rad = o.hfov_deg * kDeg;
+    so.start_depth_m = o.start_depth;
+    so.T_ee_cam = lapfov::sim::default_T_ee_cam();  // the scope as built; c.T_ee_cam as calibrated
+    scene = std::make_unique<lapfov::sim::PhantomScene>(lapfov::sim::make_phantom_scene(so, c.ur5));
+  }
+  if (o.backend == "sim") {
+    if (!sim) throw std::invalid_argument("--backend sim needs --source sim (its rendered camera)");
+    lapfov::robot::SimRobotOptions ro;
+    ro.ur5 = c.ur5;
+    ro.q0_rad = scene->q0;
+    ro.period_s = dt;
+    ro.T_ee_cam = lapfov::sim::default_T_ee_cam();
+    ro.p_base_trocar = scene->scope_trocar;
+    backend = std::make_unique<lapfov::robot::SimRobot>(ro);
+  } else {
+    lapfov::robot::UrScriptOptions uo;
+    uo.host = o.ur_host;
+    uo.port = o.ur_port;
+    uo.period_s = dt;
+    uo.read_timeout_s = std::max(0.1, 4 * dt);
+    uo.speedl_time_s = o.speedl_time_s;
+    uo.stop_accel_mps2 = o.limits.max_linear_accel_mps2;
+    uo.ur5 = c.ur5;
+    backend = std::make_unique<lapfov::robot::UrScriptRobot>(uo);
+  }
+  if (backend->read_state(s0) != lapfov::robot::BackendStatus::kOk)
+    throw std::runtime_error(std::string("no state from the ") + backend->name() + " robot");
+  const Mat4 T_base_cam0 = s0.T_base_ee * lapfov::sim::default_T_ee_cam();
+  if (sim) {
+    // The phantom is placed in front of the arm where it stands (urscript: its actual pose).
+    if (o.backend != "sim")
+      lapfov::sim::move_scene(*scene, T_base_cam0 * lapfov::core::inverse(scene->T_base_cam0));
+    c.p_base_trocar = scene->scope_trocar;
+    lapfov::sim::ToolScriptOptions still;
+    still.motion = lapfov::sim::ToolMotion::kStatic;
+    source = std::make_unique<rt::SimFrameSource>(
+        *scene, still, true_cam, lapfov::sim::default_T_ee_cam(), o.camera_rate, o.seed);
+  } else {
+    lapfov::data::CameraOptions co;
+    source = lapfov::data::open_camera(o.input, co);
+    c.p_base_trocar =
+        lapfov::core::transform_point(s0.T_base_ee * c.T_ee_cam, Vec3(0, 0, -o.insertion));
+  }
+
+  rt::Recorder recorder(c, *source, *backend);
+  rt::RecordHooks hooks;
+  hooks.stop = &stop_signal;
+  if (!o.quiet)
+    hooks.frame_written = [](int k, int planned) {
+      std::cout << "record_sequence: frame " << k;
+      if (planned > 0) std::cout << "/" << planned;
+      std::cout << " written" << std::endl;
+    };
+  std::cerr << "record_sequence: " << o.mode << ", source " << o.source << ", backend " << o.backend
+            << " -> " << o.out << "\n";
+  const rt::RecordSummary s = recorder.run(hooks);
+  nlohmann::json j;
+  j["file"] = o.out;
+  j["sequence"] = o.name;
+  j["mode"] = o.mode;
+  j["frames"] = s.frames;
+  j["frames_seen"] = s.frames_seen;
+  j["ticks"] = s.ticks;
+  j["duration_s"] = s.duration_s;
+  j["max_rcm_error_m"] = s.max_rcm_error_m;
+  j["max_linear_speed_mps"] = s.max_linear_speed_mps;
+  j["max_pose_gap_s"] = s.max_pose_gap_s;
+  j["max_path_error_m"] = s.max_path_error_m;
+  j["stop_reason"] = s.stop_reason;
+  std::ofstream(o.out + ".json") << j.dump(2) << "\n";
+  std::cerr << "record_sequence: " << s.frames << " frames in " << s.duration_s
+            << " s of robot time, max RCM error " << s.max_rcm_error_m * 1e3 << " mm, "
+            << s.stop_reason << " -> " << o.out << "\n";
+  if (s.stop_request != 0) return 128 + s.stop_request;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return lapfov::app::tool_main<Options>(argc, argv, {"record_sequence", kAbout}, add_options, run);
+}

@@ -1,0 +1,142 @@
+// record_sequence as a process on the simulator: the recording passes warp_check, a SIGKILL
+// part-way keeps every frame it reported written, SIGTERM closes the file and exits 143, and bad
+// input gives one clear line, exit 2 and no file.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "../common/run_tool.hpp"
+#include "lapfov/data/sequence.hpp"
+
+namespace lapfov::testing {
+namespace {
+
+class RecordSequence : public DirTest {
+ protected:
+  RecordSequence() : DirTest("lapfov_record_seq_") {}
+
+  // Starts `args` of record_sequence with its stdout on a pipe; returns the pid.
+  pid_t spawn(const std::string& args, FILE** out) {
+    int fds[2];
+    EXPECT_EQ(::pipe(fds), 0);
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::dup2(fds[1], STDOUT_FILENO);
+      ::close(fds[0]);
+      ::close(fds[1]);
+      const std::string cmd = "exec " + bin("record_sequence ") + args + " 2>/dev/null";
+      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(fds[1]);
+    *out = ::fdopen(fds[0], "r");
+    return pid;
+  }
+
+  // Reads "record_sequence: frame K/N written" lines until K reaches `until`; returns the last K.
+  static int read_until(FILE* out, int until) {
+    char line[256];
+    int k = 0;
+    while (k < until && std::fgets(line, sizeof line, out))
+      std::sscanf(line, "record_sequence: frame %d", &k);
+    return k;
+  }
+};
+
+TEST_F(RecordSequence, DrivenRecordingPassesWarpCheck) {
+  const ToolRun r = run_command(
+      bin("record_sequence --out " + p("r.h5") + " --frames 12 --truth --time-scale 10 --quiet"),
+      p("r.log"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const data::SequenceFile f(p("r.h5"));
+  EXPECT_EQ(f.meta("rec000").num_frames, 12);
+  const nlohmann::json rep = nlohmann::json::parse(std::ifstream(p("r.h5") + ".json"));
+  EXPECT_EQ(rep["frames"], 12);
+  EXPECT_LT(rep["max_rcm_error_m"].get<double>(), 1e-4);
+  // Frames 0 -> 8 (~8 mm apart) warped with the rendered depth and the recorded poses: the
+  // error drops well below the unwarped one, and below the 0.13 that synth_phantom's own files
+  // give on the same baseline (docs/RESULTS.md): pictures and poses belong together.
+  const ToolRun w = run_command(
+      bin("warp_check --data " + p("r.h5") + " -m 0 -n 8 --out " + p("wc")), p("w.log"));
+  ASSERT_EQ(w.code, 0) << w.output;
+  const nlohmann::json wc = nlohmann::json::parse(std::ifstream(p("wc/warp_check.json")));
+  const double warped = wc["mean_error_valid"].get<double>(),
+               raw = wc["mean_error_without_warp"].get<double>();
+  EXPECT_LT(warped, 0.13);
+  EXPECT_LT(warped, 0.7 * raw);
+}
+
+TEST_F(RecordSequence, SigkillPartWayKeepsEveryFrameItReportedWritten) {
+  FILE* out = nullptr;
+  const pid_t pid = spawn("--out " + p("k.h5") + " --frames 200 --time-scale 10", &out);
+  const int reported = read_until(out, 5);
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  std::fclose(out);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+  ASSERT_EQ(reported, 5);
+  const data::SequenceFile f(p("k.h5"));
+  EXPECT_TRUE(f.meta("rec000").recovered);
+  EXPECT_GE(f.meta("rec000").num_frames, reported);
+  for (int i = 0; i < f.meta("rec000").num_frames; ++i)
+    EXPECT_FALSE(f.read_frame("rec000", i).image.empty());
+  // The tools read it like any sequence.
+  const ToolRun r =
+      run_command(bin("inspect_sequence " + p("k.h5")), p("i.log"), Capture::kStdoutAndStderr);
+  EXPECT_EQ(r.code, 0) << r.output;
+}
+
+TEST_F(RecordSequence, SigtermStopsTheArmClosesTheFileAndExits143) {
+  FILE* out = nullptr;
+  const pid_t pid = spawn("--out " + p("t.h5") + " --frames 200 --time-scale 10", &out);
+  const int reported = read_until(out, 3);
+  ::kill(pid, SIGTERM);
+  char line[256];
+  int last = reported;
+  while (std::fgets(line, sizeof line, out)) std::sscanf(line, "record_sequence: frame %d", &last);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  std::fclose(out);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  const data::SequenceFile f(p("t.h5"));
+  EXPECT_FALSE(f.meta("rec000").recovered);
+  EXPECT_EQ(f.meta("rec000").num_frames, last);
+  const nlohmann::json rep = nlohmann::json::parse(std::ifstream(p("t.h5") + ".json"));
+  EXPECT_EQ(rep["stop_reason"], "stop request");
+}
+
+TEST_F(RecordSequence, BadInputGivesOneLineExit2AndNoFile) {
+  struct Case {
+    std::string args, says;
+  };
+  const std::string out = " --out " + p("bad.h5");
+  for (const Case& c : std::vector<Case>{
+           {"--source camera --input 0", "needs --calibration"},
+           {"--frames 1", "--frames"},
+           {"--max-linear-speed 5", "--max-linear-speed 5"},
+           {"--step-mm 50", "--step-mm"},
+           {"--backend sim --source camera --calibration " + p("none.yaml") + " --input 0",
+            "none.yaml"},
+           {"--mode wander", "--mode"}}) {
+    const ToolRun r = run_command(bin("record_sequence " + c.args + out), p("b.log"));
+    EXPECT_EQ(r.code, 2) << c.args << ": " << r.output;
+    EXPECT_NE(r.output.find(c.says), std::string::npos) << c.args << ": " << r.output;
+    EXPECT_LE(std::count(r.output.begin(), r.output.end(), '\n'), 2) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(p("bad.h5"))) << c.args;
+  }
+  const ToolRun r = run_command(bin("record_sequence --out " + p("missing/x.h5")), p("m.log"));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("missing/x.h5"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace lapfov::testing
