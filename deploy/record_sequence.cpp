@@ -51,7 +51,7 @@ struct Options {
   double step_mm = 1.0, pivot_deg = 6.0, insertion_mm = 10.0;
   unsigned path_seed = 1, seed = 3;
   double move_speed = 0.01, stop_timeout = 5.0, duration = 30.0, min_step_mm = 0.0;
-  bool truth = false, quiet = false;
+  bool truth = false, quiet = false, keep_distortion = false;
   double camera_rate = 30.0, start_depth = 0.10, hfov_deg = 70.0, insertion = 0.08;
   int image_width = 320, image_height = 256;
   double time_scale = 1.0;
@@ -85,6 +85,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--duration", o.duration, "follow: recording time [s]");
   app.add_option("--min-step-mm", o.min_step_mm,
                  "follow: camera travel between written frames [mm] (0 = every frame)");
+  app.add_flag("--keep-distortion", o.keep_distortion,
+               "write the frames as captured, with the calibration's dist (default: undistorted "
+               "onto the same K, no dist recorded: what train_robodepth needs)");
   app.add_flag("--truth", o.truth, "sim: also write the rendered depth and tip mask");
   app.add_option("--seed", o.seed, "sim: scene and noise seed");
   app.add_option("--camera-rate", o.camera_rate, "sim: camera frame rate [Hz]");
@@ -119,6 +122,7 @@ int run(const Options& o) {
   c.duration_s = o.duration;
   c.min_step_m = o.min_step_mm * 1e-3;
   c.truth = o.truth;
+  c.undistort = !o.keep_distortion;
   c.time_scale = o.time_scale;
   const double dt = 1.0 / o.rate_hz;
   const bool sim = o.source == "sim";
@@ -184,7 +188,11 @@ int run(const Options& o) {
     // The phantom is placed in front of the arm where it stands (urscript: its actual pose).
     if (o.backend != "sim")
       lapfov::sim::move_scene(*scene, T_base_cam0 * lapfov::core::inverse(scene->T_base_cam0));
-    c.p_base_trocar = scene->scope_trocar;
+    // The trocar where a rig puts it: on the (calibrated) camera axis, as far behind the lens as
+    // the scope is inserted.
+    const double inserted = (T_base_cam0.topRightCorner<3, 1>() - scene->scope_trocar).norm();
+    c.p_base_trocar =
+        lapfov::core::transform_point(s0.T_base_ee * c.T_ee_cam, Vec3(0, 0, -inserted));
     lapfov::sim::ToolScriptOptions still;
     still.motion = lapfov::sim::ToolMotion::kStatic;
     source = std::make_unique<rt::SimFrameSource>(

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The test command: installs what is missing, builds, runs the whole ctest suite, then checks that
-# the docs' links and commands match the tree (scripts/check_docs.sh, seconds).
+# The test command: installs what is missing, builds, runs the whole ctest suite and the rig
+# walk-through on the simulator, then checks that the docs' links and commands match the tree
+# (scripts/check_docs.sh, seconds).
 #   scripts/run_tests.sh            (BUILD_DIR=build by default)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,4 +13,8 @@ export CCACHE_BASEDIR="$PWD"
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD_DIR" -j "$JOBS"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" --timeout 900 -LE slow
+# The README's "your own rig" chain on the simulator (about a minute).
+scripts/walkthrough_rig.sh "$BUILD_DIR" "$BUILD_DIR/walkthrough" > "$BUILD_DIR/walkthrough.log" 2>&1 ||
+  { tail -40 "$BUILD_DIR/walkthrough.log"; exit 1; }
+tail -1 "$BUILD_DIR/walkthrough.log"
 scripts/check_docs.sh

@@ -4,4 +4,4 @@ lapfov_library(runtime
           deploy_report.cpp fault_injection.cpp
   PUBLIC_DEPS lapfov::core lapfov::data lapfov::sim lapfov::control lapfov::planning
               lapfov::robot lapfov::perception nlohmann_json::nlohmann_json opencv_core
-  PRIVATE_DEPS opencv_imgproc opencv_videoio Threads::Threads)
+  PRIVATE_DEPS opencv_imgproc opencv_videoio opencv_calib3d Threads::Threads)

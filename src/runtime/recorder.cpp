@@ -8,6 +8,10 @@
 #include <thread>
 #include <vector>
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/data/sequence_recorder.hpp"
 #include "lapfov/robot/latest_value.hpp"
@@ -62,6 +66,9 @@ void RecordConfig::validate() const {
   need(min_step_m >= 0, "--min-step-mm must be non-negative");
   need(time_scale > 0, "--time-scale must be positive");
   need(p_base_trocar.allFinite(), "the trocar point is not finite");
+  const std::size_t nd = dist.size();
+  need(nd == 0 || nd == 4 || nd == 5 || nd == 8 || nd == 12 || nd == 14,
+       "dist: OpenCV takes 4, 5, 8, 12 or 14 distortion coefficients");
   limits.validate();
 }
 
@@ -120,7 +127,7 @@ struct Recorder::Impl {
     m.width = c.camera.width;
     m.height = c.camera.height;
     m.K = c.camera.K();
-    m.dist = c.dist;
+    if (!c.undistort) m.dist = c.dist;
     m.T_ee_cam = c.T_ee_cam;
     m.has_depth = m.has_tip_mask = c.truth;
     return m;
@@ -318,6 +325,14 @@ void Recorder::Impl::frame_loop(RecordSummary& sum, const RecordHooks& hooks) {
     const double frame_period_s = 1.0 / std::max(1e-3, source.nominal_rate_hz());
     double next_frame_t = -INFINITY;
     const int planned = drive ? static_cast<int>(stops.size()) : -1;
+    // Undistortion maps onto the same K (empty: frames are written as captured).
+    cv::Mat map_x, map_y;
+    if (cfg.undistort && !cfg.dist.empty()) {
+      cv::Mat K;
+      cv::eigen2cv(Eigen::Matrix3d(cfg.camera.K()), K);
+      cv::initUndistortRectifyMap(K, cv::Mat(cfg.dist), cv::noArray(), K,
+                                  {cfg.camera.width, cfg.camera.height}, CV_32FC1, map_x, map_y);
+    }
     while (!done) {
       if (snapshot.read(snap)) have = true;
       // A rendering source is drawn at its nominal rate on the robot clock (a live camera sets
@@ -354,13 +369,20 @@ void Recorder::Impl::frame_loop(RecordSummary& sum, const RecordHooks& hooks) {
       } else if (last_written.allFinite() && (c - last_written).norm() < cfg.min_step_m) {
         continue;
       }
-      out.image = f.rgb;
-      if (cfg.truth) {
-        if (f.gt_depth.empty() || f.gt_tip_mask.empty())
-          throw std::runtime_error(source.describe() + " has no ground truth to write (--truth)");
+      if (cfg.truth && (f.gt_depth.empty() || f.gt_tip_mask.empty()))
+        throw std::runtime_error(source.describe() + " has no ground truth to write (--truth)");
+      if (map_x.empty()) {
+        out.image = f.rgb;
         out.depth = f.gt_depth;
         out.tip_mask = f.gt_tip_mask;
+      } else {
+        cv::remap(f.rgb, out.image, map_x, map_y, cv::INTER_LINEAR);
+        if (cfg.truth) {
+          cv::remap(f.gt_depth, out.depth, map_x, map_y, cv::INTER_NEAREST);
+          cv::remap(f.gt_tip_mask, out.tip_mask, map_x, map_y, cv::INTER_NEAREST);
+        }
       }
+      if (!cfg.truth) out.depth.release(), out.tip_mask.release();
       out.T_base_ee = T;
       out.timestamp_s = t;
       file.append(out);

@@ -170,6 +170,25 @@ TEST_F(RecorderTest, BadSettingsAreRefusedBeforeTheFileIsCreated) {
   refused(c, "640x480");
 }
 
+TEST_F(RecorderTest, DistortedFramesAreUndistortedOntoTheSameKUnlessKept) {
+  cfg_.mode = runtime::RecordMode::kFollow;
+  cfg_.duration_s = 0.2;
+  cfg_.dist = {-0.2, 0.05, 0.0, 0.0, 0.0};
+  runtime::Recorder(cfg_, *source_, *robot_).run();
+  const data::SequenceFile u(cfg_.out);
+  EXPECT_TRUE(u.meta("rec000").dist.empty());
+  EXPECT_LT((u.meta("rec000").K - cfg_.camera.K()).norm(), 1e-12);
+  // The undistorted frames are the raw ones remapped: they differ, and the tip is still there.
+  cfg_.undistort = false;
+  cfg_.out = p("raw.h5");
+  runtime::Recorder(cfg_, *source_, *robot_).run();
+  const data::SequenceFile r(cfg_.out);
+  EXPECT_EQ(r.meta("rec000").dist, cfg_.dist);
+  const cv::Mat a = u.read_frame("rec000", 0).tip_mask, b = r.read_frame("rec000", 0).tip_mask;
+  EXPECT_GT(cv::norm(a, b, cv::NORM_L1), 0.0);
+  EXPECT_GT(cv::countNonZero(a), 0);
+}
+
 TEST(InterpolatePose, IdentitiesAtSamplesBetweenAndOutside) {
   const Mat4 A = Mat4::Identity();
   const Mat4 B = core::make_transform(core::exp_so3(Vec3(0, 0, 0.2)), Vec3(0.01, 0.0, 0.0));

@@ -38,7 +38,10 @@ struct RecordConfig {
   std::string out;                  ///< the sequence file to create
   std::string sequence = "rec000";  ///< its sequence name
   core::PinholeCamera camera;       ///< intrinsics and size of the frames
-  std::vector<double> dist;         ///< their distortion (OpenCV order) to record; empty = none
+  std::vector<double> dist;         ///< their distortion (OpenCV order); empty = none
+  /// Undistort each frame (same K) and record no distortion: RoboDepth's warping needs it.
+  /// false: record the frames as captured, with `dist`.
+  bool undistort = true;
   core::Mat4 T_ee_cam = core::Mat4::Identity();
   core::Vec3 p_base_trocar = core::Vec3::Zero();  ///< the scope's trocar (the RCM) [m]
   control::Ur5Model ur5;
