@@ -41,3 +41,9 @@ function(lapfov_test name)
   endif()
   gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# Under a sanitizer (-fsanitize in CMAKE_CXX_FLAGS, as scripts/sanitize.sh builds) the
+# malloc-guard tests are not built: they replace malloc, as the sanitizer's runtime does.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  set(LAPFOV_SANITIZED ON)
+endif()
