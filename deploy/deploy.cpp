@@ -39,6 +39,7 @@ struct Options : lapfov::deploy::ServoOptions {
   std::string source = "sim", backend = "sim", perception = "models", depth_source = "model";
   std::string motion = "relocate", depth_rule = "fixed", tip_mode = "largest";
   std::string out_dir = "out/deploy";
+  std::string calibration;
   std::vector<double> target_px;
   std::vector<std::string> inject;
   bool quiet = false;
@@ -64,6 +65,7 @@ rt::DeployConfig to_config(const Options& o) {
   c.orientation = m.orientation;
   c.jacobian = m.jacobian;
   for (const std::string& spec : o.inject) c.inject.push_back(rt::parse_fault(spec));
+  if (!o.calibration.empty()) c.calibration = lapfov::data::read_calibration_yaml(o.calibration);
   return c;
 }
 
@@ -182,6 +184,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--input", c.input,
                  "video file / image folder / HDF5 sequence file; camera: device index, "
                  "/dev/videoN or GStreamer pipeline");
+  app.add_option("--calibration", o.calibration,
+                 "camera: calibration YAML (K, dist, T_ee_cam; docs/formats.md), needed with "
+                 "--backend urscript");
   app.add_option("--sequence", c.sequence, "hdf5: sequence name (default: the first)");
   app.add_option("--backend", o.backend,
                  "robot: sim (UR5 kinematics) | urscript (UR real-time interface) | udp (send "
@@ -235,8 +240,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--speedl-time", c.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
   app.add_option("--udp-host", c.udp_host, "udp: controller IPv4 address");
   app.add_option("--udp-port", c.udp_port, "udp: controller port");
-  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead,
-                          {"--input", "--seg-model", "--depth-model", "--heatmap"});
+  lapfov::app::mark_paths(
+      app, lapfov::app::PathRole::kRead,
+      {"--calibration", "--input", "--seg-model", "--depth-model", "--heatmap"});
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out", "--video"});
 }
 

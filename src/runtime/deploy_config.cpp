@@ -60,8 +60,14 @@ void DeployConfig::validate() const {
     fail(std::string("--source ") + to_string(source) + " needs --input");
   if (recorded() && backend == BackendKind::kUrScript)
     fail("--backend urscript with a recorded --source: a recording must never drive a robot");
-  if (live_camera() && backend == BackendKind::kUrScript)
-    fail("--backend urscript with --source camera: a live-camera run is dry in this version");
+  if (live_camera() && backend == BackendKind::kUrScript && !calibration)
+    fail(
+        "--backend urscript with --source camera needs --calibration (the camera's K and "
+        "T_ee_cam: calibrate_camera, calibrate_hand_eye)");
+  if (calibration && source != SourceKind::kCamera)
+    fail(
+        "--calibration is for --source camera (sim renders its own camera; recordings carry "
+        "theirs)");
   if (!inject.empty() && backend == BackendKind::kUrScript)
     fail(
         "--inject with --backend urscript: injected robot faults command the backend outside the "

@@ -145,13 +145,16 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << (c.live_camera() ? " s of wall time (" : " s simulated (") << log.stop_reason
      << "), target: " << dep.target_description() << ".\n";
   if (!dep.scene_note().empty()) md << "\n" << dep.scene_note() << ".\n";
-  if (c.live_camera())
-    md << "\nLive camera, dry run: " << P["frames_processed"] << " frames processed of "
-       << P["camera_frames"] << " captured (" << P["dropped_frames"]
-       << " dropped: newer frame arrived first), " << P["camera_errors"]
-       << " camera errors. No robot was driven: the error, convergence, depth and RCM figures "
-          "below are the controller's view of a nominal start pose, not a closed loop (not "
-          "applicable).\n";
+  if (c.live_camera()) {
+    md << "\nLive camera" << (c.dry_run() ? ", dry run: " : ", driving the arm: ")
+       << P["frames_processed"] << " frames processed of " << P["camera_frames"] << " captured ("
+       << P["dropped_frames"] << " dropped: newer frame arrived first), " << P["camera_errors"]
+       << " camera errors.";
+    if (c.dry_run())
+      md << " No robot was driven: the error, convergence, depth and RCM figures below are the "
+            "controller's view of a nominal start pose, not a closed loop (not applicable).";
+    md << "\n";
+  }
   md << "\nErrors are " << s["errors_are"].get<std::string>() << ".\n\n"
      << loop_summary_markdown(s, c.target_depth_m, c.depth_lo_m, c.depth_hi_m, c.converged_px)
      << "| perception rate [Hz] (camera " << num(s["camera_rate_hz"]) << " Hz) | "

@@ -233,9 +233,20 @@ void Deployment::Impl::open_source() {
   }
   if (cfg.source != SourceKind::kHdf5) {
     // Video, image folders and a live camera carry no poses: a nominal start pose (servo_sim's
-    // trocar, a 25-degree oblique view) for the dry controller and the MRC reference.
+    // trocar, a 25-degree oblique view) for the dry controller and the MRC reference; a camera
+    // that drives the arm takes its start pose from the arm (make_backend).
     const cv::Size size = source->frame_size();
     cam = core::PinholeCamera::from_hfov(size.width, size.height, cfg.hfov_deg * kDeg);
+    if (cfg.calibration) {
+      const data::Calibration& cal = *cfg.calibration;
+      if ((cal.image_width && cal.image_width != size.width) ||
+          (cal.image_height && cal.image_height != size.height))
+        throw data::DataError("--calibration is for " + std::to_string(cal.image_width) + "x" +
+                              std::to_string(cal.image_height) + " frames, the camera delivers " +
+                              std::to_string(size.width) + "x" + std::to_string(size.height));
+      cam = core::PinholeCamera::from_K(cal.K, size.width, size.height);
+      T_ee_cam = cal.T_ee_cam;
+    }
     T_base_cam0 = core::camera_through_trocar(Vec3(0.40, 0.0, 0.16),
                                               Vec3(std::sin(25 * kDeg), 0, -std::cos(25 * kDeg)),
                                               cfg.insertion_m, Vec3(0, -1, 0));
@@ -243,9 +254,10 @@ void Deployment::Impl::open_source() {
   trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
   plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, cfg.target_depth_m));
   plane_n = -T_base_cam0.block<3, 1>(0, 2);
-  scene_note = std::string(cfg.live_camera() ? "live camera" : "recorded source") +
-               ": the robot is not driven (dry run on the " +
-               (cfg.source == SourceKind::kHdf5 ? "logged" : "start") + " pose)";
+  if (cfg.dry_run())
+    scene_note = std::string(cfg.live_camera() ? "live camera" : "recorded source") +
+                 ": the robot is not driven (dry run on the " +
+                 (cfg.source == SourceKind::kHdf5 ? "logged" : "start") + " pose)";
 }
 
 void Deployment::Impl::load_models() {
@@ -306,9 +318,14 @@ void Deployment::Impl::make_backend() {
     if (ur->read_state(s0) != robot::BackendStatus::kOk)
       throw std::runtime_error("no state from the UR controller at " + cfg.ur_host);
     const Mat4 T_fix = s0.T_base_ee * T_ee_cam * core::inverse(T_base_cam0);
-    sim::move_scene(*scene, T_fix);
-    trocar = scene->scope_trocar;
-    T_base_cam0 = scene->T_base_cam0;
+    if (scene) {
+      sim::move_scene(*scene, T_fix);
+      trocar = scene->scope_trocar;
+      T_base_cam0 = scene->T_base_cam0;
+    } else {  // a live camera: the trocar --insertion behind the lens where the arm stands
+      T_base_cam0 = s0.T_base_ee * T_ee_cam;
+      trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
+    }
     plane_p = core::transform_point(T_fix, plane_p);
     plane_n = T_fix.topLeftCorner<3, 3>() * plane_n;
     backend = std::move(ur);

@@ -22,6 +22,9 @@
 
 #include "common/fake_ur_controller.hpp"
 #include "common/run_tool.hpp"
+#include "lapfov/control/safety.hpp"
+#include "lapfov/core/camera.hpp"
+#include "lapfov/data/calibration.hpp"
 #include "lapfov/data/errors.hpp"
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/heatmap_io.hpp"
@@ -435,6 +438,47 @@ TEST_F(DeployLiveCamera, RunsDryForTheDurationWithStampedFrames) {
   std::ifstream md(dir / "report.md");
   const std::string report((std::istreambuf_iterator<char>(md)), {});
   EXPECT_NE(report.find("Live camera, dry run"), std::string::npos) << report;
+}
+
+TEST_F(DeployLiveCamera, DrivesAUrArmWithACalibrationThroughTheSafetyLimiter) {
+  lapfov::testing::FakeUrController controller;
+  ASSERT_TRUE(controller.listening());
+  const fs::path dir = out_dir("camera_ur");
+  fs::create_directories(dir);
+  // A 320x256, 70 deg camera at the tip of a 0.30 m scope on the flange's z axis, in the file
+  // calibrate_hand_eye writes.
+  const auto cam = lapfov::core::PinholeCamera::from_hfov(320, 256, 70.0 * M_PI / 180.0);
+  Eigen::Matrix4d T_ee_cam = Eigen::Matrix4d::Identity();
+  T_ee_cam(2, 3) = 0.30;
+  lapfov::data::write_calibration_yaml((dir / "calib.yaml").string(),
+                                       {cam, T_ee_cam, nullptr, nullptr, {}});
+  const std::string w = std::string(LAPFOV_SOURCE_DIR) + "/weights/";
+  const Result r = run("--source camera --input '" + camera_pipeline(600) +
+                       "' --perception models --seg-model " + w + "seg_phantom.pt --depth-model " +
+                       w + "robodepth_phantom.pt --backend urscript --ur-port " +
+                       std::to_string(controller.port()) + " --calibration " +
+                       (dir / "calib.yaml").string() + " --duration 3 --out " + dir.string());
+  controller.stop();
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto s = nlohmann::json::parse(std::ifstream(dir / "report.json"));
+  EXPECT_EQ(s["backend"].get<std::string>(), "urscript");
+  EXPECT_FALSE(s["dry_run"].get<bool>());
+  EXPECT_EQ(s["closed_loop"].get<std::string>(), "yes");
+  EXPECT_GT(s["perception"]["frames_processed"].get<long>(), 0);
+  EXPECT_GE(controller.speedl_lines(), 300);  // ~375 ticks of 8 ms in 3 s
+  EXPECT_TRUE(controller.got_stop());
+  EXPECT_LT(s["max_rcm_error_m"].get<double>(), 3e-3);  // the limiter's RCM stop never fired
+  // Whatever the models make of the test pattern, no command broke the speed limit.
+  const auto vx = frame_log_column(dir / "deploy_log.csv", "cmd_vx");
+  const auto vy = frame_log_column(dir / "deploy_log.csv", "cmd_vy");
+  const auto vz = frame_log_column(dir / "deploy_log.csv", "cmd_vz");
+  ASSERT_FALSE(vx.empty());
+  ASSERT_EQ(vx.size(), vy.size());
+  ASSERT_EQ(vx.size(), vz.size());
+  double fastest = 0;
+  for (std::size_t i = 0; i < vx.size(); ++i)
+    fastest = std::max(fastest, std::sqrt(vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]));
+  EXPECT_LE(fastest, lapfov::control::SafetyLimits{}.max_linear_speed_mps + 1e-9);
 }
 
 TEST_F(DeployLiveCamera, EndOfStreamEndsTheRunWithALine) {

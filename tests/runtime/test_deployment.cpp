@@ -46,7 +46,11 @@ TEST(DeployConfig, ParsesOnceAndRefusesInconsistentRuns) {
   cam.input = "0";
   EXPECT_NO_THROW(cam.validate());
   cam.backend = runtime::BackendKind::kUrScript;
-  EXPECT_THROW(cam.validate(), std::invalid_argument);  // dry in this version
+  EXPECT_THROW(cam.validate(), std::invalid_argument);  // an arm needs the camera's calibration
+  cam.calibration = data::Calibration{};
+  EXPECT_NO_THROW(cam.validate());
+  EXPECT_FALSE(cam.dry_run());  // a live camera with a UR arm closes the loop
+  cam.calibration.reset();
   cam.backend = runtime::BackendKind::kSim;
   cam.time_scale = 0.5;
   EXPECT_THROW(cam.validate(), std::invalid_argument);  // wall time

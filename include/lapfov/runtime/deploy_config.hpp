@@ -9,6 +9,7 @@
 
 #include "lapfov/control/safety.hpp"
 #include "lapfov/control/servo.hpp"
+#include "lapfov/data/pose_import.hpp"
 #include "lapfov/planning/tip_track.hpp"
 #include "lapfov/runtime/fault_injection.hpp"
 #include "lapfov/runtime/loop_settings.hpp"
@@ -44,7 +45,11 @@ struct DeployConfig : LoopSettings {
 
   // camera
   SourceKind source = SourceKind::kSim;
-  std::string input;             ///< file / folder of a recorded source; camera: device or pipeline
+  std::string input;  ///< file / folder of a recorded source; camera: device or pipeline
+  /// A live camera's calibration (`--calibration`: K, dist, T_ee_cam). Needed to drive an arm
+  /// from a camera (--backend urscript); without it a camera run uses --hfov-deg and the
+  /// phantom scope's hand-eye, dry.
+  std::optional<data::Calibration> calibration;
   std::string sequence;          ///< hdf5: sequence name (empty: the first)
   double camera_rate_hz = 15.0;  ///< sim and folder sources
   int image_width = 320, image_height = 256;
@@ -94,9 +99,13 @@ struct DeployConfig : LoopSettings {
   }
   /// A live camera (data::open_camera): frames arrive in wall time.
   bool live_camera() const { return source == SourceKind::kCamera; }
-  /// Nothing drives a robot: a recording, a live camera (this version runs it dry), or the udp
-  /// link (the ROS side owns the controller).
-  bool dry_run() const { return recorded() || live_camera() || backend == BackendKind::kUdp; }
+  /// Nothing drives a robot: a recording, a live camera without an arm (--backend sim: the
+  /// perception alone), or the udp link (the ROS side owns the controller). A live camera with
+  /// --backend urscript closes the loop on the real arm.
+  bool dry_run() const {
+    return recorded() || backend == BackendKind::kUdp ||
+           (live_camera() && backend == BackendKind::kSim);
+  }
   bool gt_depth() const {
     return masks == MaskSource::kGroundTruth || depth == DepthSource::kGroundTruth;
   }
