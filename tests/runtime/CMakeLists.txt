@@ -15,6 +15,7 @@ endif()
 # record_sequence as a process: warp_check on its recording, SIGKILL / SIGTERM, bad input.
 if(TARGET record_sequence)
   lapfov_test(test_record_sequence SOURCES test_record_sequence.cpp
-    DEPS lapfov::data nlohmann_json::nlohmann_json LABELS integration)
+    DEPS lapfov::data lapfov::robot nlohmann_json::nlohmann_json Threads::Threads
+    LABELS integration)
   add_dependencies(test_record_sequence record_sequence warp_check inspect_sequence)
 endif()

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../common/fake_ur_controller.hpp"
 #include "../common/run_tool.hpp"
 #include "lapfov/data/sequence.hpp"
 
@@ -71,6 +72,29 @@ TEST_F(RecordSequence, DrivenRecordingPassesWarpCheck) {
                raw = wc["mean_error_without_warp"].get<double>();
   EXPECT_LT(warped, 0.13);
   EXPECT_LT(warped, 0.7 * raw);
+}
+
+TEST_F(RecordSequence, DrivesAUrArmThroughTheRealTimeInterface) {
+  FakeUrController controller;  // a UR controller's real-time port on loopback
+  ASSERT_TRUE(controller.listening());
+  const ToolRun r = run_command(
+      bin("record_sequence --backend urscript --ur-port " + std::to_string(controller.port()) +
+          " --out " + p("u.h5") + " --frames 6 --quiet"),
+      p("u.log"));
+  controller.stop();
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_GT(controller.speedl_lines(), 50);
+  EXPECT_TRUE(controller.got_stop());
+  const data::SequenceFile f(p("u.h5"));
+  ASSERT_EQ(f.meta("rec000").num_frames, 6);
+  // The logged poses are the controller's, ~1 mm of camera travel apart.
+  const auto& P = f.poses("rec000");
+  const Eigen::Matrix4d X = f.meta("rec000").T_ee_cam;
+  for (std::size_t i = 1; i < P.size(); ++i) {
+    const double step =
+        ((P[i] * X).topRightCorner<3, 1>() - (P[i - 1] * X).topRightCorner<3, 1>()).norm();
+    EXPECT_NEAR(step, 1e-3, 3e-4) << "frame " << i;
+  }
 }
 
 TEST_F(RecordSequence, SigkillPartWayKeepsEveryFrameItReportedWritten) {
