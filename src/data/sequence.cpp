@@ -39,6 +39,9 @@ void mat_to_rowmajor(const Eigen::MatrixXd& M, double* p) {
     for (int c = 0; c < M.cols(); ++c) p[M.cols() * r + c] = M(r, c);
 }
 
+constexpr hsize_t kMaxFrames = hsize_t{1} << 22;  // 39 h at 30 Hz
+constexpr hsize_t kMaxSide = hsize_t{1} << 15;
+
 struct FieldSpec {
   const char* name;
   Kind kind;
@@ -107,6 +110,13 @@ struct SequenceFile::Impl {
     // An unclosed recording writes each frame's timestamp last: their count is the complete
     // frames, and a field may hold one more, partly written, row.
     const hsize_t N = recovered ? h5::dims(t_ds.get())[0] : idims[0], H = idims[1], W = idims[2];
+    // Every pose and time stamp is held (17 doubles a frame), frames are read one at a time:
+    // a declared shape beyond these bounds is refused before anything is allocated.
+    if (N > kMaxFrames || H > kMaxSide || W > kMaxSide)
+      fail(name, "images",
+           "shape " + dims_str(idims) + " is beyond what a sequence holds (" +
+               std::to_string(kMaxFrames) + " frames of at most " + std::to_string(kMaxSide) +
+               " px a side)");
     m.num_frames = static_cast<int>(N);
     m.height = static_cast<int>(H);
     m.width = static_cast<int>(W);
@@ -230,12 +240,17 @@ SequenceFile::SequenceFile(const std::string& path) : impl_(std::make_unique<Imp
                     kSequenceFormat + "'");
   if (!h5::exists(impl_->file.get(), "sequences"))
     throw DataError(path + ": /sequences: missing group");
+  h5::QuietErrors quiet;
   Handle seqs(H5Gopen2(impl_->file.get(), "sequences", H5P_DEFAULT), H5Gclose);
-  H5G_info_t info;
-  H5Gget_info(seqs.get(), &info);
+  H5G_info_t info{};
+  if (!seqs.valid() || H5Gget_info(seqs.get(), &info) < 0)
+    throw DataError(path + ": /sequences: not a readable group");
   for (hsize_t i = 0; i < info.nlinks; ++i) {
     const ssize_t len =
         H5Lget_name_by_idx(seqs.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+    if (len < 0)  // a corrupt link table (found by fuzz/fuzz_sequence_h5.cpp)
+      throw DataError(path + ": /sequences: entry " + std::to_string(i) +
+                      ": unreadable name (file corrupt?)");
     std::string name(static_cast<size_t>(len), '\0');
     H5Lget_name_by_idx(seqs.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), len + 1,
                        H5P_DEFAULT);

@@ -13,10 +13,23 @@
 #include "common/run_tool.hpp"
 #include "lapfov/data/heatmap_io.hpp"
 #include "lapfov/data/pose_import.hpp"
+#include "lapfov/data/sequence.hpp"
 
 namespace data = lapfov::data;
 
 namespace {
+
+// `read` throws a DataError naming `path` and saying `what`.
+void expect_data_error(const std::function<void()>& read, const std::string& path,
+                       const std::string& what) {
+  try {
+    read();
+    ADD_FAILURE() << path << " accepted; expected a DataError with '" << what << "'";
+  } catch (const data::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+}
 
 class FuzzFindings : public lapfov::testing::DirTest {
  protected:
@@ -40,13 +53,7 @@ class FuzzFindings : public lapfov::testing::DirTest {
   }
 
   static void expect_refused(const std::string& path, const std::string& what) {
-    try {
-      data::read_heatmap_file(path);
-      FAIL() << "accepted; expected a DataError with '" << what << "'";
-    } catch (const data::DataError& e) {
-      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
-    }
+    expect_data_error([&] { data::read_heatmap_file(path); }, path, what);
   }
 };
 
@@ -82,13 +89,7 @@ TEST_F(FuzzFindings, CalibrationKeyThatIsNotANameIsRefused) {
   EXPECT_THROW(data::read_calibration_yaml(found), data::DataError);
   const std::string path = p("calib.yaml");
   std::ofstream(path) << "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\n[T_ee_cam]: 1\n";
-  try {
-    data::read_calibration_yaml(path);
-    FAIL() << "accepted";
-  } catch (const data::DataError& e) {
-    EXPECT_NE(std::string(e.what()).find(path + ":2: a key must be a name"), std::string::npos)
-        << e.what();
-  }
+  expect_data_error([&] { data::read_calibration_yaml(path); }, path, ":2: a key must be a name");
 }
 
 // The fuzzer's first heatmap crash: a dataset whose data cannot be read (here stored in an
@@ -140,4 +141,51 @@ TEST_F(FuzzFindings, HeatmapWithUnfilteredDataStoredShortIsRefused) {
   const std::string found = std::string(LAPFOV_SOURCE_DIR) +
                             "/fuzz/regressions/heatmap_h5/unfiltered_chunk_stored_short.h5";
   expect_refused(found, "/tip_histogram: 18 bytes stored for a 8x8 dataset of 512 bytes");
+}
+
+// fuzz/regressions/sequence_h5/link_name_length_negative.h5: /sequences' link table corrupt, the
+// name length came back -1 and sized a std::string (std::length_error out of the reader).
+TEST_F(FuzzFindings, SequenceWithAnUnreadableLinkNameIsRefused) {
+  const std::string found =
+      std::string(LAPFOV_SOURCE_DIR) + "/fuzz/regressions/sequence_h5/link_name_length_negative.h5";
+  expect_data_error([&] { data::SequenceFile f(found); }, found,
+                    ": /sequences: entry 0: unreadable name");
+}
+
+// A sequence declaring 2^23 frames (chunked, never written: the file stays small) is refused
+// before its poses are allocated.
+TEST_F(FuzzFindings, SequenceDeclaringTooManyFramesIsRefused) {
+  const std::string path = p("huge.h5");
+  const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t str = H5Tcopy(H5T_C_S1);
+  H5Tset_size(str, std::string(data::kSequenceFormat).size() + 1);
+  const hid_t scalar = H5Screate(H5S_SCALAR);
+  const hid_t attr = H5Acreate2(file, "format", str, scalar, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(attr, str, data::kSequenceFormat);
+  const hid_t group = H5Gcreate2(file, "/sequences", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t seq = H5Gcreate2(group, "s", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hsize_t dims[4] = {hsize_t{1} << 23, 8, 8, 3}, chunk[4] = {1, 8, 8, 3};
+  const hid_t space = H5Screate_simple(4, dims, nullptr);
+  const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_chunk(dcpl, 4, chunk);
+  const hid_t ds =
+      H5Dcreate2(seq, "images", H5T_NATIVE_UINT8, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  const hsize_t t_chunk = 1024;
+  const hid_t t_space = H5Screate_simple(1, dims, nullptr);
+  const hid_t t_dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_chunk(t_dcpl, 1, &t_chunk);
+  const hid_t t_ds =
+      H5Dcreate2(seq, "timestamps", H5T_NATIVE_DOUBLE, t_space, H5P_DEFAULT, t_dcpl, H5P_DEFAULT);
+  for (const hid_t d : {ds, t_ds}) H5Dclose(d);
+  for (const hid_t q : {dcpl, t_dcpl}) H5Pclose(q);
+  H5Sclose(t_space);
+  H5Sclose(space);
+  H5Gclose(seq);
+  H5Gclose(group);
+  H5Aclose(attr);
+  H5Sclose(scalar);
+  H5Tclose(str);
+  H5Fclose(file);
+  expect_data_error([&] { data::SequenceFile f(path); }, path,
+                    "/sequences/s/images: shape [8388608,8,8,3] is beyond");
 }
