@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -15,6 +16,7 @@
 
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/data/pose_import.hpp"
+#include "lapfov/perception/seg_infer.hpp"
 #include "lapfov/robot/sim_robot.hpp"
 #include "lapfov/robot/ur_realtime.hpp"
 #include "lapfov/runtime/recorder.hpp"
@@ -42,7 +44,7 @@ constexpr double kDeg = M_PI / 180.0;
 
 struct Options {
   std::string mode = "drive", source = "sim", input, calibration, backend = "sim";
-  std::string out, name = "rec000";
+  std::string out, name = "rec000", tool_seg_model;
   std::string ur_host = "127.0.0.1";
   int ur_port = 30003;
   double speedl_time_s = 0.1;
@@ -88,6 +90,10 @@ void add_options(CLI::App& app, Options& o) {
   app.add_flag("--keep-distortion", o.keep_distortion,
                "write the frames as captured, with the calibration's dist (default: undistorted "
                "onto the same K, no dist recorded: what train_robodepth needs)");
+  app.add_option("--tool-seg-model", o.tool_seg_model,
+                 "whole-instrument segmenter (e.g. weights/seg_tool_phantom.pt, or one trained on "
+                 "your frames): writes its masks as /tool_mask, which train_robodepth "
+                 "--tool-weight (configs/robodepth_cpu.yaml) needs");
   app.add_flag("--truth", o.truth, "sim: also write the rendered depth and tip mask");
   app.add_option("--seed", o.seed, "sim: scene and noise seed");
   app.add_option("--camera-rate", o.camera_rate, "sim: camera frame rate [Hz]");
@@ -100,7 +106,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--time-scale", o.time_scale, "sim backend: simulated seconds per wall second");
   lapfov::deploy::add_safety_options(app, o.limits);
   app.add_flag("--quiet", o.quiet, "no per-frame lines");
-  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--calibration"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--calibration", "--tool-seg-model"});
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 
@@ -130,6 +136,11 @@ int run(const Options& o) {
     throw std::invalid_argument("--source camera needs --calibration (K, dist, T_ee_cam)");
   if (!sim && o.input.empty()) throw std::invalid_argument("--source camera needs --input");
   if (o.truth && !sim) throw std::invalid_argument("--truth needs --source sim");
+  std::optional<lapfov::perception::SegmentationModel> tool_seg;  // before the arm is touched
+  if (!o.tool_seg_model.empty()) {
+    lapfov::perception::set_inference_threads(1);  // the other core is the control thread's
+    tool_seg.emplace(lapfov::perception::SegmentationModel::load(o.tool_seg_model));
+  }
 
   // The camera the file records: the calibration, or the renderer's own.
   const auto true_cam =
@@ -204,7 +215,7 @@ int run(const Options& o) {
         lapfov::core::transform_point(s0.T_base_ee * c.T_ee_cam, Vec3(0, 0, -o.insertion));
   }
 
-  rt::Recorder recorder(c, *source, *backend);
+  rt::Recorder recorder(c, *source, *backend, tool_seg ? &*tool_seg : nullptr);
   rt::RecordHooks hooks;
   hooks.stop = &stop_signal;
   if (!o.quiet)

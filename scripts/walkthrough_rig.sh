@@ -23,7 +23,7 @@ step "1. calibrate: ChArUco views with logged flange poses (rig: views from --so
 
 step "2. record: the RoboDepth protocol on the arm (rig: --source camera --input DEVICE --backend urscript --ur-host IP)"
 "$BIN/record_sequence" --out "$OUT/rec.h5" --calibration "$OUT/calib.yaml" --frames 40 \
-  --truth --time-scale 4 --quiet
+  --tool-seg-model "$ROOT/weights/seg_tool_phantom.pt" --truth --time-scale 4 --quiet
 "$BIN/inspect_sequence" "$OUT/rec.h5"
 # The recording's poses and pictures belong together: frames 0 -> 8 warped with the rendered
 # depth (a rig has no depth truth: it checks with --depth model after step 5).
@@ -37,7 +37,7 @@ step "4. train_seg"
 
 step "5. train_robodepth on the recording"
 "$BIN/train_robodepth" --data "$OUT/rec.h5" --out "$OUT/depth_model" --epochs 1 \
-  --batch-size 2 --max-pairs-per-epoch 16 "${tiny_net[@]}"
+  --batch-size 2 --max-pairs-per-epoch 16 --tool-weight 12 "${tiny_net[@]}"
 "$BIN/warp_check" --data "$OUT/rec.h5" -m 0 -n 8 --depth model \
   --depth-model "$OUT/depth_model/robodepth.pt" --out "$OUT/warp_check_model"
 

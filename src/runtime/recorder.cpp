@@ -14,6 +14,7 @@
 
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/data/sequence_recorder.hpp"
+#include "lapfov/perception/seg_infer.hpp"
 #include "lapfov/robot/latest_value.hpp"
 
 namespace lapfov::runtime {
@@ -91,6 +92,7 @@ struct Recorder::Impl {
   RecordConfig cfg;
   data::FrameSource& source;
   robot::RobotBackend& backend;
+  const perception::SegmentationModel* tool_seg;
   data::LiveCamera* camera = nullptr;  // a live camera: stamps on the host clock
   data::SequenceRecorder file;
   std::vector<Mat4> stops;  // drive: flange poses to stop at
@@ -108,11 +110,13 @@ struct Recorder::Impl {
   std::mutex failure_mutex;
   std::string failure;
 
-  Impl(const RecordConfig& c, data::FrameSource& s, robot::RobotBackend& b)
-      : cfg(c), source(s), backend(b), file(c.out, sequence_meta(c, s)) {}
+  Impl(const RecordConfig& c, data::FrameSource& s, robot::RobotBackend& b,
+       const perception::SegmentationModel* seg)
+      : cfg(c), source(s), backend(b), tool_seg(seg), file(c.out, sequence_meta(c, s, seg)) {}
 
   // Checks everything before the file is created.
-  static data::SequenceMeta sequence_meta(const RecordConfig& c, const data::FrameSource& source) {
+  static data::SequenceMeta sequence_meta(const RecordConfig& c, const data::FrameSource& source,
+                                          const perception::SegmentationModel* seg) {
     c.validate();
     if (source.recorded())
       throw std::invalid_argument("--source: a recording cannot be recorded again (use a camera)");
@@ -130,6 +134,7 @@ struct Recorder::Impl {
     if (!c.undistort) m.dist = c.dist;
     m.T_ee_cam = c.T_ee_cam;
     m.has_depth = m.has_tip_mask = c.truth;
+    m.has_tool_mask = seg != nullptr;
     return m;
   }
 
@@ -189,8 +194,9 @@ struct Recorder::Impl {
 };
 
 Recorder::Recorder(const RecordConfig& config, data::FrameSource& source,
-                   robot::RobotBackend& backend)
-    : impl_(std::make_unique<Impl>(config, source, backend)) {
+                   robot::RobotBackend& backend,
+                   const perception::SegmentationModel* tool_segmenter)
+    : impl_(std::make_unique<Impl>(config, source, backend, tool_segmenter)) {
   Impl& d = *impl_;
   d.camera = dynamic_cast<data::LiveCamera*>(&source);
 }
@@ -383,6 +389,7 @@ void Recorder::Impl::frame_loop(RecordSummary& sum, const RecordHooks& hooks) {
         }
       }
       if (!cfg.truth) out.depth.release(), out.tip_mask.release();
+      if (tool_seg) out.tool_mask = tool_seg->predict_mask(out.image) * 255;  // as synth_phantom
       out.T_base_ee = T;
       out.timestamp_s = t;
       file.append(out);

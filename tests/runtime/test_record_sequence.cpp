@@ -11,6 +11,7 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "../common/fake_ur_controller.hpp"
 #include "../common/run_tool.hpp"
@@ -53,11 +54,22 @@ class RecordSequence : public DirTest {
 
 TEST_F(RecordSequence, DrivenRecordingPassesWarpCheck) {
   const ToolRun r = run_command(
-      bin("record_sequence --out " + p("r.h5") + " --frames 12 --truth --time-scale 10 --quiet"),
+      bin("record_sequence --out " + p("r.h5") + " --frames 12 --truth --time-scale 10 --quiet" +
+          " --tool-seg-model " + LAPFOV_SOURCE_DIR + "/weights/seg_tool_phantom.pt"),
       p("r.log"));
   ASSERT_EQ(r.code, 0) << r.output;
   const data::SequenceFile f(p("r.h5"));
   EXPECT_EQ(f.meta("rec000").num_frames, 12);
+  ASSERT_TRUE(f.meta("rec000").has_tool_mask);
+  // The tool segmenter's masks cover the instrument: most of the rendered tip lies inside them.
+  for (int i = 0; i < 12; i += 4) {
+    const data::Frame fr = f.read_frame("rec000", i);
+    const int tip = cv::countNonZero(fr.tip_mask);
+    cv::Mat both;
+    cv::bitwise_and(fr.tip_mask, fr.tool_mask, both);
+    ASSERT_GT(tip, 0) << "frame " << i;
+    EXPECT_GT(cv::countNonZero(both), tip / 2) << "frame " << i;
+  }
   const nlohmann::json rep = nlohmann::json::parse(std::ifstream(p("r.h5") + ".json"));
   EXPECT_EQ(rep["frames"], 12);
   EXPECT_LT(rep["max_rcm_error_m"].get<double>(), 1e-4);

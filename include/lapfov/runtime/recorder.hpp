@@ -27,6 +27,10 @@
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/robot/backend.hpp"
 
+namespace lapfov::perception {
+class SegmentationModel;
+}
+
 namespace lapfov::runtime {
 
 enum class RecordMode { kDrive, kFollow };
@@ -82,9 +86,13 @@ struct RecordSummary {
 
 class Recorder {
  public:
-  /// `source` and `backend` must outlive the recorder; the backend should stand at the start pose.
-  /// Throws std::invalid_argument on a bad config, data::DataError when the file cannot be made.
-  Recorder(const RecordConfig& config, data::FrameSource& source, robot::RobotBackend& backend);
+  /// `source` and `backend` (and `tool_segmenter`) must outlive the recorder; the backend should
+  /// stand at the start pose. With a `tool_segmenter` (a whole-instrument segmenter, e.g.
+  /// weights/seg_tool_phantom.pt) each written frame also gets its mask as /tool_mask (0/255),
+  /// which train_robodepth's instrument weighting needs. Throws std::invalid_argument on a bad
+  /// config, data::DataError when the file cannot be made.
+  Recorder(const RecordConfig& config, data::FrameSource& source, robot::RobotBackend& backend,
+           const perception::SegmentationModel* tool_segmenter = nullptr);
   ~Recorder();
   /// Runs to the end of the path (drive), of the duration (follow) or a stop request; the arm is
   /// brought to rest and the file closed in every case. Throws std::runtime_error on a failure
