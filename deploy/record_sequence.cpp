@@ -148,13 +148,19 @@ int run(const Options& o) {
   c.camera = true_cam;
   c.T_ee_cam = lapfov::sim::default_T_ee_cam();
   if (!o.calibration.empty()) {
-    const lapfov::data::Calibration cal = lapfov::data::read_calibration_yaml(o.calibration);
+    // Follow mode can record the views for calibrate_hand_eye: a camera-only file will do.
+    const lapfov::data::Calibration cal =
+        lapfov::data::read_calibration_yaml(o.calibration, o.mode == "drive");
     const cv::Size size = sim ? cv::Size(o.image_width, o.image_height) : cv::Size();
     c.camera =
         lapfov::core::PinholeCamera::from_K(cal.K, cal.image_width ? cal.image_width : size.width,
                                             cal.image_height ? cal.image_height : size.height);
     c.dist = cal.dist;
     c.T_ee_cam = cal.T_ee_cam;
+    if (!cal.has_T_ee_cam)
+      std::cerr << "record_sequence: " << o.calibration
+                << " has no T_ee_cam: the file records the identity (views for "
+                   "calibrate_hand_eye, which reads only the flange poses)\n";
   }
 
   // The robot, and the scene (sim) or camera.

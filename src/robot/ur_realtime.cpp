@@ -241,6 +241,12 @@ void UrScriptRobot::stop() noexcept {
   char line[64];
   const int n = std::snprintf(line, sizeof line, "stopl(%.4f)\n", options_.stop_accel_mps2);
   if (n > 0) send_all(line, static_cast<std::size_t>(n));
+  // Keep reading the state stream for a few periods before anything closes the socket: a close
+  // with unread state in the receive buffer resets the connection (RST), and a controller that
+  // has not read the stopl line yet drops it with the connection.
+  RobotState s;
+  for (int i = 0; i < 12; ++i)
+    if (read_state(s) != BackendStatus::kOk) break;
 }
 
 }  // namespace lapfov::robot

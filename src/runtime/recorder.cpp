@@ -263,6 +263,7 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
                                        st.T_base_ee.topLeftCorner<3, 3>().transpose());
         if (e_p.norm() < cfg.settle_m && e_r.norm() < cfg.settle_rad) {
           if (std::isnan(settled_at.load())) settled_at = st.time_s;
+          stop_started = st.time_s;  // settled: the move's clock starts again if pushed off
         } else {
           if (!std::isnan(settled_at.load())) settled_at = NAN;  // pushed off: settle again
           request = pivot_twist(st.T_base_ee, goal, gain);
@@ -272,6 +273,7 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
                         0.5 * cfg.limits.max_angular_speed_radps / std::max(w, 1e-12)});
           request *= s;
         }
+        // Only the move counts: once settled the arm waits for the frame thread as long as needed.
         if (st.time_s - stop_started > cfg.stop_timeout_s) {
           fail("stop " + std::to_string(k) + " not reached in " +
                std::to_string(cfg.stop_timeout_s) + " s (position error " +

@@ -109,6 +109,27 @@ TEST_F(RecordSequence, DrivesAUrArmThroughTheRealTimeInterface) {
   }
 }
 
+TEST_F(RecordSequence, FollowModeRecordsHandEyeViewsWithACameraOnlyCalibration) {
+  // What calibrate_camera writes before the hand-eye calibration: K and image_size, no T_ee_cam.
+  std::ofstream(p("camera.yaml")) << "K: [[228.5, 0, 160], [0, 228.5, 128], [0, 0, 1]]\n"
+                                     "image_size: [320, 256]\n";
+  const ToolRun r = run_command(bin("record_sequence --mode follow --duration 0.5 --out " +
+                                    p("f.h5") + " --calibration " + p("camera.yaml")),
+                                p("f.log"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("has no T_ee_cam"), std::string::npos) << r.output;
+  const data::SequenceFile f(p("f.h5"));
+  EXPECT_GE(f.meta("rec000").num_frames, 3);
+  EXPECT_EQ(f.meta("rec000").T_ee_cam, Eigen::Matrix4d::Identity());
+  EXPECT_DOUBLE_EQ(f.meta("rec000").K(0, 0), 228.5);
+  // Driving the arm about the trocar needs the hand-eye: refused, naming it.
+  const ToolRun d = run_command(
+      bin("record_sequence --out " + p("d.h5") + " --calibration " + p("camera.yaml")), p("d.log"));
+  EXPECT_EQ(d.code, 2) << d.output;
+  EXPECT_NE(d.output.find("T_ee_cam"), std::string::npos) << d.output;
+  EXPECT_FALSE(std::filesystem::exists(p("d.h5")));
+}
+
 TEST_F(RecordSequence, SigkillPartWayKeepsEveryFrameItReportedWritten) {
   FILE* out = nullptr;
   const pid_t pid = spawn("--out " + p("k.h5") + " --frames 200 --time-scale 10", &out);
