@@ -210,7 +210,7 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
       std::chrono::duration<double>(dt / cfg.time_scale));
   auto next_wall = Clock::now();
   const bool drive = cfg.mode == RecordMode::kDrive;
-  const double gain = 10.0;  // [1/s]: a 1 mm step settles to 50 um in ~0.3 s
+  const double gain = 10.0;  // [1/s]: a 1 mm step settles within 0.1 mm in ~0.25 s
   robot::RobotState st;
   double t0 = NAN, stop_started = NAN;
   long errors = 0;
