@@ -28,6 +28,15 @@ export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan.supp:print_suppressions=0
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 
 stat() { sed -n "s/^stat::$1: *//p" "$2" | tail -1; }
+# Where a crash is: the first stack frame of the report that is neither a sanitizer interceptor
+# nor libFuzzer's; "libhdf5" when that frame is inside libhdf5 (its own bugs on malformed files,
+# kept in fuzz/known_hdf5/), "ours" otherwise (an abort of the fuzz target's checks included);
+# "oom" for libFuzzer's memory limit (see the log for what held the memory).
+crash_site() {
+  awk '/^ +#[0-9]+ 0x/ && !/interceptor|in (memcpy|memmove|memset|malloc|calloc|realloc|free) |libclang_rt|sanitizer|fuzzer::|libc\.so|sysdeps|in __mem/ {
+         print (/libhdf5/ ? "libhdf5" : "ours"); found = 1; exit }
+       END { if (!found) print "ours" }' "$1"
+}
 status=0
 rows=()
 for t in "${TARGETS[@]}"; do
@@ -47,13 +56,18 @@ for t in "${TARGETS[@]}"; do
   execs=$(stat number_of_executed_units "$run/fuzz.log")
   cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$run/fuzz.log" | tail -1 || true)
   crashes=$(find "$run/artifacts" -type f | wc -l)
-  [ "$crashes" -eq 0 ] && [ "$replay" = ok ] || status=1
-  rows+=("$(printf '| %-16s | %10s | %-18s | %7s | %-6s |' "$t" "${execs:-?}" "${cov:-?}" \
+  if [ "$crashes" -ne 0 ]; then
+    site=$(crash_site "$run/fuzz.log")
+    grep -q "ERROR: libFuzzer: out-of-memory" "$run/fuzz.log" && site=oom
+    crashes="$crashes ($site)"
+  fi
+  [ "$crashes" = 0 ] && [ "$replay" = ok ] || status=1
+  rows+=("$(printf '| %-16s | %10s | %-18s | %-11s | %-6s |' "$t" "${execs:-?}" "${cov:-?}" \
     "$crashes" "$replay")")
 done
 echo
 echo "fuzz: ${SECONDS_PER_TARGET} s per target ($BUILD_DIR/fuzz-runs/<target>/fuzz.log)"
-printf '| %-16s | %10s | %-18s | %7s | %-6s |\n' target executions coverage crashes replay
-echo "|------------------|------------|--------------------|---------|--------|"
+printf '| %-16s | %10s | %-18s | %-11s | %-6s |\n' target executions coverage crashes replay
+echo "|------------------|------------|--------------------|-------------|--------|"
 printf '%s\n' "${rows[@]}"
 exit $status

@@ -151,6 +151,9 @@ std::string read_string_attr(hid_t loc, const std::string& name) {
   Handle attr(H5Aopen(loc, name.c_str(), H5P_DEFAULT), H5Aclose);
   Handle ftype(H5Aget_type(attr.get()), H5Tclose);
   if (H5Tget_class(ftype.get()) != H5T_STRING) return {};
+  // One string: an array of them would be read into one buffer (H5Aread fills every element).
+  Handle space(H5Aget_space(attr.get()), H5Sclose);
+  if (H5Sget_simple_extent_npoints(space.get()) != 1) return {};
   if (H5Tis_variable_str(ftype.get()) > 0) {
     char* s = nullptr;
     Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -160,7 +163,11 @@ std::string read_string_attr(hid_t loc, const std::string& name) {
     H5free_memory(s);
     return out;
   }
+  // A fixed size the file declares is allocated before the read: the strings written here (a
+  // format name, a list of sources) stay far below kMaxStringAttrBytes (found by fuzz_heatmap_h5:
+  // a declared size of gigabytes).
   const size_t n = H5Tget_size(ftype.get());
+  if (n == 0 || n > kMaxStringAttrBytes) return {};
   std::string buf(n, '\0');
   Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose);
   H5Tset_size(mtype.get(), n);

@@ -106,7 +106,9 @@ void read_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* data);
 void write_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, const void* data);
 
 void write_string_attr(hid_t loc, const std::string& name, const std::string& value);
-/// Empty string when absent.
+/// Longest fixed-size string attribute read_string_attr reads [bytes].
+inline constexpr size_t kMaxStringAttrBytes = 1 << 20;
+/// Empty string when absent, not one string, or declared longer than kMaxStringAttrBytes.
 std::string read_string_attr(hid_t loc, const std::string& name);
 void write_double_attr(hid_t loc, const std::string& name, double value);
 

@@ -189,3 +189,12 @@ TEST_F(FuzzFindings, SequenceDeclaringTooManyFramesIsRefused) {
   expect_data_error([&] { data::SequenceFile f(path); }, path,
                     "/sequences/s/images: shape [8388608,8,8,3] is beyond");
 }
+
+// fuzz/regressions/heatmap_h5/declared_far_beyond_stored.h5: /tip_points declared 2x9633796
+// float64 with 50 compressed bytes stored; libhdf5 allocated 2.7 GB in 13 million blocks reading
+// it (libFuzzer's memory limit). Refused before the read.
+TEST_F(FuzzFindings, HeatmapDeclaringFarMoreDataThanItStoresIsRefused) {
+  const std::string found =
+      std::string(LAPFOV_SOURCE_DIR) + "/fuzz/regressions/heatmap_h5/declared_far_beyond_stored.h5";
+  expect_refused(found, "/tip_points: 50 bytes stored for a 2x9633796 dataset of 154140736 bytes");
+}
