@@ -220,7 +220,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--inject", o.inject,
                  "fault to inject, KIND@TIME[:DURATION] [s of robot time] (repeatable): "
                  "camera-freeze | camera-disconnect | perception-exception | nan-tip | inf-depth "
-                 "| segment-all | link-drop | clock-back (DURATION = the jump) | protective-stop; "
+                 "| segment-all | link-drop | clock-back (DURATION = the jump) | protective-stop "
+                 "| udp-burst (--backend udp); "
                  "docs/deploy.md");
   app.add_option("--image-width", c.image_width, "sim camera width [px]");
   app.add_option("--image-height", c.image_height, "sim camera height [px]");
