@@ -27,7 +27,7 @@ export ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=1
 export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan.supp:print_suppressions=0
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 
-stat() { sed -n "s/^stat::$1: *//p" "$2" | tail -1; }
+fuzz_stat() { sed -n "s/^stat::$1: *//p" "$2" | tail -1; }
 # Where a crash is: the first stack frame of the report that is neither a sanitizer interceptor
 # nor libFuzzer's; "libhdf5" when that frame is inside libhdf5 (its own bugs on malformed files,
 # kept in fuzz/known_hdf5/), "ours" otherwise (an abort of the fuzz target's checks included);
@@ -53,7 +53,7 @@ for t in "${TARGETS[@]}"; do
   replay=ok
   "$bin" -runs=0 -rss_limit_mb=4096 -artifact_prefix="$run/artifacts/replay-" "${inputs[@]}" \
     >"$run/replay.log" 2>&1 || replay=FAILED
-  execs=$(stat number_of_executed_units "$run/fuzz.log")
+  execs=$(fuzz_stat number_of_executed_units "$run/fuzz.log")
   cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$run/fuzz.log" | tail -1 || true)
   crashes=$(find "$run/artifacts" -type f | wc -l)
   if [ "$crashes" -ne 0 ]; then
