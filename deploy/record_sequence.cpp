@@ -142,22 +142,28 @@ int run(const Options& o) {
     tool_seg.emplace(lapfov::perception::SegmentationModel::load(o.tool_seg_model));
   }
 
+  // The calibration, then a live camera (its frame size is the size K applies to when the
+  // calibration gives none). Follow mode can record the views for calibrate_hand_eye: a
+  // camera-only file will do.
+  std::optional<lapfov::data::Calibration> cal;
+  if (!o.calibration.empty())
+    cal = lapfov::data::read_calibration_yaml(o.calibration, o.mode == "drive");
+  std::unique_ptr<lapfov::data::LiveCamera> camera;
+  if (!sim) camera = lapfov::data::open_camera(o.input, lapfov::data::CameraOptions{});
+
   // The camera the file records: the calibration, or the renderer's own.
   const auto true_cam =
       lapfov::core::PinholeCamera::from_hfov(o.image_width, o.image_height, o.hfov_deg * kDeg);
   c.camera = true_cam;
   c.T_ee_cam = lapfov::sim::default_T_ee_cam();
-  if (!o.calibration.empty()) {
-    // Follow mode can record the views for calibrate_hand_eye: a camera-only file will do.
-    const lapfov::data::Calibration cal =
-        lapfov::data::read_calibration_yaml(o.calibration, o.mode == "drive");
-    const cv::Size size = sim ? cv::Size(o.image_width, o.image_height) : cv::Size();
-    c.camera =
-        lapfov::core::PinholeCamera::from_K(cal.K, cal.image_width ? cal.image_width : size.width,
-                                            cal.image_height ? cal.image_height : size.height);
-    c.dist = cal.dist;
-    c.T_ee_cam = cal.T_ee_cam;
-    if (!cal.has_T_ee_cam)
+  if (cal) {
+    const cv::Size size = sim ? cv::Size(o.image_width, o.image_height) : camera->frame_size();
+    c.camera = lapfov::core::PinholeCamera::from_K(
+        cal->K, cal->image_width ? cal->image_width : size.width,
+        cal->image_height ? cal->image_height : size.height);
+    c.dist = cal->dist;
+    c.T_ee_cam = cal->T_ee_cam;
+    if (!cal->has_T_ee_cam)
       std::cerr << "record_sequence: " << o.calibration
                 << " has no T_ee_cam: the file records the identity (views for "
                    "calibrate_hand_eye, which reads only the flange poses)\n";
@@ -215,8 +221,7 @@ int run(const Options& o) {
     source = std::make_unique<rt::SimFrameSource>(
         *scene, still, true_cam, lapfov::sim::default_T_ee_cam(), o.camera_rate, o.seed);
   } else {
-    lapfov::data::CameraOptions co;
-    source = lapfov::data::open_camera(o.input, co);
+    source = std::move(camera);
     c.p_base_trocar =
         lapfov::core::transform_point(s0.T_base_ee * c.T_ee_cam, Vec3(0, 0, -o.insertion));
   }

@@ -1,4 +1,5 @@
-lapfov_test(test_core SOURCES core/test_se3.cpp core/test_enum_names.cpp DEPS lapfov::core)
+lapfov_test(test_core SOURCES core/test_se3.cpp core/test_enum_names.cpp core/test_rcm.cpp
+  DEPS lapfov::core)
 # Every folder is listed: a missing one is a CMake error, never a silently smaller suite.
 foreach(sub app data sim control robot planning tools fuzz)
   add_subdirectory(${sub})

@@ -18,14 +18,17 @@ std::vector<Mat4> pivot_path(const Vec3& p_base_trocar, const Vec3& view_dir0_ba
       ph[k][h] = 2 * M_PI * u(rng);
       a[k][h] = std::pow(0.5, h) * (0.5 + 0.5 * u(rng));
     }
+  auto coord = [&](int k, double s) {
+    double sum = 0, norm = 0;
+    for (int h = 0; h < 3; ++h) sum += a[k][h] * std::sin(f[k][h] * s + ph[k][h]), norm += a[k][h];
+    return sum / norm;
+  };
+  double v0[3] = {0.0, 0.0, 0.0};
+  if (opt.anchored)
+    for (int k = 0; k < 3; ++k) v0[k] = coord(k, 0.0);
   auto at = [&](double s, Vec3& dir, double& L) {
     double v[3];
-    for (int k = 0; k < 3; ++k) {
-      double sum = 0, norm = 0;
-      for (int h = 0; h < 3; ++h)
-        sum += a[k][h] * std::sin(f[k][h] * s + ph[k][h]), norm += a[k][h];
-      v[k] = sum / norm;
-    }
+    for (int k = 0; k < 3; ++k) v[k] = coord(k, s) - v0[k];
     dir = (dir0 + opt.pivot_amplitude * (v[0] * e1 + v[1] * e2)).normalized();
     L = insertion0_m + opt.insertion_amplitude_m * v[2];
   };

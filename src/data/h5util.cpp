@@ -83,11 +83,11 @@ Handle create_growing_dataset(hid_t loc, const std::string& name, Kind k,
   return make_dataset(loc, name, k, start, maxd, chunk, deflate_level);
 }
 
-void append_row(hid_t dset, Kind k, const void* data) {
+void put_row(hid_t dset, Kind k, hsize_t row, const void* data) {
   std::vector<hsize_t> d = dims(dset);
-  d[0] += 1;
+  d[0] = row + 1;
   if (H5Dset_extent(dset, d.data()) < 0) throw std::runtime_error("HDF5 extend failed");
-  write_rows(dset, k, d[0] - 1, 1, data);
+  write_rows(dset, k, row, 1, data);
 }
 
 void write_matrix(hid_t loc, const std::string& name, const Eigen::MatrixXd& M) {

@@ -93,8 +93,9 @@ Handle create_dataset(hid_t loc, const std::string& name, Kind k, const std::vec
 Handle create_growing_dataset(hid_t loc, const std::string& name, Kind k,
                               const std::vector<hsize_t>& dims, const std::vector<hsize_t>& chunk,
                               int deflate_level);
-/// Grows the first dimension by one and writes `data` as that last row.
-void append_row(hid_t dset, Kind k, const void* data);
+/// Sets the first dimension to row + 1 and writes `data` as row `row` (a retry after a failed
+/// write overwrites the partial row instead of shifting the rows).
+void put_row(hid_t dset, Kind k, hsize_t row, const void* data);
 /// A new f64 dataset [rows, cols] holding M, row-major.
 void write_matrix(hid_t loc, const std::string& name, const Eigen::MatrixXd& M);
 /// Writes the whole dataset (sizes must match).

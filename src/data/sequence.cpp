@@ -104,9 +104,11 @@ struct SequenceFile::Impl {
     m.name = name;
     Datasets ds;
 
+    // The timestamps first: a recording still being written flushes every other field of a
+    // frame before its timestamp, so the fields opened after it hold at least as many rows.
+    Handle t_ds = open_checked(group.get(), name, {"timestamps", Kind::kF64, true}, {0});
     ds.images = open_checked(group.get(), name, {"images", Kind::kU8, true}, {0, 0, 0, 3});
     const auto idims = h5::dims(ds.images.get());
-    Handle t_ds = open_checked(group.get(), name, {"timestamps", Kind::kF64, true}, {0});
     // An unclosed recording writes each frame's timestamp last: their count is the complete
     // frames, and a field may hold one more, partly written, row.
     const hsize_t N = recovered ? h5::dims(t_ds.get())[0] : idims[0], H = idims[1], W = idims[2];

@@ -15,6 +15,7 @@ struct SequenceRecorder::Impl {
   SequenceMeta meta;
   Handle file, group, images, depth, tip, tool, poses, stamps;
   int written = 0;
+  bool partial = false;  // an append failed part-way: some field holds one row too many
   double last_stamp = -INFINITY;
 
   [[noreturn]] void fail(const std::string& field, const std::string& msg) const {
@@ -99,20 +100,28 @@ void SequenceRecorder::append(const Frame& f) {
   if (!std::isfinite(f.timestamp_s) || !(f.timestamp_s > s.last_stamp))
     s.fail("timestamps", at + ": timestamp " + std::to_string(f.timestamp_s) +
                              " is not finite or not after the previous frame's");
-  // Fields first, the timestamp last: its length is the count of complete frames.
-  auto put = [&](const Handle& ds, Kind k, const void* data) {
-    h5::append_row(ds.get(), k, data);
-    if (H5Dflush(ds.get()) < 0) s.fail("", at + ": flush failed (disk full?)");
+  // Fields first, the timestamp last: its length is the count of complete frames. Each field
+  // is written at row `written`, so a failure part-way leaves at most one partial row, which
+  // the next append overwrites (and close trims).
+  auto put = [&](const Handle& ds, Kind k, const char* field, const void* data) {
+    s.partial = true;
+    try {
+      h5::put_row(ds.get(), k, static_cast<hsize_t>(s.written), data);
+    } catch (const std::exception& e) {
+      s.fail(field, at + ": " + e.what() + " (disk full?)");
+    }
+    if (H5Dflush(ds.get()) < 0) s.fail(field, at + ": flush failed (disk full?)");
   };
-  put(s.images, Kind::kU8, f.image.data);
-  if (s.meta.has_depth) put(s.depth, Kind::kF32, f.depth.data);
-  if (s.meta.has_tip_mask) put(s.tip, Kind::kU8, f.tip_mask.data);
-  if (s.meta.has_tool_mask) put(s.tool, Kind::kU8, f.tool_mask.data);
+  put(s.images, Kind::kU8, "images", f.image.data);
+  if (s.meta.has_depth) put(s.depth, Kind::kF32, "depth", f.depth.data);
+  if (s.meta.has_tip_mask) put(s.tip, Kind::kU8, "tip_mask", f.tip_mask.data);
+  if (s.meta.has_tool_mask) put(s.tool, Kind::kU8, "tool_mask", f.tool_mask.data);
   double pose[16];
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) pose[4 * r + c] = f.T_base_ee(r, c);
-  put(s.poses, Kind::kF64, pose);
-  put(s.stamps, Kind::kF64, &f.timestamp_s);
+  put(s.poses, Kind::kF64, "T_base_ee", pose);
+  put(s.stamps, Kind::kF64, "timestamps", &f.timestamp_s);
+  s.partial = false;
   s.last_stamp = f.timestamp_s;
   ++s.written;
 }
@@ -130,6 +139,22 @@ void SequenceRecorder::close() {
   for (Handle* h : {&s.images, &s.depth, &s.tip, &s.tool, &s.poses, &s.stamps, &s.group})
     h->reset();
   s.file.reset();
+  if (!s.partial) return;
+  // A failed append left a partial row: trim every field back to the complete frames, so that
+  // the closed file is an ordinary sequence file (SWMR mode cannot shrink a dataset).
+  s.partial = false;
+  h5::QuietErrors quiet;
+  Handle f(H5Fopen(s.path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+  if (!f.valid()) return;  // left as it is: the readers take it as a recovered recording
+  for (const char* field :
+       {"images", "depth", "tip_mask", "tool_mask", "T_base_ee", "timestamps"}) {
+    const std::string name = "/sequences/" + s.meta.name + "/" + field;
+    if (!h5::exists(f.get(), name)) continue;
+    Handle ds = h5::open_dataset(f.get(), name);
+    std::vector<hsize_t> d = h5::dims(ds.get());
+    d[0] = static_cast<hsize_t>(s.written);
+    H5Dset_extent(ds.get(), d.data());
+  }
 }
 
 }  // namespace lapfov::data

@@ -245,7 +245,8 @@ void UrScriptRobot::stop() noexcept {
   // with unread state in the receive buffer resets the connection (RST), and a controller that
   // has not read the stopl line yet drops it with the connection.
   RobotState s;
-  for (int i = 0; i < 12; ++i)
+  const int periods = static_cast<int>(std::ceil(0.1 / options_.period_s));  // 0.1 s
+  for (int i = 0; i < periods; ++i)
     if (read_state(s) != BackendStatus::kOk) break;
 }
 

@@ -55,8 +55,11 @@ void RecordConfig::validate() const {
   need(!sequence.empty() && sequence.find('/') == std::string::npos,
        "--name: a sequence name without '/'");
   need(path.frames >= 2, "--frames must be at least 2");
-  need(path.step_m > 0 && path.step_m <= 0.01, "--step-mm must be in (0, 10]");
+  need(path.step_m > 2 * settle_m && path.step_m <= 0.01,
+       "--step-mm must be above twice the settle tolerance and at most 10");
   need(path.pivot_amplitude >= 0 && path.pivot_amplitude < 0.5, "--pivot-deg must be in [0, 26)");
+  need(path.pivot_amplitude > 0 || path.insertion_amplitude_m > 0,
+       "--pivot-deg and --insertion-mm cannot both be 0 (the scope would not move)");
   need(path.insertion_amplitude_m >= 0 && path.insertion_amplitude_m <= 0.05,
        "--insertion-mm must be in [0, 50]");
   need(move_speed_mps > 0 && move_speed_mps <= limits.max_linear_speed_mps,
@@ -107,6 +110,7 @@ struct Recorder::Impl {
   std::atomic<double> settled_at{NAN};    // robot time the arm settled at stop_index; NaN: moving
   std::atomic<int> captured{0};           // drive: stops whose frame is written
   std::atomic<bool> done{false};
+  bool ran = false;
   std::mutex failure_mutex;
   std::string failure;
 
@@ -213,6 +217,7 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
   const double gain = 10.0;  // [1/s]: a 1 mm step settles within 0.1 mm in ~0.25 s
   robot::RobotState st;
   double t0 = NAN, stop_started = NAN;
+  Clock::time_point settled_wall = Clock::now();
   long errors = 0;
   bool stopping = false;
   int k = 0;
@@ -233,6 +238,7 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
       const Mat4 T_base_cam = st.T_base_ee * cfg.T_ee_cam;
       const double rcm = core::rcm_state(T_base_cam, cfg.p_base_trocar).error_m.norm();
       sum.max_rcm_error_m = std::max(sum.max_rcm_error_m, rcm);
+      const int cap = captured.load();  // once per tick: the frame thread moves it
       if (!stopping) {
         if (stop_request && stop_request->load(std::memory_order_relaxed) != 0) {
           sum.stop_request = stop_request->load();
@@ -243,15 +249,15 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
         } else if (!drive && sum.duration_s >= cfg.duration_s) {
           sum.stop_reason = "duration";
           stopping = true;
-        } else if (drive && captured.load() >= static_cast<int>(stops.size())) {
+        } else if (drive && cap >= static_cast<int>(stops.size())) {
           sum.stop_reason = "path done";
           stopping = true;
         }
       }
       Vec6 request = Vec6::Zero();
       if (drive && !stopping) {
-        if (captured.load() > k) {  // this stop's frame is written: on to the next
-          k = captured.load();
+        if (cap > k) {  // this stop's frame is written: on to the next
+          k = cap;
           settled_at = NAN;  // before the index: the frame thread reads the index first
           stop_index = k;
           stop_started = st.time_s;
@@ -262,8 +268,19 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
         const Vec3 e_r = core::log_so3(goal.topLeftCorner<3, 3>() *
                                        st.T_base_ee.topLeftCorner<3, 3>().transpose());
         if (e_p.norm() < cfg.settle_m && e_r.norm() < cfg.settle_rad) {
-          if (std::isnan(settled_at.load())) settled_at = st.time_s;
+          if (std::isnan(settled_at.load())) {
+            settled_at = st.time_s;
+            settled_wall = Clock::now();
+          }
           stop_started = st.time_s;  // settled: the move's clock starts again if pushed off
+          // The wait for a frame runs in wall time (a model's first inference, a slow renderer
+          // under --time-scale): a camera that delivers nothing usable for that long has stalled.
+          if (Clock::now() - settled_wall > std::chrono::duration<double>(cfg.stop_timeout_s)) {
+            fail("no frame written at stop " + std::to_string(k) + " within " +
+                 std::to_string(cfg.stop_timeout_s) + " s of the arm settling (camera stalled, " +
+                 "or its frames older than the pose history)");
+            stopping = true;
+          }
         } else {
           if (!std::isnan(settled_at.load())) settled_at = NAN;  // pushed off: settle again
           request = pivot_twist(st.T_base_ee, goal, gain);
@@ -297,7 +314,14 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
         }
         sum.max_linear_speed_mps =
             std::max(sum.max_linear_speed_mps, out.twist_base_ee.head<3>().norm());
-        backend.command_twist(out.twist_base_ee);
+        const robot::BackendStatus cs = backend.command_twist(out.twist_base_ee);
+        if (cs == robot::BackendStatus::kNotRunning || cs == robot::BackendStatus::kDisconnected ||
+            cs == robot::BackendStatus::kJointLimit) {
+          // A protective stop, a stopped program or a lost link: the arm is at rest outside our
+          // control; end the run rather than stream commands into it.
+          fail(std::string("robot refused the command (") + robot::to_string(cs) + ")");
+          break;
+        }
         if (stopping && out.twist_base_ee.isZero(0.0)) break;  // at rest: the backend's stop
       } else {
         // Follow mode commands nothing: the arm is moved by hand. Only a simulated arm, whose
@@ -308,6 +332,8 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
     }
     if (!backend.paces_itself()) {
       next_wall += wall_period;
+      const auto now = Clock::now();
+      if (now > next_wall + wall_period) next_wall = now;  // fell behind: no catch-up burst
       std::this_thread::sleep_until(next_wall);
     }
   }
@@ -409,6 +435,8 @@ void Recorder::Impl::frame_loop(RecordSummary& sum, const RecordHooks& hooks) {
 
 RecordSummary Recorder::run(const RecordHooks& hooks) {
   Impl& d = *impl_;
+  if (d.ran) throw std::logic_error("Recorder::run: a recorder records once");
+  d.ran = true;
   RecordSummary sum;
   robot::RobotState s0;
   if (d.backend.read_state(s0) != robot::BackendStatus::kOk)
@@ -419,14 +447,25 @@ RecordSummary Recorder::run(const RecordHooks& hooks) {
     const Vec3 c = T_base_cam.topRightCorner<3, 1>();
     const Vec3 axis = c - d.cfg.p_base_trocar;
     std::mt19937_64 rng(d.cfg.path_seed);
+    core::PivotPathOptions path = d.cfg.path;
+    path.anchored = true;  // the first stop is where the arm stands: no unannounced first move
     const std::vector<Mat4> cams =
         core::pivot_path(d.cfg.p_base_trocar, axis.normalized(), axis.norm(),
-                         T_base_cam.block<3, 1>(0, 0), d.cfg.path, rng);
+                         T_base_cam.block<3, 1>(0, 0), path, rng);
+    if (static_cast<int>(cams.size()) != d.cfg.path.frames)
+      throw std::invalid_argument("the path gives " + std::to_string(cams.size()) + " of " +
+                                  std::to_string(d.cfg.path.frames) +
+                                  " stops: raise --pivot-deg / --insertion-mm or lower --frames");
     const Mat4 T_cam_ee = core::inverse(d.cfg.T_ee_cam);
     for (const Mat4& Tc : cams) d.stops.push_back(Tc * T_cam_ee);
   }
   std::thread frames([&] { d.frame_loop(sum, hooks); });
-  d.control_loop(sum, hooks.stop);
+  try {
+    d.control_loop(sum, hooks.stop);
+  } catch (const std::exception& e) {  // the frame thread must still be joined
+    d.fail(e.what());
+    if (d.cfg.mode == RecordMode::kDrive) d.backend.stop();
+  }
   frames.join();
   d.file.close();
   if (!d.failure.empty()) throw std::runtime_error(d.failure);

@@ -75,8 +75,12 @@ TEST_F(RecorderTest, DriveWritesOneFramePerStopWithTheRobotsPoseAndKeepsTheRcm) 
   const Mat4 T_cam0 = T_ee0 * cfg_.T_ee_cam;
   const Vec3 axis = T_cam0.topRightCorner<3, 1>() - cfg_.p_base_trocar;
   std::mt19937_64 rng(cfg_.path_seed);
+  core::PivotPathOptions anchored = cfg_.path;
+  anchored.anchored = true;
   const std::vector<Mat4> stops = core::pivot_path(
-      cfg_.p_base_trocar, axis.normalized(), axis.norm(), T_cam0.block<3, 1>(0, 0), cfg_.path, rng);
+      cfg_.p_base_trocar, axis.normalized(), axis.norm(), T_cam0.block<3, 1>(0, 0), anchored, rng);
+  // The first stop is where the arm stood: the recording starts without a jump.
+  EXPECT_LT((stops[0].topRightCorner<3, 1>() - T_cam0.topRightCorner<3, 1>()).norm(), 1e-9);
   const data::SequenceFile f(cfg_.out);
   const data::SequenceMeta& m = f.meta("rec000");
   ASSERT_EQ(m.num_frames, 8);

@@ -42,11 +42,15 @@ struct PivotPathOptions {
   double step_m = 0.001;             ///< straight-line camera-centre distance between poses [m]
   double pivot_amplitude = 0.05;     ///< largest sideways offset of the view direction (~rad)
   double insertion_amplitude_m = 0;  ///< largest change of the insertion depth [m]
+  /// Start exactly at the given camera: each coordinate less its value at the start (the offsets
+  /// then reach up to twice the amplitudes). Off: the path's own start, up to one amplitude away
+  /// (the phantom's sequences; a robot driven along it would first jump there).
+  bool anchored = false;
 };
 
-/// Camera poses along such a path, starting at the camera that looks along `view_dir0_base` (a unit
-/// vector) from
-/// `insertion0_m` past the trocar, camera x axis near `x_hint_base` throughout. Draws 27 numbers
+/// Camera poses along such a path about the camera that looks along `view_dir0_base` (a unit
+/// vector) from `insertion0_m` past the trocar (its first pose when `anchored`), camera x axis
+/// near `x_hint_base` throughout. Draws 27 numbers
 /// from `rng` (the path's frequencies, phases and weights).
 std::vector<Mat4> pivot_path(const Vec3& p_base_trocar, const Vec3& view_dir0_base,
                              double insertion0_m, const Vec3& x_hint_base,

@@ -1,16 +1,18 @@
 #pragma once
 // A crash-safe writer of one lapfov.sequence/1 sequence of unknown length, for live recording
-// (`record_sequence`, SPEC §4). Each append() leaves the frame on disk before it returns: a
-// recording that is killed part-way (SIGKILL, power cut of the process, not of the disk) keeps
-// every frame already appended and opens with data::SequenceFile, which reads it up to its last
-// complete frame (SequenceMeta::recovered). Closed normally, the file is an ordinary sequence file.
+// (`record_sequence`, SPEC §4). Each append() hands the frame to the operating system before it
+// returns: a recording whose process is killed part-way (SIGKILL, a crash) keeps every frame
+// already appended and opens with data::SequenceFile, which reads it up to its last complete
+// frame (SequenceMeta::recovered). There is no fsync: an OS crash or power loss may lose the
+// latest frames. Closed normally (also after a failed append), the file is an ordinary sequence.
 //
-// How: the file is written in HDF5's single-writer/multiple-reader mode (HDF5 >= 1.10 file
-// format), every per-frame dataset grows by one row per frame, and each frame is flushed with its
-// timestamp last, so the timestamps' length counts the complete frames.
+// How: the file is written in HDF5's single-writer/multiple-reader mode (the library's latest
+// file format: 1.10 with Debian's HDF5), every per-frame dataset grows by one row per frame, and
+// each frame is flushed with its timestamp last, so the timestamps' length counts the complete
+// frames.
 //
 //   lapfov::data::SequenceRecorder rec("rec.h5", meta);   // meta.num_frames is ignored
-//   for (each frame) rec.append(frame);                   // durable when it returns
+//   for (each frame) rec.append(frame);                   // survives a kill once it returns
 //   rec.close();
 #include <memory>
 #include <string>

@@ -46,9 +46,9 @@ struct DeployConfig : LoopSettings {
   // camera
   SourceKind source = SourceKind::kSim;
   std::string input;  ///< file / folder of a recorded source; camera: device or pipeline
-  /// A live camera's calibration (`--calibration`: K, dist, T_ee_cam). Needed to drive an arm
-  /// from a camera (--backend urscript); without it a camera run uses --hfov-deg and the
-  /// phantom scope's hand-eye, dry.
+  /// A live camera's calibration (`--calibration`): its K and T_ee_cam (its dist is not used:
+  /// the tip pixel is servoed as captured). Needed to drive an arm from a camera (--backend
+  /// urscript); without it a camera run uses --hfov-deg and the phantom scope's hand-eye, dry.
   std::optional<data::Calibration> calibration;
   std::string sequence;          ///< hdf5: sequence name (empty: the first)
   double camera_rate_hz = 15.0;  ///< sim and folder sources

@@ -56,7 +56,9 @@ struct RecordConfig {
   double move_speed_mps = 0.01;  ///< cruise speed of the flange between stops [m/s]
   double settle_m = 1e-4;        ///< a stop is reached within this position error [m]
   double settle_rad = 2e-3;      ///< ... and this rotation error [rad]
-  double stop_timeout_s = 5.0;   ///< a stop not reached by then fails the run
+  /// A stop not reached within this (robot time), or reached with no frame written within this
+  /// (wall time: a stalled camera), fails the run [s].
+  double stop_timeout_s = 5.0;
   /// Follow: how long to record, and the camera travel between written frames (0 = all).
   double duration_s = 30.0;
   double min_step_m = 0.0;
