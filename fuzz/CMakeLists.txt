@@ -3,8 +3,7 @@
 # ASan/UBSan (top-level CMakeLists.txt); scripts/fuzz.sh builds them (target `fuzzers`) and runs
 # each. In the normal build each becomes replay_<target> (fuzz/replay_main.cpp) and ctest replays
 # its seed corpus fuzz/corpus/<target>/ and the inputs of past findings fuzz/regressions/<target>/.
-# fuzz/known_hdf5/ holds inputs that crash inside libhdf5 itself, fuzz/open/<target>/ findings in
-# our code not fixed yet: neither is replayed (docs/RESULTS.md says why).
+# fuzz/known_hdf5/ holds inputs that crash inside libhdf5 itself: not replayed (docs/RESULTS.md).
 set(LAPFOV_FUZZERS)
 function(lapfov_fuzzer target)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})

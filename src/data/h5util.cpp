@@ -105,8 +105,10 @@ void write_all(hid_t dset, Kind k, const void* data) {
 
 void read_all(hid_t dset, Kind k, void* data) {
   QuietErrors quiet;
+  // Data that cannot be read is the file's fault: bad input (a std::runtime_error made the
+  // sequence reader's metadata reads exit 1: found by fuzz/fuzz_sequence_h5.cpp).
   if (H5Dread(dset, native_type(k), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
-    throw std::runtime_error("HDF5 read failed (file truncated or corrupt?)");
+    throw DataError("HDF5 read failed (file truncated or corrupt?)");
 }
 
 namespace {
@@ -121,9 +123,8 @@ void rows_io(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* rd, const
   Handle mspace(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose);
   herr_t st = rd ? H5Dread(dset, native_type(k), mspace.get(), fspace.get(), H5P_DEFAULT, rd)
                  : H5Dwrite(dset, native_type(k), mspace.get(), fspace.get(), H5P_DEFAULT, wr);
-  if (st < 0)
-    throw std::runtime_error(rd ? "HDF5 read failed (file truncated or corrupt?)"
-                                : "HDF5 write failed");
+  if (st < 0 && rd) throw DataError("HDF5 read failed (file truncated or corrupt?)");
+  if (st < 0) throw std::runtime_error("HDF5 write failed");
 }
 }  // namespace
 
