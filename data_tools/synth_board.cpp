@@ -111,6 +111,16 @@ int run(Options o) {
       o.pattern != "one-axis")
     throw std::invalid_argument("--pattern must be views|flat|translate|one-axis, got '" +
                                 o.pattern + "'");
+  if (o.width < 32 || o.height < 32)
+    throw std::invalid_argument("--width/--height: at least 32 px, got " + std::to_string(o.width) +
+                                "x" + std::to_string(o.height));
+  if (!(o.hfov_deg > 10.0 && o.hfov_deg < 150.0))
+    throw std::invalid_argument("--hfov-deg must be in (10, 150), got " +
+                                std::to_string(o.hfov_deg));
+  if (!(o.aspect > 0.5 && o.aspect < 2.0))
+    throw std::invalid_argument("--aspect (fy / fx) must be in (0.5, 2)");
+  if (!(o.view.distance_min_m > 0.0 && o.view.distance_min_m <= o.view.distance_max_m))
+    throw std::invalid_argument("need 0 < --distance-min <= --distance-max");
   core::PinholeCamera cam =
       core::PinholeCamera::from_hfov(o.width, o.height, o.hfov_deg * M_PI / 180.0);
   cam.fy = cam.fx * o.aspect;
@@ -119,8 +129,13 @@ int run(Options o) {
   for (int k = 0; k < 5; ++k) cam.dist[k] = o.dist[k];
   o.render.camera = cam;
   const Eigen::Matrix4d T_ee_cam = sim::default_T_ee_cam();
-  sim::BoardRig rig =
-      sim::make_board_rig(board, cam, T_ee_cam, o.pattern == "views" ? o.views : 1, o.view, o.seed);
+  sim::BoardRig rig;
+  try {
+    rig = sim::make_board_rig(board, cam, T_ee_cam, o.pattern == "views" ? o.views : 1, o.view,
+                              o.seed);
+  } catch (const std::runtime_error& e) {  // no view fits: the flags asked for the impossible
+    throw std::invalid_argument(e.what());
+  }
   if (o.pattern != "views")
     degenerate_views(board, o.pattern, o.views, o.seed,
                      0.5 * (o.view.distance_min_m + o.view.distance_max_m), rig);

@@ -157,6 +157,23 @@ TEST(CalibrationTools, CameraBadInputsGiveOneLine) {
   EXPECT_FALSE(fs::exists(dir / "c.yaml"));
 }
 
+TEST(CalibrationTools, SynthBoardBadInputsGiveOneLine) {
+  const fs::path dir = per_test_dir();
+  for (const auto& [args, says] : std::vector<std::pair<std::string, std::string>>{
+           {"--board hexagon", "--board"},
+           {"--pattern spiral", "--pattern"},
+           {"--squares-x 1", "3x3"},
+           {"--width 10", "--width/--height"},
+           {"--hfov-deg 300", "--hfov-deg"},
+           {"--aspect 0", "--aspect"},
+           {"--distance-min 0.5 --distance-max 0.2", "--distance-min"},
+           {"--square 0.2 --distance-min 0.05 --distance-max 0.06",
+            "cannot see the whole board"}}) {
+    expect_refusal(run("synth_board --out " + q(dir / "b") + " " + args, dir), says);
+    EXPECT_FALSE(fs::exists(dir / "b" / "images")) << args;
+  }
+}
+
 // A live camera as the input: GStreamer's test source shows no board, so after --max-frames the
 // views are too few; the frames were read live (the progress line counts them).
 TEST(CalibrationTools, CameraFromALiveSource) {
