@@ -236,9 +236,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--depth-rule", o.depth_rule,
                  "fixed (servo to --target-depth) | interval (no depth error inside [lo, hi])");
   lapfov::deploy::add_servo_options(app, o);
-  app.add_option("--ur-host", c.ur_host, "urscript: controller IPv4 address");
-  app.add_option("--ur-port", c.ur_port, "urscript: real-time interface port");
-  app.add_option("--speedl-time", c.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
+  lapfov::deploy::add_ur_options(app, c.ur_host, c.ur_port, c.speedl_time_s);
   app.add_option("--udp-host", c.udp_host, "udp: controller IPv4 address");
   app.add_option("--udp-port", c.udp_port, "udp: controller port");
   lapfov::app::mark_paths(

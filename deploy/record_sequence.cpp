@@ -71,9 +71,7 @@ void add_options(CLI::App& app, Options& o) {
                  "its exact camera)");
   app.add_option("--backend", o.backend, "sim | urscript")
       ->check(CLI::IsMember({"sim", "urscript"}));
-  app.add_option("--ur-host", o.ur_host, "urscript: controller IPv4 address");
-  app.add_option("--ur-port", o.ur_port, "urscript: real-time interface port");
-  app.add_option("--speedl-time", o.speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
+  lapfov::deploy::add_ur_options(app, o.ur_host, o.ur_port, o.speedl_time_s);
   app.add_option("--rate", o.rate_hz, "control rate [Hz]")->check(CLI::IsMember({125, 500}));
   app.add_option("--out", o.out, "sequence file (HDF5) to write")->required();
   app.add_option("--name", o.name, "sequence name in the file");

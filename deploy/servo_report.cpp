@@ -103,6 +103,12 @@ void add_servo_options(CLI::App& app, ServoOptions& o) {
   add_safety_options(app, o.limits);
 }
 
+void add_ur_options(CLI::App& app, std::string& host, int& port, double& speedl_time_s) {
+  app.add_option("--ur-host", host, "urscript: controller IPv4 address");
+  app.add_option("--ur-port", port, "urscript: real-time interface port");
+  app.add_option("--speedl-time", speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
+}
+
 void add_safety_options(CLI::App& app, control::SafetyLimits& limits) {
   app.add_option("--max-linear-speed", limits.max_linear_speed_mps, "safety [m/s]");
   app.add_option("--max-angular-speed", limits.max_angular_speed_radps, "safety [rad/s]");

@@ -45,6 +45,8 @@ void add_safety_options(CLI::App& app, control::SafetyLimits& limits);
 /// store is async-signal-safe); the control thread polls it each tick and brings the arm to rest.
 /// SA_RESETHAND: a second signal ends the process at once.
 const std::atomic<int>& install_stop_signals();
+/// --ur-host, --ur-port and --speedl-time: the UR real-time interface (--backend urscript).
+void add_ur_options(CLI::App& app, std::string& host, int& port, double& speedl_time_s);
 /// Refuses a limit beyond its hard ceiling (naming flag, value and ceiling) unless
 /// --allow-unsafe-limits, then SafetyLimits::validate().
 void validate_safety_options(const control::SafetyLimits& limits);

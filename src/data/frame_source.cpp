@@ -282,11 +282,15 @@ std::unique_ptr<FrameSource> open_hdf5_frames(const std::string& path,
   return std::make_unique<Hdf5Source>(path, opt);
 }
 
-namespace {
-
 double monotonic_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
+
+double capture_age_s(const SourceFrame& f) {
+  return std::isfinite(f.stamp_s) ? std::max(0.0, monotonic_s() - f.stamp_s) : 0.0;
+}
+
+namespace {
 
 bool all_digits(const std::string& s) {
   return !s.empty() &&

@@ -54,11 +54,6 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// The host monotonic clock [s], the clock of a live camera's capture stamps.
-double monotonic_s() {
-  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-}
-
 struct RobotSnapshot {
   double time_s = -1.0;
   Mat4 T_base_ee = Mat4::Identity();
@@ -508,7 +503,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         // The capture stamp (host monotonic) onto the robot clock: the robot time now, less the
         // frame's age.
         if (sh.robot_state.read(snap)) m.t_capture_s = snap.time_s;
-        m.t_capture_s -= std::max(0.0, monotonic_s() - f.stamp_s);
+        m.t_capture_s -= data::capture_age_s(f);
         st.host_stamp_s = f.stamp_s;
         st.source_frame = f.index;
         log.missed_frames += f.index - log.camera_frames;  // captured, never grabbed
@@ -531,7 +526,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         st.grab_ms = grab_ms;
       }
       // A live camera's latency runs from the frame's capture (grab() waits for the next one).
-      st.latency_ms = camera && !ended ? 1e3 * (monotonic_s() - f.stamp_s) : ms_since(t0);
+      st.latency_ms = camera && !ended ? 1e3 * data::capture_age_s(f) : ms_since(t0);
       const std::lock_guard<std::mutex> lock(sh.frames_mutex);
       log.frames.push_back(st);
     }

@@ -29,10 +29,6 @@ namespace {
 constexpr const char* kModeNames[] = {"drive", "follow"};
 constexpr std::size_t kHistory = 1024;  // pose samples kept: 8 s at 125 Hz
 
-double monotonic_s() {
-  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-}
-
 struct Snapshot {
   double time_s = -1.0;
   Mat4 T_base_ee = Mat4::Identity();
@@ -78,7 +74,10 @@ void RecordConfig::validate() const {
 
 Mat4 interpolate_pose(const double* t, const Mat4* T, std::size_t n, double t_s,
                       double* gap_s) noexcept {
-  if (n == 0) return Mat4::Identity();
+  if (n == 0) {
+    if (gap_s) *gap_s = INFINITY;  // no sample: as far from one as can be
+    return Mat4::Identity();
+  }
   const std::size_t hi = static_cast<std::size_t>(std::lower_bound(t, t + n, t_s) - t);
   if (hi == 0 || hi == n) {
     const std::size_t i = hi == 0 ? 0 : n - 1;
@@ -161,18 +160,29 @@ struct Recorder::Impl {
       hist_head = (hist_head + 1) % kHistory;
   }
 
-  // The flange pose at robot time t from the history (copied out under the lock).
-  Mat4 pose_at(double t, double& gap, std::vector<double>& ts, std::vector<Mat4>& Ts) {
+  // The flange pose at robot time t from the history: the two samples around t are found
+  // (binary search) and copied under the lock, so the control thread never waits on a copy.
+  Mat4 pose_at(double t, double& gap) {
+    double ts[2];
+    Mat4 Ts[2];
+    std::size_t n = 0;
     {
       const std::lock_guard<std::mutex> lock(history_mutex);
-      ts.resize(hist_n);
-      Ts.resize(hist_n);
-      for (std::size_t k = 0; k < hist_n; ++k) {
-        ts[k] = hist_t[(hist_head + k) % kHistory];
-        Ts[k] = hist_T[(hist_head + k) % kHistory];
+      auto at = [&](std::size_t k) { return (hist_head + k) % kHistory; };
+      std::size_t lo = 0, hi = hist_n;  // first sample with time >= t
+      while (lo < hi) {
+        const std::size_t mid = (lo + hi) / 2;
+        if (hist_t[at(mid)] < t)
+          lo = mid + 1;
+        else
+          hi = mid;
+      }
+      for (std::size_t k = lo > 0 ? lo - 1 : 0; k <= lo && k < hist_n; ++k, ++n) {
+        ts[n] = hist_t[at(k)];
+        Ts[n] = hist_T[at(k)];
       }
     }
-    return interpolate_pose(ts.data(), Ts.data(), ts.size(), t, &gap);
+    return interpolate_pose(ts, Ts, n, t, &gap);
   }
 
   // The flange twist toward `goal` that moves the scope about its trocar: the shaft point at the
@@ -351,8 +361,6 @@ void Recorder::Impl::frame_loop(RecordSummary& sum, const RecordHooks& hooks) {
     data::Frame out;
     Snapshot snap;
     bool have = false;
-    std::vector<double> ts;
-    std::vector<Mat4> Ts;
     Vec3 last_written = Vec3::Constant(NAN);
     double last_stamp = -INFINITY;
     long consecutive_errors = 0;
@@ -386,11 +394,11 @@ void Recorder::Impl::frame_loop(RecordSummary& sum, const RecordHooks& hooks) {
       double t = snap.time_s;
       if (camera) {  // host capture stamp onto the robot clock: robot time now less its age
         snapshot.read(snap);
-        t = snap.time_s - std::max(0.0, monotonic_s() - f.stamp_s);
+        t = snap.time_s - data::capture_age_s(f);
       }
       if (!(t > last_stamp)) continue;
       double gap = 0;
-      const Mat4 T = pose_at(t, gap, ts, Ts);
+      const Mat4 T = pose_at(t, gap);
       if (gap > max_gap_s) continue;  // no robot state near this frame yet
       const Vec3 c = (T * cfg.T_ee_cam).topRightCorner<3, 1>();
       if (drive) {

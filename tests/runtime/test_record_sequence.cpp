@@ -183,7 +183,10 @@ TEST_F(RecordSequence, BadInputGivesOneLineExit2AndNoFile) {
            {"--step-mm 50", "--step-mm"},
            {"--backend sim --source camera --calibration " + p("none.yaml") + " --input 0",
             "none.yaml"},
-           {"--mode wander", "--mode"}}) {
+           {"--mode wander", "--mode"},
+           {"--tool-seg-model " + p("none.pt"), "none.pt"},
+           {"--pivot-deg 0 --insertion-mm 0", "cannot both be 0"},
+           {"--truth --source camera --calibration x.yaml --input 0", "--truth"}}) {
     const ToolRun r = run_command(bin("record_sequence " + c.args + out), p("b.log"));
     EXPECT_EQ(r.code, 2) << c.args << ": " << r.output;
     EXPECT_NE(r.output.find(c.says), std::string::npos) << c.args << ": " << r.output;

@@ -126,6 +126,12 @@ class LiveCamera : public FrameSource {
   virtual CameraStats stats() const = 0;
 };
 
+/// The host monotonic clock a live camera stamps its frames with (std::chrono::steady_clock) [s].
+double monotonic_s();
+/// How long ago a live camera captured `f` [s] (>= 0; 0 for a frame without a stamp): the
+/// runtime maps the stamp onto the robot clock as "robot time now less this age".
+double capture_age_s(const SourceFrame& f);
+
 /// Opens `spec`: a device index ("0"), a device path ("/dev/video2") or a GStreamer pipeline
 /// ("videotestsrc is-live=true ! video/x-raw,width=640,height=480 ! videoconvert ! appsink";
 /// one without an appsink gets "! videoconvert ! video/x-raw,format=BGR ! appsink" appended).
