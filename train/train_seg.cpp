@@ -1,6 +1,7 @@
 // train_seg: trains the UNet11 tool-tip segmenter (paper §II-A.1, §III-A) on an EndoVis-style
 // folder and exports the best model as TorchScript + model card. Rerunning the same command
 // resumes an interrupted run from its last checkpoint (--no-resume starts over).
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -55,7 +56,8 @@ void write_curves(const std::vector<lp::SegEpochRecord>& h, const fs::path& out)
 
 struct Options {
   std::string data_dir, out_dir;
-  int holdout_last = 0, max_train = 0;
+  std::string paste_dir;
+  int holdout_last = 0, holdout_gap = 0, max_train = 0;
   lp::SegTrainOptions train;
 };
 
@@ -66,6 +68,14 @@ void add_training_options(CLI::App& app, Options& opt) {
   app.add_option("--holdout-last", opt.holdout_last,
                  "DATA is one set: validate on its last N ids (sorted), train on the rest")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--holdout-gap", opt.holdout_gap,
+                 "with --holdout-last: leave out the G ids before the held-out block as well, so "
+                 "that no training frame neighbours a held-out one in time")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--paste-sources", opt.paste_dir,
+                 "segmentation set (or a folder with train/) whose instruments --aug-paste-p "
+                 "pastes, e.g. phantom renders with whole-instrument masks (default: the "
+                 "training images themselves)");
   app.add_option("--max-train-images", opt.max_train,
                  "use only the first N training images (0 = all)")
       ->check(CLI::NonNegativeNumber);
@@ -116,6 +126,27 @@ void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {
       "train on crops of this height [px] (0 = whole input); inference uses whole frames");
   app.add_option("--crop-width", a.crop_width, "train on crops of this width [px]");
   app.add_option("--crop-tip-p", a.crop_tip_p, "probability that a crop contains a tip pixel");
+  app.add_option("--aug-channel-gain", a.channel_gain,
+                 "per-channel gain range 1 +- g (white balance), 0 = off");
+  app.add_option("--aug-blood-p", a.blood_p, "blood tint probability");
+  app.add_option("--aug-blood-max", a.blood_max, "max blood tint (green/blue scaled by 1 - s)");
+  app.add_option("--aug-haze-p", a.haze_p, "smoke/haze probability");
+  app.add_option("--aug-haze-max", a.haze_max, "max haze opacity");
+  app.add_option("--aug-specular-p", a.specular_p, "specular highlight probability");
+  app.add_option("--aug-specular-max", a.specular_max, "max highlights per image");
+  app.add_option("--aug-motion-blur-p", a.motion_blur_p, "motion blur probability");
+  app.add_option("--aug-motion-blur-px", a.motion_blur_max_px, "max motion blur length [px]");
+  app.add_option("--aug-field-stop-p", a.field_stop_p,
+                 "probability of a random circular field stop (mask cleared outside)");
+  app.add_option("--aug-jpeg-p", a.jpeg_p, "JPEG round-trip probability");
+  app.add_option("--aug-jpeg-quality-min", a.jpeg_quality_min, "min JPEG quality (max 95)");
+  app.add_option("--aug-paste-p", a.paste_p,
+                 "copy-paste probability: instruments of other images (--paste-sources) pasted");
+  app.add_option("--aug-paste-max", a.paste_max, "max instruments pasted per image");
+  app.add_option("--aug-paste-scale-min", a.paste_scale_min, "min zoom of a pasted instrument");
+  app.add_option("--aug-paste-scale-max", a.paste_scale_max, "max zoom of a pasted instrument");
+  app.add_option("--aug-paste-rotate-deg", a.paste_rotate_deg,
+                 "max rotation of a pasted instrument [deg]");
 }
 
 // The training and validation images and a description of where they came from.
@@ -143,11 +174,17 @@ Split load_split(const Options& o) {
       throw std::invalid_argument(data_dir + ": --holdout-last " + std::to_string(o.holdout_last) +
                                   " leaves no training image (" + std::to_string(all.size()) +
                                   " in total)");
+    if (static_cast<int>(all.size()) <= o.holdout_last + o.holdout_gap)
+      throw std::invalid_argument(data_dir + ": --holdout-gap " + std::to_string(o.holdout_gap) +
+                                  " leaves no training image");
     s.val.assign(all.end() - o.holdout_last, all.end());
-    s.train.assign(all.begin(), all.end() - o.holdout_last);
+    s.train.assign(all.begin(), all.end() - o.holdout_last - o.holdout_gap);
     s.description = data_dir + " (train: first " + std::to_string(s.train.size()) +
-                    ", held out: last " + std::to_string(o.holdout_last) + ")";
+                    ", held out: last " + std::to_string(o.holdout_last) +
+                    (o.holdout_gap ? ", gap " + std::to_string(o.holdout_gap) : "") + ")";
   }
+  if (o.holdout_gap > 0 && o.holdout_last <= 0)
+    throw std::invalid_argument("--holdout-gap needs --holdout-last");
   if (o.max_train > 0 && static_cast<int>(s.train.size()) > o.max_train) {
     s.train.resize(o.max_train);
     s.description += ", first " + std::to_string(o.max_train) + " training images";
@@ -177,13 +214,28 @@ int run(const Options& opt) {
   if (o.threads > 0) cv::setNumThreads(o.threads);
   const Split split = load_split(opt);
   o.data_description = split.description;
+  std::vector<ld::SegmentationSample> paste;
+  if (!opt.paste_dir.empty()) {
+    const fs::path p = fs::is_directory(fs::path(opt.paste_dir) / "train")
+                           ? fs::path(opt.paste_dir) / "train"
+                           : fs::path(opt.paste_dir);
+    paste = ld::SegmentationFolder(p.string()).load_all();
+    paste.erase(std::remove_if(
+                    paste.begin(), paste.end(),
+                    [](const ld::SegmentationSample& s) { return cv::countNonZero(s.mask) == 0; }),
+                paste.end());
+    if (paste.empty())
+      throw std::invalid_argument(opt.paste_dir + ": --paste-sources has no instrument to paste");
+    o.data_description += "; pasted instruments from " + p.string() + " (" +
+                          std::to_string(paste.size()) + " images)";
+  }
   std::cerr << "train_seg: " << split.train.size() << " training, " << split.val.size()
             << " validation images from " << split.description << "\n";
   const fs::path out(opt.out_dir);
   fs::create_directories(out);
   const lp::SegTrainResult r = lp::train_segmentation(
       o, split.train, split.val, opt.out_dir, std::cerr,
-      [&](const std::vector<lp::SegEpochRecord>& h) { write_curves(h, out); });
+      [&](const std::vector<lp::SegEpochRecord>& h) { write_curves(h, out); }, paste);
   if (!r.history.empty()) write_curves(r.history, out);
   write_summary(r, split.description, out);
   std::cerr << "train_seg: " << (r.complete ? "done" : "stopped") << ", best val IoU "
@@ -195,7 +247,8 @@ int run(const Options& opt) {
 void add_options(CLI::App& app, Options& o) {
   add_training_options(app, o);
   add_augment_options(app, o.train);
-  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--data", "--init-model"});
+  lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead,
+                          {"--data", "--init-model", "--paste-sources"});
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/perception/preprocess.hpp"
@@ -19,6 +20,26 @@ void AugmentOptions::validate() const {
   prob(vflip_p, "vflip_p");
   prob(blur_p, "blur_p");
   prob(crop_tip_p, "crop_tip_p");
+  prob(blood_p, "blood_p");
+  prob(haze_p, "haze_p");
+  prob(specular_p, "specular_p");
+  prob(motion_blur_p, "motion_blur_p");
+  prob(field_stop_p, "field_stop_p");
+  prob(jpeg_p, "jpeg_p");
+  prob(paste_p, "paste_p");
+  if (!(channel_gain >= 0 && channel_gain < 1))
+    throw std::invalid_argument("augment: channel_gain must be in [0,1)");
+  if (!(blood_max >= 0 && blood_max < 1) || !(haze_max >= 0 && haze_max <= 1))
+    throw std::invalid_argument("augment: blood_max must be in [0,1) and haze_max in [0,1]");
+  if (specular_max < 1 || paste_max < 1)
+    throw std::invalid_argument("augment: specular_max and paste_max must be >= 1");
+  if (!(motion_blur_max_px >= 3))
+    throw std::invalid_argument("augment: motion_blur_max_px must be >= 3");
+  if (jpeg_quality_min < 1 || jpeg_quality_min > 95)
+    throw std::invalid_argument("augment: jpeg_quality_min must be in [1,95]");
+  if (!(paste_scale_min > 0 && paste_scale_max >= paste_scale_min) || !(paste_rotate_deg >= 0))
+    throw std::invalid_argument(
+        "augment: need 0 < paste_scale_min <= paste_scale_max and paste_rotate_deg >= 0");
   if (crop_height < 0 || crop_width < 0 || (crop_height > 0) != (crop_width > 0))
     throw std::invalid_argument("augment: crop_height and crop_width must both be 0 or both > 0");
   if (!(scale_min > 0.0 && scale_max >= scale_min))
@@ -30,6 +51,136 @@ void AugmentOptions::validate() const {
     throw std::invalid_argument(
         "augment: rotate_deg, brightness, hue_deg, blur_sigma_max_px, noise_sigma_max must be "
         ">= 0 and contrast in [0,1)");
+}
+
+namespace {
+
+using Uniform = std::uniform_real_distribution<double>;
+
+// A smooth random field in [0,1] of `size`: a 4x4 grid of uniform values, bicubically enlarged.
+cv::Mat smooth_field(cv::Size size, std::mt19937_64& rng) {
+  cv::Mat grid(4, 4, CV_32F);
+  Uniform u01(0.0, 1.0);
+  for (int i = 0; i < 16; ++i) grid.at<float>(i / 4, i % 4) = static_cast<float>(u01(rng));
+  cv::Mat f;
+  cv::resize(grid, f, size, 0, 0, cv::INTER_CUBIC);
+  cv::max(f, 0.0, f);
+  cv::min(f, 1.0, f);
+  return f;
+}
+
+// The laparoscopic-video effects of `opt` on a CV_32FC3 image in [0,1] (mask: the field stop).
+void video_effects(cv::Mat& img, cv::Mat& mask, const AugmentOptions& opt, std::mt19937_64& rng) {
+  Uniform u01(0.0, 1.0);
+  auto uni = [&](double a, double b) { return a + (b - a) * u01(rng); };
+  auto happens = [&](double p) { return p > 0 && u01(rng) < p; };
+  const int W = img.cols, H = img.rows;
+  if (opt.channel_gain > 0) {
+    const double g = opt.channel_gain;
+    cv::multiply(img, cv::Scalar(uni(1 - g, 1 + g), uni(1 - g, 1 + g), uni(1 - g, 1 + g)), img);
+  }
+  if (happens(opt.blood_p)) {
+    const double t = uni(0.0, opt.blood_max);
+    cv::multiply(img, cv::Scalar(1.0, 1.0 - t, 1.0 - 0.8 * t), img);
+  }
+  if (happens(opt.haze_p)) {
+    const double a = uni(0.0, opt.haze_max);
+    cv::Mat f = smooth_field(img.size(), rng) * a, f3;
+    cv::merge(std::vector<cv::Mat>{f, f, f}, f3);
+    const cv::Mat haze(img.size(), CV_32FC3, cv::Scalar(0.92, 0.9, 0.9));
+    img = img.mul(cv::Scalar::all(1.0) - f3) + haze.mul(f3);
+  }
+  if (happens(opt.specular_p)) {
+    cv::Mat spot = cv::Mat::zeros(img.size(), CV_32F);
+    const int n = 1 + static_cast<int>(rng() % static_cast<std::uint64_t>(opt.specular_max));
+    for (int i = 0; i < n; ++i) {
+      const double r = std::max(1.5, uni(0.003, 0.012) * W);
+      cv::ellipse(spot, cv::Point2d(uni(0, W), uni(0, H)), cv::Size2d(r, r * uni(0.3, 1.0)),
+                  uni(0, 180), 0, 360, cv::Scalar(1.0), cv::FILLED, cv::LINE_AA);
+    }
+    cv::GaussianBlur(spot, spot, cv::Size(0, 0), std::max(0.6, 0.002 * W));
+    cv::Mat s3;
+    cv::merge(std::vector<cv::Mat>{spot, spot, spot}, s3);
+    img = img.mul(cv::Scalar::all(1.0) - s3) + s3;
+  }
+  if (happens(opt.motion_blur_p)) {
+    const int len = 3 + static_cast<int>(uni(0.0, opt.motion_blur_max_px - 3 + 0.999));
+    cv::Mat k = cv::Mat::zeros(len, len, CV_32F);
+    const double a = uni(0, M_PI), c = 0.5 * (len - 1);
+    const cv::Point2d d(std::cos(a) * c, std::sin(a) * c);
+    cv::line(k, cv::Point2d(c, c) - d, cv::Point2d(c, c) + d, cv::Scalar(1.0), 1, cv::LINE_AA);
+    k /= cv::sum(k)[0];
+    cv::filter2D(img, img, -1, k, cv::Point(-1, -1), 0, cv::BORDER_REFLECT_101);
+  }
+  if (happens(opt.field_stop_p)) {
+    const cv::Point2d c(W * uni(0.45, 0.55), H * uni(0.45, 0.55));
+    const double r = W * uni(0.35, 0.65);
+    cv::Mat in = cv::Mat::zeros(img.size(), CV_8U);
+    cv::circle(in, c, static_cast<int>(r), cv::Scalar(1), cv::FILLED, cv::LINE_AA);
+    mask &= in;  // {0,1} & {0,1}
+    cv::Mat a;
+    in.convertTo(a, CV_32F);
+    cv::GaussianBlur(a, a, cv::Size(0, 0), 1.0);
+    cv::Mat a3;
+    cv::merge(std::vector<cv::Mat>{a, a, a}, a3);
+    img = img.mul(a3);
+  }
+}
+
+// JPEG round trip at a quality in [opt.jpeg_quality_min, 95].
+void jpeg_round_trip(cv::Mat& img, const AugmentOptions& opt, std::mt19937_64& rng) {
+  const int q = opt.jpeg_quality_min + static_cast<int>(rng() % (96 - opt.jpeg_quality_min));
+  cv::Mat u8, back;
+  img.convertTo(u8, CV_8UC3, 255.0);
+  std::vector<uchar> buf;
+  cv::imencode(".jpg", u8, buf, {cv::IMWRITE_JPEG_QUALITY, q});
+  cv::imdecode(buf, cv::IMREAD_UNCHANGED).convertTo(img, CV_32FC3, 1.0 / 255.0);
+}
+
+}  // namespace
+
+void paste_instrument(cv::Mat& rgb, cv::Mat& mask, const cv::Mat& src_rgb, const cv::Mat& src_mask,
+                      const AugmentOptions& opt, std::mt19937_64& rng) {
+  if (rgb.type() != CV_8UC3 || mask.type() != CV_8UC1 || rgb.size() != mask.size() ||
+      src_rgb.type() != CV_8UC3 || src_mask.type() != CV_8UC1 || src_rgb.size() != src_mask.size())
+    throw std::invalid_argument(
+        "paste_instrument: need CV_8UC3 images and CV_8UC1 masks of their image's size");
+  Uniform u01(0.0, 1.0);
+  auto uni = [&](double a, double b) { return a + (b - a) * u01(rng); };
+  const double W = rgb.cols, H = rgb.rows;
+  // Source -> destination: fit the width, then rotate/zoom/flip about the centre and shift.
+  const double s0 = W / src_rgb.cols;
+  const double zoom =
+      s0 * std::exp(uni(std::log(opt.paste_scale_min), std::log(opt.paste_scale_max)));
+  const double ang = uni(-opt.paste_rotate_deg, opt.paste_rotate_deg) * M_PI / 180.0;
+  const double fx = u01(rng) < 0.5 ? -1.0 : 1.0, fy = u01(rng) < 0.5 ? -1.0 : 1.0;
+  const double ca = std::cos(ang) * zoom, sa = std::sin(ang) * zoom;
+  const cv::Point2d cs(0.5 * src_rgb.cols, 0.5 * src_rgb.rows);
+  const cv::Point2d cd(0.5 * W + uni(-0.25, 0.25) * W, 0.5 * H + uni(-0.25, 0.25) * H);
+  cv::Matx23d A(ca * fx, -sa * fy, 0, sa * fx, ca * fy, 0);
+  A(0, 2) = cd.x - (A(0, 0) * cs.x + A(0, 1) * cs.y);
+  A(1, 2) = cd.y - (A(1, 0) * cs.x + A(1, 1) * cs.y);
+  cv::Mat img_w, msk_w;
+  cv::warpAffine(src_rgb, img_w, A, rgb.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpAffine(src_mask, msk_w, A, rgb.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+  // Nothing is drawn on the black outside the destination's field stop.
+  cv::Mat grey, fov;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  cv::erode(grey > 8, fov, cv::Mat(), cv::Point(-1, -1), 2);
+  msk_w &= fov / 255;
+  if (cv::countNonZero(msk_w) == 0) return;
+  cv::Mat a;
+  msk_w.convertTo(a, CV_32F);
+  cv::GaussianBlur(a, a, cv::Size(0, 0), 1.0);
+  cv::Mat a3, src_f, dst_f;
+  cv::merge(std::vector<cv::Mat>{a, a, a}, a3);
+  img_w.convertTo(src_f, CV_32FC3, 1.0 / 255.0);
+  rgb.convertTo(dst_f, CV_32FC3, 1.0 / 255.0);
+  const double g = 0.2;
+  cv::multiply(src_f, cv::Scalar(uni(1 - g, 1 + g), uni(1 - g, 1 + g), uni(1 - g, 1 + g)), src_f);
+  cv::Mat out = src_f.mul(a3) + dst_f.mul(cv::Scalar::all(1.0) - a3);
+  out.convertTo(rgb, CV_8UC3, 255.0);
+  cv::max(mask, msk_w, mask);
 }
 
 AugmentedSample augment_sample(const cv::Mat& rgb, const cv::Mat& mask, int out_h, int out_w,
@@ -114,6 +265,9 @@ AugmentedSample augment_sample(const cv::Mat& rgb, const cv::Mat& mask, int out_
   cv::min(img, 1.0, img);
   const double g = std::exp(uni(std::log(opt.gamma_min), std::log(opt.gamma_max)));
   cv::pow(img, g, img);
+  video_effects(img, out.mask, opt, rng);
+  cv::max(img, 0.0, img);
+  cv::min(img, 1.0, img);
   if (u01(rng) < opt.blur_p && opt.blur_sigma_max_px > 0) {
     const double s = uni(0.3, std::max(0.3, opt.blur_sigma_max_px));
     cv::GaussianBlur(img, img, cv::Size(0, 0), s);
@@ -128,6 +282,7 @@ AugmentedSample augment_sample(const cv::Mat& rgb, const cv::Mat& mask, int out_
   }
   cv::max(img, 0.0, img);
   cv::min(img, 1.0, img);
+  if (opt.jpeg_p > 0 && u01(rng) < opt.jpeg_p) jpeg_round_trip(img, opt, rng);
   out.image = img;
   return out;
 }

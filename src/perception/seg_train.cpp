@@ -26,7 +26,11 @@ namespace fs = std::filesystem;
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(AugmentOptions, enabled, hflip_p, vflip_p, scale_min, scale_max,
                                    rotate_deg, brightness, contrast, hue_deg, gamma_min, gamma_max,
                                    blur_p, blur_sigma_max_px, noise_sigma_max, crop_height,
-                                   crop_width, crop_tip_p)
+                                   crop_width, crop_tip_p, channel_gain, blood_p, blood_max, haze_p,
+                                   haze_max, specular_p, specular_max, motion_blur_p,
+                                   motion_blur_max_px, field_stop_p, jpeg_p, jpeg_quality_min,
+                                   paste_p, paste_max, paste_scale_min, paste_scale_max,
+                                   paste_rotate_deg)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SegEpochRecord, epoch, train_loss, train_ce, train_lovasz,
                                    train_gdl, val_loss, val_iou, val_dice, val_itpa, epoch_time_s)
 using nlohmann::json;
@@ -192,6 +196,9 @@ struct SegRun {
   const torch::Device device;
   const std::vector<data::SegmentationSample>& train;
   const std::vector<data::SegmentationSample>& val;
+  /// Instruments pasted by copy-paste compositing (augment.paste_p): the caller's extra sources,
+  /// or the training set itself.
+  const std::vector<data::SegmentationSample>* paste = nullptr;
   std::ostream& log;
   const std::chrono::steady_clock::time_point t_call = std::chrono::steady_clock::now();
   torch::jit::Module init;  ///< the starting weights when fine-tuning
@@ -272,6 +279,32 @@ std::vector<AugmentedSample> validation_inputs(const SegRun& r) {
   return in;
 }
 
+// Training sample `i` of epoch `epoch`, augmented from (seed, epoch, i): with probability paste_p
+// it first gets 1..paste_max instruments of other images pasted (a stream of its own, so that
+// turning compositing on leaves every other draw as it was).
+AugmentedSample training_sample(const SegRun& r, size_t i, int epoch) {
+  const auto& opt = r.opt;
+  const auto& s = r.train[i];
+  std::mt19937_64 rng(mix(opt.seed, static_cast<std::uint64_t>(epoch) + 1, i));
+  const auto& pool = *r.paste;
+  const bool self = &pool == &r.train;
+  if (opt.augment.paste_p > 0 && pool.size() > (self ? 1u : 0u)) {
+    std::mt19937_64 prng(mix(opt.seed ^ 0x7061737465ull, static_cast<std::uint64_t>(epoch) + 1, i));
+    if (std::uniform_real_distribution<double>(0, 1)(prng) < opt.augment.paste_p) {
+      cv::Mat img = s.image.clone(), mask = s.mask.clone();
+      const int n =
+          1 + static_cast<int>(prng() % static_cast<std::uint64_t>(opt.augment.paste_max));
+      for (int k = 0; k < n; ++k) {
+        size_t j = prng() % pool.size();
+        if (self && j == i) j = (j + 1) % pool.size();
+        paste_instrument(img, mask, pool[j].image, pool[j].mask, opt.augment, prng);
+      }
+      return augment_sample(img, mask, opt.input_height, opt.input_width, opt.augment, rng);
+    }
+  }
+  return augment_sample(s.image, s.mask, opt.input_height, opt.input_width, opt.augment, rng);
+}
+
 // Batch `b` of the epoch's `order`, each sample augmented from (seed, epoch, index): one step.
 void train_batch(SegRun& r, const std::vector<size_t>& order, int b) {
   const auto& opt = r.opt;
@@ -279,9 +312,7 @@ void train_batch(SegRun& r, const std::vector<size_t>& order, int b) {
   std::vector<AugmentedSample> batch;
   for (size_t k = static_cast<size_t>(b) * opt.batch_size;
        k < std::min(r.train.size(), static_cast<size_t>(b + 1) * opt.batch_size); ++k) {
-    std::mt19937_64 rng(mix(opt.seed, static_cast<std::uint64_t>(st.epoch) + 1, order[k]));
-    batch.push_back(augment_sample(r.train[order[k]].image, r.train[order[k]].mask,
-                                   opt.input_height, opt.input_width, opt.augment, rng));
+    batch.push_back(training_sample(r, order[k], st.epoch));
   }
   const Batch x = make_batch(batch, r.device);
   r.optim.zero_grad();
@@ -461,7 +492,8 @@ void finish_epoch(SegRun& r) {
 SegTrainResult train_segmentation(
     const SegTrainOptions& opt, const std::vector<data::SegmentationSample>& train,
     const std::vector<data::SegmentationSample>& val, const std::string& out_dir, std::ostream& log,
-    const std::function<void(const std::vector<SegEpochRecord>&)>& on_epoch) {
+    const std::function<void(const std::vector<SegEpochRecord>&)>& on_epoch,
+    const std::vector<data::SegmentationSample>& paste_sources) {
   opt.validate();
   if (train.empty()) throw std::invalid_argument("train_segmentation: no training samples");
   if (val.empty()) throw std::invalid_argument("train_segmentation: no validation samples");
@@ -469,6 +501,7 @@ SegTrainResult train_segmentation(
   if (opt.threads > 0) torch::set_num_threads(opt.threads);
 
   SegRun r(opt, device, train, val, out_dir, log);
+  r.paste = paste_sources.empty() ? &train : &paste_sources;
   resume_or_restart(r);
   if (r.st.complete) {
     fill_result(r);

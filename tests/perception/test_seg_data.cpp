@@ -303,6 +303,180 @@ TEST(Augment, KeepsImageAndMaskAligned) {
   EXPECT_THROW(bad.validate(), std::invalid_argument);
 }
 
+namespace {
+// A reddish "tissue" frame with a grey disc "instrument" in the mask.
+struct TissueAndTool {
+  cv::Mat rgb, mask;
+  TissueAndTool() : rgb(128, 160, CV_8UC3, cv::Scalar(170, 90, 80)) {
+    for (int y = 0; y < rgb.rows; ++y)
+      for (int x = 0; x < rgb.cols; ++x) rgb.at<cv::Vec3b>(y, x)[1] = uchar(60 + (x + y) % 64);
+    cv::circle(rgb, {70, 60}, 20, cv::Scalar(120, 120, 125), cv::FILLED);
+    mask = disc_mask(128, 160, {70, 60}, 20, 1);
+  }
+};
+// Identity geometry and no jitter: the output no longer depends on the draws of the base steps.
+lp::AugmentOptions no_base_jitter() {
+  lp::AugmentOptions o;
+  o.hflip_p = o.vflip_p = 0;
+  o.scale_min = o.scale_max = 1;
+  o.rotate_deg = 0;
+  o.brightness = o.contrast = o.hue_deg = 0;
+  o.gamma_min = o.gamma_max = 1;
+  o.blur_p = 0;
+  o.noise_sigma_max = 0;
+  return o;
+}
+cv::Scalar mean_rgb(const cv::Mat& img) {
+  return cv::mean(img);
+}
+}  // namespace
+
+// Each laparoscopic-video effect at probability 1 changes the image the way it names, keeps it in
+// [0, 1] and keeps the mask (the field stop clears it outside its circle, nowhere else).
+TEST(Augment, VideoEffectsChangeTheImageAsNamed) {
+  const TissueAndTool in;
+  const lp::AugmentOptions base = no_base_jitter();
+  std::mt19937_64 r0(1);
+  const lp::AugmentedSample plain = lp::augment_sample(in.rgb, in.mask, 64, 96, base, r0);
+  const cv::Scalar m0 = mean_rgb(plain.image);
+  using Set = std::function<void(lp::AugmentOptions&)>;
+  using Check = std::function<void(const lp::AugmentedSample&, int)>;
+  auto run = [&](const char* name, const Set& set, const Check& check) {
+    lp::AugmentOptions o = base;
+    set(o);
+    o.validate();
+    std::mt19937_64 rng(7);
+    int checked = 0;
+    for (int k = 0; k < 12; ++k) {
+      const lp::AugmentedSample a = lp::augment_sample(in.rgb, in.mask, 64, 96, o, rng);
+      double lo, hi;
+      cv::minMaxLoc(a.image.reshape(1), &lo, &hi);
+      EXPECT_GE(lo, 0.0) << name;
+      EXPECT_LE(hi, 1.0) << name;
+      check(a, k);
+      ++checked;
+    }
+    EXPECT_EQ(checked, 12) << name;
+  };
+  auto same_mask = [&](const lp::AugmentedSample& a) {
+    return cv::countNonZero(a.mask != plain.mask) == 0;
+  };
+  run(
+      "channel_gain", [](auto& o) { o.channel_gain = 0.3; },
+      [&](const auto& a, int k) {
+        const cv::Scalar m = mean_rgb(a.image);
+        // Gains move the channel ratios (the three gains are drawn independently).
+        EXPECT_GT(std::abs(m[0] / m[1] - m0[0] / m0[1]) + std::abs(m[2] / m[1] - m0[2] / m0[1]),
+                  1e-3)
+            << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
+  run(
+      "blood", [](auto& o) { o.blood_p = 1, o.blood_max = 0.5; },
+      [&](const auto& a, int k) {
+        const cv::Scalar m = mean_rgb(a.image);
+        EXPECT_NEAR(m[0], m0[0], 1e-4) << k;  // red kept, green and blue scaled down
+        EXPECT_LE(m[1], m0[1] + 1e-6) << k;
+        EXPECT_LE(m[2], m0[2] + 1e-6) << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
+  run(
+      "haze", [](auto& o) { o.haze_p = 1, o.haze_max = 0.6; },
+      [&](const auto& a, int k) {  // towards white: every channel brightens
+        const cv::Scalar m = mean_rgb(a.image);
+        for (int c = 0; c < 3; ++c) EXPECT_GE(m[c], m0[c] - 1e-6) << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
+  run(
+      "specular", [](auto& o) { o.specular_p = 1; },
+      [&](const auto& a, int k) {  // a saturated spot where the frame had none
+        double hi;
+        cv::minMaxLoc(a.image.reshape(1), nullptr, &hi);
+        EXPECT_GT(hi, 0.9) << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
+  run(
+      "motion_blur", [](auto& o) { o.motion_blur_p = 1, o.motion_blur_max_px = 9; },
+      [&](const auto& a, int k) {  // a normalised kernel: the mean stays, the image changes
+        EXPECT_NEAR(mean_rgb(a.image)[1], m0[1], 0.01) << k;
+        EXPECT_GT(cv::norm(a.image, plain.image, cv::NORM_L1) / a.image.total(), 1e-3) << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
+  run(
+      "jpeg", [](auto& o) { o.jpeg_p = 1, o.jpeg_quality_min = 10; },
+      [&](const auto& a, int k) {  // small, non-zero change
+        const double d = cv::norm(a.image, plain.image, cv::NORM_L1) / (3.0 * a.image.total());
+        EXPECT_GT(d, 1e-4) << k;
+        EXPECT_LT(d, 0.08) << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
+  int corners_stopped = 0;
+  run(
+      "field_stop", [](auto& o) { o.field_stop_p = 1; },
+      [&](const auto& a, int k) {
+        cv::Mat grey;
+        cv::cvtColor(a.image, grey, cv::COLOR_RGB2GRAY);
+        // Inside the circle nothing changes; outside it the frame is black and the mask empty.
+        EXPECT_EQ(cv::countNonZero(a.mask & (plain.mask == 0)), 0) << k;
+        EXPECT_EQ(cv::countNonZero(a.mask & (grey < 0.02)), 0) << k;
+        corners_stopped += grey.at<float>(0, 0) < 0.02;
+      });
+  EXPECT_GT(corners_stopped, 0);  // radius <= 0.65 W: some circle leaves the corner out
+  lp::AugmentOptions bad = base;
+  bad.jpeg_quality_min = 0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  bad = base;
+  bad.channel_gain = 1.0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  bad = base;
+  bad.paste_scale_min = 0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
+// Copy-paste: the pasted instrument's pixels come from the source, the mask becomes the union,
+// pixels away from it are untouched, and nothing lands on the destination's black field stop.
+TEST(Augment, PasteInstrumentCompositesTheSourceAndUnitesTheMasks) {
+  TissueAndTool dst;
+  dst.rgb.colRange(0, 30).setTo(cv::Scalar(0, 0, 0));     // black vignette on the left
+  cv::Mat src(64, 80, CV_8UC3, cv::Scalar(10, 200, 10));  // a green source, its bar white
+  cv::Mat src_mask = cv::Mat::zeros(64, 80, CV_8UC1);
+  cv::rectangle(src, {0, 28}, {79, 36}, cv::Scalar(250, 250, 250), cv::FILLED);
+  cv::rectangle(src_mask, {0, 28}, {79, 36}, cv::Scalar(1), cv::FILLED);
+  lp::AugmentOptions o;
+  std::mt19937_64 rng(3);
+  int pasted = 0;
+  for (int k = 0; k < 20; ++k) {
+    cv::Mat rgb = dst.rgb.clone(), mask = dst.mask.clone();
+    lp::paste_instrument(rgb, mask, src, src_mask, o, rng);
+    EXPECT_EQ(cv::countNonZero(dst.mask & (mask == 0)), 0) << k;  // a union
+    const cv::Mat added = mask & (dst.mask == 0);
+    // Nothing on the black vignette (2 px erosion margin).
+    EXPECT_EQ(cv::countNonZero(added.colRange(0, 32)), 0) << k;
+    if (cv::countNonZero(added) == 0) continue;
+    ++pasted;
+    // Pasted pixels are the (gain-jittered, feathered) white bar, not the green surround.
+    cv::Mat inner;
+    cv::erode(added, inner, cv::Mat(), cv::Point(-1, -1), 2);
+    if (cv::countNonZero(inner) > 0) {
+      const cv::Scalar m = cv::mean(rgb, inner);
+      EXPECT_GT(m[0], 180) << k;
+      EXPECT_GT(m[2], 180) << k;
+    }
+    // Pixels 5 px or more from both masks (the feathering kernel's reach) are the destination's:
+    // a paste may also cover the disc, where the mask does not change.
+    cv::Mat near;
+    cv::dilate(mask, near, cv::Mat(), cv::Point(-1, -1), 5);
+    cv::Mat diff;
+    cv::absdiff(rgb, dst.rgb, diff);
+    cv::cvtColor(diff, diff, cv::COLOR_RGB2GRAY);
+    EXPECT_EQ(cv::countNonZero(diff & (near == 0)), 0) << k;
+  }
+  EXPECT_GT(pasted, 10);  // shifts of up to a quarter image keep most bars in view
+  cv::Mat rgb = dst.rgb.clone(), grey_mask = dst.mask.clone();
+  EXPECT_THROW(lp::paste_instrument(rgb, grey_mask, src, cv::Mat(src.size(), CV_32F), o, rng),
+               std::invalid_argument);
+}
+
 TEST(ModelCard, Sha256KnownVectors) {
   EXPECT_EQ(lp::sha256_bytes(""),
             "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");

@@ -70,10 +70,13 @@ struct SegTrainResult {
 
 /// Trains on `train`, validates on `val` each epoch. `on_epoch` (optional) is called after every
 /// epoch with the history so far (e.g. to rewrite the curve CSV/PNG). Progress lines (rate, ETA)
-/// go to `log`. Throws std::invalid_argument for bad options/data, std::runtime_error for IO.
+/// go to `log`. `paste_sources` (optional): the instruments copy-paste compositing pastes
+/// (augment.paste_p), e.g. rendered phantom instruments with exact masks; empty = the training
+/// images themselves. Throws std::invalid_argument for bad options/data, std::runtime_error for IO.
 SegTrainResult train_segmentation(
     const SegTrainOptions& opt, const std::vector<data::SegmentationSample>& train,
     const std::vector<data::SegmentationSample>& val, const std::string& out_dir, std::ostream& log,
-    const std::function<void(const std::vector<SegEpochRecord>&)>& on_epoch = {});
+    const std::function<void(const std::vector<SegEpochRecord>&)>& on_epoch = {},
+    const std::vector<data::SegmentationSample>& paste_sources = {});
 
 }  // namespace lapfov::perception
