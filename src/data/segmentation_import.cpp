@@ -4,6 +4,7 @@
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -16,7 +17,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/core/enum_names.hpp"
-#include "lapfov/data/pose_import.hpp"  // list_images
+#include "lapfov/data/frame_source.hpp"  // open_video
+#include "lapfov/data/pose_import.hpp"   // list_images
 #include "lapfov/data/xml.hpp"
 
 namespace lapfov::data {
@@ -639,6 +641,7 @@ struct ShapeItem {
   std::vector<Shape> shapes;        // of the chosen labels only
   std::string what;
   std::string embedded_from;  // LabelMe JSON whose imageData holds the image
+  long video_frame = -1;      // >= 0: `image` is a video and this is the frame's index
 };
 
 cv::Mat draw_shapes(const ShapeItem& it, const cv::Mat& image, PixelConvention conv) {
@@ -717,10 +720,25 @@ cv::Mat decode_base64_image(const std::string& b64, const std::string& what) {
   return rgb;
 }
 
+// Frame `index` of a video, decoded from the start (seeking is not frame-exact in every codec).
+cv::Mat read_video_frame(const fs::path& video, long index, const std::string& what) {
+  const auto src = open_video(video.string());
+  for (long k = 0; k < index; ++k)
+    if (!src->skip())
+      throw DataError(what + ": " + video.string() + " ends before frame " + std::to_string(index) +
+                      " (it has " + std::to_string(k) + ")");
+  SourceFrame f;
+  if (!src->grab({}, f))
+    throw DataError(what + ": " + video.string() + " ends before frame " + std::to_string(index));
+  return f.rgb.clone();
+}
+
 SegmentationSample ShapeFormat::load(size_t i, size_t*) const {
   const ShapeItem& it = items.at(i);
   SegmentationSample s{ids.at(i), {}, {}};
-  if (!it.embedded_from.empty() && !fs::is_regular_file(it.image))
+  if (it.video_frame >= 0)
+    s.image = read_video_frame(it.image, it.video_frame, it.what);
+  else if (!it.embedded_from.empty() && !fs::is_regular_file(it.image))
     s.image = decode_base64_image(string_field(parse_json(it.embedded_from), "imageData", it.what),
                                   it.what);
   else
@@ -847,7 +865,18 @@ struct Cvat : ShapeFormat {
     for (const XmlElement* img : images)
       for (const auto& sh : img->children)
         if (const std::string* l = sh.find_attr("label")) add_unique(available, *l);
+    const auto tracks = root.children_named("track");
+    for (const XmlElement* t : tracks)
+      if (const std::string* l = t->find_attr("label")) add_unique(available, *l);
     labels = resolve_labels(o.labels, available, available, o.input);
+    if (!tracks.empty()) {
+      if (!images.empty())
+        throw DataError(o.input +
+                        ": both <image> and <track> elements (CVAT for images or for "
+                        "video, not both)");
+      read_video_tracks(root, tracks, o);
+      return;
+    }
     const fs::path dir = o.images.empty() ? file.parent_path() : fs::path(o.images);
     for (const XmlElement* img : images) {
       const std::string name = img->attr("name", o.input);
@@ -894,6 +923,70 @@ struct Cvat : ShapeFormat {
       add(std::move(it), fs::path(name).stem().string());
     }
     if (items.empty()) throw DataError(o.input + ": no <image> element");
+  }
+
+  // CVAT for video 1.1: <track label> elements holding <polygon frame outside points> shapes;
+  // --images is the video. Every frame that some track has a shape on becomes one image (id
+  // VIDEOSTEM_FFFFFF); a shape with outside="1" marks its instrument out of view there.
+  void read_video_tracks(const XmlElement& root, const std::vector<const XmlElement*>& tracks,
+                         const ImportOptions& o) {
+    if (o.images.empty() || !fs::is_regular_file(o.images))
+      throw DataError(o.input +
+                      ": CVAT for video annotations need --images VIDEO (the video file)");
+    long long width = 0, height = 0;
+    if (const XmlElement* sz = root.find_path("meta/task/original_size")) {
+      const XmlElement *w = sz->find_path("width"), *h = sz->find_path("height");
+      try {
+        if (w && h) width = std::stoll(w->text), height = std::stoll(h->text);
+      } catch (const std::logic_error&) {
+        throw DataError(o.input + ": meta/task/original_size is not integer");
+      }
+    }
+    if (width <= 0 || height <= 0)
+      throw DataError(o.input + ": no meta/task/original_size width/height (CVAT for video 1.1)");
+    std::map<long, ShapeItem> frames;
+    for (const XmlElement* t : tracks) {
+      const std::string label = t->attr("label", o.input);
+      for (const auto& sh : t->children) {
+        const std::string what =
+            o.input + ":" + std::to_string(sh.line) + ": <" + sh.name + "> ('" + label + "')";
+        long frame = -1;
+        try {
+          size_t n = 0;
+          const std::string fs_ = sh.attr("frame", o.input);
+          frame = std::stol(fs_, &n);
+          if (n != fs_.size() || frame < 0) throw std::invalid_argument("frame");
+        } catch (const std::logic_error&) {
+          throw DataError(what + ": frame must be a non-negative integer");
+        }
+        ShapeItem& it = frames[frame];
+        if (it.what.empty()) {
+          it.what = o.input + ": frame " + std::to_string(frame);
+          it.image = o.images;
+          it.width = width;
+          it.height = height;
+          it.video_frame = frame;
+        }
+        const std::string* outside = sh.find_attr("outside");
+        if (!chosen(label) || (outside && *outside == "1")) continue;
+        if (sh.name != "polygon") {
+          ++skipped_shapes;
+          continue;
+        }
+        Shape shape;
+        shape.what = what;
+        shape.polygon = parse_cvat_points(sh.attr("points", o.input), what);
+        it.shapes.push_back(std::move(shape));
+        ++instrument_shapes;
+      }
+    }
+    if (frames.empty()) throw DataError(o.input + ": no shape in any <track>");
+    const std::string stem = fs::path(o.images).stem().string();
+    for (auto& [frame, it] : frames) {
+      char id[32];
+      std::snprintf(id, sizeof id, "_%06ld", frame);
+      add(std::move(it), stem + id);
+    }
   }
 };
 
@@ -996,7 +1089,8 @@ SegmentationImporter::SegmentationImporter(const ImportOptions& o) {
       o.format == AnnotationFormat::kCvat || o.format == AnnotationFormat::kCoco;
   if (file_input && !fs::is_regular_file(o.input))
     throw DataError(o.input + ": annotation file does not exist");
-  if (!o.images.empty() && !fs::is_directory(o.images))
+  if (!o.images.empty() && !fs::is_directory(o.images) &&
+      !(o.format == AnnotationFormat::kCvat && fs::is_regular_file(o.images)))
     throw DataError(o.images + ": image folder does not exist");
   switch (o.format) {
     case AnnotationFormat::kEndoVis17:

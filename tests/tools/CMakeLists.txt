@@ -15,7 +15,8 @@ if(TARGET deploy)  # configs/deploy_udp.yaml run from another folder
   add_dependencies(test_tools deploy)
 endif()
 lapfov_test(test_import_segmentation SOURCES test_import_segmentation.cpp
-  DEPS lapfov::data opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json LABELS integration)
+  DEPS lapfov::data opencv_imgcodecs opencv_imgproc opencv_videoio nlohmann_json::nlohmann_json
+  LABELS integration)
 add_dependencies(test_import_segmentation import_segmentation)
 lapfov_test(test_calibration_tools SOURCES test_calibration_tools.cpp
   DEPS lapfov::data LABELS integration)

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "common/run_tool.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
@@ -347,6 +348,85 @@ TEST_F(ImportSegmentation, CvatPolygonsWithALabelFilter) {
                  "polygon vertex (21, 2) outside the 20x14 image",
                  "--images " + (cv_dir / "imgs").string());
   expect_refused("cvat", (cv_dir / "annotations.xml").string(), "f0.png does not exist");
+}
+
+// CVAT for video 1.1: tracks of per-frame polygons on a video file; the frames with shapes become
+// images (decoded exactly as the video decoder gives them), outside="1" shapes are not drawn.
+TEST_F(ImportSegmentation, CvatForVideoTracksOnAVideoFile) {
+  const fs::path vd = dir_ / "cvat_video";
+  fs::create_directories(vd);
+  const int w = 32, h = 24;
+  const fs::path video = vd / "clip.avi";
+  {
+    cv::VideoWriter vw(video.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10,
+                       cv::Size(w, h));
+    ASSERT_TRUE(vw.isOpened());
+    for (int k = 0; k < 5; ++k) {
+      cv::Mat bgr;
+      cv::cvtColor(test_image(w, h, 40 * k), bgr, cv::COLOR_RGB2BGR);
+      vw.write(bgr);
+    }
+  }
+  std::vector<cv::Mat> decoded;  // what the importer must copy: the decoder's frames, RGB
+  {
+    cv::VideoCapture cap(video.string());
+    cv::Mat f;
+    while (cap.read(f)) {
+      cv::cvtColor(f, f, cv::COLOR_BGR2RGB);
+      decoded.push_back(f.clone());
+    }
+  }
+  ASSERT_EQ(decoded.size(), 5u);
+  const std::string head =
+      "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<annotations><version>1.1</version>\n"
+      "<meta><task><labels><label><name>grasper</name></label><label><name>liver</name></label>"
+      "</labels><original_size><width>32</width><height>24</height></original_size></task>"
+      "</meta>\n";
+  const std::string tracks =
+      "<track id=\"0\" label=\"grasper\" source=\"manual\">\n"
+      "  <polygon frame=\"1\" outside=\"0\" keyframe=\"1\" points=\"2,2;10,2;10,8;2,8\"/>\n"
+      "  <polygon frame=\"3\" outside=\"0\" keyframe=\"1\" points=\"20,4;30,4;30,20;20,20\"/>\n"
+      "</track>\n"
+      "<track id=\"1\" label=\"grasper\" source=\"manual\">\n"
+      "  <polygon frame=\"1\" outside=\"0\" keyframe=\"1\" points=\"0,16;6,16;6,24;0,24\"/>\n"
+      "  <polygon frame=\"3\" outside=\"1\" keyframe=\"1\" points=\"0,16;6,16;6,24;0,24\"/>\n"
+      "</track>\n"
+      "<track id=\"2\" label=\"liver\" source=\"manual\">\n"
+      "  <polygon frame=\"1\" outside=\"0\" keyframe=\"1\" points=\"12,12;20,12;20,20\"/>\n"
+      "</track>\n";
+  write_text(vd / "video.xml", head + tracks + "</annotations>\n");
+  cv::Mat f1 = cv::Mat::zeros(h, w, CV_8UC1), f3 = cv::Mat::zeros(h, w, CV_8UC1);
+  f1(cv::Rect(2, 2, 8, 6)).setTo(1);
+  f1(cv::Rect(0, 16, 6, 8)).setTo(1);
+  f3(cv::Rect(20, 4, 10, 16)).setTo(1);
+  expect_import("--format cvat --input " + (vd / "video.xml").string() + " --images " +
+                    video.string() + " --labels grasper",
+                "out", {{"clip_000001", {f1, decoded[1]}}, {"clip_000003", {f3, decoded[3]}}},
+                "3 shapes");
+
+  const std::string xml = (vd / "video.xml").string();
+  expect_refused("cvat", xml, "CVAT for video annotations need --images VIDEO");
+  write_text(vd / "late.xml", head +
+                                  "<track id=\"0\" label=\"grasper\"><polygon frame=\"9\" "
+                                  "outside=\"0\" points=\"2,2;10,2;10,8\"/></track>"
+                                  "</annotations>\n");
+  expect_refused("cvat", (vd / "late.xml").string(), "clip.avi ends before frame 9",
+                 "--images " + video.string());
+  write_text(vd / "frame.xml", head +
+                                   "<track id=\"0\" label=\"grasper\"><polygon frame=\"1x\" "
+                                   "outside=\"0\" points=\"2,2;10,2;10,8\"/></track>"
+                                   "</annotations>\n");
+  expect_refused("cvat", (vd / "frame.xml").string(), "frame must be a non-negative integer",
+                 "--images " + video.string());
+  write_text(vd / "both.xml", head + tracks +
+                                  "<image id=\"0\" name=\"f0.png\" width=\"32\" height=\"24\"/>"
+                                  "</annotations>\n");
+  expect_refused("cvat", (vd / "both.xml").string(), "both <image> and <track> elements",
+                 "--images " + video.string());
+  write_text(vd / "nosize.xml",
+             "<annotations><version>1.1</version>" + tracks + "</annotations>\n");
+  expect_refused("cvat", (vd / "nosize.xml").string(), "no meta/task/original_size",
+                 "--images " + video.string());
 }
 
 // ---------------------------------------------------------------- COCO instances
