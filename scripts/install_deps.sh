@@ -16,6 +16,7 @@ PKGS=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   libtorch-dev
+  libgloo-dev  # c10d ProcessGroupGloo: data-parallel training (perception/distributed)
   clang-14 libfuzzer-14-dev  # scripts/fuzz.sh: libFuzzer (-fsanitize=fuzzer) with ASan/UBSan
   libopenblas0-pthread
   python3 python3-torch python3-numpy

@@ -3,6 +3,7 @@
 // T_base_cam = T_base_ee * T_ee_cam; no depth labels are used for training (only for the optional
 // validation curve). Rerunning the same command continues from OUT/checkpoint/ after its last
 // finished epoch (--no-resume starts over).
+#include <cstdlib>
 #include <iostream>
 #include <sstream>
 
@@ -21,7 +22,8 @@ robot's camera poses, with hierarchical pairs, SSIM+L1 warping loss over 4 scale
 edge-aware smoothness. SEQS are lapfov.sequence/1 HDF5 files (streamed frame by frame).
 Writes OUT/robodepth.pt (TorchScript: raw RGB [B,3,H,W] in [0,1] -> depth [B,1,H,W] in m),
 OUT/robodepth.json (model card), curves.csv/val_curves.csv/curves.png, best.pt and
-OUT/checkpoint/. Rerunning the same command resumes.
+OUT/checkpoint/. Rerunning the same command resumes. Data-parallel: launch N copies with
+torchrun's variables (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT); see docs/training.md.
 Profiles: configs/robodepth_paper.yaml, configs/robodepth_cpu.yaml.)";
 
 struct Options {
@@ -102,6 +104,9 @@ void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
                  "exponential moving average of the weights, validated and exported (0 = off)")
       ->check(CLI::Range(0.0, 0.9999));
   app.add_option("--grad-clip", o.grad_clip_norm, "gradient norm clip (0 = off)");
+  app.add_flag("--freeze-batch-norm,!--no-freeze-batch-norm", o.freeze_batch_norm,
+               "BatchNorm uses its running statistics, not the batch's (data-parallel: exact "
+               "equivalence with one process)");
   app.add_option("--val-every", o.val_every_epochs, "validate every N epochs");
   app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation");
   auto* keep = app.add_flag("--keep-best,!--keep-last", o.export_best_val,
@@ -114,6 +119,9 @@ void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
       ->check(CLI::IsMember({"best", "last"}))
       ->excludes(keep);
   app.add_option("--seed", o.seed, "random seed");
+  app.add_option("--dist-timeout", o.distributed.timeout_s,
+                 "data-parallel: give up on a collective (a dead or hung rank) after this [s]")
+      ->check(CLI::PositiveNumber);
   lapfov::app::add_compute_options(app, o.num_threads);
   lapfov::app::add_resume_flag(app, o.resume);
 }
@@ -147,10 +155,15 @@ void plot_curves(const lp::RoboDepthCurves& c, const std::string& out) {
 }
 
 int run(const Options& opt) {
-  opt.train.validate();
-  const auto res =
-      lp::train_robodepth(opt.train, opt.data, opt.val, opt.out, std::cout,
-                          [&](const lp::RoboDepthCurves& c) { plot_curves(c, opt.out); });
+  lp::RoboDepthTrainOptions o = opt.train;
+  o.distributed.read_environment(std::getenv);
+  o.validate();
+  const bool main = o.distributed.is_main();
+  const auto res = lp::train_robodepth(o, opt.data, opt.val, opt.out, std::cout,
+                                       [&](const lp::RoboDepthCurves& c) {
+                                         if (main) plot_curves(c, opt.out);
+                                       });
+  if (!main) return 0;
   std::cout << "train_robodepth: " << res.epochs_run << " epochs, " << res.steps << " steps in "
             << res.train_seconds << " s; final loss " << res.final_loss;
   if (res.val_tip_abs_rel >= 0)

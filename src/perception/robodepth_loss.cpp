@@ -50,8 +50,10 @@ RoboDepthLossTerms robodepth_loss(const std::vector<torch::Tensor>& depth_m,
     }
     const auto err = photometric_error(target, recon, options.alpha);
     const auto weighted = pixel_weight.defined() ? valid * pixel_weight : valid;
-    out.reconstruction =
-        out.reconstruction + (err * weighted).sum() / weighted.sum().clamp_min(1.0);
+    out.reconstruction_sum.push_back((err * weighted).sum());
+    out.reconstruction_weight.push_back(weighted.sum().detach());
+    out.reconstruction = out.reconstruction + out.reconstruction_sum.back() /
+                                                  out.reconstruction_weight.back().clamp_min(1.0);
     if (s == 0) {
       out.error_map = err;
       out.valid = valid;
@@ -87,7 +89,8 @@ torch::Tensor tool_weight_map(const torch::Tensor& tool_mask, double weight, int
   return 1.0 + weight * m;
 }
 
-torch::Tensor jitter_colours(const torch::Tensor& images, double strength) {
+torch::Tensor jitter_colours(const torch::Tensor& images, double strength,
+                             const torch::Tensor& uniforms) {
   if (images.dim() != 4 || images.size(1) != 3)
     throw std::invalid_argument("jitter_colours: images must be [B,3,H,W]");
   if (!(strength >= 0.0 && strength < 1.0))
@@ -95,8 +98,14 @@ torch::Tensor jitter_colours(const torch::Tensor& images, double strength) {
                                 std::to_string(strength));
   if (strength == 0.0) return images;
   const auto B = images.size(0);
+  if (uniforms.defined() && (uniforms.dim() != 2 || uniforms.size(0) != B || uniforms.size(1) != 3))
+    throw std::invalid_argument("jitter_colours: uniforms must be [B,3] like the images' batch");
+  int k = 0;
   auto draw = [&] {
-    return (1.0 - strength) + 2.0 * strength * torch::rand({B, 1, 1, 1}, images.options());
+    const auto u = uniforms.defined()
+                       ? uniforms.select(1, k++).to(images.options()).view({B, 1, 1, 1})
+                       : torch::rand({B, 1, 1, 1}, images.options());
+    return (1.0 - strength) + 2.0 * strength * u;
   };
   const auto b = draw(), c = draw(), s = draw();
   auto x = images * b;

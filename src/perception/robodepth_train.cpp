@@ -25,6 +25,7 @@
 #include "lapfov/perception/depth_metrics.hpp"
 #include "lapfov/perception/depth_net.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/distributed.hpp"
 #include "lapfov/perception/model_card.hpp"
 #include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/robodepth_loss.hpp"
@@ -74,6 +75,7 @@ void RoboDepthTrainOptions::validate() const {
   if (pair_sampling != "uniform" && pair_sampling != "level")
     throw std::invalid_argument("pair_sampling must be 'uniform' or 'level', got '" +
                                 pair_sampling + "'");
+  distributed.validate();
 }
 
 void validate_training_sequence(const std::string& where,
@@ -316,6 +318,9 @@ nlohmann::json options_json(const RoboDepthTrainOptions& o) {
   j["translation_scale"] = o.translation_scale;
   j["grad_clip_norm"] = o.grad_clip_norm;
   j["ema_decay"] = o.ema_decay;
+  if (o.freeze_batch_norm) j["freeze_batch_norm"] = true;
+  // Data-parallel: the global batch is batch_size * world_size pairs.
+  if (o.distributed.world_size > 1) j["world_size"] = o.distributed.world_size;
   return j;
 }
 
@@ -350,7 +355,8 @@ PairSet level_filtered_pairs(const std::vector<SequenceInfo>& seqs,
   for (const auto& sp : s.pairs) s.levels.push_back(sp.second.level);
   const int n = static_cast<int>(s.pairs.size());
   s.per_epoch = o.max_pairs_per_epoch > 0 ? std::min<int>(o.max_pairs_per_epoch, n) : n;
-  s.steps_per_epoch = (s.per_epoch + o.batch_size - 1) / o.batch_size;
+  const int global_batch = o.batch_size * o.distributed.world_size;
+  s.steps_per_epoch = (s.per_epoch + global_batch - 1) / global_batch;
   return s;
 }
 
@@ -377,7 +383,9 @@ struct DepthRun {
   const std::vector<std::string>& train_files;
   const std::vector<std::string>& val_files;
   const std::string& out_dir;
-  std::ostream& log;
+  std::ostream& log;  ///< rank 0's log; the other ranks' is a null stream
+  ProcessGroup pg;    ///< one process: an identity
+  const bool main;    ///< rank 0: the one that writes out_dir
   std::vector<data::SequenceFile> files, vfiles;
   std::vector<SequenceInfo> seqs;
   PairSet pairs;
@@ -386,10 +394,10 @@ struct DepthRun {
   bool use_ema;
   DepthNet net, ema;
   torch::optim::Adam opt;
-  // The sample order (pair subsets, mirroring) comes from `rng`, the colour jitter from
-  // LibTorch's generator; the checkpoint keeps both, so a resumed run continues the same draws.
+  // The epoch's pair order comes from `rng` (the same on every rank; the checkpoint keeps it, so a
+  // resumed run continues the same draws); mirroring and colour jitter come from
+  // sample_seed(seed, epoch, pair), whichever rank trains the pair.
   std::mt19937 rng;
-  std::uniform_real_distribution<double> flip_draw{0.0, 1.0};
   Checkpoint ckpt;
   std::vector<CheckpointModule> ckpt_modules;
   nlohmann::json ckpt_config;
@@ -413,6 +421,8 @@ DepthRun::DepthRun(const RoboDepthTrainOptions& options, const std::vector<std::
       val_files(val),
       out_dir(out),
       log(os),
+      pg(o.distributed),
+      main(pg.is_main()),
       files(open_files(train)),
       vfiles(open_files(val)),
       seqs(open_sequences(files, o, true)),
@@ -438,10 +448,11 @@ DepthRun::DepthRun(const RoboDepthTrainOptions& options, const std::vector<std::
 // A fresh start deletes the previous checkpoint and best.pt; a resumed run restores the weights,
 // the optimizer, both generators and the counters from the checkpoint.
 void resume_or_restart(DepthRun& r) {
-  if (!r.o.resume) {
+  if (!r.o.resume && r.main) {
     r.ckpt.remove();
     fs::remove(r.best_path);
   }
+  r.pg.check_same(0, "the start");  // no rank looks for the checkpoint before rank 0 removed it
   if (r.use_ema) ema_update(*r.ema, *r.net, 0.0);
   if (!r.ckpt.exists()) return;
   const auto st = r.ckpt.load(r.ckpt_config, r.ckpt_modules, r.opt);
@@ -514,13 +525,16 @@ std::vector<int> epoch_order(DepthRun& r) {
 // pixel_weight is defined with loss.tool_weight.
 struct ViewBatch {
   torch::Tensor target, source, K, T, fov, pixel_weight;
+  torch::Tensor jitter;  ///< [B,3] uniforms of each view's colour jitter (color_jitter > 0)
+  int views = 0;
 };
 
 // Both directions of every pair of order[b0, b1) (Siamese): n is reconstructed from m with D_n,
 // and m from n with D_m; one network with shared weights predicts both depths in one pass.
-ViewBatch make_views(DepthRun& r, const std::vector<int>& order, int b0, int b1) {
+ViewBatch make_views(DepthRun& r, const std::vector<int>& order, int b0, int b1, int epoch) {
   const auto& o = r.o;
   std::vector<torch::Tensor> tgt, src, Ks, Ts, fovs;
+  std::vector<float> jitter;
   for (int b = b0; b < b1; ++b) {
     const auto& [si, p] = r.pairs.pairs[order[b]];
     const auto& s = r.seqs[si];
@@ -528,7 +542,14 @@ ViewBatch make_views(DepthRun& r, const std::vector<int>& order, int b0, int b1)
     Eigen::Matrix4d T_m_n = core::inverse(s.T_base_cam[p.m]) * s.T_base_cam[p.n];
     Eigen::Matrix3d K_pair = s.K_net;
     auto fov_pair = s.fov;
-    if (o.hflip_p > 0.0 && r.flip_draw(r.rng) < o.hflip_p) {  // the mirrored scene
+    // The pair's own draws: the same whichever rank or step trains it.
+    std::mt19937_64 draws(sample_seed(o.seed, static_cast<std::uint64_t>(epoch) + 1,
+                                      static_cast<std::uint64_t>(order[b])));
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const bool flip = o.hflip_p > 0.0 && u01(draws) < o.hflip_p;
+    for (int k = 0; k < 6 && o.color_jitter > 0.0; ++k)
+      jitter.push_back(static_cast<float>(u01(draws)));
+    if (flip) {  // the mirrored scene
       Im = Im.flip({-1});
       In = In.flip({-1});
       fov_pair = fov_pair.flip({-1});
@@ -547,6 +568,10 @@ ViewBatch make_views(DepthRun& r, const std::vector<int>& order, int b0, int b1)
     fovs.push_back(fov_pair);
   }
   ViewBatch v;
+  v.views = static_cast<int>(tgt.size());
+  if (v.views == 0) return v;  // a rank without a share of the last step
+  if (!jitter.empty())
+    v.jitter = torch::from_blob(jitter.data(), {v.views, 3}, torch::kFloat32).clone();
   v.target = torch::stack(tgt);
   v.source = torch::stack(src);
   if (o.loss.tool_weight > 0.0) {  // the fourth channel is the view's tool mask
@@ -561,17 +586,51 @@ ViewBatch make_views(DepthRun& r, const std::vector<int>& order, int b0, int b1)
   return v;
 }
 
-// One optimizer step on `v`, then the weight average; throws when the loss is not finite.
-RoboDepthLossTerms train_step(DepthRun& r, const ViewBatch& v) {
+// The step's loss terms over the whole global batch (summed over the ranks).
+struct StepLoss {
+  double total = 0.0, reconstruction = 0.0, smoothness = 0.0;
+};
+
+// This rank's shares of the global batch's loss terms: with one process the terms themselves;
+// with several, L_re normalised by the valid pixels of all ranks and the smoothness (a per-view
+// mean) weighted by this rank's share of the views, so that the ranks' losses, and gradients,
+// sum to the global batch's. Undefined tensors for a rank without views.
+RoboDepthLossTerms rank_loss(DepthRun& r, const RoboDepthLossTerms& t, int views,
+                             int global_views) {
   const auto& o = r.o;
-  auto disps = r.net->forward(jitter_colours(v.target, o.color_jitter));
-  std::vector<torch::Tensor> depths;
-  for (const auto& d : disps)
-    depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));
-  auto terms =
-      robodepth_loss(depths, v.target, v.source, v.K, v.T, o.loss, v.fov, v.fov, v.pixel_weight);
+  if (r.pg.world_size() == 1) return t;
+  const int S = o.loss.num_scales;
+  std::vector<double> w(S, 0.0);
+  for (int s = 0; s < S && views > 0; ++s) w[s] = t.reconstruction_weight[s].item<double>();
+  w = r.pg.sum(w);
+  RoboDepthLossTerms mine;
+  if (views == 0) return mine;
+  mine.reconstruction = torch::zeros({}, t.total.options());
+  for (int s = 0; s < S; ++s)
+    mine.reconstruction = mine.reconstruction + t.reconstruction_sum[s] / std::max(1.0, w[s]);
+  mine.reconstruction = mine.reconstruction / S;
+  mine.smoothness = t.smoothness * (static_cast<double>(views) / global_views);
+  mine.total = o.loss.mu * mine.reconstruction + o.loss.lambda * mine.smoothness;
+  return mine;
+}
+
+// One optimizer step on this rank's views `v` of a global batch of `global_views`, then the weight
+// average; throws when the loss is not finite.
+StepLoss train_step(DepthRun& r, const ViewBatch& v, int global_views) {
+  const auto& o = r.o;
+  RoboDepthLossTerms terms;
+  if (v.views > 0) {
+    auto disps = r.net->forward(jitter_colours(v.target, o.color_jitter, v.jitter));
+    std::vector<torch::Tensor> depths;
+    for (const auto& d : disps)
+      depths.push_back(disp_to_depth(d, o.net.min_depth_m, o.net.max_depth_m));
+    terms =
+        robodepth_loss(depths, v.target, v.source, v.K, v.T, o.loss, v.fov, v.fov, v.pixel_weight);
+  }
+  const RoboDepthLossTerms mine = rank_loss(r, terms, v.views, global_views);
   r.opt.zero_grad();
-  terms.total.backward();
+  if (mine.total.defined()) mine.total.backward();
+  r.pg.sum_gradients(*r.net);
   if (o.grad_clip_norm > 0)
     torch::nn::utils::clip_grad_norm_(r.net->parameters(), o.grad_clip_norm);
   r.opt.step();
@@ -579,10 +638,15 @@ RoboDepthLossTerms train_step(DepthRun& r, const ViewBatch& v) {
   // Warm-up (TF/timm style): early on the average follows the weights closely.
   if (r.use_ema)
     ema_update(*r.ema, *r.net, std::min(o.ema_decay, (1.0 + r.step) / (10.0 + r.step)));
-  if (!std::isfinite(terms.total.item<double>()))
+  std::vector<double> parts{0.0, 0.0, 0.0};
+  if (mine.total.defined())
+    parts = {mine.total.item<double>(), mine.reconstruction.item<double>(),
+             mine.smoothness.item<double>()};
+  parts = r.pg.sum(parts);
+  if (!std::isfinite(parts[0]))
     throw std::runtime_error("train_robodepth: loss became non-finite at step " +
                              std::to_string(r.step));
-  return terms;
+  return {parts[0], parts[1], parts[2]};
 }
 
 // Loss terms summed over the steps since the last row of curves.csv (at most 20).
@@ -593,17 +657,25 @@ struct RunningLoss {
 
 void train_epoch(DepthRun& r, core::Progress& progress, int epoch) {
   const auto& o = r.o;
+  r.net->train();
+  if (o.freeze_batch_norm)  // normalise with the running statistics: a per-sample affine map
+    for (const auto& m : r.net->modules())
+      if (auto* bn = m->as<torch::nn::BatchNorm2d>()) bn->eval();
   double lr = o.learning_rate;
   if (o.lr_step_epochs > 0) lr *= std::pow(o.lr_gamma, epoch / o.lr_step_epochs);
   for (auto& g : r.opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
   const std::vector<int> order = epoch_order(r);
   RunningLoss sum;
+  const int global_batch = o.batch_size * r.pg.world_size();
   for (int st = 0; st < r.pairs.steps_per_epoch; ++st) {
-    const int b0 = st * o.batch_size, b1 = std::min(r.pairs.per_epoch, b0 + o.batch_size);
-    const auto terms = train_step(r, make_views(r, order, b0, b1));
-    sum.total += terms.total.item<double>();
-    sum.reconstruction += terms.reconstruction.item<double>();
-    sum.smoothness += terms.smoothness.item<double>();
+    // The step's global batch of pairs [g0, g1) of the epoch's order; this rank's share of it.
+    const int g0 = st * global_batch, g1 = std::min(r.pairs.per_epoch, g0 + global_batch);
+    const Share mine = rank_share(g1 - g0, r.pg.rank(), r.pg.world_size());
+    const auto terms =
+        train_step(r, make_views(r, order, g0 + mine.begin, g0 + mine.end, epoch), 2 * (g1 - g0));
+    sum.total += terms.total;
+    sum.reconstruction += terms.reconstruction;
+    sum.smoothness += terms.smoothness;
     ++sum.n;
     if (sum.n == 20 || st + 1 == r.pairs.steps_per_epoch) {
       r.curves.train.push_back({double(epoch + 1), double(r.step), sum.total / sum.n,
@@ -635,7 +707,7 @@ void validate_epoch(DepthRun& r, int epoch) {
   if (better) {
     r.best_val = v.tip_abs_rel;
     r.best_epoch = epoch + 1;
-    save_module_atomic(r.use_ema ? *r.ema : *r.net, r.best_path);
+    if (r.main) save_module_atomic(r.use_ema ? *r.ema : *r.net, r.best_path);
   }
   r.log << "\nepoch " << epoch + 1 << ": val tip AbsRel " << 100.0 * v.tip_abs_rel
         << " %, dense AbsRel " << 100.0 * v.dense_abs_rel << " % (" << v.frames << " frames)"
@@ -644,6 +716,7 @@ void validate_epoch(DepthRun& r, int epoch) {
 
 // Curves first: a resume drops rows past the checkpoint's epoch.
 void save_epoch(DepthRun& r, int epoch) {
+  if (!r.main) return;
   write_curve_rows(r.curves_path, "epoch,step,loss,reconstruction,smoothness,lr,elapsed_s",
                    r.curves.train);
   write_curve_rows(r.vcurves_path, "epoch,step,val_tip_abs_rel,val_dense_abs_rel", r.curves.val);
@@ -716,17 +789,28 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   if (train_files.empty()) throw std::invalid_argument("train_robodepth: no training files");
   if (o.num_threads > 0) torch::set_num_threads(o.num_threads);
   torch::manual_seed(o.seed);
-  fs::create_directories(out_dir);
+  const bool main = o.distributed.is_main();
+  if (main) fs::create_directories(out_dir);
+  std::ostream null_log(nullptr);  // the other ranks train silently
 
-  DepthRun r(o, train_files, val_files, out_dir, log);
+  DepthRun r(o, train_files, val_files, out_dir, main ? log : null_log);
   resume_or_restart(r);
+  // The same starting point on every rank: rank 0's weights, and the same checkpoint resumed.
+  r.pg.check_same(static_cast<double>(r.step),
+                  "the step to resume from (OUT must be one shared folder for all ranks)");
+  r.pg.broadcast_module(*r.net);
+  if (r.use_ema) r.pg.broadcast_module(*r.ema);
   restore_curves(r);
   r.t0 = std::chrono::steady_clock::now();
   const long total_steps = static_cast<long>(r.pairs.steps_per_epoch) * (o.epochs - r.start_epoch);
-  log << "RoboDepth: " << r.seqs.size() << " sequences, " << r.res.num_pairs << " pairs, "
-      << r.pairs.per_epoch << " pairs/epoch, " << r.pairs.steps_per_epoch << " steps/epoch, "
-      << o.width << "x" << o.height << ", width_mult " << o.net.width_mult << "\n";
-  core::Progress progress(std::max<long>(1, total_steps), "train", "steps", log, 5.0);
+  r.log << "RoboDepth: " << r.seqs.size() << " sequences, " << r.res.num_pairs << " pairs, "
+        << r.pairs.per_epoch << " pairs/epoch, " << r.pairs.steps_per_epoch << " steps/epoch, "
+        << o.width << "x" << o.height << ", width_mult " << o.net.width_mult;
+  if (r.pg.world_size() > 1)
+    r.log << ", " << r.pg.world_size() << " ranks (" << r.pg.backend() << ") x " << o.batch_size
+          << " pairs per step";
+  r.log << "\n";
+  core::Progress progress(std::max<long>(1, total_steps), "train", "steps", r.log, 5.0);
   for (int epoch = r.start_epoch; epoch < o.epochs; ++epoch) {
     train_epoch(r, progress, epoch);
     validate_epoch(r, epoch);
@@ -736,7 +820,7 @@ RoboDepthTrainResult train_robodepth(const RoboDepthTrainOptions& o,
   progress.finish();
   r.res.steps = r.step;
   r.res.train_seconds = r.elapsed();
-  export_model(r);
+  if (main) export_model(r);
   return r.res;
 }
 

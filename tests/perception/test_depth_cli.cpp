@@ -9,13 +9,17 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "common/module_compare.hpp"
+#include "common/ranks.hpp"
 #include "common/run_tool.hpp"
 
 #include "lapfov/data/sequence.hpp"
+#include "lapfov/perception/distributed.hpp"
 #include "test_depth_scene.hpp"
 
 namespace lapfov::perception {
@@ -394,6 +398,107 @@ TEST_F(DepthCli, EnsembleCombinesExportedModelsAndRefusesMismatchedMembers) {
   expect_failure("robodepth_ensemble --model " + shipped + " /nonexistent/member.pt --out " + bad,
                  "/nonexistent/member.pt");
   EXPECT_FALSE(fs::exists(bad));
+}
+
+// Data-parallel training (c10d Gloo, two local ranks). Without c10d in the build the tests say so.
+#define SKIP_WITHOUT_C10D()                                                             \
+  if (!distributed_available())                                                         \
+  GTEST_SKIP() << "this build has no c10d Gloo (install libgloo-dev and reconfigure): " \
+                  "data-parallel training is not tested"
+
+// A tiny run of 10 pairs per epoch, `batch` pairs per step (per rank).
+std::string ddp_command(const std::string& seq, const std::string& out, int batch,
+                        const std::string& more) {
+  return "train_robodepth --data " + seq + " --out " + out + " --batch-size " +
+         std::to_string(batch) +
+         " --max-pairs-per-epoch 10 --width-mult 0.125 --input-height 64 --input-width 64 "
+         "--threads 1" +
+         more;
+}
+// The equivalence run: one epoch of 5 global steps, BatchNorm frozen (each rank's batch
+// statistics would differ from the global batch's), the last epoch exported.
+constexpr const char* kEquivalence = " --epochs 1 --dist-timeout 60 --freeze-batch-norm";
+
+// 2 ranks x 1 pair per step against 1 process x 2 pairs, same seed, 5 steps of the paper's loss
+// (all 4 scales, reconstruction and smoothness): the same weights, to rounding.
+TEST_F(DepthCli, TwoRanksTrainAsOneProcessWithTheGlobalBatch) {
+  SKIP_WITHOUT_C10D();
+  const std::string seq = write_sequence("ddp.h5", 9);
+  const std::string one = (kDir / "ddp_one").string(), two = (kDir / "ddp_two").string();
+  auto r = run(ddp_command(seq, one, 2, kEquivalence));
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto ranks =
+      lapfov::testing::start_ranks(2, lapfov::testing::bin(ddp_command(seq, two, 1, kEquivalence)),
+                                   lapfov::testing::free_port(), kDir / "ddp_rank");
+  const int code0 = ranks[0].wait(), code1 = ranks[1].wait();
+  ASSERT_EQ(code0, 0) << ranks[0].output();
+  ASSERT_EQ(code1, 0) << ranks[1].output();
+  EXPECT_NE(ranks[0].output().find("2 ranks (gloo) x 1 pairs per step"), std::string::npos)
+      << ranks[0].output();
+  EXPECT_EQ(ranks[1].output().find("exported"), std::string::npos) << ranks[1].output();
+  const auto card_one = read_json(one + "/robodepth.json"),
+             card_two = read_json(two + "/robodepth.json");
+  EXPECT_EQ(card_one["training"]["steps"].get<int>(), 5);
+  EXPECT_EQ(card_two["training"]["steps"].get<int>(), 5);
+  EXPECT_EQ(card_two["training"]["config"]["world_size"].get<int>(), 2);
+  const auto d = lapfov::testing::weight_difference(one + "/robodepth.pt", two + "/robodepth.pt");
+  std::cout << "train_robodepth 2 x 1 vs 1 x 2 pairs, 5 steps: relative difference " << d.global
+            << " (worst tensor " << d.worst << ", " << d.worst_name << ", " << d.tensors
+            << " tensors)\n";
+  EXPECT_LE(d.global, 1e-5);
+  EXPECT_LE(d.worst, 1e-5) << d.worst_name;
+  // The comparison can fail: one process with 1 pair per step trains other weights.
+  const std::string half = (kDir / "ddp_half").string();
+  r = run(ddp_command(seq, half, 1, kEquivalence));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_GT(
+      lapfov::testing::weight_difference(one + "/robodepth.pt", half + "/robodepth.pt").global,
+      1e-4);
+}
+
+// A rank killed (SIGKILL) or stopped (SIGSTOP: hung) mid-training: the other exits non-zero
+// within the timeout with one line naming the failed collective.
+TEST_F(DepthCli, ADeadOrHungRankMakesTheOtherExitWithinTheTimeout) {
+  SKIP_WITHOUT_C10D();
+  const std::string seq = write_sequence("ddp_kill.h5", 9);
+  for (const int sig : {SIGKILL, SIGSTOP}) {
+    const std::string out = (kDir / ("ddp_kill" + std::to_string(sig))).string();
+    auto ranks = lapfov::testing::start_ranks(
+        2, lapfov::testing::bin(ddp_command(seq, out, 1, " --epochs 1000 --dist-timeout 5")),
+        lapfov::testing::free_port(), kDir / ("ddp_kill" + std::to_string(sig) + "_rank"));
+    ASSERT_TRUE(lapfov::testing::wait_for_output(ranks[0], "ranks (gloo)", 60.0))
+        << ranks[0].output();
+    std::this_thread::sleep_for(std::chrono::seconds(1));  // training
+    ::kill(ranks[1].pid, sig);
+    const auto t0 = std::chrono::steady_clock::now();
+    const int code0 = ranks[0].wait();
+    const double waited =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (sig == SIGSTOP) ::kill(ranks[1].pid, SIGKILL);
+    ranks[1].wait();
+    const std::string log = ranks[0].output();
+    EXPECT_EQ(code0, 1) << log;
+    EXPECT_NE(log.find("distributed training: rank 0 of 2: "), std::string::npos) << log;
+    EXPECT_NE(log.find("timeout 5 s"), std::string::npos) << log;
+    EXPECT_LT(waited, 5.0 + 15.0) << "signal " << sig << ": " << log;  // the timeout + slack
+    std::cout << "signal " << sig << ": rank 0 exited " << code0 << " after " << waited << " s\n";
+  }
+}
+
+// torchrun's variables, checked: one clear line and exit 2.
+TEST_F(DepthCli, BadLaunchVariablesAreRefused) {
+  const std::string seq = write_sequence("ddp_env.h5", 3);
+  const std::string cmd =
+      lapfov::testing::bin(ddp_command(seq, (kDir / "ddp_env").string(), 1, kEquivalence));
+  for (const auto& [env, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"RANK=2 WORLD_SIZE=2", "RANK 2 is outside [0, WORLD_SIZE = 2)"},
+           {"RANK=0", "RANK and WORLD_SIZE must be set together"},
+           {"RANK=0 WORLD_SIZE=two", "WORLD_SIZE='two' is not an integer"},
+           {"RANK=0 WORLD_SIZE=1 MASTER_PORT=70000", "MASTER_PORT must be in [1, 65535]"}}) {
+    const auto r = lapfov::testing::run_command(env + " " + cmd, kDir / "env.log");
+    EXPECT_EQ(r.code, 2) << env << "\n" << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << env << "\n" << r.output;
+  }
 }
 
 }  // namespace

@@ -135,6 +135,14 @@ TEST(DepthAugment, ColourJitterStaysInRangeKeepsGreyAndIsOffAtZero) {
   EXPECT_THROW(jitter_colours(torch::rand({1, 1, 8, 8}), 0.2), std::invalid_argument);
   EXPECT_THROW(jitter_colours(img, 1.0), std::invalid_argument);
   EXPECT_THROW(jitter_colours(img, -0.1), std::invalid_argument);
+  // Given draws: 0.5 is a factor of 1 (the image unchanged); each image's draws are its own, so a
+  // batch jitters as its images one by one would (what data-parallel training relies on).
+  EXPECT_TRUE(torch::allclose(jitter_colours(img, 0.3, torch::full({2, 3}, 0.5)), img));
+  const auto u = torch::rand({2, 3});
+  const auto both = jitter_colours(img, 0.3, u);
+  EXPECT_TRUE(
+      torch::allclose(both[1], jitter_colours(img.narrow(0, 1, 1), 0.3, u.narrow(0, 1, 1))[0]));
+  EXPECT_THROW(jitter_colours(img, 0.3, torch::rand({3, 3})), std::invalid_argument);
 }
 
 TEST(DepthSsim, IdenticalImagesGiveOne) {

@@ -14,6 +14,11 @@ struct RoboDepthLossTerms {
   torch::Tensor smoothness;      ///< mean over scales of the edge-aware term
   torch::Tensor error_map;       ///< full-resolution Eq. (4) error of scale 0, [B,1,H,W]
   torch::Tensor valid;           ///< its in-view mask, [B,1,H,W]
+  /// Per scale, L_re^s = reconstruction_sum[s] / max(1, reconstruction_weight[s]): the weighted
+  /// error summed over the batch's valid pixels (differentiable) and the summed weight (a
+  /// constant). Data-parallel training normalises each rank's sum by the weight summed over all
+  /// ranks, so the ranks' losses add up to the global batch's exactly.
+  std::vector<torch::Tensor> reconstruction_sum, reconstruction_weight;
 };
 
 /// depth_m: per scale s the target views' depth [B,1,H/2^s,W/2^s] [m] (scale 0 = full size).
@@ -42,7 +47,10 @@ torch::Tensor tool_weight_map(const torch::Tensor& tool_mask, double weight, int
 /// compares the un-jittered images): per image, brightness x b, contrast about the image mean x c
 /// and saturation about the grey value x s, with b, c, s drawn from U[1 - strength, 1 + strength]
 /// by torch's generator, then clamped to [0, 1]. images [B,3,H,W]; strength in [0, 1) (0 returns
-/// the input). Throws std::invalid_argument for other shapes or strengths.
-torch::Tensor jitter_colours(const torch::Tensor& images, double strength);
+/// the input). `uniforms` [B,3] in [0,1) (optional) are the draws for (b, c, s) of each image
+/// instead of torch's generator (the trainer draws them per sample). Throws
+/// std::invalid_argument for other shapes or strengths.
+torch::Tensor jitter_colours(const torch::Tensor& images, double strength,
+                             const torch::Tensor& uniforms = {});
 
 }  // namespace lapfov::perception

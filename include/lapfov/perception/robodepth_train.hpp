@@ -19,6 +19,7 @@
 
 #include "lapfov/data/pair_sampler.hpp"
 #include "lapfov/perception/depth_net_options.hpp"
+#include "lapfov/perception/distributed.hpp"
 
 namespace lapfov::perception {
 
@@ -83,9 +84,18 @@ struct RoboDepthTrainOptions {
   /// Exponential moving average of the weights (and BatchNorm statistics) after every step, with
   /// this decay (0 = off). When on, validation, best.pt and the export use the averaged weights.
   double ema_decay = 0.0;
+  /// BatchNorm normalises with its running statistics, never updated (a per-sample affine map),
+  /// instead of each batch's. With several ranks, batch statistics are each rank's own batch's
+  /// (no SyncBatchNorm), so only a frozen BatchNorm trains exactly as one process with the global
+  /// batch does.
+  bool freeze_batch_norm = false;
   /// true: continue from the checkpoint in out_dir/checkpoint after its last finished epoch
   /// (refused if its configuration differs). false: delete it and start over.
   bool resume = true;
+  /// Data-parallel training (torchrun's variables): each of world_size ranks trains on its share
+  /// of every step's batch_size * world_size pairs (batch_size is per rank), and only rank 0
+  /// writes into out_dir. world_size 1 = one process.
+  DistributedOptions distributed;
   void validate() const;
 };
 
@@ -127,6 +137,14 @@ struct RoboDepthCurves {
 /// Checkpoint, after every epoch), best.pt (the best validated epoch's weights), robodepth.pt
 /// (TorchScript, metric depth) and robodepth.json (model card). `log` gets progress lines with
 /// rate and ETA; `on_epoch` (optional) sees the curves after every epoch (the tool plots them).
+///
+/// Data-parallel (options.distributed.world_size > 1): every rank calls this with the same
+/// options and files; step k trains on pairs [k G, (k + 1) G) of the epoch's order (G = batch_size
+/// * world_size), rank r on its rank_share of them, and the gradients are those of the whole G
+/// pairs (the reconstruction term normalised by the valid pixels of all ranks), so the run
+/// trains as one process with batch_size G would. Mirroring and colour jitter are drawn per pair
+/// from (seed, epoch, pair). Rank 0 alone writes out_dir; resuming needs out_dir to be the same
+/// folder (a shared file system) on every rank, and the same world size.
 ///
 /// A resumed run continues after the checkpoint's last finished epoch and trains the epochs
 /// after it exactly as the uninterrupted run would (weights, optimizer, EMA, sample order and
