@@ -22,6 +22,7 @@
 #include "lapfov/core/progress.hpp"
 #include "lapfov/data/frame_source.hpp"
 #include "lapfov/data/heatmap_io.hpp"
+#include "lapfov/data/pose_import.hpp"
 #include "lapfov/perception/seg_infer.hpp"
 #include "lapfov/perception/tip.hpp"
 #include "lapfov/planning/heatmap.hpp"
@@ -37,12 +38,13 @@ constexpr char kAbout[] =
     R"(build_heatmap: tool-tip frequency heatmap (the paper's domain knowledge) from surgical videos, image folders or HDF5 sequences -> HDF5 (lapfov.heatmap/1) + PNG + JSON stats)";
 
 struct Options {
-  std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats;
+  std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats, truth;
   std::vector<std::string> inputs, merge;
   int every = 1, bins = 256, threads = 1, max_frames = 0;
   bool partial = false;
   planning::KdeOptions kde;
   planning::TipTrackOptions track;
+  std::vector<data::FramePoint> truth_points;  ///< read from `truth` before any work
 };
 
 std::string with_extension(const std::string& path, const std::string& ext) {
@@ -89,6 +91,34 @@ void add_stats(data::HeatmapStats& a, const data::HeatmapStats& b) {
   a.missed += b.missed;
 }
 
+// The heatmap against annotated positions (--truth-points): their own density, fitted with the
+// same KDE options (its bandwidth from the points themselves), its peak and the correlation.
+json against_truth(const Options& o, const planning::DensityFit& fit, const data::HeatmapFile& f) {
+  const cv::Size size(f.image_width, f.image_height);
+  planning::TipHistogram th(f.tip_histogram.rows);
+  long outside = 0;
+  for (const auto& p : o.truth_points) outside += !th.add(planning::normalise_px({p.x, p.y}, size));
+  if (th.total() <= 0)
+    throw std::invalid_argument(o.truth + ": no truth point lies inside the " +
+                                std::to_string(size.width) + "x" + std::to_string(size.height) +
+                                " heatmap");
+  const planning::DensityFit gt = planning::fit_density(th, size, o.kde);
+  const double diag = std::hypot(size.width, size.height);
+  const double err = cv::norm(cv::Point2d(fit.peak_px - gt.peak_px));
+  const double r = planning::correlation(fit.heatmap, gt.heatmap);
+  std::cerr << "[build_heatmap] against " << th.total() << " truth points (" << o.truth
+            << "): peak error " << err << " px (" << 100 * err / diag
+            << " % of the diagonal), correlation " << r << "\n";
+  return {{"file", o.truth},
+          {"points", th.total()},
+          {"points_outside", outside},
+          {"peak_px", {gt.peak_px.x, gt.peak_px.y}},
+          {"bandwidth", {gt.bandwidth_u, gt.bandwidth_v}},
+          {"peak_error_px", err},
+          {"peak_error_diag", err / diag},
+          {"correlation", r}};
+}
+
 // Fits the density to the accumulated histogram and writes HDF5 + PNG (+ JSON by the caller).
 json finish(const Options& o, data::HeatmapFile& f, json report) {
   const std::string stats_path = o.stats.empty() ? with_extension(o.out, ".json") : o.stats;
@@ -117,6 +147,7 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
     report["peak_uv"] = {(fit.peak_px.x + 0.5) / f.image_width,
                          (fit.peak_px.y + 0.5) / f.image_height};
     report["heatmap_size"] = {f.image_width, f.image_height};
+    if (!o.truth_points.empty()) report["truth"] = against_truth(o, fit, f);
     // PNG over the representative frame, every tip position drawn at that frame's scale.
     const cv::Mat& rep = f.representative_rgb;
     const cv::Size draw = rep.empty() ? fit.heatmap.size() : rep.size();
@@ -335,13 +366,19 @@ void add_options(CLI::App& app, Options& o) {
                  "frames the CSRT tracker may bridge after the last detection; 0 = no tracker");
   app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]");
   lapfov::app::add_compute_options(app, o.threads, &o.device);
+  app.add_option("--truth-points", o.truth,
+                 "CSV of annotated positions (header frame,x,y; pixels of the heatmap): report "
+                 "the heatmap's peak error and correlation against their density");
   app.add_option("--png", o.png, "PNG path (default OUT.png)");
   app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
-  app::mark_paths(app, app::PathRole::kRead, {"--seg-model", "--inputs", "--merge"});
+  app::mark_paths(app, app::PathRole::kRead,
+                  {"--seg-model", "--inputs", "--merge", "--truth-points"});
   app::mark_paths(app, app::PathRole::kWrite, {"--out", "--png", "--stats"});
 }
 
-int run(const Options& o) {
+int run(const Options& opt) {
+  Options o = opt;
+  if (!o.truth.empty()) o.truth_points = data::read_point_csv(o.truth);  // before any work
   if (!o.merge.empty() && !o.inputs.empty())
     throw std::invalid_argument("give either --inputs or --merge, not both");
   if (!o.merge.empty()) return run_merge(o);

@@ -178,6 +178,45 @@ std::vector<TimedPose> read_pose_csv(const std::string& path, double default_dt_
   return poses;
 }
 
+std::vector<FramePoint> read_point_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path + ": cannot open point file");
+  std::vector<FramePoint> pts;
+  std::string line;
+  std::vector<double> v;
+  int col_frame = -1, col_x = -1, col_y = -1, lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
+    const std::string where = path + ":" + std::to_string(lineno) + ": ";
+    const std::vector<std::string> cells = split_cells(line);
+    if (col_frame < 0) {
+      for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
+        int* c = cells[i] == "frame" ? &col_frame
+                 : cells[i] == "x"   ? &col_x
+                 : cells[i] == "y"   ? &col_y
+                                     : nullptr;
+        if (!c || *c >= 0)
+          throw DataError(where + "header must be the columns frame,x,y (any order), got '" +
+                          cells[i] + "'" + (c ? " twice" : ""));
+        *c = i;
+      }
+      if (col_frame < 0 || col_x < 0 || col_y < 0)
+        throw DataError(where + "header must name the columns frame, x and y");
+      continue;
+    }
+    if (!parse_numbers(cells, v) || v.size() != 3)
+      throw DataError(where + "expected 3 numbers (frame, x, y)");
+    for (double x : v)
+      if (!std::isfinite(x)) throw DataError(where + "non-finite value");
+    const double f = v[col_frame];
+    if (f < 0 || f != std::floor(f)) throw DataError(where + "frame must be an integer >= 0");
+    pts.push_back({static_cast<long>(f), v[col_x], v[col_y]});
+  }
+  if (pts.empty()) throw DataError(path + ": no points in file");
+  return pts;
+}
+
 namespace {
 std::vector<double> flat_numbers(const YAML::Node& n, const std::string& where) {
   std::vector<double> out;

@@ -339,6 +339,39 @@ TEST(PoseImport, HeaderWithUnknownOrMissingColumnsIsRefusedNamingThem) {
       << e;
 }
 
+TEST(PoseImport, PointCsvReadsByHeaderAndRefusesBadRowsByLine) {
+  const auto p = (tmp_dir() / "points.csv").string();
+  std::ofstream(p) << "# tips\ny,frame,x\n\n2.5,0,1\n7,3,-4\n";
+  const auto pts = data::read_point_csv(p);
+  ASSERT_EQ(pts.size(), 2u);
+  EXPECT_EQ(pts[0].frame, 0);
+  EXPECT_DOUBLE_EQ(pts[0].x, 1.0);
+  EXPECT_DOUBLE_EQ(pts[0].y, 2.5);
+  EXPECT_EQ(pts[1].frame, 3);
+  EXPECT_DOUBLE_EQ(pts[1].x, -4.0);
+  auto error_of = [&](const std::string& text) {
+    std::ofstream(p) << text;
+    try {
+      data::read_point_csv(p);
+    } catch (const data::DataError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of("frame,x,x\n")
+                .find(p + ":1: header must be the columns frame,x,y (any "
+                          "order), got 'x' twice"),
+            std::string::npos);
+  EXPECT_NE(error_of("frame,x\n0,1\n").find(p + ":1: header must name the columns frame, x and y"),
+            std::string::npos);
+  EXPECT_NE(error_of("frame,x,y\n0,1\n").find(p + ":2: expected 3 numbers"), std::string::npos);
+  EXPECT_NE(error_of("frame,x,y\n0,1,nan\n").find(p + ":2: non-finite value"), std::string::npos);
+  EXPECT_NE(error_of("frame,x,y\n1.5,1,2\n").find(p + ":2: frame must be an integer >= 0"),
+            std::string::npos);
+  EXPECT_NE(error_of("frame,x,y\n").find(p + ": no points in file"), std::string::npos);
+  EXPECT_NE(error_of("frame,x,y\n0,a,2\n").find(p + ":2: expected 3 numbers"), std::string::npos);
+}
+
 TEST(PoseImport, CalibrationUnknownKeyNamesFileLineAndClosestKey) {
   const auto p = (tmp_dir() / "calib_typo.yaml").string();
   std::ofstream(p) << "K: [[300, 0, 160], [0, 300, 128], [0, 0, 1]]\n"

@@ -147,6 +147,57 @@ TEST_F(BuildHeatmap, KnownDensityPeakAndCorrelation) {
   EXPECT_EQ(j["inputs"].size(), 2u);
 }
 
+// --truth-points: annotated positions drawn from the same mixture agree with the heatmap; the
+// same number of points in a corner does not; a bad point file is refused before any frame.
+TEST_F(BuildHeatmap, TruthPointsScoreTheHeatmapAgainstAnnotatedPositions) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const cv::Size s(320, 240);
+  {
+    std::ofstream csv(path("truth.csv"));
+    csv << "# drawn from the videos' mixture\nx,frame,y\n";  // any column order
+    for (int i = 0; i < 400; ++i) {
+      const Component& c = uni(rng) < kMix[0].w ? kMix[0] : kMix[1];
+      const cv::Point2d px =
+          planning::denormalise_uv({std::clamp(c.mu_u + c.s_u * n01(rng), 0.02, 0.98),
+                                    std::clamp(c.mu_v + c.s_v * n01(rng), 0.02, 0.98)},
+                                   s);
+      csv << px.x << "," << i << "," << px.y << "\n";
+    }
+    std::ofstream corner(path("corner.csv"));
+    corner << "frame,x,y\n";
+    for (int i = 0; i < 400; ++i) corner << i << "," << 10 + i % 7 << "," << 230 - i % 5 << "\n";
+    std::ofstream bad(path("bad_truth.csv"));
+    bad << "frame,u,v\n0,1,2\n";
+  }
+  auto truth_of = [&](const std::string& csv) {
+    const std::string out = path("truth_" + csv + ".h5");
+    EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
+                   " --max-jump 0 --truth-points " + path(csv) + " --out " + out),
+              0);
+    std::ifstream js(path("truth_" + csv + ".json"));
+    return nlohmann::json::parse(js)["truth"];
+  };
+  const auto same = truth_of("truth.csv");
+  EXPECT_EQ(same["points"].get<double>(), 400);
+  EXPECT_GE(same["correlation"].get<double>(), 0.9) << same.dump();
+  EXPECT_LE(same["peak_error_diag"].get<double>(), 0.05) << same.dump();
+  const auto corner = truth_of("corner.csv");
+  EXPECT_LT(corner["correlation"].get<double>(), 0.2) << corner.dump();
+  EXPECT_GT(corner["peak_error_diag"].get<double>(), 0.3) << corner.dump();
+  std::string err;
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") + " --truth-points " +
+                     path("bad_truth.csv") + " --out " + path("x.h5"),
+                 &err),
+            2);
+  EXPECT_NE(err.find("bad_truth.csv:1: header must be the columns frame,x,y (any order), got 'u'"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_FALSE(fs::exists(path("x.h5")));
+}
+
 TEST_F(BuildHeatmap, MergingTwoHalfRunsEqualsOneFullRun) {
   const std::string common = "--seg-model " + model_ + " --max-jump 0 --size 320x240 ";
   ASSERT_EQ(tool(common + "--inputs " + path("half_a.avi") + " " + path("half_b.avi") + " --out " +

@@ -26,6 +26,19 @@ struct TimedPose {
 /// Throws DataError naming the file and line for malformed, non-finite or non-rigid rows.
 std::vector<TimedPose> read_pose_csv(const std::string& path, double default_dt_s = 1.0 / 30.0);
 
+/// One annotated image point: pixel (x, y) on frame `frame` (0-based) of a video or sequence.
+struct FramePoint {
+  long frame = 0;
+  double x = 0, y = 0;
+};
+
+/// Reads annotated image points (e.g. ground-truth instrument tips, several per frame allowed):
+/// a CSV whose first row is the header `frame,x,y` (columns in any order, no other column), then
+/// one point per row. '#' lines and blank lines are skipped. Throws DataError naming the file and
+/// line for a bad header, a malformed row, a negative or fractional frame or a non-finite value,
+/// and for a file with no point.
+std::vector<FramePoint> read_point_csv(const std::string& path);
+
 struct Calibration {
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
   std::vector<double> dist;
