@@ -26,6 +26,9 @@ void AugmentOptions::validate() const {
   prob(motion_blur_p, "motion_blur_p");
   prob(field_stop_p, "field_stop_p");
   prob(jpeg_p, "jpeg_p");
+  prob(recolour_p, "recolour_p");
+  if (!(recolour_gain >= 1) || !(recolour_offset >= 0 && recolour_offset <= 1))
+    throw std::invalid_argument("augment: need recolour_gain >= 1 and recolour_offset in [0,1]");
   prob(paste_p, "paste_p");
   if (!(channel_gain >= 0 && channel_gain < 1))
     throw std::invalid_argument("augment: channel_gain must be in [0,1)");
@@ -78,6 +81,23 @@ void video_effects(cv::Mat& img, cv::Mat& mask, const AugmentOptions& opt, std::
   if (opt.channel_gain > 0) {
     const double g = opt.channel_gain;
     cv::multiply(img, cv::Scalar(uni(1 - g, 1 + g), uni(1 - g, 1 + g), uni(1 - g, 1 + g)), img);
+  }
+  if (happens(opt.recolour_p) && cv::countNonZero(mask) > 0) {
+    const double desat = uni(0.0, 1.0), gl = std::log(opt.recolour_gain);
+    const double gain = std::exp(uni(-gl, gl)),
+                 off = uni(-opt.recolour_offset, opt.recolour_offset);
+    cv::Mat grey, grey3, fg;
+    cv::cvtColor(img, grey, cv::COLOR_RGB2GRAY);
+    cv::merge(std::vector<cv::Mat>{grey, grey, grey}, grey3);
+    cv::addWeighted(img, 1.0 - desat, grey3, desat, 0.0, fg);
+    fg = fg * gain + cv::Scalar::all(off);
+    cv::Mat a, a3;
+    mask.convertTo(a, CV_32F);
+    cv::GaussianBlur(a, a, cv::Size(0, 0), 1.0);
+    cv::merge(std::vector<cv::Mat>{a, a, a}, a3);
+    img = fg.mul(a3) + img.mul(cv::Scalar::all(1.0) - a3);
+    cv::max(img, 0.0, img);
+    cv::min(img, 1.0, img);
   }
   if (happens(opt.blood_p)) {
     const double t = uni(0.0, opt.blood_max);

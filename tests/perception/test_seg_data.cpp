@@ -410,6 +410,22 @@ TEST(Augment, VideoEffectsChangeTheImageAsNamed) {
         EXPECT_LT(d, 0.08) << k;
         EXPECT_TRUE(same_mask(a)) << k;
       });
+  run(
+      "recolour", [](auto& o) { o.recolour_p = 1; },
+      [&](const auto& a, int k) {  // the instrument changes, the tissue 5 px away does not
+        cv::Mat near;
+        cv::dilate(plain.mask, near, cv::Mat(), cv::Point(-1, -1), 5);
+        cv::Mat diff;
+        cv::absdiff(a.image, plain.image, diff);
+        std::vector<cv::Mat> ch;
+        cv::split(diff, ch);
+        cv::Mat d = cv::max(cv::max(ch[0], ch[1]), ch[2]);
+        double far_max;
+        cv::minMaxLoc(d, nullptr, &far_max, nullptr, nullptr, near == 0);
+        EXPECT_LT(far_max, 1e-6) << k;
+        EXPECT_GT(cv::norm(mean_rgb(a.image) - m0), 1e-4) << k;
+        EXPECT_TRUE(same_mask(a)) << k;
+      });
   int corners_stopped = 0;
   run(
       "field_stop", [](auto& o) { o.field_stop_p = 1; },

@@ -46,6 +46,12 @@ struct AugmentOptions {
   /// Black out everything outside a random circle (the scope's field stop), centre within 5 % of
   /// the image centre, radius in [0.35, 0.65] x width; the mask is cleared outside it too.
   double field_stop_p = 0.0;
+  /// Instrument recolouring: with this probability the masked pixels get their own
+  /// desaturation (towards grey, up to 1), gain (log-uniform in [1/g, g], g = recolour_gain) and
+  /// offset (up to +-recolour_offset), so that a dark shaft of one video and a bright metal one
+  /// of another both read as instrument: the shape and texture count, not the colour.
+  double recolour_p = 0.0;
+  double recolour_gain = 2.0, recolour_offset = 0.25;
   double jpeg_p = 0.0;        ///< probability of a JPEG round trip
   int jpeg_quality_min = 30;  ///< quality drawn in [min, 95]
 
