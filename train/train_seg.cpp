@@ -2,6 +2,7 @@
 // folder and exports the best model as TorchScript + model card. Rerunning the same command
 // resumes an interrupted run from its last checkpoint (--no-resume starts over).
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -27,7 +28,9 @@ constexpr char kAbout[] =
 DATA is either a folder with train/ and val/ segmentation sets (as written by
 `synth_phantom segmentation`), or one segmentation set split with --holdout-last.
 Writes OUT/model.pt + OUT/model.json (best validation IoU, TorchScript), curve.csv/png,
-train_summary.json and OUT/checkpoint/. Rerunning the same command resumes.)";
+train_summary.json and OUT/checkpoint/. Rerunning the same command resumes. Data-parallel:
+launch N copies with torchrun's variables (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT); see
+docs/training.md.)";
 
 void write_curves(const std::vector<lp::SegEpochRecord>& h, const fs::path& out) {
   lapfov::app::CsvWriter csv((out / "curve.csv").string(),
@@ -94,6 +97,9 @@ void add_training_options(CLI::App& app, Options& opt) {
   app.add_option("--w-gdl", o.w_gdl, "loss weight of generalized Dice");
   app.add_option("--seed", o.seed, "random seed (init, order, augmentation)");
   lapfov::app::add_compute_options(app, o.threads, &o.device);
+  app.add_option("--dist-timeout", o.distributed.timeout_s,
+                 "data-parallel: give up on a collective (a dead or hung rank) after this [s]")
+      ->check(CLI::PositiveNumber);
   app.add_option("--checkpoint-every", o.checkpoint_every_batches,
                  "checkpoint every N batches (and at every epoch end)");
   app.add_flag("--keep-best,!--keep-last", o.keep_best,
@@ -208,7 +214,9 @@ void write_summary(const lp::SegTrainResult& r, const std::string& description,
 
 int run(const Options& opt) {
   lp::SegTrainOptions o = opt.train;
+  o.distributed.read_environment(std::getenv);
   o.validate();
+  const bool main = o.distributed.is_main();  // the other ranks write and print nothing
   // Augmentation runs in this thread between steps; OpenCV's own pool would only compete with
   // LibTorch's for the same cores.
   if (o.threads > 0) cv::setNumThreads(o.threads);
@@ -229,13 +237,18 @@ int run(const Options& opt) {
     o.data_description += "; pasted instruments from " + p.string() + " (" +
                           std::to_string(paste.size()) + " images)";
   }
-  std::cerr << "train_seg: " << split.train.size() << " training, " << split.val.size()
-            << " validation images from " << split.description << "\n";
+  if (main)
+    std::cerr << "train_seg: " << split.train.size() << " training, " << split.val.size()
+              << " validation images from " << split.description << "\n";
   const fs::path out(opt.out_dir);
-  fs::create_directories(out);
+  if (main) fs::create_directories(out);
   const lp::SegTrainResult r = lp::train_segmentation(
       o, split.train, split.val, opt.out_dir, std::cerr,
-      [&](const std::vector<lp::SegEpochRecord>& h) { write_curves(h, out); }, paste);
+      [&](const std::vector<lp::SegEpochRecord>& h) {
+        if (main) write_curves(h, out);
+      },
+      paste);
+  if (!main) return 0;
   if (!r.history.empty()) write_curves(r.history, out);
   write_summary(r, split.description, out);
   std::cerr << "train_seg: " << (r.complete ? "done" : "stopped") << ", best val IoU "

@@ -13,6 +13,7 @@
 
 #include "lapfov/core/progress.hpp"
 #include "lapfov/perception/checkpoint.hpp"
+#include "lapfov/perception/distributed.hpp"
 #include "lapfov/perception/model_io.hpp"
 #include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/seg_loss.hpp"
@@ -49,6 +50,7 @@ void SegTrainOptions::validate() const {
   if (checkpoint_every_batches < 1) fail("checkpoint_every_batches must be >= 1");
   if (stop_after_batches < 0) fail("stop_after_batches must be >= 0");
   SegLossWeights{w_ce, w_lovasz, w_gdl}.validate();
+  distributed.validate();
   augment.validate();
   if (augment.crop_height > 0 &&
       (augment.crop_height % 32 || augment.crop_width % 32 || augment.crop_height > input_height ||
@@ -58,20 +60,10 @@ void SegTrainOptions::validate() const {
 
 namespace {
 
-// SplitMix64 finaliser: decorrelated seeds from (seed, epoch, index).
-std::uint64_t mix(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
-  std::uint64_t z = a * 0x9E3779B97F4A7C15ull ^
-                    (b + 0x632BE59BD9B4E019ull) * 0xBF58476D1CE4E5B9ull ^
-                    (c + 0x85EBCA77C2B2AE63ull) * 0x94D049BB133111EBull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
 std::vector<size_t> epoch_order(size_t n, std::uint64_t seed, int epoch) {
   std::vector<size_t> idx(n);
   std::iota(idx.begin(), idx.end(), 0);
-  std::mt19937_64 rng(mix(seed, static_cast<std::uint64_t>(epoch), 0x5eedull));
+  std::mt19937_64 rng(sample_seed(seed, static_cast<std::uint64_t>(epoch), 0x5eedull));
   // Fisher-Yates with our own index draw: std::shuffle's use of the engine is unspecified.
   for (size_t i = n; i > 1; --i) std::swap(idx[i - 1], idx[rng() % i]);
   return idx;
@@ -80,21 +72,24 @@ std::vector<size_t> epoch_order(size_t n, std::uint64_t seed, int epoch) {
 // Everything that changes the result (not device/threads/checkpoint cadence), as recorded in
 // the model card; checkpoint_config() is what a resumed run must share.
 json config_json(const SegTrainOptions& o, const UNet11Options& arch) {
-  return {{"width_mult", arch.width_mult()},
-          {"batch_norm", arch.batch_norm()},
-          {"input_height", o.input_height},
-          {"input_width", o.input_width},
-          {"epochs", o.epochs},
-          {"batch_size", o.batch_size},
-          {"lr", o.lr},
-          {"betas", {o.beta1, o.beta2}},
-          {"weight_decay", o.weight_decay},
-          {"loss_weights", {{"ce", o.w_ce}, {"lovasz", o.w_lovasz}, {"gdl", o.w_gdl}}},
-          {"seed", o.seed},
-          {"keep_best", o.keep_best},
-          {"init_model", o.init_model},
-          {"data", o.data_description},
-          {"augment", o.augment}};
+  json c = {{"width_mult", arch.width_mult()},
+            {"batch_norm", arch.batch_norm()},
+            {"input_height", o.input_height},
+            {"input_width", o.input_width},
+            {"epochs", o.epochs},
+            {"batch_size", o.batch_size},
+            {"lr", o.lr},
+            {"betas", {o.beta1, o.beta2}},
+            {"weight_decay", o.weight_decay},
+            {"loss_weights", {{"ce", o.w_ce}, {"lovasz", o.w_lovasz}, {"gdl", o.w_gdl}}},
+            {"seed", o.seed},
+            {"keep_best", o.keep_best},
+            {"init_model", o.init_model},
+            {"data", o.data_description},
+            {"augment", o.augment}};
+  // Data-parallel: the global batch is batch_size * world_size images.
+  if (o.distributed.world_size > 1) c["world_size"] = o.distributed.world_size;
+  return c;
 }
 
 // The epochs already trained are a prefix of a longer run (nothing depends on the total), so a
@@ -167,6 +162,10 @@ UNet11 seeded_model(const SegTrainOptions& opt, const UNet11Options& arch,
   return model;
 }
 
+size_t global_batch(const SegTrainOptions& o) {
+  return static_cast<size_t>(o.batch_size) * static_cast<size_t>(o.distributed.world_size);
+}
+
 fs::path created_directory(const std::string& dir) {
   const fs::path p(dir);
   fs::create_directories(p);
@@ -199,7 +198,9 @@ struct SegRun {
   /// Instruments pasted by copy-paste compositing (augment.paste_p): the caller's extra sources,
   /// or the training set itself.
   const std::vector<data::SegmentationSample>* paste = nullptr;
-  std::ostream& log;
+  std::ostream& log;  ///< rank 0's log; the other ranks' is a null stream
+  ProcessGroup pg;    ///< one process: an identity
+  const bool main;    ///< rank 0: the one that writes out_dir
   const std::chrono::steady_clock::time_point t_call = std::chrono::steady_clock::now();
   torch::jit::Module init;  ///< the starting weights when fine-tuning
   const UNet11Options arch;
@@ -210,7 +211,7 @@ struct SegRun {
   const Checkpoint ckpt;
   const std::vector<CheckpointModule> ckpt_modules;
   const SegLossWeights lw;
-  const int n_batches;
+  const int n_batches;  ///< optimizer steps per epoch, each over batch_size * world_size images
   RunState st;
   SegTrainResult res;
   double elapsed_before = 0;            ///< training time of the earlier calls
@@ -229,21 +230,24 @@ SegRun::SegRun(const SegTrainOptions& options, const torch::Device& dev,
       train(train_set),
       val(val_set),
       log(os),
+      pg(options.distributed),
+      main(pg.is_main()),
       arch(architecture(opt, init, os)),
       config(config_json(opt, arch)),
       model(seeded_model(opt, arch, init, dev)),
       optim(model->parameters(), torch::optim::AdamOptions(opt.lr)
                                      .betas({opt.beta1, opt.beta2})
                                      .weight_decay(opt.weight_decay)),
-      out(created_directory(out_dir)),
+      out(main ? created_directory(out_dir) : fs::path(out_dir)),
       ckpt((out / "checkpoint").string()),
       ckpt_modules{{"model", model.get()}},
       lw{opt.w_ce, opt.w_lovasz, opt.w_gdl},
-      n_batches(static_cast<int>((train.size() + opt.batch_size - 1) / opt.batch_size)) {}
+      n_batches(static_cast<int>((train.size() + global_batch(opt) - 1) / global_batch(opt))) {}
 
 // A fresh start deletes the checkpoint; otherwise the run continues from it, mid-epoch included.
 void resume_or_restart(SegRun& r) {
-  if (!r.opt.resume) r.ckpt.remove();
+  if (!r.opt.resume && r.main) r.ckpt.remove();
+  r.pg.check_same(0, "the start");  // no rank looks for the checkpoint before rank 0 removed it
   if (r.ckpt.exists()) {
     r.st = r.ckpt.load(checkpoint_config(r.config), r.ckpt_modules, r.optim).get<RunState>();
     r.st.complete = r.st.epoch >= r.opt.epochs;
@@ -252,11 +256,16 @@ void resume_or_restart(SegRun& r) {
           << r.st.next_batch << (r.st.complete ? " (training already complete)" : "") << "\n";
   }
   r.elapsed_before = r.st.elapsed_s;
+  // The same starting point on every rank: the same checkpoint resumed, rank 0's weights.
+  const std::string shared = " to resume from (OUT must be one shared folder for all ranks)";
+  r.pg.check_same(r.st.epoch, "the epoch" + shared);
+  r.pg.check_same(r.st.next_batch, "the batch" + shared);
+  r.pg.broadcast_module(*r.model);
 }
 
 void save_checkpoint(SegRun& r) {
   r.st.elapsed_s = r.elapsed_before + r.call_elapsed();
-  r.ckpt.save(checkpoint_config(r.config), json(r.st), r.ckpt_modules, r.optim);
+  if (r.main) r.ckpt.save(checkpoint_config(r.config), json(r.st), r.ckpt_modules, r.optim);
 }
 
 void fill_result(SegRun& r) {
@@ -285,11 +294,12 @@ std::vector<AugmentedSample> validation_inputs(const SegRun& r) {
 AugmentedSample training_sample(const SegRun& r, size_t i, int epoch) {
   const auto& opt = r.opt;
   const auto& s = r.train[i];
-  std::mt19937_64 rng(mix(opt.seed, static_cast<std::uint64_t>(epoch) + 1, i));
+  std::mt19937_64 rng(sample_seed(opt.seed, static_cast<std::uint64_t>(epoch) + 1, i));
   const auto& pool = *r.paste;
   const bool self = &pool == &r.train;
   if (opt.augment.paste_p > 0 && pool.size() > (self ? 1u : 0u)) {
-    std::mt19937_64 prng(mix(opt.seed ^ 0x7061737465ull, static_cast<std::uint64_t>(epoch) + 1, i));
+    std::mt19937_64 prng(
+        sample_seed(opt.seed ^ 0x7061737465ull, static_cast<std::uint64_t>(epoch) + 1, i));
     if (std::uniform_real_distribution<double>(0, 1)(prng) < opt.augment.paste_p) {
       cv::Mat img = s.image.clone(), mask = s.mask.clone();
       const int n =
@@ -305,28 +315,41 @@ AugmentedSample training_sample(const SegRun& r, size_t i, int epoch) {
   return augment_sample(s.image, s.mask, opt.input_height, opt.input_width, opt.augment, rng);
 }
 
-// Batch `b` of the epoch's `order`, each sample augmented from (seed, epoch, index): one step.
+// Global batch `b` of the epoch's `order` (batch_size * world_size images), of which this rank
+// trains its rank_share, each sample augmented from (seed, epoch, index): one step. Each rank
+// backpropagates its share of the global loss (its mean times its share of the images), and the
+// summed gradients are the global batch's for the per-pixel-mean cross entropy; the Lovasz and
+// Dice terms are computed per rank (each over its own images).
 void train_batch(SegRun& r, const std::vector<size_t>& order, int b) {
   const auto& opt = r.opt;
   auto& st = r.st;
+  const size_t g0 = static_cast<size_t>(b) * global_batch(opt),
+               g1 = std::min(r.train.size(), g0 + global_batch(opt));
+  const Share mine = rank_share(static_cast<int>(g1 - g0), r.pg.rank(), r.pg.world_size());
   std::vector<AugmentedSample> batch;
-  for (size_t k = static_cast<size_t>(b) * opt.batch_size;
-       k < std::min(r.train.size(), static_cast<size_t>(b + 1) * opt.batch_size); ++k) {
+  for (size_t k = g0 + mine.begin; k < g0 + mine.end; ++k)
     batch.push_back(training_sample(r, order[k], st.epoch));
-  }
-  const Batch x = make_batch(batch, r.device);
+  const double share = static_cast<double>(batch.size()) / static_cast<double>(g1 - g0);
+  std::vector<double> parts{0, 0, 0, 0};  // this rank's shares of loss, ce, lovasz, gdl
   r.optim.zero_grad();
-  const SegLossTerms loss = seg_loss(r.model->forward(x.images), x.masks, r.lw);
-  loss.total.backward();
+  if (!batch.empty()) {
+    const Batch x = make_batch(batch, r.device);
+    const SegLossTerms loss = seg_loss(r.model->forward(x.images), x.masks, r.lw);
+    (r.pg.world_size() == 1 ? loss.total : loss.total * share).backward();
+    parts = {share * loss.total.item<double>(), share * loss.ce.item<double>(),
+             share * loss.lovasz.item<double>(), share * loss.gdl.item<double>()};
+  }
+  r.pg.sum_gradients(*r.model);
   r.optim.step();
-  const double l = loss.total.item<double>();
+  parts = r.pg.sum(parts);
+  const double l = parts[0];
   if (!std::isfinite(l))
     throw std::runtime_error("training diverged: non-finite loss at epoch " +
                              std::to_string(st.epoch + 1) + ", batch " + std::to_string(b));
   st.sum_loss += l;
-  st.sum_ce += loss.ce.item<double>();
-  st.sum_lovasz += loss.lovasz.item<double>();
-  st.sum_gdl += loss.gdl.item<double>();
+  st.sum_ce += parts[1];
+  st.sum_lovasz += parts[2];
+  st.sum_gdl += parts[3];
   st.sum_count += 1;
   st.next_batch = b + 1;
   ++r.steps_this_call;
@@ -467,7 +490,7 @@ void record_epoch(SegRun& r, const SegEpochRecord& rec) {
     st.best_val_iou = rec.val_iou;
     st.best_epoch = rec.epoch;
   }
-  if (improved || !r.opt.keep_best) export_model(r, rec);
+  if (r.main && (improved || !r.opt.keep_best)) export_model(r, rec);
 }
 
 // Clears the epoch's sums and saves the checkpoint with the epoch advanced, so a restart begins
@@ -500,7 +523,8 @@ SegTrainResult train_segmentation(
   const torch::Device device = parse_device(opt.device);
   if (opt.threads > 0) torch::set_num_threads(opt.threads);
 
-  SegRun r(opt, device, train, val, out_dir, log);
+  std::ostream null_log(nullptr);  // the other ranks train silently
+  SegRun r(opt, device, train, val, out_dir, opt.distributed.is_main() ? log : null_log);
   r.paste = paste_sources.empty() ? &train : &paste_sources;
   resume_or_restart(r);
   if (r.st.complete) {
@@ -510,7 +534,10 @@ SegTrainResult train_segmentation(
   r.val_in = validation_inputs(r);
   const std::int64_t remaining =
       static_cast<std::int64_t>(opt.epochs - r.st.epoch) * r.n_batches - r.st.next_batch;
-  core::Progress prog(remaining, "train_seg", "batches", log, 5.0);
+  if (r.pg.world_size() > 1)
+    r.log << "train_seg: " << r.pg.world_size() << " ranks (" << r.pg.backend() << ") x "
+          << opt.batch_size << " images per step\n";
+  core::Progress prog(remaining, "train_seg", "batches", r.log, 5.0);
   for (; r.st.epoch < opt.epochs; ++r.st.epoch) {
     if (!train_epoch(r, prog)) return r.res;
     record_epoch(r, validate_epoch(r));

@@ -11,7 +11,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/module_compare.hpp"
+#include "common/ranks.hpp"
 #include "common/run_tool.hpp"
+#include "lapfov/perception/distributed.hpp"
 
 namespace fs = std::filesystem;
 
@@ -41,13 +44,15 @@ class SegCli : public ::testing::Test {
     cv::imwrite((dir_ / "set/images" / (id + ".png")).string(), img);
     cv::imwrite((dir_ / "set/masks" / (id + ".png")).string(), m);
   }
+  // The train_seg command line into `out` (a folder of dir_); train() runs it.
+  std::string train_command(const std::string& more = "", const std::string& epochs = "1",
+                            const std::string& out = "out") {
+    return kBin + "/train_seg --data " + (dir_ / "set").string() + " --out " +
+           (dir_ / out).string() + " --holdout-last 1 --epochs " + epochs +
+           " --width-mult 0.125 --input-height 64 --input-width 96 --threads 1 " + more;
+  }
   lapfov::testing::ToolRun train(const std::string& more = "", const std::string& epochs = "1") {
-    return run_cmd(kBin + "/train_seg --data " + (dir_ / "set").string() + " --out " +
-                       (dir_ / "out").string() + " --holdout-last 1 --epochs " + epochs +
-                       " --width-mult 0.125 --input-height 64 "
-                       "--input-width 96 --threads 1 " +
-                       more,
-                   dir_);
+    return run_cmd(train_command(more, epochs), dir_);
   }
   lapfov::testing::ToolRun eval() {
     return run_cmd(kBin + "/eval_seg --seg-model " + (dir_ / "none.pt").string() + " --data " +
@@ -123,4 +128,67 @@ TEST_F(SegCli, KilledRunResumesWithTheSameCommand) {
   EXPECT_EQ(again.code, 0) << again.output;
   EXPECT_NE(again.output.find("resuming"), std::string::npos) << again.output;
   EXPECT_EQ(again.output.find("at epoch 1, batch 0"), std::string::npos) << again.output;
+}
+
+// Data-parallel training (c10d Gloo, two local ranks). Without c10d in the build the tests say so.
+#define SKIP_WITHOUT_C10D()                                                             \
+  if (!lapfov::perception::distributed_available())                                     \
+  GTEST_SKIP() << "this build has no c10d Gloo (install libgloo-dev and reconfigure): " \
+                  "data-parallel training is not tested"
+
+// 2 ranks x 1 image per step against 1 process x 2 images, same seed, 5 steps with augmentation
+// on (drawn per image): the same weights, to rounding. The loss is the cross entropy alone: the
+// Lovasz and generalized Dice terms over a batch are not means of per-image terms (SPEC §10), so
+// with them each rank's batch gives another loss than the global batch.
+TEST_F(SegCli, TwoRanksTrainAsOneProcessWithTheGlobalBatch) {
+  SKIP_WITHOUT_C10D();
+  for (const char* id : {"a", "bb", "ccc", "d", "ee", "fff", "g", "hh", "iii", "j", "val"})
+    write(id);
+  const std::string ce = " --w-ce 1 --w-lovasz 0 --w-gdl 0 --keep-last --dist-timeout 60";
+  auto r = run_cmd(train_command("--batch-size 2" + ce, "1", "one"), dir_);
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto ranks = lapfov::testing::start_ranks(2, train_command("--batch-size 1" + ce, "1", "two"),
+                                            lapfov::testing::free_port(), dir_ / "rank");
+  const int code0 = ranks[0].wait(), code1 = ranks[1].wait();
+  ASSERT_EQ(code0, 0) << ranks[0].output();
+  ASSERT_EQ(code1, 0) << ranks[1].output();
+  EXPECT_NE(ranks[0].output().find("2 ranks (gloo) x 1 images per step"), std::string::npos)
+      << ranks[0].output();
+  EXPECT_EQ(ranks[1].output(), "");  // rank 1 prints and writes nothing
+  const auto d = lapfov::testing::weight_difference((dir_ / "one/model.pt").string(),
+                                                    (dir_ / "two/model.pt").string());
+  std::cout << "train_seg 2 x 1 vs 1 x 2 images, 5 steps: relative difference " << d.global
+            << " (worst tensor " << d.worst << ", " << d.worst_name << ", " << d.tensors
+            << " tensors)\n";
+  EXPECT_LE(d.global, 1e-5);
+  EXPECT_LE(d.worst, 1e-5) << d.worst_name;
+  // The comparison can fail: one process with 1 image per step trains other weights.
+  r = run_cmd(train_command("--batch-size 1" + ce, "1", "half"), dir_);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_GT(lapfov::testing::weight_difference((dir_ / "one/model.pt").string(),
+                                               (dir_ / "half/model.pt").string())
+                .global,
+            1e-4);
+}
+
+// A rank killed mid-training: the other exits non-zero within the timeout, with one line.
+TEST_F(SegCli, AKilledRankMakesTheOtherExitWithinTheTimeout) {
+  SKIP_WITHOUT_C10D();
+  for (const char* id : {"a", "bb", "ccc", "d", "ee"}) write(id);
+  auto ranks =
+      lapfov::testing::start_ranks(2, train_command("--batch-size 1 --dist-timeout 5", "2000"),
+                                   lapfov::testing::free_port(), dir_ / "rank");
+  ASSERT_TRUE(lapfov::testing::wait_for_output(ranks[0], "ranks (gloo)", 60.0))
+      << ranks[0].output();
+  ::kill(ranks[1].pid, SIGKILL);
+  const auto t0 = std::chrono::steady_clock::now();
+  const int code0 = ranks[0].wait();
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ranks[1].wait();
+  const std::string log = ranks[0].output();
+  EXPECT_EQ(code0, 1) << log;
+  EXPECT_NE(log.find("train_seg: error: distributed training: rank 0 of 2: "), std::string::npos)
+      << log;
+  EXPECT_LT(waited, 5.0 + 15.0) << log;  // the timeout + slack
 }

@@ -20,6 +20,7 @@
 
 #include "lapfov/data/segmentation_folder.hpp"
 #include "lapfov/perception/augment.hpp"
+#include "lapfov/perception/distributed.hpp"
 
 namespace lapfov::perception {
 
@@ -49,6 +50,11 @@ struct SegTrainOptions {
   /// as if the process had been killed. 0 = run to the end.
   int stop_after_batches = 0;
 
+  /// Data-parallel training (torchrun's variables): each of world_size ranks trains on its share
+  /// of every step's batch_size * world_size images (batch_size is per rank), and only rank 0
+  /// writes into out_dir. world_size 1 = one process.
+  DistributedOptions distributed;
+
   void validate() const;  ///< throws std::invalid_argument naming the field
 };
 
@@ -68,6 +74,14 @@ struct SegTrainResult {
   std::string model_path;  ///< out_dir/model.pt (best by validation IoU)
 };
 
+/// Data-parallel (opt.distributed.world_size > 1): every rank calls this with the same options and
+/// samples; step b trains on images [b G, (b + 1) G) of the epoch's order (G = batch_size *
+/// world_size), rank r on its rank_share of them, with the summed gradient of the ranks' shares
+/// of the loss: for the cross entropy (a mean over equal-sized images) exactly the one-process
+/// gradient with batch G; the Lovasz and generalized Dice terms are not means of per-image terms
+/// and are computed per rank. Every rank validates (the same weights, the same result); rank 0
+/// alone writes checkpoints and the export; resuming needs out_dir to be one shared folder.
+///
 /// Trains on `train`, validates on `val` each epoch. `on_epoch` (optional) is called after every
 /// epoch with the history so far (e.g. to rewrite the curve CSV/PNG). Progress lines (rate, ETA)
 /// go to `log`. `paste_sources` (optional): the instruments copy-paste compositing pastes
