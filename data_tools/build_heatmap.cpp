@@ -38,7 +38,8 @@ constexpr char kAbout[] =
     R"(build_heatmap: tool-tip frequency heatmap (the paper's domain knowledge) from surgical videos, image folders or HDF5 sequences -> HDF5 (lapfov.heatmap/1) + PNG + JSON stats)";
 
 struct Options {
-  std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats, truth;
+  std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats, truth,
+                          instruments = "tracked";
   std::vector<std::string> inputs, merge;
   int every = 1, bins = 256, threads = 1, max_frames = 0;
   bool partial = false;
@@ -91,9 +92,12 @@ void add_stats(data::HeatmapStats& a, const data::HeatmapStats& b) {
   a.missed += b.missed;
 }
 
-// The heatmap against annotated positions (--truth-points): their own density, fitted with the
-// same KDE options (its bandwidth from the points themselves), its peak and the correlation.
-json against_truth(const Options& o, const planning::DensityFit& fit, const data::HeatmapFile& f) {
+// The heatmap against annotated positions (--truth-points): their own density (the KDE options'
+// rule on the points themselves), its peak against the heatmap's, and the correlation of the two
+// densities at one bandwidth, the truth's (a few annotated frames support only that much detail;
+// the correlation of the heatmap as built is reported beside it).
+json against_truth(const Options& o, const planning::DensityFit& fit, const data::HeatmapFile& f,
+                   const planning::TipHistogram& hist) {
   const cv::Size size(f.image_width, f.image_height);
   planning::TipHistogram th(f.tip_histogram.rows);
   long outside = 0;
@@ -103,12 +107,17 @@ json against_truth(const Options& o, const planning::DensityFit& fit, const data
                                 std::to_string(size.width) + "x" + std::to_string(size.height) +
                                 " heatmap");
   const planning::DensityFit gt = planning::fit_density(th, size, o.kde);
+  planning::KdeOptions same = o.kde;
+  same.bandwidth = 0.5 * (gt.bandwidth_u + gt.bandwidth_v);
+  const planning::DensityFit at_gt = planning::fit_density(hist, size, same);
   const double diag = std::hypot(size.width, size.height);
   const double err = cv::norm(cv::Point2d(fit.peak_px - gt.peak_px));
-  const double r = planning::correlation(fit.heatmap, gt.heatmap);
+  const double r = planning::correlation(at_gt.heatmap, gt.heatmap);
+  const double r_built = planning::correlation(fit.heatmap, gt.heatmap);
   std::cerr << "[build_heatmap] against " << th.total() << " truth points (" << o.truth
             << "): peak error " << err << " px (" << 100 * err / diag
-            << " % of the diagonal), correlation " << r << "\n";
+            << " % of the diagonal), correlation " << r << " at the truth's bandwidth "
+            << same.bandwidth << " (" << r_built << " as built)\n";
   return {{"file", o.truth},
           {"points", th.total()},
           {"points_outside", outside},
@@ -116,7 +125,9 @@ json against_truth(const Options& o, const planning::DensityFit& fit, const data
           {"bandwidth", {gt.bandwidth_u, gt.bandwidth_v}},
           {"peak_error_px", err},
           {"peak_error_diag", err / diag},
-          {"correlation", r}};
+          {"correlation", r},
+          {"correlation_bandwidth", same.bandwidth},
+          {"correlation_as_built", r_built}};
 }
 
 // Fits the density to the accumulated histogram and writes HDF5 + PNG (+ JSON by the caller).
@@ -147,7 +158,7 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
     report["peak_uv"] = {(fit.peak_px.x + 0.5) / f.image_width,
                          (fit.peak_px.y + 0.5) / f.image_height};
     report["heatmap_size"] = {f.image_width, f.image_height};
-    if (!o.truth_points.empty()) report["truth"] = against_truth(o, fit, f);
+    if (!o.truth_points.empty()) report["truth"] = against_truth(o, fit, f, hist);
     // PNG over the representative frame, every tip position drawn at that frame's scale.
     const cv::Mat& rep = f.representative_rgb;
     const cv::Size draw = rep.empty() ? fit.heatmap.size() : rep.size();
@@ -205,6 +216,17 @@ int run_merge(const Options& o) {
   return 0;
 }
 
+// Centroids of the components of at least `min_area` pixels (--instruments all, largest rule).
+std::vector<planning::TipDetection> component_centroids(const cv::Mat& mask, int min_area) {
+  cv::Mat labels, st, c;
+  const int n = cv::connectedComponentsWithStats(mask != 0, labels, st, c, 8, CV_32S);
+  std::vector<planning::TipDetection> out;
+  for (int i = 1; i < n; ++i)
+    if (st.at<int>(i, cv::CC_STAT_AREA) >= min_area)
+      out.push_back({{c.at<double>(i, 0), c.at<double>(i, 1)}, st.at<int>(i, cv::CC_STAT_AREA)});
+  return out;
+}
+
 int run_build(const Options& o) {
   if (o.every < 1) throw std::invalid_argument("--every must be >= 1");
   if (o.bins < 2 || o.bins > 4096) throw std::invalid_argument("--bins must be in [2, 4096]");
@@ -220,6 +242,9 @@ int run_build(const Options& o) {
   else if (o.tip_mode != "largest" && !whole)
     throw std::invalid_argument("--tip-mode must be largest, whole or distal, got '" + o.tip_mode +
                                 "'");
+  const bool all = o.instruments == "all";
+  if (all && whole)
+    throw std::invalid_argument("--instruments all needs --tip-mode largest or distal");
   require_output_folders(o);
   // Open every input before the long work so a bad path fails in the first second.
   std::vector<std::unique_ptr<data::FrameSource>> sources;
@@ -263,6 +288,24 @@ int run_build(const Options& o) {
       if (k == 0 && (f.representative_rgb.empty() || index <= mid))
         rgb.copyTo(f.representative_rgb);
       const cv::Mat mask = seg.predict_mask(rgb);
+      if (all) {  // every instrument's tip, no tracking
+        const int min_area = static_cast<int>(std::ceil(track.min_area_frac * rgb.total()));
+        const auto tips = track.rule == planning::TipRule::kDistal
+                              ? planning::distal_tip_points(mask, min_area)
+                              : component_centroids(mask, min_area);
+        int used = 0;
+        for (const auto& t : tips) {
+          if (t.area_px > track.max_area_frac * rgb.total()) continue;
+          const cv::Point2d uv = planning::normalise_px(t.px, rgb.size());
+          if (!hist.add(uv)) continue;
+          ++used;
+          points.insert(points.end(), {uv.x, uv.y, static_cast<double>(index), 1.0});
+        }
+        ++(used > 0 ? s.detections : s.missed);
+        s.frames_used += used > 0;
+        prog.advance(1, "det " + std::to_string(s.detections));
+        continue;
+      }
       planning::TipObservation obs;
       if (whole) {
         const auto tip = perception::tip_point(mask, perception::TipMode::kWholeMask);
@@ -353,6 +396,11 @@ void add_options(CLI::App& app, Options& o) {
       "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
       "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
       "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)");
+  app.add_option("--instruments", o.instruments,
+                 "tracked: one tip per frame, the tracked instrument's, as deploy follows it | "
+                 "all: every instrument's tip in every frame (no tracking; with distal, merged "
+                 "masks of crossing instruments are split by where each enters the view)")
+      ->check(CLI::IsMember({"tracked", "all"}));
   app.add_option("--max-jump", o.track.max_jump_diag_per_frame,
                  "reject a tip farther than this from the last one [fraction of the image "
                  "diagonal per frame]; 0 = off");

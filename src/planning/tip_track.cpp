@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <queue>
 #include <stdexcept>
 #include <string>
 
@@ -39,48 +40,95 @@ void TipTrackOptions::validate() const {
 
 namespace {
 
-// The farthest pixel of component `label` from where it enters the view (the mean of its
-// pixels nearest the edge of the view: the image border, or the field stop where there is one;
-// whole pixels of distance, so a straight border gives a run of equally near pixels).
-cv::Point2d distal_point(const cv::Mat& labels, const cv::Mat& stats, int label,
-                         const std::optional<FieldStop>& stop) {
+// Component `label` walked from where it enters the view (geodesic, 8-connected steps of 1 and
+// sqrt 2): the entry is its pixels nearest the edge of the view (the image border, or the field
+// stop where there is one; whole pixels of distance, so a straight border gives a run of equally
+// near pixels), split into runs (closer than 3 px joined). Each pixel belongs to the run it is
+// nearest along the component; each run's part gives its farthest pixel, its area and that
+// walk's length. Along the component rather than straight, so that a hook's bent end is its tip
+// and, where two instruments cross and their masks merge, each shaft is walked from its entry.
+struct EntryPart {
+  cv::Point2d tip;
+  int area_px = 0;
+  float length = 0.f;
+};
+
+std::vector<EntryPart> entry_parts(const cv::Mat& labels, const cv::Mat& stats, int label,
+                                   const std::optional<FieldStop>& stop) {
   const cv::Rect box(stats.at<int>(label, cv::CC_STAT_LEFT), stats.at<int>(label, cv::CC_STAT_TOP),
                      stats.at<int>(label, cv::CC_STAT_WIDTH),
                      stats.at<int>(label, cv::CC_STAT_HEIGHT));
+  cv::Mat edge(box.size(), CV_32S, cv::Scalar(-1));  // whole-pixel distance to the view's edge
   int min_border = std::numeric_limits<int>::max();
-  cv::Point2d entry(0, 0);
-  int on_border = 0;
-  for (int y = box.y; y < box.br().y; ++y) {
-    const int* l = labels.ptr<int>(y);
-    for (int x = box.x; x < box.br().x; ++x) {
-      if (l[x] != label) continue;
-      const int d = static_cast<int>(distance_to_view_edge(cv::Point2d(x, y), labels.size(), stop));
-      if (d < min_border) {
-        min_border = d;
-        entry = {0, 0};
-        on_border = 0;
-      }
-      if (d == min_border) {
-        entry += cv::Point2d(x, y);
-        ++on_border;
-      }
-    }
-  }
-  entry *= 1.0 / on_border;
-  double far = -1.0;
-  cv::Point2d best;
-  for (int y = box.y; y < box.br().y; ++y) {
-    const int* l = labels.ptr<int>(y);
-    for (int x = box.x; x < box.br().x; ++x)
+  for (int y = 0; y < box.height; ++y) {
+    const int* l = labels.ptr<int>(box.y + y) + box.x;
+    for (int x = 0; x < box.width; ++x)
       if (l[x] == label) {
-        const double d = std::hypot(x - entry.x, y - entry.y);
-        if (d > far) {
-          far = d;
-          best = {static_cast<double>(x), static_cast<double>(y)};
+        const int d = static_cast<int>(
+            distance_to_view_edge(cv::Point2d(box.x + x, box.y + y), labels.size(), stop));
+        edge.at<int>(y, x) = d;
+        min_border = std::min(min_border, d);
+      }
+  }
+  // Entry runs: the nearest pixels, dilated by 1 px (3 px gaps join), labelled.
+  cv::Mat entry = (edge == min_border), runs;
+  cv::dilate(entry, entry, cv::Mat(), cv::Point(-1, -1), 1);
+  const int n_runs = cv::connectedComponents(entry, runs, 8, CV_32S) - 1;
+  // Multi-source Dijkstra: each pixel's distance to, and run of, its nearest entry.
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  std::vector<float> dist(static_cast<size_t>(box.area()), kInf);
+  std::vector<int> owner(static_cast<size_t>(box.area()), -1);
+  using Item = std::pair<float, int>;  // (distance, index in the box)
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  for (int i = 0; i < box.area(); ++i)
+    if (edge.at<int>(i / box.width, i % box.width) == min_border) {
+      dist[i] = 0.f;
+      owner[i] = runs.at<int>(i / box.width, i % box.width) - 1;
+      queue.push({0.f, i});
+    }
+  std::vector<EntryPart> parts(static_cast<size_t>(n_runs));
+  std::vector<int> far(static_cast<size_t>(n_runs), -1);
+  while (!queue.empty()) {
+    const auto [d, i] = queue.top();
+    queue.pop();
+    if (d > dist[i]) continue;
+    const int r = owner[i];
+    ++parts[r].area_px;
+    if (far[r] < 0 || d > dist[far[r]]) far[r] = i;
+    const int bx = i % box.width, by = i / box.width;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = bx + dx, ny = by + dy;
+        if ((dx == 0 && dy == 0) || nx < 0 || ny < 0 || nx >= box.width || ny >= box.height ||
+            edge.at<int>(ny, nx) < 0)
+          continue;
+        const float nd = d + (dx != 0 && dy != 0 ? 1.41421356f : 1.f);
+        const int j = ny * box.width + nx;
+        if (nd < dist[j]) {
+          dist[j] = nd;
+          owner[j] = r;
+          queue.push({nd, j});
         }
       }
   }
-  return best;
+  std::vector<EntryPart> out;
+  for (int r = 0; r < n_runs; ++r)
+    if (far[r] >= 0) {
+      parts[r].tip = {static_cast<double>(box.x + far[r] % box.width),
+                      static_cast<double>(box.y + far[r] / box.width)};
+      parts[r].length = dist[far[r]];
+      out.push_back(parts[r]);
+    }
+  return out;
+}
+
+// The component's tip: the far end of its longest walk from an entry.
+cv::Point2d distal_point(const cv::Mat& labels, const cv::Mat& stats, int label,
+                         const std::optional<FieldStop>& stop) {
+  const std::vector<EntryPart> parts = entry_parts(labels, stats, label, stop);
+  return std::max_element(parts.begin(), parts.end(),
+                          [](const auto& a, const auto& b) { return a.length < b.length; })
+      ->tip;
 }
 
 int largest_component(const cv::Mat& stats, int n) {
@@ -108,6 +156,22 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
   det.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
   det.px = distal_point(labels, stats, best, stop);
   return det;
+}
+
+std::vector<TipDetection> distal_tip_points(const cv::Mat& mask, int min_area_px,
+                                            const std::optional<FieldStop>& stop) {
+  check_mask(mask, "distal_tip_points");
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask != 0, labels, stats, centroids, 8, CV_32S);
+  std::vector<TipDetection> tips;
+  for (int i = 1; i < n; ++i) {
+    if (stats.at<int>(i, cv::CC_STAT_AREA) < min_area_px) continue;
+    for (const EntryPart& p : entry_parts(labels, stats, i, stop))
+      if (p.area_px >= min_area_px) tips.push_back({p.tip, p.area_px});
+  }
+  std::sort(tips.begin(), tips.end(),
+            [](const TipDetection& a, const TipDetection& b) { return a.area_px > b.area_px; });
+  return tips;
 }
 
 struct TipTracker::Impl {

@@ -183,6 +183,15 @@ TEST_F(BuildHeatmap, TruthPointsScoreTheHeatmapAgainstAnnotatedPositions) {
   EXPECT_EQ(same["points"].get<double>(), 400);
   EXPECT_GE(same["correlation"].get<double>(), 0.9) << same.dump();
   EXPECT_LE(same["peak_error_diag"].get<double>(), 0.05) << same.dump();
+  // Every instrument's tip: one disc per frame, so the same positions as the tracked run.
+  EXPECT_EQ(
+      tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
+           " --instruments all --truth-points " + path("truth.csv") + " --out " + path("all.h5")),
+      0);
+  std::ifstream all_js(path("all.json"));
+  const auto all = nlohmann::json::parse(all_js);
+  EXPECT_GE(all["stats"]["detections"].get<int>(), 198);
+  EXPECT_GE(all["truth"]["correlation"].get<double>(), 0.9) << all["truth"].dump();
   const auto corner = truth_of("corner.csv");
   EXPECT_LT(corner["correlation"].get<double>(), 0.2) << corner.dump();
   EXPECT_GT(corner["peak_error_diag"].get<double>(), 0.3) << corner.dump();
@@ -294,6 +303,12 @@ TEST_F(BuildHeatmap, BadInputFailsWithOneClearLine) {
                      path("x.h5"),
                  &err),
             2);
+  EXPECT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
+                     " --instruments all --tip-mode whole --out " + path("x.h5"),
+                 &err),
+            2);
+  EXPECT_NE(err.find("--instruments all needs --tip-mode largest or distal"), std::string::npos)
+      << err;
   // Not a heatmap file handed to --merge (NaN / wrong size at load: test_heatmap_io).
   EXPECT_EQ(tool("--merge " + path("junk.mp4") + " --out " + path("x.h5"), &err), 2);
   EXPECT_NE(err.find("junk.mp4: not an HDF5 file"), std::string::npos) << err;

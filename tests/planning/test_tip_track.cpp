@@ -122,6 +122,38 @@ TEST(DistalTip, FarEndOfAnInstrumentEnteringFromTheBorder) {
   EXPECT_LT(cv::norm(distal_tip_point(shaft)->px - cv::Point2d(60, 50)), 4.0);
 }
 
+// Walking along the mask: a hook's bent end is its tip (straight-line distance would take the
+// bend), and two crossing instruments whose masks merge give one tip each.
+TEST(DistalTip, WalksAlongTheInstrumentAndSplitsCrossingOnes) {
+  cv::Mat hook = cv::Mat::zeros(120, 160, CV_8UC1);
+  cv::line(hook, {50, 0}, {50, 90}, cv::Scalar(1), 5);   // shaft down from the top border
+  cv::line(hook, {50, 90}, {75, 90}, cv::Scalar(1), 5);  // the bend
+  cv::line(hook, {75, 90}, {75, 50}, cv::Scalar(1), 5);  // the hook's end, back up
+  const auto h = distal_tip_point(hook);
+  ASSERT_TRUE(h);
+  EXPECT_LT(cv::norm(h->px - cv::Point2d(75, 50)), 4.0) << h->px;
+  // Two shafts from the top border, crossing at about (80, 60): A ends at (130, 100), B at
+  // (30, 110). One component; each part walked from its own entry.
+  cv::Mat cross = cv::Mat::zeros(120, 160, CV_8UC1);
+  cv::line(cross, {20, 0}, {130, 100}, cv::Scalar(1), 7);
+  cv::line(cross, {140, 0}, {30, 110}, cv::Scalar(1), 5);
+  const auto tips = distal_tip_points(cross, 50);
+  ASSERT_EQ(tips.size(), 2u);
+  std::vector<cv::Point2d> want{{130, 100}, {30, 110}};
+  for (const auto& w : want) {
+    double best = 1e9;
+    for (const auto& t : tips) best = std::min(best, cv::norm(t.px - w));
+    EXPECT_LT(best, 5.0) << "no tip near " << w;
+  }
+  EXPECT_GE(tips[0].area_px, tips[1].area_px);  // largest first: A is the thicker
+  // A speck under the minimum area gives nothing; an empty mask gives nothing.
+  cv::Mat speck = cv::Mat::zeros(50, 50, CV_8UC1);
+  cv::circle(speck, {25, 25}, 2, cv::Scalar(1), cv::FILLED);
+  EXPECT_TRUE(distal_tip_points(speck, 50).empty());
+  EXPECT_TRUE(distal_tip_points(cv::Mat::zeros(10, 10, CV_8UC1), 1).empty());
+  EXPECT_THROW(distal_tip_points(cv::Mat(), 1), std::invalid_argument);
+}
+
 // The mask path (what deploy and build_heatmap both run): component choice while locked, the
 // jump gate, re-acquisition, and the distal rule.
 namespace {

@@ -15,6 +15,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -73,14 +74,25 @@ struct TipObservation {
 };
 
 /// Tip of an instrument from a whole-instrument mask (e.g. CholecSeg8k labels, where the centroid
-/// lies mid-shaft): in the largest 8-connected component, the pixel farthest from where that
-/// component enters the image (the mean of its pixels nearest the image border: on it when the
-/// component touches it, else the end of a partly segmented shaft nearest the border). With the
-/// video's circular field stop, "border" is the edge of the visible region: the circle, or the
-/// image border where the circle leaves the frame (distance_to_view_edge). nullopt for an empty
-/// mask. `mask`: CV_8UC1, non-zero = instrument.
+/// lies mid-shaft): in the largest 8-connected component, the pixel farthest, walking along the
+/// component (8-connected geodesic distance), from where it enters the image (its pixels nearest
+/// the image border: on it when the component touches it, else the end of a partly segmented
+/// shaft nearest the border). A hook's bent end is found at its end, not at the bend; where two
+/// crossing instruments' masks merge, each part is walked from its own entry (see
+/// distal_tip_points) and the longer walk gives the tip. With the video's circular field stop,
+/// "border" is the edge of the visible region: the circle, or the image border where the circle
+/// leaves the frame (distance_to_view_edge). nullopt for an empty mask. `mask`: CV_8UC1,
+/// non-zero = instrument.
 std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
                                              const std::optional<FieldStop>& stop = std::nullopt);
+
+/// Every instrument's tip: each component of at least `min_area_px` pixels is split among the
+/// places where it enters the view (runs of its pixels nearest the edge, runs closer than 3 px
+/// joined), each pixel going to the entry nearest along the component; each part of at least
+/// `min_area_px` pixels gives its farthest pixel (area_px: the part's). Two instruments whose
+/// masks merge where they cross give two tips. Sorted by area, largest first.
+std::vector<TipDetection> distal_tip_points(const cv::Mat& mask, int min_area_px,
+                                            const std::optional<FieldStop>& stop = std::nullopt);
 
 class TipTracker {
  public:
