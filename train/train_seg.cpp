@@ -144,6 +144,10 @@ void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {
   app.add_option("--aug-motion-blur-px", a.motion_blur_max_px, "max motion blur length [px]");
   app.add_option("--aug-field-stop-p", a.field_stop_p,
                  "probability of a random circular field stop (mask cleared outside)");
+  app.add_option("--aug-recolour-p", a.recolour_p,
+                 "probability that the instrument pixels get their own grey/gain/offset");
+  app.add_option("--aug-recolour-gain", a.recolour_gain, "max instrument gain factor (and 1/g)");
+  app.add_option("--aug-recolour-offset", a.recolour_offset, "max |instrument offset| [0,1 units]");
   app.add_option("--aug-jpeg-p", a.jpeg_p, "JPEG round-trip probability");
   app.add_option("--aug-jpeg-quality-min", a.jpeg_quality_min, "min JPEG quality (max 95)");
   app.add_option("--aug-paste-p", a.paste_p,

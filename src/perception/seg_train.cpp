@@ -29,9 +29,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(AugmentOptions, enabled, hflip_p, vflip_p, sc
                                    blur_p, blur_sigma_max_px, noise_sigma_max, crop_height,
                                    crop_width, crop_tip_p, channel_gain, blood_p, blood_max, haze_p,
                                    haze_max, specular_p, specular_max, motion_blur_p,
-                                   motion_blur_max_px, field_stop_p, jpeg_p, jpeg_quality_min,
-                                   paste_p, paste_max, paste_scale_min, paste_scale_max,
-                                   paste_rotate_deg)
+                                   motion_blur_max_px, field_stop_p, recolour_p, recolour_gain,
+                                   recolour_offset, jpeg_p, jpeg_quality_min, paste_p, paste_max,
+                                   paste_scale_min, paste_scale_max, paste_rotate_deg)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SegEpochRecord, epoch, train_loss, train_ce, train_lovasz,
                                    train_gdl, val_loss, val_iou, val_dice, val_itpa, epoch_time_s)
 using nlohmann::json;
