@@ -160,6 +160,9 @@ struct Deployment::Impl {
   ctl::ControlModel control;
   std::unique_ptr<robot::RobotBackend> backend;
   robot::DryRobot* dry = nullptr;
+  // A front end's camera and robot link (FrontEnd), taken over by open_source / make_backend.
+  std::unique_ptr<data::LiveCamera> front_camera;
+  std::unique_ptr<robot::RobotBackend> front_backend;
   std::unique_ptr<robot::UdpSender> udp;
   cv::VideoWriter video;
 
@@ -167,7 +170,10 @@ struct Deployment::Impl {
   void load_models();
   void make_target();
   void make_backend();
-  void perception_loop(Shared& sh, RunLog& log, std::string& error);
+  void place_at_arm(robot::RobotBackend& arm);
+  void setup(const DeployConfig& config);
+  void perception_loop(Shared& sh, RunLog& log, std::string& error,
+                       const std::function<void(const FrameStat&)>& frame_done);
   void process_frame(Shared& sh, TipStep& step, const data::SourceFrame& f, Measurement& m,
                      RunLog& log, FrameStat& st);
   void publish_invalid(Shared& sh, Measurement& m, FrameStat& st, FrameFault why, RunLog& log);
@@ -218,7 +224,8 @@ void Deployment::Impl::open_source() {
   } else if (cfg.live_camera()) {
     data::CameraOptions co;
     co.reconnect_interval_s = 0.0;  // a disconnect or the end of the stream ends the run
-    auto live = data::open_camera(cfg.input, co);
+    std::unique_ptr<data::LiveCamera> live =
+        front_camera ? std::move(front_camera) : data::open_camera(cfg.input, co);
     camera = live.get();
     source = std::move(live);
   } else {
@@ -249,7 +256,7 @@ void Deployment::Impl::open_source() {
   trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
   plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, cfg.target_depth_m));
   plane_n = -T_base_cam0.block<3, 1>(0, 2);
-  if (cfg.dry_run())
+  if (cfg.dry_run() && !front_backend)
     scene_note = std::string(cfg.live_camera() ? "live camera" : "recorded source") +
                  ": the robot is not driven (dry run on the " +
                  (cfg.source == SourceKind::kHdf5 ? "logged" : "start") + " pose)";
@@ -282,9 +289,34 @@ void Deployment::Impl::make_target() {
   target_source = "view generator over " + cfg.heatmap;
 }
 
+// The scene is built around the arm's actual pose: move it rigidly onto the real camera.
+void Deployment::Impl::place_at_arm(robot::RobotBackend& arm) {
+  robot::RobotState s0;
+  if (arm.read_state(s0) != robot::BackendStatus::kOk)
+    throw std::runtime_error(std::string("no state from the robot (") + arm.name() + ")");
+  const Mat4 T_fix = s0.T_base_ee * T_ee_cam * core::inverse(T_base_cam0);
+  if (scene) {
+    sim::move_scene(*scene, T_fix);
+    trocar = scene->scope_trocar;
+    T_base_cam0 = scene->T_base_cam0;
+  } else {  // a live camera: the trocar --insertion behind the lens where the arm stands
+    T_base_cam0 = s0.T_base_ee * T_ee_cam;
+    trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
+  }
+  plane_p = core::transform_point(T_fix, plane_p);
+  plane_n = T_fix.topLeftCorner<3, 3>() * plane_n;
+}
+
 void Deployment::Impl::make_backend() {
   const double dt = 1.0 / cfg.rate_hz;
-  if (cfg.dry_run()) {
+  if (front_backend) {
+    place_at_arm(*front_backend);
+    backend = std::move(front_backend);
+    // A front end's dry robot follows the frames' poses, as the dry run of a recording does.
+    dry = dynamic_cast<robot::DryRobot*>(backend.get());
+    if (cfg.backend == BackendKind::kUdp)
+      udp = std::make_unique<robot::UdpSender>(cfg.udp_host, cfg.udp_port);
+  } else if (cfg.dry_run()) {
     auto d = std::make_unique<robot::DryRobot>(T_base_cam0 * core::inverse(T_ee_cam), dt);
     dry = d.get();
     backend = std::move(d);
@@ -308,27 +340,26 @@ void Deployment::Impl::make_backend() {
     uo.stop_accel_mps2 = cfg.limits.max_linear_accel_mps2;  // stopl at the limiter's limit
     uo.ur5 = ur5;
     auto ur = std::make_unique<robot::UrScriptRobot>(uo);
-    // The scene is built around the arm's actual pose: move it rigidly onto the real camera.
-    robot::RobotState s0;
-    if (ur->read_state(s0) != robot::BackendStatus::kOk)
-      throw std::runtime_error("no state from the UR controller at " + cfg.ur_host);
-    const Mat4 T_fix = s0.T_base_ee * T_ee_cam * core::inverse(T_base_cam0);
-    if (scene) {
-      sim::move_scene(*scene, T_fix);
-      trocar = scene->scope_trocar;
-      T_base_cam0 = scene->T_base_cam0;
-    } else {  // a live camera: the trocar --insertion behind the lens where the arm stands
-      T_base_cam0 = s0.T_base_ee * T_ee_cam;
-      trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
-    }
-    plane_p = core::transform_point(T_fix, plane_p);
-    plane_n = T_fix.topLeftCorner<3, 3>() * plane_n;
+    place_at_arm(*ur);
     backend = std::move(ur);
   }
 }
 
 Deployment::Deployment(const DeployConfig& config) : impl_(std::make_unique<Impl>()) {
-  Impl& d = *impl_;
+  impl_->setup(config);
+}
+
+Deployment::Deployment(const DeployConfig& config, FrontEnd front)
+    : impl_(std::make_unique<Impl>()) {
+  if (config.source != SourceKind::kCamera || !front.camera)
+    throw std::invalid_argument("a front end needs --source camera and its camera");
+  impl_->front_camera = std::move(front.camera);
+  impl_->front_backend = std::move(front.backend);
+  impl_->setup(config);
+}
+
+void Deployment::Impl::setup(const DeployConfig& config) {
+  Impl& d = *this;
   d.cfg = config;
   d.cfg.script.duration_s = config.duration_s;
   d.cfg.validate();
@@ -354,8 +385,10 @@ Deployment::Deployment(const DeployConfig& config) : impl_(std::make_unique<Impl
   d.control.ur5 = d.ur5;
   d.control.ref = ctl::reference_grid(d.plane_p, d.plane_n, d.T_base_cam0, 7, 0.01);
   if (!d.cfg.video_out.empty()) {
-    d.video.open(d.cfg.video_out, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), camera_rate_hz(),
-                 cv::Size(d.cam.width, d.cam.height));
+    d.video.open(
+        d.cfg.video_out, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+        d.cfg.source != SourceKind::kSim ? d.source->nominal_rate_hz() : d.cfg.camera_rate_hz,
+        cv::Size(d.cam.width, d.cam.height));
     if (!d.video.isOpened())
       throw std::invalid_argument("--video " + d.cfg.video_out + ": cannot open for writing");
   }
@@ -453,7 +486,8 @@ void Deployment::Impl::process_frame(Shared& sh, TipStep& step, const data::Sour
   log.last_frame = bgr;
 }
 
-void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& error) {
+void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& error,
+                                       const std::function<void(const FrameStat&)>& frame_done) {
   try {
     TipStepOptions to = TipStepOptions::online(cfg.tip_gate_px, {cam.width, cam.height});
     to.track.rule = cfg.tip_rule;
@@ -510,6 +544,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         log.camera_frames = f.index + 1;
       }
       st.t_capture_s = m.t_capture_s;
+      if (!ended && cfg.recorded()) st.source_frame = f.index;
       if (ended && !live) {
         sh.source_ended = true;
         break;
@@ -527,8 +562,14 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
       }
       // A live camera's latency runs from the frame's capture (grab() waits for the next one).
       st.latency_ms = camera && !ended ? 1e3 * data::capture_age_s(f) : ms_since(t0);
-      const std::lock_guard<std::mutex> lock(sh.frames_mutex);
-      log.frames.push_back(st);
+      st.target_u_px = m.target_px.x();
+      st.target_v_px = m.target_px.y();
+      st.target_depth_m = m.target_depth_m;
+      {
+        const std::lock_guard<std::mutex> lock(sh.frames_mutex);
+        log.frames.push_back(st);
+      }
+      if (frame_done) frame_done(st);
     }
   } catch (const std::exception& e) {
     error = e.what();
@@ -713,7 +754,7 @@ RunLog Deployment::run(const RunHooks& hooks) {
       sh.sink_failed = true;
     }
   };
-  std::thread perception([&] { d.perception_loop(sh, log, error); });
+  std::thread perception([&] { d.perception_loop(sh, log, error, hooks.frame_done); });
   std::thread control([&] { d.control_loop(sh, log, data, hooks.stop); });
   auto last_flush = Clock::now();
   while (!sh.stop.load()) {

@@ -24,6 +24,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "lapfov/data/frame_source.hpp"
+#include "lapfov/robot/backend.hpp"
 #include "lapfov/runtime/deploy_config.hpp"
 #include "lapfov/runtime/run_log.hpp"
 
@@ -34,6 +36,7 @@ struct FrameStat {
   double t_capture_s = 0;
   /// A live camera: the frame's capture stamp on the host monotonic clock [s] and its running
   /// index among the frames the camera captured (a jump of k: k - 1 dropped); NaN / -1 otherwise.
+  /// A recording: source_frame is the frame's index in it (data::SourceFrame::index).
   double host_stamp_s = NAN;
   long source_frame = -1;
   double latency_ms = 0, grab_ms = 0, seg_ms = 0, depth_ms = 0;
@@ -43,6 +46,8 @@ struct FrameStat {
   double gt_depth_m = NAN;
   double tip_u_px = NAN, tip_v_px = NAN, depth_m = NAN;  ///< measured
   double gt_tip_u_px = NAN, gt_tip_v_px = NAN;
+  /// The target the frame's measurement carried (view generator or fixed) [px], [m].
+  double target_u_px = NAN, target_v_px = NAN, target_depth_m = NAN;
   int fault = 0;  ///< FrameFault: why the frame gave no measurement beyond "no tip"
 };
 
@@ -102,6 +107,23 @@ struct RunHooks {
   const std::atomic<int>* stop = nullptr;
   RunLogSink* sink = nullptr;  ///< streamed records (may be null)
   double flush_period_s = 0.25;
+  /// Called from the perception thread right after each frame is measured (before the next is
+  /// grabbed), with its complete record: a front end publishes the measurement from it (the ROS
+  /// node's tip, target and depth). Keep it short; an exception ends the run as a perception
+  /// failure.
+  std::function<void(const FrameStat&)> frame_done;
+};
+
+/// What a front end that owns the camera link and, optionally, the robot link hands to a
+/// Deployment (the ROS node): the config's source must be SourceKind::kCamera, with frames from
+/// `camera` instead of data::open_camera; `backend` (may be null: the config's own, a dry robot
+/// for --backend sim) replaces the config's robot backend, and the scene is placed where it
+/// stands at the start, as for a UR arm (its read_state must answer then). A robot::DryRobot
+/// there follows the frames' poses (SourceFrame::has_pose), as in the dry run of a recording;
+/// --backend udp still sends the tip packets.
+struct FrontEnd {
+  std::unique_ptr<data::LiveCamera> camera;
+  std::unique_ptr<robot::RobotBackend> backend;
 };
 
 class Deployment {
@@ -110,6 +132,9 @@ class Deployment {
   /// and connects the backend. Throws std::invalid_argument / data::DataError on bad input and
   /// std::runtime_error when a robot does not answer.
   explicit Deployment(const DeployConfig& config);
+  /// The same around a front end's camera and robot link (FrontEnd). Throws
+  /// std::invalid_argument when the config's source is not kCamera or `front.camera` is null.
+  Deployment(const DeployConfig& config, FrontEnd front);
   ~Deployment();
   Deployment(const Deployment&) = delete;
   Deployment& operator=(const Deployment&) = delete;
