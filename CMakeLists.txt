@@ -13,6 +13,7 @@ option(LAPFOV_WITH_TORCH "Build the perception layer and its tools (needs LibTor
 option(LAPFOV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LAPFOV_BUILD_BENCH "Build the Google Benchmark harnesses" ON)
 option(LAPFOV_BUILD_FUZZ "Build the libFuzzer targets under fuzz/ (clang; scripts/fuzz.sh)" OFF)
+option(LAPFOV_WITH_ROS "Build the ROS 1 node and rosbag import where Debian's ROS 1 is found" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -57,6 +58,14 @@ add_subdirectory(src)
 add_subdirectory(data_tools)
 add_subdirectory(train)
 add_subdirectory(deploy)
+# The ROS 1 front end (lapfov_ros, import_rosbag): built when Debian's ROS 1 packages are found;
+# without them its tests report themselves skipped (tests/ros).
+set(Ros1_FOUND FALSE)
+set(Ros1_MISSING "the search was disabled")
+if(LAPFOV_WITH_ROS)
+  find_package(Ros1)
+endif()
+add_subdirectory(ros)
 
 if(LAPFOV_BUILD_TESTS)
   enable_testing()

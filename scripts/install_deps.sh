@@ -20,6 +20,10 @@ PKGS=(
   clang-14 libfuzzer-14-dev  # scripts/fuzz.sh: libFuzzer (-fsanitize=fuzzer) with ASan/UBSan
   libopenblas0-pthread
   python3 python3-torch python3-numpy
+  # ROS 1 (lapfov_ros, import_rosbag, tests/ros; docs/ros.md): ~232 MB, ~1 min to install
+  libroscpp-dev librosbag-dev libtf2-ros-dev libsensor-msgs-dev libgeometry-msgs-dev
+  libdiagnostic-msgs-dev libcv-bridge-dev ros-core
+  python3-rosbag python3-sensor-msgs python3-geometry-msgs python3-tf2-msgs  # tests/ros/write_bag.py
 )
 
 missing=()

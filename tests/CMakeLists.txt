@@ -8,3 +8,4 @@ if(LAPFOV_WITH_TORCH)
   add_subdirectory(perception)
   add_subdirectory(runtime)
 endif()
+add_subdirectory(ros)  # the ROS 1 front end, or one test saying it is skipped
