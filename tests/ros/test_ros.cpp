@@ -24,6 +24,7 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PointStamped.h>
+#include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TwistStamped.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
@@ -31,6 +32,7 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
 #include <sensor_msgs/image_encodings.h>
 #include <tf2_msgs/TFMessage.h>
 #include <nlohmann/json.hpp>
@@ -292,6 +294,69 @@ TEST_F(Ros, ABagWrittenByPython3RosbagReprojectsAsSynthPhantomsOwnFile) {
   std::cout << "[ros] python3-rosbag bag: warp_check mean error " << imported
             << ", synth_phantom's own file " << own << ", largest pose difference " << worst
             << "\n";
+}
+
+// The same images with the arm's joints (UR JointState, names shuffled as a driver may) and its
+// flange pose (PoseStamped) instead of tf: both import with the pose at each image's stamp.
+TEST_F(Ros, ImportsPosesFromJointStatesAndPoseStamped) {
+  const Phantom ph;
+  write_calibration(p("cal.yaml"), ph);
+  const char* names[6] = {"elbow_joint",   "shoulder_lift_joint", "shoulder_pan_joint",
+                          "wrist_1_joint", "wrist_2_joint",       "wrist_3_joint"};
+  const int order[6] = {2, 1, 0, 3, 4, 5};  // names[i] is UR5 joint order[i]
+  auto q_at = [&](double t) {
+    core::Vec6 q = ph.scene.q0;
+    q(0) += 0.03 * t;
+    q(4) -= 0.02 * t;
+    return q;
+  };
+  cv::Mat rgb(ph.cam.height, ph.cam.width, CV_8UC3, cv::Scalar(90, 60, 40));
+  {
+    rosbag::Bag b(p("j.bag"), rosbag::bagmode::Write);
+    for (int k = 0; k <= 100; ++k) {
+      const double t = k / 125.0;
+      sensor_msgs::JointState js;
+      js.header.stamp = bag_time(t);
+      const core::Vec6 q = q_at(t);
+      for (int i = 0; i < 6; ++i) {
+        js.name.push_back(names[i]);
+        js.position.push_back(q(order[i]));
+      }
+      b.write("/joint_states", bag_time(t), js);
+      geometry_msgs::PoseStamped ps;
+      ps.header.stamp = bag_time(t);
+      ps.header.frame_id = "base";
+      const geometry_msgs::Transform tr = ros1::to_transform(control::ur5_forward(ph.ur5, q));
+      ps.pose.position.x = tr.translation.x;
+      ps.pose.position.y = tr.translation.y;
+      ps.pose.position.z = tr.translation.z;
+      ps.pose.orientation = tr.rotation;
+      b.write("/tool_pose", bag_time(t), ps);
+    }
+    for (int i = 0; i < 10; ++i) {
+      const double t = 0.01 + i / kRate;
+      b.write("/camera/camera_info", bag_time(t), info_msg(ph.cam, bag_time(t)));
+      b.write("/camera/image_raw", bag_time(t), image_msg(rgb, bag_time(t)));
+    }
+  }
+  for (const std::string poses : {"joints", "pose"}) {
+    const ToolRun r =
+        run_command(import(p("j.bag"), p(poses + ".h5"), "--poses " + poses), p(poses + ".log"));
+    ASSERT_EQ(r.code, 0) << r.output;
+    const data::SequenceFile f(p(poses + ".h5"));
+    ASSERT_EQ(f.meta("bag000").num_frames, 10);
+    double worst = 0;
+    for (int i = 0; i < 10; ++i) {
+      const double t = f.timestamps("bag000")[static_cast<std::size_t>(i)] - kBag0;
+      const core::Mat4 truth = control::ur5_forward(ph.ur5, q_at(t));
+      worst = std::max(
+          worst,
+          (f.poses("bag000")[static_cast<std::size_t>(i)] - truth).topRightCorner<3, 1>().norm());
+    }
+    // The joints move linearly, the interpolation is geodesic in SE(3): equal to ~1e-8 m here.
+    EXPECT_LT(worst, 1e-6) << poses;
+    std::cout << "[ros] --poses " << poses << ": within " << worst << " m of the UR5 model\n";
+  }
 }
 
 TEST_F(Ros, BadBagsAreOneClearErrorEach) {
