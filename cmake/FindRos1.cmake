@@ -14,8 +14,8 @@ if(PKG_CONFIG_FOUND)
                     geometry_msgs diagnostic_msgs tf2_msgs roslz4)
 endif()
 if(NOT ROS1_PC_FOUND)
-  list(APPEND Ros1_MISSING "pkg-config: roscpp tf2_ros cv_bridge sensor_msgs geometry_msgs "
-                           "diagnostic_msgs tf2_msgs roslz4")
+  list(APPEND Ros1_MISSING
+       "pkg-config: roscpp tf2_ros cv_bridge sensor_msgs geometry_msgs diagnostic_msgs tf2_msgs roslz4")
 endif()
 set(_ros1_incs "")
 foreach(_h rosbag/bag.h pluginlib/class_loader.hpp class_loader/class_loader.hpp
