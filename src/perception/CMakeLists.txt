@@ -13,7 +13,8 @@ lapfov_library(perception
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 # Data-parallel training (distributed.cpp) runs on LibTorch's own c10d: ProcessGroupGloo needs the
 # Gloo headers (Debian: libgloo-dev) and USE_C10D_GLOO. Without them the trainers train in one
-# process and refuse WORLD_SIZE > 1, and the distributed tests skip, saying why.
+# process and refuse WORLD_SIZE > 1, and the distributed tests skip, saying why. A CUDA LibTorch
+# would add USE_C10D_NCCL here for distributed.cpp's ProcessGroupNCCL branch (Debian's has no CUDA).
 find_package(Gloo CONFIG QUIET)
 find_file(LAPFOV_C10D_GLOO_HEADER torch/csrc/distributed/c10d/ProcessGroupGloo.hpp
   PATHS ${TORCH_INCLUDE_DIRS} NO_DEFAULT_PATH)

@@ -8,6 +8,7 @@
 #include <torch/torch.h>
 
 #ifdef LAPFOV_HAVE_C10D_GLOO
+#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 #endif
@@ -61,6 +62,8 @@ void DistributedOptions::read_environment(const std::function<const char*(const 
   o.local_rank = integer("LOCAL_RANK", 0);
   o.master_port = integer("MASTER_PORT", o.master_port);
   if (!get("MASTER_ADDR").empty()) o.master_addr = get("MASTER_ADDR");
+  o.agent_store = get("TORCHELASTIC_USE_AGENT_STORE") == "True";
+  o.restart_count = integer("TORCHELASTIC_RESTART_COUNT", 0);
   o.validate();
   *this = o;
 }
@@ -166,11 +169,14 @@ ProcessGroup::ProcessGroup(const DistributedOptions& options) : impl_(std::make_
   try {
     c10d::TCPStoreOptions so;
     so.port = static_cast<std::uint16_t>(options.master_port);
-    so.isServer = options.rank == 0;
+    so.isServer = options.rank == 0 && !options.agent_store;
     so.numWorkers = static_cast<std::size_t>(options.world_size);
-    so.waitWorkers = true;
+    so.waitWorkers = true;  // every rank checks in; the server waits for all of them
     so.timeout = m.timeout;
     m.store = c10::make_intrusive<c10d::TCPStore>(options.master_addr, so);
+    if (options.agent_store)
+      m.store = c10::make_intrusive<c10d::PrefixStore>(
+          "/worker/attempt_" + std::to_string(options.restart_count), m.store);
 #ifdef USE_C10D_NCCL
     if (torch::cuda::is_available()) {
       auto no = c10d::ProcessGroupNCCL::Options::create();

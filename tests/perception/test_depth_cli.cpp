@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <thread>
 
@@ -483,6 +484,49 @@ TEST_F(DepthCli, ADeadOrHungRankMakesTheOtherExitWithinTheTimeout) {
     EXPECT_LT(waited, 5.0 + 15.0) << "signal " << sig << ": " << log;  // the timeout + slack
     std::cout << "signal " << sig << ": rank 0 exited " << code0 << " after " << waited << " s\n";
   }
+}
+
+// Runs `world` ranks of `command` to the end; false (with the logs) when one fails.
+::testing::AssertionResult run_ranks(int world, const std::string& command,
+                                     const std::string& logs) {
+  auto ranks = lapfov::testing::start_ranks(world, lapfov::testing::bin(command),
+                                            lapfov::testing::free_port(), kDir / logs);
+  bool ok = true;
+  std::string out;
+  for (auto& p : ranks) {
+    const int code = p.wait();
+    ok = ok && code == 0;
+    out += "exit " + std::to_string(code) + ": " + p.output() + "\n";
+  }
+  return ok ? ::testing::AssertionSuccess() : ::testing::AssertionFailure() << out;
+}
+
+// A data-parallel run stopped after an epoch and started again by the same command trains on as
+// the uninterrupted one (the same curves and weights); one process cannot resume it.
+TEST_F(DepthCli, ADataParallelRunResumesAsTheUninterruptedOne) {
+  SKIP_WITHOUT_C10D();
+  const std::string seq = write_sequence("ddp_resume.h5", 9);
+  const std::string clean = (kDir / "ddp_clean").string(), split = (kDir / "ddp_split").string();
+  const std::string aug = " --aug-hflip 0.5 --color-jitter 0.2 --dist-timeout 60";
+  ASSERT_TRUE(run_ranks(2, ddp_command(seq, clean, 1, " --epochs 2" + aug), "clean_rank"));
+  ASSERT_TRUE(run_ranks(2, ddp_command(seq, split, 1, " --epochs 1" + aug), "split_rank"));
+  ASSERT_TRUE(run_ranks(2, ddp_command(seq, split, 1, " --epochs 2" + aug), "resume_rank"));
+  std::ifstream log(kDir / "resume_rank0.log");
+  EXPECT_NE(std::string(std::istreambuf_iterator<char>(log), {}).find("resuming"),
+            std::string::npos);
+  auto curves = [](const std::string& dir) {
+    std::ifstream in(dir + "/curves.csv");
+    std::vector<std::string> rows;
+    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',')));
+    return rows;
+  };
+  EXPECT_EQ(curves(clean), curves(split));
+  EXPECT_LE(
+      lapfov::testing::weight_difference(clean + "/robodepth.pt", split + "/robodepth.pt").global,
+      1e-6);
+  const auto r = run(ddp_command(seq, split, 1, " --epochs 3" + aug));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("world_size"), std::string::npos) << r.output;
 }
 
 // torchrun's variables, checked: one clear line and exit 2.

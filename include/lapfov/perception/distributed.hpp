@@ -31,12 +31,18 @@ struct DistributedOptions {
   std::string master_addr = "127.0.0.1";
   int master_port = 29500;
   double timeout_s = 300.0;  ///< every collective (and the rendezvous) gives up after this
+  /// torchrun's static rendezvous (TORCHELASTIC_USE_AGENT_STORE=True): its agent serves the
+  /// store at MASTER_ADDR:MASTER_PORT, every rank is a client, and the keys live under
+  /// /worker/attempt_<TORCHELASTIC_RESTART_COUNT>/ (as PyTorch's env:// rendezvous does).
+  bool agent_store = false;
+  int restart_count = 0;
 
   bool enabled() const { return world_size > 1; }
   bool is_main() const { return rank == 0; }
   void validate() const;  ///< throws std::invalid_argument naming the field
 
-  /// torchrun's variables (RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT) read through
+  /// torchrun's variables (RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, and
+  /// TORCHELASTIC_USE_AGENT_STORE / TORCHELASTIC_RESTART_COUNT) read through
   /// `getenv` (std::getenv in the executables); none set = one process. RANK and WORLD_SIZE come
   /// together; a value that is not an integer, or a rank outside [0, WORLD_SIZE), is refused
   /// (std::invalid_argument naming the variable).
