@@ -63,10 +63,11 @@ struct Options : lapfov::deploy::DeployOptions {
   std::string image_topic = "/camera/image_raw", camera_info_topic;
   std::string base_frame = "base", ee_frame = "tool0", pose_topic, joint_topic;
   std::string camera_frame;  // empty: the CameraInfo's frame_id
-  double wait_s = 10.0;
+  double wait_s = 10.0, pose_timeout_s = 0.1;
 };
 
-// The arm behind the ROS side's robot driver: its pose from tf2 (the newest base -> ee), its
+// The arm behind the ROS side's robot driver: its pose from tf2 (the newest base -> ee; one older
+// than --pose-timeout is no state, and 25 ticks without one end the run as a lost link), its
 // joints from a JointState topic where given (else zero, as deploy's dry runs), its clock the ROS
 // clock; each limited twist is published as a TwistStamped for the driver.
 class RosArm final : public lapfov::robot::RobotBackend {
@@ -80,13 +81,18 @@ class RosArm final : public lapfov::robot::RobotBackend {
         period_(period_s),
         joints_mutex_(joints_mutex),
         joints_(joints),
+        max_age_s_(o.pose_timeout_s),
         t0_(ros::Time::now()) {}
   const char* name() const noexcept override { return "ros"; }
   lapfov::robot::BackendStatus read_state(lapfov::robot::RobotState& s) noexcept override {
     try {
       const geometry_msgs::TransformStamped t = tf_.lookupTransform(base_, ee_, ros::Time(0));
+      const ros::Time now = ros::Time::now();
+      // A stamp of 0: a static chain, always current.
+      if (!t.header.stamp.isZero() && (now - t.header.stamp).toSec() > max_age_s_)
+        return lapfov::robot::BackendStatus::kTimeout;
       s.T_base_ee = lapfov::ros1::to_mat4(t.transform);
-      s.time_s = (ros::Time::now() - t0_).toSec();
+      s.time_s = (now - t0_).toSec();
       const std::lock_guard<std::mutex> lock(joints_mutex_);
       s.q_rad = joints_;
       return lapfov::robot::BackendStatus::kOk;
@@ -122,6 +128,7 @@ class RosArm final : public lapfov::robot::RobotBackend {
   double period_;
   std::mutex& joints_mutex_;
   const core::Vec6& joints_;
+  double max_age_s_;
   ros::Time t0_;
 };
 
@@ -202,6 +209,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--camera-frame", o.camera_frame,
                  "frame_id of ~tip and ~target (default: the CameraInfo's)");
   app.add_option("--wait", o.wait_s, "wait this long for CameraInfo and the first pose [s]");
+  app.add_option("--pose-timeout", o.pose_timeout_s,
+                 "--mode full: a newest pose older than this is no robot state; 25 control ticks "
+                 "in a row without one end the run (robot link lost) [s]");
 }
 
 geometry_msgs::PointStamped camera_point(const core::PinholeCamera& cam, double u, double v,
@@ -228,6 +238,7 @@ int run(const Options& o) {
         "--mode full drives the arm through ~cmd_twist: --backend must stay sim (udp: use "
         "--mode perception)");
   if (!(o.wait_s > 0)) throw std::invalid_argument("--wait must be > 0");
+  if (!(o.pose_timeout_s > 0)) throw std::invalid_argument("--pose-timeout must be > 0");
   c.source = rt::SourceKind::kCamera;
   c.input = o.image_topic;
   const std::atomic<int>& signal_stop = lapfov::deploy::install_stop_signals();

@@ -564,14 +564,17 @@ void RosNode::check(const std::string& mode) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   ASSERT_GT(img_pub.getNumSubscribers(), 0u) << "the node did not subscribe the images";
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  for (int i = 0; i < 10; ++i) {  // the driver keeps publishing the pose
+    tf_pub.publish(tf_msg(ph.T0, ros::Time::now()));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
   // Play the bag at its own rate, stamps moved onto the ROS clock.
   ros::Time now0;
   auto shifted = [&](const ros::Time& t) { return now0 + (t - bag_time(0)); };
   {
     rosbag::Bag bag(p("a.bag"));
     rosbag::View view(bag);
-    const ros::Time play0 = ros::Time::now() + ros::Duration(0.2);
+    const ros::Time play0 = ros::Time::now() + ros::Duration(0.02);
     // The bag's stamps moved onto the ROS clock of its playback.
     now0 = play0 - (view.getBeginTime() - bag_time(0));
     for (const rosbag::MessageInstance& m : view) {
@@ -592,14 +595,34 @@ void RosNode::check(const std::string& mode) {
       }
     }
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  ::kill(node, SIGTERM);
   int status = 0;
-  ::waitpid(node, &status, 0);
+  if (full) {
+    // The pose stops (the driver is gone): the node, commanding from the newest pose, must not
+    // go on with a stale one; 25 ticks without a fresh pose end its run (exit 1, one line).
+    bool exited = false;
+    for (int i = 0; i < 500 && !exited; ++i) {
+      exited = ::waitpid(node, &status, WNOHANG) == node;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (!exited) {
+      ::kill(node, SIGKILL);
+      ::waitpid(node, &status, 0);
+    }
+    EXPECT_TRUE(exited) << "the node went on without a pose";
+  } else {
+    ::kill(node, SIGTERM);
+    ::waitpid(node, &status, 0);
+  }
   spinner.stop();
   std::ifstream nl(p("node.log"));
   const std::string node_log((std::istreambuf_iterator<char>(nl)), {});
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << node_log;
+  ASSERT_TRUE(WIFEXITED(status)) << node_log;
+  if (full) {
+    EXPECT_EQ(WEXITSTATUS(status), 1) << node_log;
+    EXPECT_NE(node_log.find("robot link lost"), std::string::npos) << node_log;
+  } else {
+    EXPECT_EQ(WEXITSTATUS(status), 0) << node_log;
+  }
 
   const std::lock_guard<std::mutex> lock(mu);
   const nlohmann::json node_rep = nlohmann::json::parse(std::ifstream(p("node/report.json")));
@@ -642,7 +665,11 @@ void RosNode::check(const std::string& mode) {
     return;
   }
   EXPECT_GT(cmds.size(), 100u);
-  EXPECT_GT(vmax, 0.0);  // the controller acted
+  EXPECT_GT(vmax, 0.0);                                  // the controller acted
+  const geometry_msgs::Twist& last = cmds.back().twist;  // the stop: a zero twist
+  EXPECT_EQ(std::abs(last.linear.x) + std::abs(last.linear.y) + std::abs(last.linear.z) +
+                std::abs(last.angular.x) + std::abs(last.angular.y) + std::abs(last.angular.z),
+            0.0);
   EXPECT_LE(vmax, limits.max_linear_speed_mps + 1e-9);
   EXPECT_LE(wmax, limits.max_angular_speed_radps + 1e-9);
   std::cout << "[ros] node: " << tips.size() << " tips published for " << n << " frames, "
