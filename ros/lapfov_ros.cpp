@@ -19,6 +19,7 @@
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TwistStamped.h>
+#include <ros/master.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Float64.h>
@@ -243,6 +244,13 @@ int run(const Options& o) {
   c.input = o.image_topic;
   const std::atomic<int>& signal_stop = lapfov::deploy::install_stop_signals();
 
+  // roscpp would retry a missing master for ever: wait --wait s for it, then say so.
+  for (const auto t0 = std::chrono::steady_clock::now(); !ros::master::check();) {
+    if (std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(o.wait_s))
+      throw std::runtime_error("no ROS master at " + ros::master::getURI() + " within " +
+                               std::to_string(o.wait_s) + " s (roscore; ROS_MASTER_URI)");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
   ros::NodeHandle nh, pnh("~");
   ros::AsyncSpinner spinner(2);
   spinner.start();

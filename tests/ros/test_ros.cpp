@@ -466,6 +466,27 @@ std::vector<std::vector<double>> read_csv(const std::string& path, std::vector<s
   return rows;
 }
 
+// The node's missing inputs, one line each: no master (exit 1, after --wait), no CameraInfo
+// (exit 2), no calibration (exit 2).
+TEST_F(Ros, TheNodeNamesWhatIsMissing) {
+  const Phantom ph;
+  write_calibration(p("cal.yaml"), ph);
+  const std::string node = bin("lapfov_ros --wait 1 --calibration " + p("cal.yaml"));
+  ToolRun r = run_command("ROS_MASTER_URI=http://127.0.0.1:1 " + node, p("m.log"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("no ROS master at http://127.0.0.1:1"), std::string::npos) << r.output;
+  const Master master;
+  ASSERT_TRUE(master.listening());
+  r = run_command(node, p("c.log"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("no CameraInfo on /camera/camera_info within 1"), std::string::npos)
+      << r.output;
+  r = run_command(bin("lapfov_ros"), p("k.log"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--calibration (a YAML with T_ee_cam) is required"), std::string::npos)
+      << r.output;
+}
+
 // lapfov_ros in `mode` (full | perception) fed a 45-frame bag at the camera rate through a master
 // of this process's own; its tips against deploy's on the same frames, its commands against the
 // limits (full) or none at all (perception).
