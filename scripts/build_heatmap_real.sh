@@ -14,24 +14,28 @@ if [[ ! -f "$VIDEO" ]]; then
   exit 1
 fi
 mkdir -p "$OUT"
-# Distal tip (the model was trained on whole-instrument masks) and, for comparison, the SPEC's
-# centroid of the largest component.
-"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
-  --inputs "$VIDEO" --out "$OUT/heatmap.h5"
-"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
-  --inputs "$VIDEO" --tip-mode largest --out "$OUT/heatmap_centroid.h5"
-# Without the tracker: what the segmenter alone gives.
-"$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
-  --inputs "$VIDEO" --max-bridge 0 --out "$OUT/heatmap_no_tracker.h5"
+# Every instrument's distal tip (configs/heatmap_real.yaml; the model was trained on
+# whole-instrument masks), scored against the hand-marked tips of both instruments; for
+# comparison the one tracked tip per frame (as deploy follows it), the same without the tracker,
+# and the SPEC's centroid of the largest component.
+TRUTH="$ROOT/data/annotations/video3_tips.csv"
+hm() { "$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
+  --inputs "$VIDEO" --truth-points "$TRUTH" "$@"; }
+hm --out "$OUT/heatmap.h5"
+hm --instruments tracked --out "$OUT/heatmap_tracked.h5"
+hm --instruments tracked --max-bridge 0 --out "$OUT/heatmap_no_tracker.h5"
+hm --instruments tracked --tip-mode largest --out "$OUT/heatmap_centroid.h5"
 cp "$OUT/heatmap.png" "$ROOT/docs/figures/heatmap_video3.png"
-cp "$OUT/heatmap_centroid.png" "$ROOT/docs/figures/heatmap_video3_centroid.png"
+cp "$OUT/heatmap_tracked.png" "$ROOT/docs/figures/heatmap_video3_tracked.png"
 python3 - "$OUT" <<'PY'
 import json, sys
 out = sys.argv[1]
-for name in ("heatmap", "heatmap_centroid", "heatmap_no_tracker"):
+for name in ("heatmap", "heatmap_tracked", "heatmap_no_tracker", "heatmap_centroid"):
     s = json.load(open(f"{out}/{name}.json"))
-    st = s["stats"]
+    st, t = s["stats"], s["truth"]
     print(f"{name:20s} frames {st['frames']}  detections {st['detections']} ({100*st['detection_rate']:.1f}%)"
-          f"  bridged {st['bridged']} ({100*st['bridged_rate']:.1f}%)  rejected {st['rejected']}"
-          f"  missed {st['missed']}  peak_px {s['peak_px']}  bandwidth {s['bandwidth']}  {s['fps']:.1f} frames/s")
+          f"  bridged {st['bridged']}  rejected {st['rejected']}  missed {st['missed']}"
+          f"  peak_px {s['peak_px']}  truth peak {t['peak_px']}: error {100*t['peak_error_diag']:.1f} % of"
+          f" the diagonal, correlation {t['correlation']:.3f} ({t['correlation_as_built']:.3f} as built)"
+          f"  {s['fps']:.1f} frames/s")
 PY

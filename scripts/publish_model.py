@@ -36,7 +36,9 @@ def repo_relative(value, where, bad):
 
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 ap.add_argument("src"), ap.add_argument("dst")
-ap.add_argument("--eval", help="eval_seg metrics.json or eval_depth depth_eval.json to record")
+ap.add_argument("--eval", action="append", default=[],
+                help="eval_seg metrics.json or eval_depth depth_eval.json to record (repeatable: "
+                     "the eval_seg sets of every file are listed)")
 ap.add_argument("--data", help="training data description")
 a = ap.parse_args()
 card_src = os.path.splitext(a.src)[0] + ".json"
@@ -48,14 +50,16 @@ card["model_file"] = os.path.basename(a.dst)
 if a.data:
     card.setdefault("training", {})["data_description"] = a.data
 if a.eval:
-    ev = json.load(open(a.eval))
+    card.pop("test_metrics", None)
+for path in a.eval:
+    ev = json.load(open(path))
     if "sets" in ev:  # eval_seg
-        card["test_metrics"] = ev["sets"]
+        card.setdefault("test_metrics", []).extend(ev["sets"])
     elif "methods" in ev:  # eval_depth
         keep = ("data", "every", "frames_evaluated", "tip_mask_source", "tool_mask_source", "methods")
         card.setdefault("metrics", {})["test"] = {k: ev[k] for k in keep if k in ev}
     else:
-        sys.exit(f"{a.eval}: neither an eval_seg nor an eval_depth report")
+        sys.exit(f"{path}: neither an eval_seg nor an eval_depth report")
 outside = []
 card = repo_relative(card, "", outside)
 if outside:
