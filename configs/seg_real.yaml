@@ -4,7 +4,8 @@
 # Of the measures tried on video01 frames 0-11 (docs/results/segmentation.md), this one carried
 # over to another video (video3 IoU 58.5 against 25.1 without it; 60 epochs also keep the
 # same-video held-out frames at 62.2 against 57.2). Give the rendered instruments with
-# --paste-sources DIR. The validation set only reports: keep_best is off, the last epoch is
+# --paste-sources DIR: without it the training frames' own instruments are pasted, which is
+# another recipe (41 on video3). The validation set only reports: keep_best is off, the last epoch is
 # exported. Architecture comes from the init model's card.
 init_model: ../weights/seg_phantom.pt   # relative to this file
 input_height: 192

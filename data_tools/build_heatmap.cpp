@@ -415,8 +415,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]");
   lapfov::app::add_compute_options(app, o.threads, &o.device);
   app.add_option("--truth-points", o.truth,
-                 "CSV of annotated positions (header frame,x,y; pixels of the heatmap): report "
-                 "the heatmap's peak error and correlation against their density");
+                 "CSV of annotated positions (header frame,x,y; pixels of the frames; every point "
+                 "counts, whatever --every): report the heatmap's peak error and correlation "
+                 "against their density");
   app.add_option("--png", o.png, "PNG path (default OUT.png)");
   app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
   app::mark_paths(app, app::PathRole::kRead,
@@ -426,7 +427,11 @@ void add_options(CLI::App& app, Options& o) {
 
 int run(const Options& opt) {
   Options o = opt;
-  if (!o.truth.empty()) o.truth_points = data::read_point_csv(o.truth);  // before any work
+  if (!o.truth.empty()) {
+    if (!o.size.empty())
+      throw std::invalid_argument("--truth-points are pixels of the frames: not with --size");
+    o.truth_points = data::read_point_csv(o.truth);  // before any work
+  }
   if (!o.merge.empty() && !o.inputs.empty())
     throw std::invalid_argument("give either --inputs or --merge, not both");
   if (!o.merge.empty()) return run_merge(o);

@@ -12,26 +12,31 @@ folder beside it "../shared/data/real/cholecseg8k_video01". A card that still na
 path outside both (e.g. a work folder under the system temp folder) is refused: rerun the training
 with its work folder inside the checkout (runs/ is ignored by git).
 """
-import argparse, hashlib, json, os, shutil, sys
+import argparse, hashlib, json, os, re, shutil, sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def repo_relative(value, where, bad):
-    """Card value with every absolute path made relative to ROOT (a path is a string, or the
-    string's first word, that starts with '/'); paths outside ROOT and its parent go to bad."""
+    """Card value with every absolute path made relative to ROOT (a path is any word of a string
+    that starts with '/', up to a space, comma, semicolon or bracket); paths outside ROOT and its
+    parent go to bad."""
     if isinstance(value, dict):
         return {k: repo_relative(v, f"{where}/{k}", bad) for k, v in value.items()}
     if isinstance(value, list):
         return [repo_relative(v, f"{where}[{i}]", bad) for i, v in enumerate(value)]
-    if not isinstance(value, str) or not value.startswith("/"):
+    if not isinstance(value, str):
         return value
-    path, sep, rest = value.partition(" ")
-    rel = os.path.relpath(os.path.normpath(path), ROOT)
-    if rel.startswith(os.pardir + os.sep + os.pardir) or rel == os.pardir + os.sep + os.pardir:
-        bad.append(f"{where}: {path}")
-        return value
-    return rel + sep + rest
+
+    def relative(m):
+        path = m.group(2)
+        rel = os.path.relpath(os.path.normpath(path), ROOT)
+        if rel.startswith(os.pardir + os.sep + os.pardir) or rel == os.pardir + os.sep + os.pardir:
+            bad.append(f"{where}: {path}")
+            return m.group(0)
+        return m.group(1) + rel
+
+    return re.sub(r"(^|[\s(,;])(/[^\s,;()]+)", relative, value)
 
 
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -124,11 +124,15 @@ void video_effects(cv::Mat& img, cv::Mat& mask, const AugmentOptions& opt, std::
     img = img.mul(cv::Scalar::all(1.0) - s3) + s3;
   }
   if (happens(opt.motion_blur_p)) {
-    const int len = 3 + static_cast<int>(uni(0.0, opt.motion_blur_max_px - 3 + 0.999));
+    // Odd lengths and end points symmetric about the centre pixel: the blur does not shift the
+    // image against its mask.
+    const int half = 1 + static_cast<int>(uni(0.0, 0.5 * (opt.motion_blur_max_px - 3) + 0.999));
+    const int len = 2 * half + 1;
     cv::Mat k = cv::Mat::zeros(len, len, CV_32F);
-    const double a = uni(0, M_PI), c = 0.5 * (len - 1);
-    const cv::Point2d d(std::cos(a) * c, std::sin(a) * c);
-    cv::line(k, cv::Point2d(c, c) - d, cv::Point2d(c, c) + d, cv::Scalar(1.0), 1, cv::LINE_AA);
+    const double a = uni(0, M_PI);
+    const cv::Point d(cvRound(std::cos(a) * half), cvRound(std::sin(a) * half));
+    cv::line(k, cv::Point(half, half) - d, cv::Point(half, half) + d, cv::Scalar(1.0), 1,
+             cv::LINE_8);
     k /= cv::sum(k)[0];
     cv::filter2D(img, img, -1, k, cv::Point(-1, -1), 0, cv::BORDER_REFLECT_101);
   }
@@ -150,11 +154,13 @@ void video_effects(cv::Mat& img, cv::Mat& mask, const AugmentOptions& opt, std::
 // JPEG round trip at a quality in [opt.jpeg_quality_min, 95].
 void jpeg_round_trip(cv::Mat& img, const AugmentOptions& opt, std::mt19937_64& rng) {
   const int q = opt.jpeg_quality_min + static_cast<int>(rng() % (96 - opt.jpeg_quality_min));
-  cv::Mat u8, back;
+  cv::Mat u8, bgr;
   img.convertTo(u8, CV_8UC3, 255.0);
+  cv::cvtColor(u8, bgr, cv::COLOR_RGB2BGR);  // the encoder's chroma planes are those of BGR input
   std::vector<uchar> buf;
-  cv::imencode(".jpg", u8, buf, {cv::IMWRITE_JPEG_QUALITY, q});
-  cv::imdecode(buf, cv::IMREAD_UNCHANGED).convertTo(img, CV_32FC3, 1.0 / 255.0);
+  cv::imencode(".jpg", bgr, buf, {cv::IMWRITE_JPEG_QUALITY, q});
+  cv::cvtColor(cv::imdecode(buf, cv::IMREAD_COLOR), u8, cv::COLOR_BGR2RGB);
+  u8.convertTo(img, CV_32FC3, 1.0 / 255.0);
 }
 
 }  // namespace

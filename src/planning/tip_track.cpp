@@ -317,7 +317,12 @@ TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask
       const int largest = best;
       const cv::Point2d largest_px = best_px;
       double best_d = std::numeric_limits<double>::infinity();
+      const double min_area = m.opt.min_area_frac * mask.total();
       for (int i = 1; i < n; ++i) {
+        // Distal: a speck the area gate would reject is not walked (the walk costs its area).
+        if (m.opt.rule == TipRule::kDistal && i != largest &&
+            m.stats.at<int>(i, cv::CC_STAT_AREA) < min_area)
+          continue;
         const cv::Point2d p = i == largest ? largest_px : point_of(i);
         const double d = cv::norm(p - m.last_px);
         if (d < best_d) best = i, best_d = d, best_px = p;

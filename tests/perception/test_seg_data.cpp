@@ -438,6 +438,31 @@ TEST(Augment, VideoEffectsChangeTheImageAsNamed) {
         corners_stopped += grey.at<float>(0, 0) < 0.02;
       });
   EXPECT_GT(corners_stopped, 0);  // radius <= 0.65 W: some circle leaves the corner out
+  // An instrument everywhere: the stop clears the mask exactly where it blacks the frame out.
+  {
+    lp::AugmentOptions o = base;
+    o.field_stop_p = 1;
+    const cv::Mat all = cv::Mat::ones(in.mask.size(), CV_8UC1);
+    std::mt19937_64 rng(3);
+    int cleared = 0;
+    for (int k = 0; k < 12; ++k) {
+      const lp::AugmentedSample a = lp::augment_sample(in.rgb, all, 64, 96, o, rng);
+      cv::Mat grey;
+      cv::cvtColor(a.image, grey, cv::COLOR_RGB2GRAY);
+      EXPECT_EQ(cv::countNonZero(a.mask & (grey < 0.02)), 0) << k;
+      if (cv::countNonZero(a.mask == 0) == 0) continue;
+      // Cleared pixels are the black outside (2 px in from the stop's feathered edge).
+      cv::Mat deep;
+      cv::erode(a.mask == 0, deep, cv::Mat(), cv::Point(-1, -1), 2, cv::BORDER_REPLICATE);
+      if (cv::countNonZero(deep) > 0) {
+        double hi;
+        cv::minMaxLoc(grey, nullptr, &hi, nullptr, nullptr, deep);
+        EXPECT_LT(hi, 0.02) << k;
+      }
+      ++cleared;
+    }
+    EXPECT_GT(cleared, 0);
+  }
   lp::AugmentOptions bad = base;
   bad.jpeg_quality_min = 0;
   EXPECT_THROW(bad.validate(), std::invalid_argument);

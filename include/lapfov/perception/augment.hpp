@@ -42,7 +42,7 @@ struct AugmentOptions {
   double haze_p = 0.0, haze_max = 0.4;    ///< smoke: blend with a smooth whitish field, <= max
   double specular_p = 0.0;                ///< probability of specular highlights
   int specular_max = 6;                   ///< at most this many saturated spots
-  double motion_blur_p = 0.0, motion_blur_max_px = 9.0;  ///< line kernel of 3..max px
+  double motion_blur_p = 0.0, motion_blur_max_px = 9.0;  ///< line kernel, odd length 3..max px
   /// Black out everything outside a random circle (the scope's field stop), centre within 5 % of
   /// the image centre, radius in [0.35, 0.65] x width; the mask is cleared outside it too.
   double field_stop_p = 0.0;
