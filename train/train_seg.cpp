@@ -111,52 +111,65 @@ void add_training_options(CLI::App& app, Options& opt) {
   lapfov::app::add_resume_flag(app, o.resume);
 }
 
+// The augmentation flags, one row each: a table, since the options struct has one field per flag.
+template <typename T>
+struct AugFlag {
+  const char* name;
+  T lp::AugmentOptions::*field;
+  const char* help;
+};
+using A = lp::AugmentOptions;
+constexpr AugFlag<double> kAugReal[] = {
+    {"--aug-hflip", &A::hflip_p, "horizontal flip probability"},
+    {"--aug-vflip", &A::vflip_p, "vertical flip probability"},
+    {"--aug-scale-min", &A::scale_min, "min zoom"},
+    {"--aug-scale-max", &A::scale_max, "max zoom"},
+    {"--aug-rotate-deg", &A::rotate_deg, "max rotation [deg]"},
+    {"--aug-brightness", &A::brightness, "max brightness shift [0,1 units]"},
+    {"--aug-contrast", &A::contrast, "contrast factor range 1 +- c"},
+    {"--aug-hue-deg", &A::hue_deg, "max hue shift [deg]"},
+    {"--aug-gamma-min", &A::gamma_min, "min gamma"},
+    {"--aug-gamma-max", &A::gamma_max, "max gamma"},
+    {"--aug-blur-p", &A::blur_p, "Gaussian blur probability"},
+    {"--aug-blur-sigma", &A::blur_sigma_max_px, "max blur sigma [px]"},
+    {"--aug-noise", &A::noise_sigma_max, "max noise std [0,1 units]"},
+    {"--crop-tip-p", &A::crop_tip_p, "probability that a crop contains a tip pixel"},
+    {"--aug-channel-gain", &A::channel_gain,
+     "per-channel gain range 1 +- g (white balance), 0 = off"},
+    {"--aug-blood-p", &A::blood_p, "blood tint probability"},
+    {"--aug-blood-max", &A::blood_max, "max blood tint (green/blue scaled by 1 - s)"},
+    {"--aug-haze-p", &A::haze_p, "smoke/haze probability"},
+    {"--aug-haze-max", &A::haze_max, "max haze opacity"},
+    {"--aug-specular-p", &A::specular_p, "specular highlight probability"},
+    {"--aug-motion-blur-p", &A::motion_blur_p, "motion blur probability"},
+    {"--aug-motion-blur-px", &A::motion_blur_max_px, "max motion blur length [px]"},
+    {"--aug-field-stop-p", &A::field_stop_p,
+     "probability of a random circular field stop (mask cleared outside)"},
+    {"--aug-recolour-p", &A::recolour_p,
+     "probability that the instrument pixels get their own grey/gain/offset"},
+    {"--aug-recolour-gain", &A::recolour_gain, "max instrument gain factor (and 1/g)"},
+    {"--aug-recolour-offset", &A::recolour_offset, "max |instrument offset| [0,1 units]"},
+    {"--aug-jpeg-p", &A::jpeg_p, "JPEG round-trip probability"},
+    {"--aug-paste-p", &A::paste_p,
+     "copy-paste probability: instruments of other images (--paste-sources) pasted"},
+    {"--aug-paste-scale-min", &A::paste_scale_min, "min zoom of a pasted instrument"},
+    {"--aug-paste-scale-max", &A::paste_scale_max, "max zoom of a pasted instrument"},
+    {"--aug-paste-rotate-deg", &A::paste_rotate_deg, "max rotation of a pasted instrument [deg]"},
+};
+constexpr AugFlag<int> kAugInt[] = {
+    {"--crop-height", &A::crop_height,
+     "train on crops of this height [px] (0 = whole input); inference uses whole frames"},
+    {"--crop-width", &A::crop_width, "train on crops of this width [px]"},
+    {"--aug-specular-max", &A::specular_max, "max highlights per image"},
+    {"--aug-jpeg-quality-min", &A::jpeg_quality_min, "min JPEG quality (max 95)"},
+    {"--aug-paste-max", &A::paste_max, "max instruments pasted per image"},
+};
+
 void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {
   auto& a = o.augment;
   app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation");
-  app.add_option("--aug-hflip", a.hflip_p, "horizontal flip probability");
-  app.add_option("--aug-vflip", a.vflip_p, "vertical flip probability");
-  app.add_option("--aug-scale-min", a.scale_min, "min zoom");
-  app.add_option("--aug-scale-max", a.scale_max, "max zoom");
-  app.add_option("--aug-rotate-deg", a.rotate_deg, "max rotation [deg]");
-  app.add_option("--aug-brightness", a.brightness, "max brightness shift [0,1 units]");
-  app.add_option("--aug-contrast", a.contrast, "contrast factor range 1 +- c");
-  app.add_option("--aug-hue-deg", a.hue_deg, "max hue shift [deg]");
-  app.add_option("--aug-gamma-min", a.gamma_min, "min gamma");
-  app.add_option("--aug-gamma-max", a.gamma_max, "max gamma");
-  app.add_option("--aug-blur-p", a.blur_p, "Gaussian blur probability");
-  app.add_option("--aug-blur-sigma", a.blur_sigma_max_px, "max blur sigma [px]");
-  app.add_option("--aug-noise", a.noise_sigma_max, "max noise std [0,1 units]");
-  app.add_option(
-      "--crop-height", a.crop_height,
-      "train on crops of this height [px] (0 = whole input); inference uses whole frames");
-  app.add_option("--crop-width", a.crop_width, "train on crops of this width [px]");
-  app.add_option("--crop-tip-p", a.crop_tip_p, "probability that a crop contains a tip pixel");
-  app.add_option("--aug-channel-gain", a.channel_gain,
-                 "per-channel gain range 1 +- g (white balance), 0 = off");
-  app.add_option("--aug-blood-p", a.blood_p, "blood tint probability");
-  app.add_option("--aug-blood-max", a.blood_max, "max blood tint (green/blue scaled by 1 - s)");
-  app.add_option("--aug-haze-p", a.haze_p, "smoke/haze probability");
-  app.add_option("--aug-haze-max", a.haze_max, "max haze opacity");
-  app.add_option("--aug-specular-p", a.specular_p, "specular highlight probability");
-  app.add_option("--aug-specular-max", a.specular_max, "max highlights per image");
-  app.add_option("--aug-motion-blur-p", a.motion_blur_p, "motion blur probability");
-  app.add_option("--aug-motion-blur-px", a.motion_blur_max_px, "max motion blur length [px]");
-  app.add_option("--aug-field-stop-p", a.field_stop_p,
-                 "probability of a random circular field stop (mask cleared outside)");
-  app.add_option("--aug-recolour-p", a.recolour_p,
-                 "probability that the instrument pixels get their own grey/gain/offset");
-  app.add_option("--aug-recolour-gain", a.recolour_gain, "max instrument gain factor (and 1/g)");
-  app.add_option("--aug-recolour-offset", a.recolour_offset, "max |instrument offset| [0,1 units]");
-  app.add_option("--aug-jpeg-p", a.jpeg_p, "JPEG round-trip probability");
-  app.add_option("--aug-jpeg-quality-min", a.jpeg_quality_min, "min JPEG quality (max 95)");
-  app.add_option("--aug-paste-p", a.paste_p,
-                 "copy-paste probability: instruments of other images (--paste-sources) pasted");
-  app.add_option("--aug-paste-max", a.paste_max, "max instruments pasted per image");
-  app.add_option("--aug-paste-scale-min", a.paste_scale_min, "min zoom of a pasted instrument");
-  app.add_option("--aug-paste-scale-max", a.paste_scale_max, "max zoom of a pasted instrument");
-  app.add_option("--aug-paste-rotate-deg", a.paste_rotate_deg,
-                 "max rotation of a pasted instrument [deg]");
+  for (const auto& f : kAugReal) app.add_option(f.name, a.*f.field, f.help);
+  for (const auto& f : kAugInt) app.add_option(f.name, a.*f.field, f.help);
 }
 
 // The training and validation images and a description of where they came from.
