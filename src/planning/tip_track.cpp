@@ -306,10 +306,18 @@ TipObservation TipTracker::update_mask(const cv::Mat& frame, const cv::Mat& mask
       cv::connectedComponentsWithStats(mask != 0, m.labels, m.stats, m.centroids, 8, CV_32S);
   std::optional<TipDetection> det;
   if (n > 1) {
+    // Distal while locked: of a component's parts (two crossing instruments merge into one),
+    // the tip nearest the lock, so that the longer instrument does not take the lock over.
     auto point_of = [&](int i) {
-      return m.opt.rule == TipRule::kDistal
-                 ? distal_point(m.labels, m.stats, i, m.field_stop)
-                 : cv::Point2d(m.centroids.at<double>(i, 0), m.centroids.at<double>(i, 1));
+      if (m.opt.rule != TipRule::kDistal)
+        return cv::Point2d(m.centroids.at<double>(i, 0), m.centroids.at<double>(i, 1));
+      if (!m.have_last) return distal_point(m.labels, m.stats, i, m.field_stop);
+      const std::vector<EntryPart> parts = entry_parts(m.labels, m.stats, i, m.field_stop);
+      return std::min_element(parts.begin(), parts.end(),
+                              [&](const auto& a, const auto& b) {
+                                return cv::norm(a.tip - m.last_px) < cv::norm(b.tip - m.last_px);
+                              })
+          ->tip;
     };
     int best = largest_component(m.stats, n);
     cv::Point2d best_px = point_of(best);

@@ -154,6 +154,30 @@ TEST(DistalTip, WalksAlongTheInstrumentAndSplitsCrossingOnes) {
   EXPECT_THROW(distal_tip_points(cv::Mat(), 1), std::invalid_argument);
 }
 
+// Locked on the shorter of two crossing instruments, the tracker keeps it when their masks merge
+// (the merged component's longest walk is the other instrument's).
+TEST(DistalTip, TrackerKeepsItsInstrumentWhenTwoMasksMerge) {
+  cv::Mat a_only = cv::Mat::zeros(120, 160, CV_8UC1), both = a_only.clone();
+  cv::line(a_only, {20, 0}, {130, 100}, cv::Scalar(1), 7);  // A: 149 px long
+  cv::line(both, {20, 0}, {130, 100}, cv::Scalar(1), 7);
+  cv::line(both, {140, 0}, {30, 110}, cv::Scalar(1), 5);  // B: 156 px, the longest walk
+  const cv::Mat frame(120, 160, CV_8UC3, cv::Scalar(90, 60, 50));
+  TipTrackOptions opt;
+  opt.rule = TipRule::kDistal;
+  opt.max_bridge_frames = 0;
+  opt.max_jump_diag_per_frame = 0;  // no gate: only the component and part choice decides
+  TipTracker t(opt);
+  const TipObservation first = t.update_mask(frame, a_only);
+  ASSERT_EQ(first.source, TipSource::kSegmenter);
+  EXPECT_LT(cv::norm(first.px - cv::Point2d(130, 100)), 5.0) << first.px;
+  const TipObservation merged = t.update_mask(frame, both);
+  ASSERT_EQ(merged.source, TipSource::kSegmenter);
+  EXPECT_LT(cv::norm(merged.px - cv::Point2d(130, 100)), 5.0) << merged.px;
+  // Unlocked, the same merged mask gives the longer instrument's end.
+  TipTracker fresh(opt);
+  EXPECT_LT(cv::norm(fresh.update_mask(frame, both).px - cv::Point2d(30, 110)), 5.0);
+}
+
 // The mask path (what deploy and build_heatmap both run): component choice while locked, the
 // jump gate, re-acquisition, and the distal rule.
 namespace {
