@@ -679,6 +679,32 @@ cv::Mat draw_shapes(const ShapeItem& it, const cv::Mat& image, PixelConvention c
   return mask;
 }
 
+// Frames of one video read in increasing order (seeking is not frame-exact in every codec): the
+// decoder moves on from where the last frame was read and reopens the video only to go back, so
+// importing the frames of a CVAT video export in order decodes the video once.
+struct VideoCursor {
+  fs::path video;
+  std::unique_ptr<FrameSource> src;
+  long next = 0;  ///< index of the frame the next grab returns
+
+  cv::Mat frame(const fs::path& path, long index, const std::string& what) {
+    if (!src || path != video || index < next) {
+      src = open_video(path.string());
+      video = path;
+      next = 0;
+    }
+    for (; next < index; ++next)
+      if (!src->skip())
+        throw DataError(what + ": " + path.string() + " ends before frame " +
+                        std::to_string(index) + " (it has " + std::to_string(next) + ")");
+    SourceFrame f;
+    if (!src->grab({}, f))
+      throw DataError(what + ": " + path.string() + " ends before frame " + std::to_string(index));
+    ++next;
+    return f.rgb.clone();
+  }
+};
+
 struct ShapeFormat : Impl {
   std::vector<ShapeItem> items;
   PixelConvention conv = PixelConvention::kCornerOrigin;
@@ -693,6 +719,7 @@ struct ShapeFormat : Impl {
     return std::find(labels.begin(), labels.end(), label) != labels.end();
   }
   SegmentationSample load(size_t i, size_t*) const override;
+  mutable VideoCursor video;  ///< CVAT for video: the frames are loaded in order
 };
 
 cv::Mat decode_base64_image(const std::string& b64, const std::string& what) {
@@ -720,24 +747,11 @@ cv::Mat decode_base64_image(const std::string& b64, const std::string& what) {
   return rgb;
 }
 
-// Frame `index` of a video, decoded from the start (seeking is not frame-exact in every codec).
-cv::Mat read_video_frame(const fs::path& video, long index, const std::string& what) {
-  const auto src = open_video(video.string());
-  for (long k = 0; k < index; ++k)
-    if (!src->skip())
-      throw DataError(what + ": " + video.string() + " ends before frame " + std::to_string(index) +
-                      " (it has " + std::to_string(k) + ")");
-  SourceFrame f;
-  if (!src->grab({}, f))
-    throw DataError(what + ": " + video.string() + " ends before frame " + std::to_string(index));
-  return f.rgb.clone();
-}
-
 SegmentationSample ShapeFormat::load(size_t i, size_t*) const {
   const ShapeItem& it = items.at(i);
   SegmentationSample s{ids.at(i), {}, {}};
   if (it.video_frame >= 0)
-    s.image = read_video_frame(it.image, it.video_frame, it.what);
+    s.image = video.frame(it.image, it.video_frame, it.what);
   else if (!it.embedded_from.empty() && !fs::is_regular_file(it.image))
     s.image = decode_base64_image(string_field(parse_json(it.embedded_from), "imageData", it.what),
                                   it.what);
