@@ -179,6 +179,8 @@ struct Split {
 };
 
 Split load_split(const Options& o) {
+  if (o.holdout_gap > 0 && o.holdout_last <= 0)
+    throw std::invalid_argument("--holdout-gap needs --holdout-last");
   Split s;
   const std::string& data_dir = o.data_dir;
   if (fs::is_directory(fs::path(data_dir) / "train")) {
@@ -206,8 +208,6 @@ Split load_split(const Options& o) {
                     ", held out: last " + std::to_string(o.holdout_last) +
                     (o.holdout_gap ? ", gap " + std::to_string(o.holdout_gap) : "") + ")";
   }
-  if (o.holdout_gap > 0 && o.holdout_last <= 0)
-    throw std::invalid_argument("--holdout-gap needs --holdout-last");
   if (o.max_train > 0 && static_cast<int>(s.train.size()) > o.max_train) {
     s.train.resize(o.max_train);
     s.description += ", first " + std::to_string(o.max_train) + " training images";

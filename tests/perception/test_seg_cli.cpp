@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -103,6 +105,47 @@ TEST_F(SegCli, CorruptPng) {
   std::ofstream((dir_ / "set/images/b.png").string(), std::ios::trunc) << "\x89PNG garbage";
   expect_error(train(), "cannot decode image");
   expect_error(eval(), "cannot decode image");
+}
+
+// --paste-sources and --holdout-gap: the pasted instruments change the training (the model
+// differs from the same run without them) and are named in the card; bad folders and a gap that
+// leaves nothing are refused with one line.
+TEST_F(SegCli, PasteSourcesAndHoldoutGap) {
+  for (const char* id : {"a", "b", "c", "d"}) write(id);
+  // Paste sources: a folder of this same layout, its instrument a bar instead of a disc.
+  const fs::path src = dir_ / "paste";
+  fs::create_directories(src / "images");
+  fs::create_directories(src / "masks");
+  cv::Mat img(40, 60, CV_8UC3, cv::Scalar(90, 60, 50)), m = cv::Mat::zeros(40, 60, CV_8UC1);
+  cv::rectangle(img, {0, 15}, {59, 22}, cv::Scalar(240, 240, 240), cv::FILLED);
+  cv::rectangle(m, {0, 15}, {59, 22}, cv::Scalar(255), cv::FILLED);
+  cv::imwrite((src / "images/p.png").string(), img);
+  cv::imwrite((src / "masks/p.png").string(), m);
+  const auto sha_of = [&](const std::string& out) {
+    std::ifstream js((dir_ / out / "model.json").string());
+    return nlohmann::json::parse(js);
+  };
+  ASSERT_EQ(run_cmd(train_command("", "1", "plain"), dir_).code, 0);
+  const auto r = run_cmd(
+      train_command("--aug-paste-p 1 --paste-sources " + src.string(), "1", "pasted"), dir_);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto plain = sha_of("plain"), pasted = sha_of("pasted");
+  EXPECT_NE(plain["sha256"], pasted["sha256"]);
+  EXPECT_NE(pasted["training"]["config"]["data"].get<std::string>().find(
+                "pasted instruments from " + src.string() + " (1 images)"),
+            std::string::npos)
+      << pasted["training"]["config"]["data"];
+  // A source folder with no instrument, and one that does not exist.
+  cv::imwrite((src / "masks/p.png").string(), cv::Mat::zeros(40, 60, CV_8UC1));
+  expect_error(train("--aug-paste-p 1 --paste-sources " + src.string()),
+               "--paste-sources has no instrument to paste");
+  expect_error(train("--paste-sources " + (dir_ / "nowhere").string()), "nowhere");
+  // 4 images, 1 held out: a gap of 3 leaves no training image.
+  expect_error(train("--holdout-gap 3"), "--holdout-gap 3 leaves no training image");
+  expect_error(run_cmd(kBin + "/train_seg --data " + (dir_ / "set").string() + " --out " +
+                           (dir_ / "x").string() + " --holdout-gap 1",
+                       dir_),
+               "--holdout-gap needs --holdout-last");
 }
 
 TEST_F(SegCli, MissingModelCard) {
