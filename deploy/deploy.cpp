@@ -83,7 +83,7 @@ int run(const Options& o) {
   std::filesystem::create_directories(o.out_dir);
   if (!o.quiet) {
     std::cerr << "deploy: source " << o.source << ", backend " << o.backend
-              << (config.dry_run() ? " (dry run: no robot driven)" : "") << ", perception "
+              << (dep.drives_robot() ? "" : " (dry run: no robot driven)") << ", perception "
               << o.perception
               << (config.masks == rt::MaskSource::kSegmenter && config.gt_depth() ? " (GT depth)"
                                                                                   : "")
@@ -121,7 +121,7 @@ int run(const Options& o) {
               << summary["max_rcm_error_m"].get<double>() * 1e3 << " mm, misorientation max "
               << rt::report_number(summary["misorientation_max_deg"]) << " deg, perception "
               << summary["perception"]["rate_hz"].get<double>() << " Hz"
-              << (config.dry_run() ? " (dry run: closed-loop figures not applicable)" : "")
+              << (dep.drives_robot() ? "" : " (dry run: closed-loop figures not applicable)")
               << " -> " << o.out_dir << "\n";
   if (config.live_camera() && !o.quiet)
     std::cout << "deploy: live camera, dry run (no robot driven): "

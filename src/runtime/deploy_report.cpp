@@ -81,8 +81,8 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
       {"motion", c.source == SourceKind::kSim ? sim::to_string(c.script.motion)
                  : c.live_camera()            ? "live camera"
                                               : "recorded"},
-      {"dry_run", c.dry_run()},
-      {"closed_loop", c.dry_run() ? "not applicable: dry run, no robot driven" : "yes"},
+      {"dry_run", !dep.drives_robot()},
+      {"closed_loop", dep.drives_robot() ? "yes" : "not applicable: dry run, no robot driven"},
       {"orientation", control::to_string(c.orientation)},
       {"rate_hz", c.rate_hz},
       {"camera_rate_hz", dep.camera_rate_hz()},
@@ -146,11 +146,11 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << "), target: " << dep.target_description() << ".\n";
   if (!dep.scene_note().empty()) md << "\n" << dep.scene_note() << ".\n";
   if (c.live_camera()) {
-    md << "\nLive camera" << (c.dry_run() ? ", dry run: " : ", driving the arm: ")
+    md << "\nLive camera" << (dep.drives_robot() ? ", driving the arm: " : ", dry run: ")
        << P["frames_processed"] << " frames processed of " << P["camera_frames"] << " captured ("
        << P["dropped_frames"] << " dropped: newer frame arrived first), " << P["camera_errors"]
        << " camera errors.";
-    if (c.dry_run())
+    if (!dep.drives_robot())
       md << " No robot was driven: the error, convergence, depth and RCM figures below are the "
             "controller's view of a nominal start pose, not a closed loop (not applicable).";
     md << "\n";

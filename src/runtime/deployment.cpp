@@ -256,7 +256,7 @@ void Deployment::Impl::open_source() {
   trocar = core::transform_point(T_base_cam0, Vec3(0, 0, -cfg.insertion_m));
   plane_p = core::transform_point(T_base_cam0, Vec3(0, 0, cfg.target_depth_m));
   plane_n = -T_base_cam0.block<3, 1>(0, 2);
-  if (cfg.dry_run() && !front_backend)
+  if (cfg.dry_run() && !front_backend)  // before make_backend: a front end's arm counts
     scene_note = std::string(cfg.live_camera() ? "live camera" : "recorded source") +
                  ": the robot is not driven (dry run on the " +
                  (cfg.source == SourceKind::kHdf5 ? "logged" : "start") + " pose)";
@@ -407,6 +407,9 @@ const std::string& Deployment::target_description() const {
 }
 const std::string& Deployment::scene_note() const {
   return impl_->scene_note;
+}
+bool Deployment::drives_robot() const {
+  return impl_->dry == nullptr && impl_->cfg.backend != BackendKind::kUdp;
 }
 double Deployment::camera_rate_hz() const {
   return impl_->cfg.source != SourceKind::kSim ? impl_->source->nominal_rate_hz()

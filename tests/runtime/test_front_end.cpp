@@ -145,6 +145,8 @@ TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
   runtime::Deployment dep(c, std::move(fe));
   EXPECT_STREQ(dep.backend_name(), "sim");
   EXPECT_TRUE(dep.scene_note().empty());  // the front end's arm is driven
+  EXPECT_TRUE(dep.drives_robot());        // though the configuration alone reads as dry
+  EXPECT_TRUE(c.dry_run());
 
   std::thread feeder([&] {
     for (const data::SourceFrame& f : frames) {
@@ -162,6 +164,9 @@ TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
   feeder.join();
   EXPECT_EQ(log.camera_end, "end of the pushed frames");
   EXPECT_EQ(log.stop_reason, "camera stream ended");
+  const nlohmann::json summary = runtime::deploy_summary_json(dep, log);
+  EXPECT_FALSE(summary["dry_run"].get<bool>());
+  EXPECT_EQ(summary["closed_loop"], "yes");
   ASSERT_EQ(seen.size(), log.frames.size());
   ASSERT_GE(seen.size(), 4u);
 

@@ -151,8 +151,12 @@ class Deployment {
   const char* backend_name() const;
   const std::string& target_description() const;
   const std::string& scene_note() const;  ///< empty, or why the robot is not driven
-  double camera_rate_hz() const;          ///< the rate the source delivers
-  bool has_truth() const;                 ///< errors are against the simulator's ground truth
+  /// A robot follows the commands: false for the dry robot (a recording, a live camera without
+  /// an arm, a front end's dry robot) and for the udp link (the ROS side owns the controller).
+  /// What the run is, not what the configuration says: a front end brings its own arm.
+  bool drives_robot() const;
+  double camera_rate_hz() const;  ///< the rate the source delivers
+  bool has_truth() const;         ///< errors are against the simulator's ground truth
   double period_s() const;
 
  private:
