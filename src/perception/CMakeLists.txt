@@ -6,7 +6,8 @@ set(SEG_SOURCES unet11.cpp seg_loss.cpp augment.cpp seg_train.cpp seg_infer.cpp 
     tip.cpp)
 set(DEPTH_SOURCES depth_net.cpp depth_metrics.cpp depth_predictor.cpp warp.cpp photometric.cpp
     robodepth_loss.cpp robodepth_train.cpp cylinder.cpp motion_scale.cpp depth_ensemble.cpp)
-set(SHARED_SOURCES model_card.cpp model_io.cpp checkpoint.cpp preprocess.cpp distributed.cpp)
+set(SHARED_SOURCES model_card.cpp model_io.cpp checkpoint.cpp preprocess.cpp distributed.cpp
+    inference.cpp)
 lapfov_library(perception
   SOURCES ${SEG_SOURCES} ${DEPTH_SOURCES} ${SHARED_SOURCES}
   PUBLIC_DEPS lapfov::core lapfov::data ${TORCH_LIBRARIES} opencv_core opencv_imgproc

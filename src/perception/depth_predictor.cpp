@@ -36,7 +36,8 @@ struct DepthPredictor::Impl {
   torch::Device device{torch::kCPU};
 };
 
-DepthPredictor::DepthPredictor(const std::string& model_path, const std::string& device)
+DepthPredictor::DepthPredictor(const std::string& model_path, const std::string& device,
+                               GraphMode graph)
     : impl_(std::make_unique<Impl>()) {
   impl_->device = parse_device(device);
   impl_->module = load_torchscript(model_path, impl_->device, &impl_->card);
@@ -45,6 +46,9 @@ DepthPredictor::DepthPredictor(const std::string& model_path, const std::string&
                              "', expected 'depth'");
   if (impl_->card.input_height <= 0 || impl_->card.input_width <= 0)
     throw std::runtime_error(model_path + ": model card lacks input_height/input_width");
+  if (graph == GraphMode::kOptimized)
+    impl_->module = prepare_for_inference(
+        impl_->module, impl_->device, {1, 3, impl_->card.input_height, impl_->card.input_width});
 }
 
 DepthPredictor::~DepthPredictor() = default;

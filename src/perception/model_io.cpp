@@ -89,4 +89,15 @@ torch::Device parse_device(const std::string& name) {
   return d;
 }
 
+torch::jit::Module prepare_for_inference(const torch::jit::Module& module,
+                                         const torch::Device& device,
+                                         const std::vector<int64_t>& input_shape) {
+  torch::jit::Module m = torch::jit::freeze(module);
+  if (device.is_cpu()) m = torch::jit::optimize_for_inference(m);
+  torch::InferenceMode guard;
+  const torch::Tensor zeros = torch::zeros(input_shape, torch::TensorOptions().device(device));
+  for (int i = 0; i < 3; ++i) m.forward({zeros});
+  return m;
+}
+
 }  // namespace lapfov::perception

@@ -15,7 +15,8 @@ struct SegmentationModel::Impl {
   torch::Device device{torch::kCPU};
 };
 
-SegmentationModel SegmentationModel::load(const std::string& path, const std::string& device) {
+SegmentationModel SegmentationModel::load(const std::string& path, const std::string& device,
+                                          GraphMode graph) {
   SegmentationModel m;
   m.impl_ = std::make_shared<Impl>();
   m.impl_->device = parse_device(device);
@@ -25,6 +26,10 @@ SegmentationModel SegmentationModel::load(const std::string& path, const std::st
                                 "', expected 'segmentation'");
   if (m.impl_->card.input_height <= 0 || m.impl_->card.input_width <= 0)
     throw std::invalid_argument(path + ": model card has no input size");
+  if (graph == GraphMode::kOptimized)
+    m.impl_->module =
+        prepare_for_inference(m.impl_->module, m.impl_->device,
+                              {1, 3, m.impl_->card.input_height, m.impl_->card.input_width});
   return m;
 }
 
@@ -32,34 +37,52 @@ const ModelCard& SegmentationModel::card() const {
   return impl_->card;
 }
 
-cv::Mat SegmentationModel::predict_prob(const cv::Mat& rgb) const {
+namespace {
+
+// Tip score at the image's size: the logit of class 1 over class 0, l1 - l0, resized bilinearly
+// (the resize is linear, so this is the difference of the resized logits), or for more than two
+// classes the softmax probability of class 1 (then `*prob` is set). CV_32FC1.
+cv::Mat tip_score(torch::jit::Module& module, const ModelCard& card, const torch::Device& device,
+                  const cv::Mat& rgb, bool* prob) {
   if (rgb.empty() || rgb.type() != CV_8UC3)
     throw std::invalid_argument("SegmentationModel: need a CV_8UC3 RGB image");
   torch::InferenceMode guard;
-  torch::Tensor x =
-      rgb_to_tensor(rgb, impl_->card.input_width, impl_->card.input_height).to(impl_->device);
-  torch::Tensor logits = impl_->module.forward({x}).toTensor();
-  logits =
-      torch::nn::functional::interpolate(logits, torch::nn::functional::InterpolateFuncOptions()
-                                                     .size(std::vector<int64_t>{rgb.rows, rgb.cols})
-                                                     .mode(torch::kBilinear)
-                                                     .align_corners(false));
-  torch::Tensor p = torch::softmax(logits, 1).select(1, 1)[0].contiguous().to(torch::kCPU);
-  cv::Mat out(rgb.rows, rgb.cols, CV_32FC1);
-  std::memcpy(out.data, p.data_ptr<float>(), sizeof(float) * rgb.rows * rgb.cols);
+  const int h = card.input_height, w = card.input_width;
+  torch::Tensor x = rgb_to_tensor(rgb, w, h).to(device);
+  torch::Tensor logits = module.forward({x}).toTensor();
+  *prob = logits.size(1) != 2;
+  torch::Tensor s =
+      *prob ? torch::softmax(logits, 1).select(1, 1) : logits.select(1, 1) - logits.select(1, 0);
+  s = s[0].contiguous().to(torch::kCPU);
+  const cv::Mat small(h, w, CV_32FC1, s.data_ptr<float>());
+  cv::Mat out;
+  if (rgb.rows == h && rgb.cols == w)
+    small.copyTo(out);
+  else  // bilinear, half-pixel centres: as interpolate(align_corners = false)
+    cv::resize(small, out, rgb.size(), 0, 0, cv::INTER_LINEAR);
   return out;
 }
 
-cv::Mat SegmentationModel::predict_mask(const cv::Mat& rgb) const {
-  // argmax over two classes == probability of class 1 above 0.5.
-  cv::Mat m = predict_prob(rgb) > 0.5f;
-  m.convertTo(m, CV_8U, 1.0 / 255.0);
-  return m;
+}  // namespace
+
+cv::Mat SegmentationModel::predict_prob(const cv::Mat& rgb) const {
+  bool prob = false;
+  cv::Mat s = tip_score(impl_->module, impl_->card, impl_->device, rgb, &prob);
+  if (prob) return s;
+  // softmax over two classes: 1 / (1 + exp(l0 - l1))
+  cv::exp(-s, s);
+  s += 1.0;
+  cv::divide(1.0, s, s);
+  return s;
 }
 
-void set_inference_threads(int n) {
-  if (n < 0) throw std::invalid_argument("--threads must be >= 0 (0 = LibTorch default)");
-  if (n > 0) torch::set_num_threads(n);
+cv::Mat SegmentationModel::predict_mask(const cv::Mat& rgb) const {
+  // argmax over two classes == l1 - l0 > 0 (== probability of class 1 above 0.5).
+  bool prob = false;
+  const cv::Mat s = tip_score(impl_->module, impl_->card, impl_->device, rgb, &prob);
+  cv::Mat m = prob ? s > 0.5f : s > 0.0f;
+  m.convertTo(m, CV_8U, 1.0 / 255.0);
+  return m;
 }
 
 }  // namespace lapfov::perception

@@ -271,6 +271,7 @@ void Deployment::Impl::load_models() {
       throw std::invalid_argument("model file " + p +
                                   " not found (train/publish it, or run with --perception gt)");
   perception::set_inference_threads(cfg.threads);
+  perception::keep_inference_memory();  // no page faults on every forward (inference.hpp)
   seg.emplace(perception::SegmentationModel::load(cfg.seg_model));
   if (!cfg.gt_depth()) depth = std::make_unique<perception::DepthPredictor>(cfg.depth_model);
 }

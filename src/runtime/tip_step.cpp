@@ -2,7 +2,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
+#include <utility>
 
 #include "lapfov/data/errors.hpp"
 #include "lapfov/perception/depth_metrics.hpp"
@@ -26,6 +31,75 @@ const cv::Mat& ground_truth(const data::SourceFrame& f, const cv::Mat& truth, co
 
 }  // namespace
 
+// One frame's depth map on a thread of its own: start() hands it the frame, wait() returns the
+// map (or rethrows what the network threw). At most one frame in flight; TipStep waits for it
+// before returning, so the frame outlives the run.
+class TipStep::DepthWorker {
+ public:
+  explicit DepthWorker(const perception::DepthPredictor& depth)
+      : depth_(depth), thread_([this] { loop(); }) {}
+  ~DepthWorker() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  void start(const cv::Mat& rgb) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      rgb_ = rgb;
+      done_ = false;
+      busy_ = true;
+    }
+    cv_.notify_all();
+  }
+  cv::Mat wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [this] { return done_; });
+    busy_ = false;
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+    return std::move(depth_map_);
+  }
+  bool busy() const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return busy_;
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      cv_.wait(lock, [this] { return quit_ || (busy_ && !done_); });
+      if (quit_) return;
+      const cv::Mat rgb = rgb_;
+      lock.unlock();
+      cv::Mat d;
+      std::exception_ptr e;
+      try {
+        d = depth_.predict(rgb);
+      } catch (...) {
+        e = std::current_exception();
+      }
+      lock.lock();
+      depth_map_ = std::move(d);
+      error_ = e;
+      rgb_.release();
+      done_ = true;
+      cv_.notify_all();
+    }
+  }
+
+  const perception::DepthPredictor& depth_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  cv::Mat rgb_, depth_map_;
+  std::exception_ptr error_;
+  bool busy_ = false, done_ = false, quit_ = false;
+  std::thread thread_;  // last: starts once everything above exists
+};
+
 TipStepOptions TipStepOptions::online(double gate_px, cv::Size image, int reacquire_after) {
   if (!(gate_px >= 0.0)) throw std::invalid_argument("--tip-gate must be >= 0");
   TipStepOptions o;
@@ -47,16 +121,50 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
     : opt_(options), seg_(seg), depth_(depth), tracker_(options.track) {
   if (!opt_.gt_mask && !seg_) throw std::invalid_argument("TipStep: no segmenter given");
   if (!opt_.gt_depth && !depth_) throw std::invalid_argument("TipStep: no depth model given");
+  if (opt_.concurrent_depth && !opt_.gt_mask && !opt_.gt_depth)
+    worker_ = std::make_unique<DepthWorker>(*depth_);
 }
+
+TipStep::~TipStep() = default;
 
 TipResult TipStep::process(const data::SourceFrame& f) {
   const auto t0 = Clock::now();
-  const cv::Mat mask =
-      opt_.gt_mask ? ground_truth(f, f.gt_tip_mask, "tip mask") : seg_->predict_mask(f.rgb);
-  return process_mask(f, mask, ms_since(t0));
+  if (!worker_) {
+    const cv::Mat mask =
+        opt_.gt_mask ? ground_truth(f, f.gt_tip_mask, "tip mask") : seg_->predict_mask(f.rgb);
+    return finish(f, mask, ms_since(t0), nullptr);
+  }
+  worker_->start(f.rgb);
+  cv::Mat mask;
+  try {
+    mask = seg_->predict_mask(f.rgb);
+  } catch (...) {
+    try {
+      worker_->wait();  // the frame must outlive the depth run
+    } catch (...) {     // the segmenter's error is the one to report
+    }
+    throw;
+  }
+  return finish(f, mask, ms_since(t0), worker_.get());
 }
 
 TipResult TipStep::process_mask(const data::SourceFrame& f, const cv::Mat& mask, double seg_ms) {
+  return finish(f, mask, seg_ms, nullptr);
+}
+
+TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, double seg_ms,
+                          DepthWorker* running) {
+  // A depth run in flight is collected on every path out (and its error rethrown only where the
+  // depth is used).
+  struct Collect {
+    DepthWorker* w;
+    ~Collect() {
+      if (w && w->busy()) try {
+          w->wait();
+        } catch (...) {
+        }
+    }
+  } collect{running};
   TipResult r;
   r.mask = mask;
   r.seg_ms = seg_ms;
@@ -69,8 +177,9 @@ TipResult TipStep::process_mask(const data::SourceFrame& f, const cv::Mat& mask,
   const auto t1 = Clock::now();
   if (obs.source != planning::TipSource::kNone) {
     r.px = obs.px;
-    const cv::Mat depth =
-        opt_.gt_depth ? ground_truth(f, f.gt_depth, "depth") : depth_->predict(f.rgb);
+    const cv::Mat depth = opt_.gt_depth ? ground_truth(f, f.gt_depth, "depth")
+                          : running     ? running->wait()
+                                        : depth_->predict(f.rgb);
     r.depth_m = perception::median_in_mask(depth, r.mask);
     r.found = std::isfinite(r.depth_m);
   }

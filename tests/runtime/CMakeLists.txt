@@ -2,7 +2,7 @@
 # rendered source, the typed config, a short closed loop through Deployment, injected faults.
 lapfov_test(test_runtime
   SOURCES test_run_log.cpp test_tip_step.cpp test_deployment.cpp test_fault_injection.cpp
-          test_recorder.cpp test_front_end.cpp
+          test_recorder.cpp test_front_end.cpp test_inference.cpp
   DEPS lapfov::runtime Threads::Threads opencv_imgproc LABELS unit)
 # deploy / servo_sim as processes: hard safety ceilings, SIGTERM / SIGKILL against a fake UR.
 if(TARGET deploy AND TARGET servo_sim)

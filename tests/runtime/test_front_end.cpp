@@ -21,6 +21,7 @@
 #include "lapfov/runtime/sim_source.hpp"
 #include "lapfov/runtime/tip_step.hpp"
 #include "lapfov/sim/scenario.hpp"
+#include "phantom_frames.hpp"
 
 using namespace lapfov;
 
@@ -104,23 +105,13 @@ TEST(FrontEnd, RefusesASourceThatIsNotACamera) {
 // Phantom frames pushed at the camera rate from a moving view; the run measures the frames it
 // processes exactly as TipStep does over the same frames, and drives the front end's arm.
 TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
-  sim::PhantomSceneOptions so;
-  so.T_ee_cam = sim::default_T_ee_cam();
-  const control::Ur5Model ur5;
-  const sim::PhantomScene scene = sim::make_phantom_scene(so, ur5);
-  const core::PinholeCamera cam = so.camera();
-  runtime::SimFrameSource render(scene, {}, cam, so.T_ee_cam, 15.0, 1);
   const int n = 24;
-  std::vector<data::SourceFrame> frames(n);
-  const core::Mat4 T0 = scene.T_base_cam0 * core::inverse(so.T_ee_cam);
-  for (int i = 0; i < n; ++i) {
-    core::Mat4 T = T0;
-    T(1, 3) += 0.0006 * i;  // the scope slides sideways: the tip moves in the image
-    ASSERT_TRUE(render.grab({i / 15.0, T}, frames[static_cast<std::size_t>(i)]));
-    data::SourceFrame& f = frames[static_cast<std::size_t>(i)];
-    f.rgb = f.rgb.clone();  // the renderer reuses its buffer
-    f.clear_truth();        // a camera has no ground truth
-  }
+  const test::PhantomFrames p = test::sliding_phantom_frames(n, 15.0);
+  const sim::PhantomSceneOptions& so = p.options;
+  const control::Ur5Model& ur5 = p.ur5;
+  const sim::PhantomScene& scene = p.scene;
+  const core::PinholeCamera& cam = p.cam;
+  const std::vector<data::SourceFrame>& frames = p.frames;
 
   runtime::DeployConfig c;
   c.source = runtime::SourceKind::kCamera;

@@ -11,13 +11,17 @@
 
 #include <opencv2/core.hpp>
 
+#include "lapfov/perception/inference.hpp"
+
 namespace lapfov::perception {
 
 class DepthPredictor {
  public:
   /// Loads `model_path` after checking its sha256 against `<model>.json`; the card's
-  /// input_height/width set the resolution the network runs at. Throws std::runtime_error.
-  explicit DepthPredictor(const std::string& model_path, const std::string& device = "cpu");
+  /// input_height/width set the resolution the network runs at; `graph`: optimized for inference
+  /// (the default) or as exported (inference.hpp). Throws std::runtime_error.
+  explicit DepthPredictor(const std::string& model_path, const std::string& device = "cpu",
+                          GraphMode graph = GraphMode::kOptimized);
   ~DepthPredictor();
   DepthPredictor(DepthPredictor&&) noexcept;
   DepthPredictor& operator=(DepthPredictor&&) noexcept;

@@ -14,6 +14,7 @@
 //   torch::jit::Module back = lapfov::perception::load_torchscript("weights/seg_phantom.pt");
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <torch/script.h>
 #include <torch/torch.h>
@@ -48,5 +49,16 @@ torch::jit::Module load_torchscript(const std::string& path,
 /// "cpu" / "cuda" / "cuda:1" -> Device; throws std::invalid_argument for an unknown device or
 /// cuda when LibTorch has no usable GPU.
 torch::Device parse_device(const std::string& name);
+
+/// `module` (from load_torchscript, in eval mode) made ready to serve frames of `input_shape`
+/// ([1, 3, H, W]) on `device`: frozen (weights folded into the graph as constants) and, on the
+/// CPU, passed through `torch::jit::optimize_for_inference` (conv/BN folding, oneDNN weights
+/// reordered once at load instead of at every call, activations kept in oneDNN's layout), then
+/// run three times on zeros so the profiling executor's optimized plan exists before the first
+/// real frame. Outputs agree with the exported graph to float rounding (about 1e-5 on logits);
+/// bench/bench_perception.sh measures both. Training and export never see this module.
+torch::jit::Module prepare_for_inference(const torch::jit::Module& module,
+                                         const torch::Device& device,
+                                         const std::vector<int64_t>& input_shape);
 
 }  // namespace lapfov::perception

@@ -10,14 +10,17 @@
 
 #include <opencv2/core.hpp>
 
+#include "lapfov/perception/inference.hpp"
 #include "lapfov/perception/model_card.hpp"
 
 namespace lapfov::perception {
 
 class SegmentationModel {
  public:
-  /// Verifies the sha256 against `<model>.json` and loads. `device`: "cpu" or "cuda[:N]".
-  static SegmentationModel load(const std::string& path, const std::string& device = "cpu");
+  /// Verifies the sha256 against `<model>.json` and loads. `device`: "cpu" or "cuda[:N]";
+  /// `graph`: optimized for inference (the default) or as exported (inference.hpp).
+  static SegmentationModel load(const std::string& path, const std::string& device = "cpu",
+                                GraphMode graph = GraphMode::kOptimized);
 
   const ModelCard& card() const;
   /// `rgb`: CV_8UC3 RGB of any size. The image is resized to the card's input size, the logits
@@ -30,9 +33,5 @@ class SegmentationModel {
   struct Impl;
   std::shared_ptr<Impl> impl_;
 };
-
-/// LibTorch intra-op threads for this process (torch::set_num_threads), for tools that do not
-/// include torch headers; 0 leaves LibTorch's default (std::invalid_argument if n < 0).
-void set_inference_threads(int n);
 
 }  // namespace lapfov::perception

@@ -6,6 +6,7 @@
 //
 //   TipStep step(opts, &segmenter, &depth);
 //   const TipResult r = step.process(frame);   // r.found, r.px, r.depth_m
+#include <memory>
 #include <optional>
 
 #include <opencv2/core.hpp>
@@ -27,6 +28,11 @@ struct TipStepOptions {
   /// A mask covering more than this fraction of the image is no tip mask but a segmenter
   /// failure: the frame is rejected as implausible (TipResult::implausible).
   double max_mask_frac = 0.5;
+  /// With a segmenter and a depth model, run the depth network on a second thread while the
+  /// segmenter runs (the depth map needs only the frame): the step takes about the longer of the
+  /// two instead of their sum. The same results either way; off, depth runs only after a tip is
+  /// found.
+  bool concurrent_depth = true;
   /// The online defaults: `gate_px` is the largest tip jump between two processed frames [px]
   /// (0 = no gate: the largest component every frame), no area limits, no tracker bridging.
   static TipStepOptions online(double gate_px, cv::Size image, int reacquire_after = 8);
@@ -38,7 +44,10 @@ struct TipResult {
   double depth_m = NAN;      ///< median depth inside the mask [m]
   bool gated = false;        ///< the mask had a tip, but it was rejected (a jump)
   bool implausible = false;  ///< the mask covers more than max_mask_frac of the image
-  double seg_ms = 0, depth_ms = 0;
+  double seg_ms = 0;         ///< segmenter (or ground-truth mask) time [ms]
+  /// Time depth added after the segmenter and tracker [ms]: the depth network's run, or with
+  /// concurrent_depth the wait for it (it ran beside the segmenter).
+  double depth_ms = 0;
   cv::Mat mask;  ///< the tip mask used (CV_8UC1)
 };
 
@@ -48,6 +57,9 @@ class TipStep {
   /// the step. Throws std::invalid_argument on a missing model.
   TipStep(const TipStepOptions& options, const perception::SegmentationModel* seg,
           const perception::DepthPredictor* depth);
+  ~TipStep();
+  TipStep(const TipStep&) = delete;  // owns the depth thread
+  TipStep& operator=(const TipStep&) = delete;
   /// One frame. Throws data::DataError when the options need ground truth the frame lacks.
   TipResult process(const data::SourceFrame& frame);
   /// The step after the segmenter, on a given tip mask (CV_8UC1, the frame's size): plausibility,
@@ -57,10 +69,15 @@ class TipStep {
   void reset() { tracker_.reset(); }
 
  private:
+  class DepthWorker;  // the second thread of concurrent_depth
+  TipResult finish(const data::SourceFrame& frame, const cv::Mat& mask, double seg_ms,
+                   DepthWorker* running);
+
   TipStepOptions opt_;
   const perception::SegmentationModel* seg_;
   const perception::DepthPredictor* depth_;
   planning::TipTracker tracker_;
+  std::unique_ptr<DepthWorker> worker_;
 };
 
 }  // namespace lapfov::runtime
