@@ -1,9 +1,9 @@
 #pragma once
 // Phantom frames from a view that slides sideways (the tip moves in the image), without ground
-// truth, as a camera would give them: shared by the front-end and inference tests.
+// truth, as a camera would give them: shared by the front-end and inference tests and
+// bench/bench_perception.
+#include <stdexcept>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "lapfov/control/ur5.hpp"
 #include "lapfov/runtime/sim_source.hpp"
@@ -31,7 +31,7 @@ inline PhantomFrames sliding_phantom_frames(int n, double rate_hz, double step_m
     core::Mat4 T = T0;
     T(1, 3) += step_m * i;
     data::SourceFrame& f = p.frames[static_cast<std::size_t>(i)];
-    EXPECT_TRUE(render.grab({i / rate_hz, T}, f));
+    if (!render.grab({i / rate_hz, T}, f)) throw std::runtime_error("phantom frame not rendered");
     f.rgb = f.rgb.clone();  // the renderer reuses its buffer
     f.clear_truth();        // a camera has no ground truth
   }
