@@ -47,6 +47,7 @@ struct Options {
   std::vector<std::string> data;
   std::string model, out, method = "both", device = "cpu", tip_seg_model, tool_seg_model;
   double baseline_scale = 1.0;
+  bool exported_graph = false;
   int every = 1, max_frames = 0, threads = 1, num_qualitative = 4, ms_gap = 0, ms_window = 15,
       ms_radius = 0;
   lp::MotionScaleOptions ms;
@@ -101,6 +102,7 @@ void add_options(CLI::App& app, Options& o) {
                  "of the GT tool mask's");
   app.add_option("--depth-bins,--bins", o.edges, "tip-depth bin edges [m]");
   lapfov::app::add_compute_options(app, o.threads, &o.device);
+  lapfov::app::add_exported_graph_flag(app, o.exported_graph);
   app.add_option("--qualitative", o.num_qualitative, "frames in qualitative.png");
   add_motion_scale_options(app, o);
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead,
@@ -163,7 +165,9 @@ Models load_models(const Options& o) {
   Models m;
   if (o.use_net()) {
     if (o.threads > 0) lp::set_inference_threads(o.threads);
-    m.net = std::make_unique<lp::DepthPredictor>(o.model, o.device);
+    m.net = std::make_unique<lp::DepthPredictor>(
+        o.model, o.device,
+        o.exported_graph ? lp::GraphMode::kAsExported : lp::GraphMode::kOptimized);
   }
   if (!o.tip_seg_model.empty())
     m.tip_seg.emplace(lp::SegmentationModel::load(o.tip_seg_model, o.device));
@@ -402,6 +406,7 @@ nlohmann::json run_description(const Options& o, const Evaluation& ev, size_t it
   extra["frames_evaluated"] = items - ev.skipped_no_tip;
   extra["frames_without_tip"] = ev.skipped_no_tip;
   extra["torch_threads"] = o.threads;
+  extra["graph"] = o.exported_graph ? "as exported" : "optimized";
   extra["shaft_radius_m"] = o.cyl.shaft_radius_m;
   extra["baseline_scale"] = o.baseline_scale;
   if (o.use_ms())

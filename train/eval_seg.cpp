@@ -36,6 +36,7 @@ struct Options {
   std::string model_path, out_dir, device = "cpu", tip_mode = "largest";
   std::vector<std::string> data_dirs, names;
   int holdout_last = 0, overlays = 3, threads = 0;
+  bool exported_graph = false;
 };
 
 void add_options(CLI::App& app, Options& o) {
@@ -52,6 +53,7 @@ void add_options(CLI::App& app, Options& o) {
                  "--holdout-last N held out")
       ->check(CLI::NonNegativeNumber);
   lapfov::app::add_compute_options(app, o.threads, &o.device);
+  lapfov::app::add_exported_graph_flag(app, o.exported_graph);
   app.add_option("--tip-mode", o.tip_mode,
                  "tip point for ITPA: largest (centroid of the largest connected component, "
                  "SPEC) | whole (centroid of the mask) | snapped (largest, moved onto the mask)")
@@ -226,7 +228,9 @@ std::string markdown_footer(const Options& o, const lp::SegmentationModel& seg) 
 int run(const Options& o) {
   const std::vector<Set> sets = load_sets(o);
   if (o.threads > 0) lp::set_inference_threads(o.threads);
-  const lp::SegmentationModel seg = lp::SegmentationModel::load(o.model_path, o.device);
+  const lp::SegmentationModel seg = lp::SegmentationModel::load(
+      o.model_path, o.device,
+      o.exported_graph ? lp::GraphMode::kAsExported : lp::GraphMode::kOptimized);
   const fs::path out(o.out_dir);
   fs::create_directories(out / "overlays");
   size_t total = 0;
@@ -236,6 +240,7 @@ int run(const Options& o) {
             {"model_sha256", seg.card().sha256},
             {"input_size", {seg.card().input_height, seg.card().input_width}},
             {"tip_mode", o.tip_mode},
+            {"graph", o.exported_graph ? "as exported" : "optimized"},
             {"sets", json::array()}};
   std::string md =
       "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA ceiling | ITPA on mask "

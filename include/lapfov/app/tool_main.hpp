@@ -29,6 +29,15 @@ inline void add_compute_options(CLI::App& app, int& threads, std::string* device
   if (device) app.add_option("--device", *device, "cpu | cuda[:N]");
 }
 
+/// `--exported-graph`: an evaluation tool runs the models' TorchScript graphs as exported instead
+/// of frozen and optimized for inference as deploy serves them (perception::GraphMode): the same
+/// function to float rounding, and this is how that is checked on a data set.
+inline void add_exported_graph_flag(CLI::App& app, bool& exported) {
+  app.add_flag("--exported-graph", exported,
+               "run the graphs as exported (default: frozen and optimized for inference, as "
+               "deploy serves them)");
+}
+
 /// `--resume` / `--no-resume` of a trainer that checkpoints into its output folder: continue from
 /// the checkpoint there if there is one (the default), or delete it and start over.
 inline void add_resume_flag(CLI::App& app, bool& resume) {
