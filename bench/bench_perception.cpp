@@ -6,6 +6,7 @@
 // keep_inference_memory and next to the same weights in PyTorch eager (Python), in one run.
 //
 //   bench_perception [--frames 60] [--repeat 3] [--keep-memory 1] [--dump frames.rgb]
+//   bench_perception --frames 300 --repeat 0 --step-mm 0.05 --dump frames.rgb   (frames only)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -32,6 +33,7 @@ struct Options {
   std::string depth_model = LAPFOV_SOURCE_DIR "/weights/robodepth_phantom.pt";
   int frames = 60;
   int repeat = 3;
+  double step_mm = 0.5;
   bool keep_memory = true;
   std::string dump;
 };
@@ -45,12 +47,12 @@ double percentile(std::vector<double> v, double p) {
 }
 
 int run(const Options& o) {
-  if (o.frames < 1 || o.repeat < 1)
-    throw std::invalid_argument("--frames and --repeat must be >= 1");
+  if (o.frames < 1 || o.repeat < 0)
+    throw std::invalid_argument("--frames must be >= 1 and --repeat >= 0");
   lp::set_inference_threads(1);
   const bool kept = o.keep_memory && lp::keep_inference_memory();
   const lapfov::test::PhantomFrames p =
-      lapfov::test::sliding_phantom_frames(o.frames, 15.0, 0.0005);
+      lapfov::test::sliding_phantom_frames(o.frames, 15.0, 1e-3 * o.step_mm);
   if (!o.dump.empty()) {  // raw RGB, frame after frame, for bench_perception_eager.py
     std::ofstream out(o.dump, std::ios::binary);
     for (const auto& f : p.frames)
@@ -58,6 +60,7 @@ int run(const Options& o) {
                 static_cast<std::streamsize>(f.rgb.total() * 3));
     if (!out) throw std::runtime_error("--dump " + o.dump + ": cannot write");
   }
+  if (o.repeat == 0) return 0;
   const auto seg_a = lp::SegmentationModel::load(o.seg_model, "cpu", GraphMode::kAsExported);
   const auto seg_o = lp::SegmentationModel::load(o.seg_model, "cpu", GraphMode::kOptimized);
   const lp::DepthPredictor depth_a(o.depth_model, "cpu", GraphMode::kAsExported);
@@ -110,7 +113,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--seg-model", o.seg_model, "segmenter TorchScript (+ .json card)");
   app.add_option("--depth-model", o.depth_model, "depth TorchScript (+ .json card)");
   app.add_option("--frames", o.frames, "phantom frames rendered");
-  app.add_option("--repeat", o.repeat, "passes over the frames");
+  app.add_option("--repeat", o.repeat, "passes over the frames (0: only render and --dump)");
+  app.add_option("--step-mm", o.step_mm, "sideways camera travel from frame to frame [mm]");
   app.add_option("--keep-memory", o.keep_memory, "keep_inference_memory() first (1) or not (0)");
   app.add_option("--dump", o.dump, "write the frames here as raw RGB (for the Python side)");
 }
