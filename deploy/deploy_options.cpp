@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/data/pose_import.hpp"
 
 namespace lapfov::deploy {
@@ -37,57 +38,49 @@ rt::DeployConfig to_deploy_config(const DeployOptions& o) {
 
 void add_deploy_options(CLI::App& app, DeployOptions& o) {
   rt::DeployConfig& c = o.c;
-  app.add_option("--source", o.source,
-                 "camera: sim (rendered phantom, closed loop) | video | folder | hdf5 (recorded: "
-                 "the robot is not driven) | camera (live, --duration s of wall time; dry run)");
-  app.add_option("--input", c.input,
-                 "video file / image folder / HDF5 sequence file; camera: device index, "
-                 "/dev/videoN or GStreamer pipeline");
-  app.add_option("--calibration", o.calibration,
-                 "camera: calibration YAML (K, dist, T_ee_cam; docs/formats.md), needed with "
-                 "--backend urscript");
-  app.add_option("--sequence", c.sequence, "hdf5: sequence name (default: the first)");
-  app.add_option("--backend", o.backend,
-                 "robot: sim (UR5 kinematics) | urscript (UR real-time interface) | udp (send "
-                 "measurements to a ROS-side controller; robot not driven)");
-  app.add_option(
-      "--perception", o.perception,
-      "models (segmenter + RoboDepth) | gt (ground-truth tip mask and depth: sim, hdf5)");
-  app.add_option("--seg-model", c.seg_model, "segmenter TorchScript (+ .json card)");
-  app.add_option("--depth-model", c.depth_model, "depth TorchScript (+ .json card)");
-  app.add_option("--threads", c.threads, "LibTorch intra-op threads");
-  app.add_option("--depth-source", o.depth_source,
-                 "with --perception models: model (RoboDepth) | gt (segmenter tip, ground-truth "
-                 "depth map: sim, hdf5)");
-  app.add_option("--tip-gate", c.tip_gate_px,
-                 "tip tracking gate [px]: use the mask component nearest the last tip if within "
-                 "this distance (else reject the frame); 0 = largest component every frame");
-  app.add_option("--tip-mode", o.tip_mode,
-                 "tip point of the mask component, as build_heatmap --tip-mode: largest (its "
-                 "centroid: tip masks) | distal (its far end from where it enters the image: "
-                 "whole-instrument masks)");
-  app.add_option("--motion", o.motion, "sim tool script: static|relocate|spiral");
-  app.add_option("--duration", c.duration_s, "simulated/control time [s]");
-  app.add_option("--camera-rate", c.camera_rate_hz, "camera frame rate [Hz] (sim, folder)");
-  app.add_option("--time-scale", c.time_scale,
-                 "simulated seconds per wall second (sim backend); < 1 gives perception more "
-                 "wall time per simulated second");
-  app.add_option("--seed", c.seed, "scene and noise seed");
-  app.add_option("--out", o.out_dir, "output directory");
-  app.add_option("--video", c.video_out, "annotated MJPG video (.avi) to write; empty = none");
-  app.add_flag("--quiet", o.quiet, "no progress output");
-  app.add_option("--inject", o.inject,
-                 "fault to inject, KIND@TIME[:DURATION] [s of robot time] (repeatable): "
-                 "camera-freeze | camera-disconnect | perception-exception | nan-tip | inf-depth "
-                 "| segment-all | link-drop | clock-back (DURATION = the jump) | protective-stop "
-                 "| udp-burst (--backend udp); "
-                 "docs/deploy.md");
-  app.add_option("--image-width", c.image_width, "sim camera width [px]");
-  app.add_option("--image-height", c.image_height, "sim camera height [px]");
-  app.add_option("--hfov-deg", c.hfov_deg, "horizontal field of view [deg] (sim, video, folder)");
-  app.add_option("--start-depth", c.start_depth_m, "sim: tip depth of the start view [m]");
-  app.add_option("--insertion", c.insertion_m,
-                 "recorded sources: trocar distance behind the lens [m]");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--source", &o.source,
+        "camera: sim (rendered phantom, closed loop) | video | folder | hdf5 (recorded: the robot "
+        "is not driven) | camera (live, --duration s of wall time; dry run)"},
+       {"--input", &c.input,
+        "video file / image folder / HDF5 sequence file; camera: device index, /dev/videoN or "
+        "GStreamer pipeline"},
+       {"--calibration", &o.calibration,
+        "camera: calibration YAML (K, dist, T_ee_cam; docs/formats.md), needed with --backend "
+        "urscript"},
+       {"--sequence", &c.sequence, "hdf5: sequence name (default: the first)"},
+       {"--backend", &o.backend,
+        "robot: sim (UR5 kinematics) | urscript (UR real-time interface) | udp (send "
+        "measurements to a ROS-side controller; robot not driven)"},
+       {"--perception", &o.perception,
+        "models (segmenter + RoboDepth) | gt (ground-truth tip mask and depth: sim, hdf5)"},
+       {"--seg-model", &c.seg_model, "segmenter TorchScript (+ .json card)"},
+       {"--depth-model", &c.depth_model, "depth TorchScript (+ .json card)"},
+       {"--threads", &c.threads, "LibTorch intra-op threads"},
+       {"--depth-source", &o.depth_source,
+        "with --perception models: model (RoboDepth) | gt (segmenter tip, ground-truth depth "
+        "map: sim, hdf5)"},
+       {"--tip-gate", &c.tip_gate_px,
+        "tip tracking gate [px]: use the mask component nearest the last tip if within this "
+        "distance (else reject the frame); 0 = largest component every frame"},
+       {"--tip-mode", &o.tip_mode,
+        "tip point of the mask component, as build_heatmap --tip-mode: largest (its centroid: "
+        "tip masks) | distal (its far end from where it enters the image: whole-instrument "
+        "masks)"},
+       {"--motion", &o.motion, "sim tool script: static|relocate|spiral"},
+       {"--duration", &c.duration_s, "simulated/control time [s]"},
+       {"--out", &o.out_dir, "output directory"},
+       {"--video", &c.video_out, "annotated MJPG video (.avi) to write; empty = none"},
+       {"--quiet", &o.quiet, "no progress output"},
+       {"--inject", &o.inject,
+        "fault to inject, KIND@TIME[:DURATION] [s of robot time] (repeatable): camera-freeze | "
+        "camera-disconnect | perception-exception | nan-tip | inf-depth | segment-all | "
+        "link-drop | clock-back (DURATION = the jump) | protective-stop | udp-burst (--backend "
+        "udp); docs/deploy.md"}});
+  lapfov::deploy::add_sim_camera_options(
+      app, {c.seed, c.camera_rate_hz, c.start_depth_m, c.hfov_deg, c.image_width, c.image_height,
+            c.insertion_m, c.time_scale});
   app.add_option("--heatmap", c.heatmap,
                  "heatmap HDF5 (build_heatmap): targets from the view generator");
   app.add_option("--target-px", o.target_px, "fixed target pixel u v [px] (default: image centre)")
@@ -96,8 +89,8 @@ void add_deploy_options(CLI::App& app, DeployOptions& o) {
                  "fixed (servo to --target-depth) | interval (no depth error inside [lo, hi])");
   lapfov::deploy::add_servo_options(app, o);
   lapfov::deploy::add_ur_options(app, c.ur_host, c.ur_port, c.speedl_time_s);
-  app.add_option("--udp-host", c.udp_host, "udp: controller IPv4 address");
-  app.add_option("--udp-port", c.udp_port, "udp: controller port");
+  lapfov::app::add_option_rows(app, {{"--udp-host", &c.udp_host, "udp: controller IPv4 address"},
+                                     {"--udp-port", &c.udp_port, "udp: controller port"}});
   lapfov::app::mark_paths(
       app, lapfov::app::PathRole::kRead,
       {"--calibration", "--input", "--seg-model", "--depth-model", "--heatmap"});

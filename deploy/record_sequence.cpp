@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/data/pose_import.hpp"
 #include "lapfov/perception/seg_infer.hpp"
@@ -74,34 +75,29 @@ void add_options(CLI::App& app, Options& o) {
   lapfov::deploy::add_ur_options(app, o.ur_host, o.ur_port, o.speedl_time_s);
   app.add_option("--rate", o.rate_hz, "control rate [Hz]")->check(CLI::IsMember({125, 500}));
   app.add_option("--out", o.out, "sequence file (HDF5) to write")->required();
-  app.add_option("--name", o.name, "sequence name in the file");
-  app.add_option("--frames", o.frames, "drive: stops (= frames) on the path");
-  app.add_option("--step-mm", o.step_mm, "drive: camera travel between stops [mm]");
-  app.add_option("--pivot-deg", o.pivot_deg, "drive: largest pivot away from the start view [deg]");
-  app.add_option("--insertion-mm", o.insertion_mm, "drive: largest change of insertion [mm]");
-  app.add_option("--path-seed", o.path_seed, "drive: seed of the path");
-  app.add_option("--move-speed", o.move_speed, "drive: flange cruise speed between stops [m/s]");
-  app.add_option("--stop-timeout", o.stop_timeout, "drive: a stop not reached by then fails [s]");
-  app.add_option("--duration", o.duration, "follow: recording time [s]");
-  app.add_option("--min-step-mm", o.min_step_mm,
-                 "follow: camera travel between written frames [mm] (0 = every frame)");
-  app.add_flag("--keep-distortion", o.keep_distortion,
-               "write the frames as captured, with the calibration's dist (default: undistorted "
-               "onto the same K, no dist recorded: what train_robodepth needs)");
-  app.add_option("--tool-seg-model", o.tool_seg_model,
-                 "whole-instrument segmenter (e.g. weights/seg_tool_phantom.pt, or one trained on "
-                 "your frames): writes its masks as /tool_mask, which train_robodepth "
-                 "--tool-weight (configs/robodepth_cpu.yaml) needs");
-  app.add_flag("--truth", o.truth, "sim: also write the rendered depth and tip mask");
-  app.add_option("--seed", o.seed, "sim: scene and noise seed");
-  app.add_option("--camera-rate", o.camera_rate, "sim: camera frame rate [Hz]");
-  app.add_option("--start-depth", o.start_depth, "sim: tip depth of the start view [m]");
-  app.add_option("--hfov-deg", o.hfov_deg, "sim: horizontal field of view [deg]");
-  app.add_option("--image-width", o.image_width, "sim camera width [px]");
-  app.add_option("--image-height", o.image_height, "sim camera height [px]");
-  app.add_option("--insertion", o.insertion,
-                 "camera source: the trocar (RCM) is this far behind the lens at the start [m]");
-  app.add_option("--time-scale", o.time_scale, "sim backend: simulated seconds per wall second");
+  lapfov::app::add_option_rows(
+      app, {{"--name", &o.name, "sequence name in the file"},
+            {"--frames", &o.frames, "drive: stops (= frames) on the path"},
+            {"--step-mm", &o.step_mm, "drive: camera travel between stops [mm]"},
+            {"--pivot-deg", &o.pivot_deg, "drive: largest pivot away from the start view [deg]"},
+            {"--insertion-mm", &o.insertion_mm, "drive: largest change of insertion [mm]"},
+            {"--path-seed", &o.path_seed, "drive: seed of the path"},
+            {"--move-speed", &o.move_speed, "drive: flange cruise speed between stops [m/s]"},
+            {"--stop-timeout", &o.stop_timeout, "drive: a stop not reached by then fails [s]"},
+            {"--duration", &o.duration, "follow: recording time [s]"},
+            {"--min-step-mm", &o.min_step_mm,
+             "follow: camera travel between written frames [mm] (0 = every frame)"},
+            {"--keep-distortion", &o.keep_distortion,
+             "write the frames as captured, with the calibration's dist (default: undistorted onto "
+             "the same K, no dist recorded: what train_robodepth needs)"},
+            {"--tool-seg-model", &o.tool_seg_model,
+             "whole-instrument segmenter (e.g. weights/seg_tool_phantom.pt, or one trained on your "
+             "frames): writes its masks as /tool_mask, which train_robodepth --tool-weight "
+             "(configs/robodepth_cpu.yaml) needs"},
+            {"--truth", &o.truth, "sim: also write the rendered depth and tip mask"}});
+  lapfov::deploy::add_sim_camera_options(
+      app, {o.seed, o.camera_rate, o.start_depth, o.hfov_deg, o.image_width, o.image_height,
+            o.insertion, o.time_scale});
   lapfov::deploy::add_safety_options(app, o.limits);
   app.add_flag("--quiet", o.quiet, "no per-frame lines");
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--calibration", "--tool-seg-model"});
@@ -192,15 +188,9 @@ int run(const Options& o) {
     ro.p_base_trocar = scene->scope_trocar;
     backend = std::make_unique<lapfov::robot::SimRobot>(ro);
   } else {
-    lapfov::robot::UrScriptOptions uo;
-    uo.host = o.ur_host;
-    uo.port = o.ur_port;
-    uo.period_s = dt;
-    uo.read_timeout_s = std::max(0.1, 4 * dt);
-    uo.speedl_time_s = o.speedl_time_s;
-    uo.stop_accel_mps2 = o.limits.max_linear_accel_mps2;
-    uo.ur5 = c.ur5;
-    backend = std::make_unique<lapfov::robot::UrScriptRobot>(uo);
+    backend =
+        std::make_unique<lapfov::robot::UrScriptRobot>(lapfov::robot::UrScriptOptions::for_loop(
+            o.ur_host, o.ur_port, dt, o.speedl_time_s, o.limits.max_linear_accel_mps2, c.ur5));
   }
   if (backend->read_state(s0) != lapfov::robot::BackendStatus::kOk)
     throw std::runtime_error(std::string("no state from the ") + backend->name() + " robot");

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "lapfov/app/option_rows.hpp"
+
 namespace lapfov::deploy {
 
 namespace {
@@ -75,51 +77,71 @@ sim::ToolScriptOptions ServoOptions::servo_sim_script() {
 }
 
 void add_servo_options(CLI::App& app, ServoOptions& o) {
-  app.add_option("--orientation", o.orientation, "orientation task: none|ivp|mrc");
-  app.add_option("--jacobian", o.jacobian,
-                 "image Jacobian: full (exact, L_p J_de) | paper (J_img J_d, translation only)");
-  app.add_option("--rate", o.rate_hz, "control rate [Hz]: 125 (UR CB3) or 500 (e-series)");
+  app::add_option_rows(
+      app, {{"--orientation", &o.orientation, "orientation task: none|ivp|mrc"},
+            {"--jacobian", &o.jacobian,
+             "image Jacobian: full (exact, L_p J_de) | paper (J_img J_d, translation only)"},
+            {"--rate", &o.rate_hz, "control rate [Hz]: 125 (UR CB3) or 500 (e-series)"}});
   app.add_option("--ks", o.K_s, "K_s diagonal on [v_z, w_x, w_y, w_z] (paper 3e-3 1 1 1)")
       ->expected(4);
   app.add_option("--kr", o.K_r, "K_r diagonal, RCM gain [1/s]")->expected(2);
-  app.add_option("--k-theta", o.k_theta, "roll gain [1/s]");
-  app.add_option("--k-d", o.k_d, "depth gain [1/s]");
-  app.add_option("--ki-theta", o.ki_theta, "integral roll gain [1/s^2]; 0 = paper (P only)");
-  app.add_option("--insertion-unit", o.insertion_unit_m,
-                 "length unit of v_z in the 4-dof task space [m]: 1e-3 = mm (default, our "
-                 "reading of the paper), 1 = literal SI");
-  app.add_option("--target-depth", o.target_depth_m, "target tip depth [m]");
-  app.add_option("--depth-lo", o.depth_lo_m, "target depth interval low end [m]");
-  app.add_option("--depth-hi", o.depth_hi_m, "target depth interval high end [m]");
-  app.add_option("--spiral-radius", o.script.spiral_radius_m, "final spiral radius [m]");
-  app.add_option("--spiral-turns", o.script.spiral_turns, "spiral turns");
-  app.add_option("--spiral-hold", o.script.spiral_hold_s,
-                 "still time before and after the spiral [s]");
-  app.add_option("--relocate-period", o.script.relocate_period_s,
-                 "time between tool relocations [s]");
-  app.add_option("--relocate-step", o.script.relocate_step_m, "relocation distance scale [m]");
-  app.add_option("--converged-px", o.converged_px,
-                 "convergence: image error below this [px] and depth in the interval");
+  app::add_option_rows(
+      app,
+      {{"--k-theta", &o.k_theta, "roll gain [1/s]"},
+       {"--k-d", &o.k_d, "depth gain [1/s]"},
+       {"--ki-theta", &o.ki_theta, "integral roll gain [1/s^2]; 0 = paper (P only)"},
+       {"--insertion-unit", &o.insertion_unit_m,
+        "length unit of v_z in the 4-dof task space [m]: 1e-3 = mm (default, our reading of the "
+        "paper), 1 = literal SI"},
+       {"--target-depth", &o.target_depth_m, "target tip depth [m]"},
+       {"--depth-lo", &o.depth_lo_m, "target depth interval low end [m]"},
+       {"--depth-hi", &o.depth_hi_m, "target depth interval high end [m]"},
+       {"--spiral-radius", &o.script.spiral_radius_m, "final spiral radius [m]"},
+       {"--spiral-turns", &o.script.spiral_turns, "spiral turns"},
+       {"--spiral-hold", &o.script.spiral_hold_s, "still time before and after the spiral [s]"},
+       {"--relocate-period", &o.script.relocate_period_s, "time between tool relocations [s]"},
+       {"--relocate-step", &o.script.relocate_step_m, "relocation distance scale [m]"},
+       {"--converged-px", &o.converged_px,
+        "convergence: image error below this [px] and depth in the interval"}});
   add_safety_options(app, o.limits);
 }
 
 void add_ur_options(CLI::App& app, std::string& host, int& port, double& speedl_time_s) {
-  app.add_option("--ur-host", host, "urscript: controller IPv4 address");
-  app.add_option("--ur-port", port, "urscript: real-time interface port");
-  app.add_option("--speedl-time", speedl_time_s, "urscript: speedl t, host-silence watchdog [s]");
+  app::add_option_rows(
+      app, {{"--ur-host", &host, "urscript: controller IPv4 address"},
+            {"--ur-port", &port, "urscript: real-time interface port"},
+            {"--speedl-time", &speedl_time_s, "urscript: speedl t, host-silence watchdog [s]"}});
+}
+
+void add_sim_camera_options(CLI::App& app, const SimCameraFlags& f) {
+  app::add_option_rows(
+      app,
+      {{"--seed", &f.seed, "sim: scene and noise seed"},
+       {"--camera-rate", &f.camera_rate_hz, "camera frame rate [Hz] (sim; a folder source's too)"},
+       {"--start-depth", &f.start_depth_m, "sim: tip depth of the start view [m]"},
+       {"--hfov-deg", &f.hfov_deg,
+        "horizontal field of view [deg] (sim; another source without --calibration)"},
+       {"--image-width", &f.image_width, "sim camera width [px]"},
+       {"--image-height", &f.image_height, "sim camera height [px]"},
+       {"--insertion", &f.insertion_m,
+        "sources other than sim: the trocar (RCM) is this far behind the lens at the start [m]"},
+       {"--time-scale", &f.time_scale,
+        "sim backend: simulated seconds per wall second; < 1 gives perception more wall time per "
+        "simulated second"}});
 }
 
 void add_safety_options(CLI::App& app, control::SafetyLimits& limits) {
-  app.add_option("--max-linear-speed", limits.max_linear_speed_mps, "safety [m/s]");
-  app.add_option("--max-angular-speed", limits.max_angular_speed_radps, "safety [rad/s]");
-  app.add_option("--max-linear-accel", limits.max_linear_accel_mps2, "safety [m/s^2]");
-  app.add_option("--max-angular-accel", limits.max_angular_accel_radps2, "safety [rad/s^2]");
-  app.add_option("--max-rcm-error", limits.max_rcm_error_m, "safety: RCM-error stop [m]");
-  app.add_option("--stale-after", limits.stale_after_s,
-                 "safety watchdog: a measurement older than this [s] ramps the command down");
-  app.add_flag("--allow-unsafe-limits", limits.allow_unsafe_limits,
-               "accept --max-* / --stale-after beyond a laparoscope holder's hard ceilings "
-               "(control::kSafetyCeilings, docs/deploy.md)");
+  app::add_option_rows(
+      app, {{"--max-linear-speed", &limits.max_linear_speed_mps, "safety [m/s]"},
+            {"--max-angular-speed", &limits.max_angular_speed_radps, "safety [rad/s]"},
+            {"--max-linear-accel", &limits.max_linear_accel_mps2, "safety [m/s^2]"},
+            {"--max-angular-accel", &limits.max_angular_accel_radps2, "safety [rad/s^2]"},
+            {"--max-rcm-error", &limits.max_rcm_error_m, "safety: RCM-error stop [m]"},
+            {"--stale-after", &limits.stale_after_s,
+             "safety watchdog: a measurement older than this [s] ramps the command down"},
+            {"--allow-unsafe-limits", &limits.allow_unsafe_limits,
+             "accept --max-* / --stale-after beyond a laparoscope holder's hard ceilings "
+             "(control::kSafetyCeilings, docs/deploy.md)"}});
 }
 
 namespace {

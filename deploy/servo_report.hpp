@@ -47,6 +47,21 @@ void add_safety_options(CLI::App& app, control::SafetyLimits& limits);
 const std::atomic<int>& install_stop_signals();
 /// --ur-host, --ur-port and --speedl-time: the UR real-time interface (--backend urscript).
 void add_ur_options(CLI::App& app, std::string& host, int& port, double& speedl_time_s);
+/// The variables the rendered camera's flags set (deploy's and record_sequence's own defaults).
+struct SimCameraFlags {
+  unsigned& seed;
+  double& camera_rate_hz;
+  double& start_depth_m;
+  double& hfov_deg;
+  int& image_width;
+  int& image_height;
+  double& insertion_m;
+  double& time_scale;
+};
+/// --seed, --camera-rate, --start-depth, --hfov-deg, --image-width, --image-height, --insertion
+/// and --time-scale: the rendered camera (--source sim, the sim backend's pace) and where the
+/// trocar lies behind another source's lens.
+void add_sim_camera_options(CLI::App& app, const SimCameraFlags& f);
 /// Refuses a limit beyond its hard ceiling (naming flag, value and ceiling) unless
 /// --allow-unsafe-limits, then SafetyLimits::validate().
 void validate_safety_options(const control::SafetyLimits& limits);

@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -83,6 +84,20 @@ std::size_t format_speedl(const Vec6& v, double accel, double time_s, char* buf,
                               v(1), v(2), v(3), v(4), v(5), accel, time_s);
   if (n < 0 || static_cast<std::size_t>(n) >= cap) return 0;
   return static_cast<std::size_t>(n);
+}
+
+UrScriptOptions UrScriptOptions::for_loop(const std::string& host, int port, double period_s,
+                                          double speedl_time_s, double stop_accel_mps2,
+                                          const control::Ur5Model& ur5) {
+  UrScriptOptions o;
+  o.host = host;
+  o.port = port;
+  o.period_s = period_s;
+  o.read_timeout_s = std::max(0.1, 4 * period_s);
+  o.speedl_time_s = speedl_time_s;
+  o.stop_accel_mps2 = stop_accel_mps2;
+  o.ur5 = ur5;
+  return o;
 }
 
 void UrScriptOptions::validate() const {

@@ -11,6 +11,7 @@
 
 #include "common/run_tool.hpp"
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/core/spelling.hpp"
 
 namespace fs = std::filesystem;
@@ -252,4 +253,43 @@ TEST_F(Cli, OutputFolderMustExist) {
               std::string::npos)
         << e.what();
   }
+}
+
+// A table of option rows registers what one add_option / add_flag per row would: each flag in
+// order with its default shown, aliases, a bool as a flag, and values parsed into the variables.
+TEST(OptionRows, RegisterTheSameOptionsAsOneCallEach) {
+  CLI::App cli{"rows", "rows"};
+  app::add_config_option(cli);
+  std::string name = "rec000";
+  int frames = 120;
+  long max_frames = 0;
+  unsigned seed = 3;
+  double step = 1.0;
+  bool quiet = false;
+  std::vector<std::string> inputs;
+  app::add_option_rows(cli, {{"--name", &name, "sequence name"},
+                             {"--frames,--stops", &frames, "stops"},
+                             {"--max-frames", &max_frames, "frames at most"},
+                             {"--seed", &seed, "seed"},
+                             {"--step-mm", &step, "step [mm]"},
+                             {"--quiet", &quiet, "no output"},
+                             {"--inputs", &inputs, "inputs"}});
+  std::vector<std::string> names;
+  for (const CLI::Option* o : cli.get_options()) names.push_back(o->get_name());
+  const std::vector<std::string> expected = {"--help",    "--config",     "--name",
+                                             "--frames",  "--max-frames", "--seed",
+                                             "--step-mm", "--quiet",      "--inputs"};
+  EXPECT_EQ(names, expected);
+  EXPECT_EQ(cli.get_option("--frames")->get_default_str(), "120");
+  EXPECT_EQ(cli.get_option("--step-mm")->get_default_str(), "1");
+  EXPECT_EQ(cli.get_option("--quiet")->get_expected_max(), 0);  // a flag takes no value
+  cli.parse("--name x --stops 4 --max-frames 9 --seed 7 --step-mm 0.5 --quiet --inputs a b", false);
+  EXPECT_EQ(name, "x");
+  EXPECT_EQ(frames, 4);
+  EXPECT_EQ(max_frames, 9);
+  EXPECT_EQ(seed, 7u);
+  EXPECT_DOUBLE_EQ(step, 0.5);
+  EXPECT_TRUE(quiet);
+  EXPECT_EQ(inputs, (std::vector<std::string>{"a", "b"}));
+  EXPECT_THROW(cli.parse("--frames many", false), CLI::ParseError);
 }

@@ -258,3 +258,21 @@ TEST(UrScriptRobot, ConnectFailureThrowsWithTheAddress) {
   bad.speedl_time_s = 2.0;
   EXPECT_THROW(UrScriptRobot{bad}, std::invalid_argument);
 }
+
+// A host loop's options: the read timeout follows the period (4 of them, at least 0.1 s), the
+// stop deceleration is the one given, the rest are the defaults; the result validates.
+TEST(UrScriptOptions, ForLoopFollowsThePeriod) {
+  const UrScriptOptions fast = UrScriptOptions::for_loop("10.0.0.2", 30013, 0.008, 0.1, 0.7, {});
+  EXPECT_EQ(fast.host, "10.0.0.2");
+  EXPECT_EQ(fast.port, 30013);
+  EXPECT_DOUBLE_EQ(fast.period_s, 0.008);
+  EXPECT_DOUBLE_EQ(fast.read_timeout_s, 0.1);  // 4 periods are 32 ms: the floor
+  EXPECT_DOUBLE_EQ(fast.speedl_time_s, 0.1);
+  EXPECT_DOUBLE_EQ(fast.stop_accel_mps2, 0.7);
+  EXPECT_DOUBLE_EQ(fast.speedl_accel_mps2, UrScriptOptions{}.speedl_accel_mps2);
+  EXPECT_NO_THROW(fast.validate());
+  const UrScriptOptions slow = UrScriptOptions::for_loop("10.0.0.2", 30013, 0.05, 0.2, 0.7, {});
+  EXPECT_DOUBLE_EQ(slow.read_timeout_s, 0.2);
+  EXPECT_THROW(UrScriptOptions::for_loop("", 30013, 0.008, 0.1, 0.7, {}).validate(),
+               std::invalid_argument);
+}
