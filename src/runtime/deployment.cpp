@@ -365,8 +365,8 @@ void Deployment::Impl::setup(const DeployConfig& config) {
   d.cfg.script.duration_s = config.duration_s;
   d.cfg.validate();
   d.ur5.validate();
+  d.load_models();  // first: a live camera opened before them would drop frames while they load
   d.open_source();
-  d.load_models();
   d.make_target();
   d.make_backend();
   if (!d.cfg.inject.empty()) {
