@@ -47,3 +47,11 @@ endfunction()
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   set(LAPFOV_SANITIZED ON)
 endif()
+
+# A test that interposes malloc/operator new for its whole process (tests/common/malloc_guard.hpp):
+# an executable of its own, as lapfov_test, not built under a sanitizer.
+function(lapfov_malloc_guard_test name)
+  if(NOT LAPFOV_SANITIZED)
+    lapfov_test(${name} ${ARGN})
+  endif()
+endfunction()

@@ -1,9 +1,7 @@
 lapfov_test(test_planning
   SOURCES test_heatmap.cpp test_view_generator.cpp test_tip_track.cpp
   DEPS lapfov::planning opencv_imgproc)
-if(NOT LAPFOV_SANITIZED)  # replaces malloc (cmake/LapfovHelpers.cmake)
-  lapfov_test(test_view_alloc SOURCES test_view_alloc.cpp DEPS lapfov::planning)
-endif()
+lapfov_malloc_guard_test(test_view_alloc SOURCES test_view_alloc.cpp DEPS lapfov::planning)
 lapfov_test(test_heatmap_io SOURCES test_heatmap_io.cpp DEPS lapfov::data HDF5::HDF5)
 # The builder end to end (needs the perception layer for the segmenter).
 if(LAPFOV_WITH_TORCH AND TARGET build_heatmap AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_build_heatmap.cpp)
