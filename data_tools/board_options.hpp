@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/core/calibration_board.hpp"
 #include "lapfov/core/enum_names.hpp"
 
@@ -15,13 +16,14 @@ struct BoardArgs {
 };
 
 inline void add_board_options(CLI::App& app, BoardArgs& a) {
-  app.add_option("--board", a.kind, "board type: chessboard | charuco");
-  app.add_option("--squares-x", a.board.squares_x, "squares along the board's x axis");
-  app.add_option("--squares-y", a.board.squares_y, "squares along the board's y axis");
-  app.add_option("--square", a.board.square_m, "side of one square [m]");
-  app.add_option("--marker", a.board.marker_m, "ChArUco: side of one marker [m]");
-  app.add_option("--dictionary", a.board.aruco_dictionary,
-                 "ChArUco: OpenCV ArUco dictionary id (0 = DICT_4X4_50, 4 = DICT_5X5_50)");
+  lapfov::app::add_option_rows(
+      app, {{"--board", &a.kind, "board type: chessboard | charuco"},
+            {"--squares-x", &a.board.squares_x, "squares along the board's x axis"},
+            {"--squares-y", &a.board.squares_y, "squares along the board's y axis"},
+            {"--square", &a.board.square_m, "side of one square [m]"},
+            {"--marker", &a.board.marker_m, "ChArUco: side of one marker [m]"},
+            {"--dictionary", &a.board.aruco_dictionary,
+             "ChArUco: OpenCV ArUco dictionary id (0 = DICT_4X4_50, 4 = DICT_5X5_50)"}});
 }
 
 /// The board the flags describe; std::invalid_argument (exit 2) for an unusable one.

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/data/frame_source.hpp"
@@ -369,57 +370,57 @@ int run_build(const Options& o) {
 }
 
 void add_options(CLI::App& app, Options& o) {
-  app.add_option("--seg-model,--model", o.model,
-                 "segmenter (TorchScript + .json card), e.g. weights/seg_real.pt");
-  app.add_option("--inputs", o.inputs,
-                 "videos, image folders and/or HDF5 sequence files (all their sequences)");
-  app.add_option("--merge", o.merge,
-                 "instead of --inputs: heatmap files (partial or complete) to merge exactly");
+  lapfov::app::add_option_rows(
+      app, {{"--seg-model,--model", &o.model,
+             "segmenter (TorchScript + .json card), e.g. weights/seg_real.pt"},
+            {"--inputs", &o.inputs,
+             "videos, image folders and/or HDF5 sequence files (all their sequences)"},
+            {"--merge", &o.merge,
+             "instead of --inputs: heatmap files (partial or complete) to merge exactly"}});
   app.add_option("--out", o.out, "output heatmap HDF5; OUT.png and OUT.json beside it")->required();
-  app.add_flag("--partial", o.partial,
-               "write only the tip histogram and stats (no density fit), for --merge later");
-  app.add_option("--every", o.every, "use every N-th frame");
-  app.add_option("--max-frames", o.max_frames,
-                 "stop each input after this many used frames (0 = all)");
-  app.add_option("--size", o.size,
-                 "heatmap size WIDTHxHEIGHT [px] (default: first input's frames)");
-  app.add_option("--bins", o.bins, "tip histogram bins per axis over normalised coordinates");
-  app.add_option(
-      "--bandwidth", o.kde.bandwidth,
-      "KDE kernel std in normalised units (fraction of width/height); 0 = normal-reference "
-      "rule per axis");
-  app.add_option("--bandwidth-scale", o.kde.bandwidth_scale, "multiplies the rule's bandwidth");
-  app.add_option("--min-bandwidth", o.kde.min_bandwidth,
-                 "floor on the rule's bandwidth [normalised]");
-  app.add_option(
-      "--tip-mode", o.tip_mode,
-      "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
-      "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
-      "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--partial", &o.partial,
+        "write only the tip histogram and stats (no density fit), for --merge later"},
+       {"--every", &o.every, "use every N-th frame"},
+       {"--max-frames", &o.max_frames, "stop each input after this many used frames (0 = all)"},
+       {"--size", &o.size, "heatmap size WIDTHxHEIGHT [px] (default: first input's frames)"},
+       {"--bins", &o.bins, "tip histogram bins per axis over normalised coordinates"},
+       {"--bandwidth", &o.kde.bandwidth,
+        "KDE kernel std in normalised units (fraction of width/height); 0 = normal-reference rule "
+        "per axis"},
+       {"--bandwidth-scale", &o.kde.bandwidth_scale, "multiplies the rule's bandwidth"},
+       {"--min-bandwidth", &o.kde.min_bandwidth, "floor on the rule's bandwidth [normalised]"},
+       {"--tip-mode", &o.tip_mode,
+        "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
+        "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
+        "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)"}});
   app.add_option("--instruments", o.instruments,
                  "tracked: one tip per frame, the tracked instrument's, as deploy follows it | "
                  "all: every instrument's tip in every frame (no tracking; with distal, merged "
                  "masks of crossing instruments are split by where each enters the view)")
       ->check(CLI::IsMember({"tracked", "all"}));
-  app.add_option("--max-jump", o.track.max_jump_diag_per_frame,
-                 "reject a tip farther than this from the last one [fraction of the image "
-                 "diagonal per frame]; 0 = off");
-  app.add_option("--reacquire-after", o.track.reacquire_after,
-                 "accept again after this many consecutive rejected jumps");
-  app.add_option("--min-area-frac", o.track.min_area_frac,
-                 "reject tip blobs smaller than this share of the image");
-  app.add_option("--max-area-frac", o.track.max_area_frac,
-                 "reject tip blobs larger than this share of the image");
-  app.add_option("--max-bridge", o.track.max_bridge_frames,
-                 "frames the CSRT tracker may bridge after the last detection; 0 = no tracker");
-  app.add_option("--box", o.track.box_diag, "tracker box side [fraction of the image diagonal]");
+  lapfov::app::add_option_rows(
+      app, {{"--max-jump", &o.track.max_jump_diag_per_frame,
+             "reject a tip farther than this from the last one [fraction of the image diagonal per "
+             "frame]; 0 = off"},
+            {"--reacquire-after", &o.track.reacquire_after,
+             "accept again after this many consecutive rejected jumps"},
+            {"--min-area-frac", &o.track.min_area_frac,
+             "reject tip blobs smaller than this share of the image"},
+            {"--max-area-frac", &o.track.max_area_frac,
+             "reject tip blobs larger than this share of the image"},
+            {"--max-bridge", &o.track.max_bridge_frames,
+             "frames the CSRT tracker may bridge after the last detection; 0 = no tracker"},
+            {"--box", &o.track.box_diag, "tracker box side [fraction of the image diagonal]"}});
   lapfov::app::add_compute_options(app, o.threads, &o.device);
-  app.add_option("--truth-points", o.truth,
-                 "CSV of annotated positions (header frame,x,y; pixels of the frames; every point "
-                 "counts, whatever --every): report the heatmap's peak error and correlation "
-                 "against their density");
-  app.add_option("--png", o.png, "PNG path (default OUT.png)");
-  app.add_option("--stats", o.stats, "JSON stats path (default OUT.json)");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--truth-points", &o.truth,
+        "CSV of annotated positions (header frame,x,y; pixels of the frames; every point counts, "
+        "whatever --every): report the heatmap's peak error and correlation against their density"},
+       {"--png", &o.png, "PNG path (default OUT.png)"},
+       {"--stats", &o.stats, "JSON stats path (default OUT.json)"}});
   app::mark_paths(app, app::PathRole::kRead,
                   {"--seg-model", "--inputs", "--merge", "--truth-points"});
   app::mark_paths(app, app::PathRole::kWrite, {"--out", "--png", "--stats"});

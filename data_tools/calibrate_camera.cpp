@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "board_options.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/data/calibration.hpp"
@@ -52,18 +53,18 @@ void add_options(CLI::App& cli, Options& o) {
   cli.add_option("--distortion", o.distortion,
                  "distortion terms to estimate: none | k1k2 | k1k2p1p2 | k1k2p1p2k3");
   cli.add_option("--every", o.collect.every, "use every N-th frame")->check(CLI::PositiveNumber);
-  cli.add_option("--max-views", o.collect.max_views,
-                 "stop after this many views with the board (0 = all)");
-  cli.add_option("--max-frames", o.collect.max_frames,
-                 "stop after looking at this many frames (0 = all)");
-  cli.add_option("--sequence", o.sequences, "HDF5: sequences to read (default: all)");
-  cli.add_option("--min-views", o.cal.min_views, "refuse fewer distinct views");
-  cli.add_option("--min-coverage", o.cal.min_coverage,
-                 "refuse corners covering less of the image (share of an 8x6 cell grid)");
-  cli.add_option("--min-tilt-deg", o.min_tilt_deg,
-                 "refuse views whose board orientations differ by less than this [deg]");
-  cli.add_option("--truth", o.truth,
-                 "calibration YAML with the true K (synthetic views): print the errors");
+  lapfov::app::add_option_rows(
+      cli,
+      {{"--max-views", &o.collect.max_views, "stop after this many views with the board (0 = all)"},
+       {"--max-frames", &o.collect.max_frames, "stop after looking at this many frames (0 = all)"},
+       {"--sequence", &o.sequences, "HDF5: sequences to read (default: all)"},
+       {"--min-views", &o.cal.min_views, "refuse fewer distinct views"},
+       {"--min-coverage", &o.cal.min_coverage,
+        "refuse corners covering less of the image (share of an 8x6 cell grid)"},
+       {"--min-tilt-deg", &o.min_tilt_deg,
+        "refuse views whose board orientations differ by less than this [deg]"},
+       {"--truth", &o.truth,
+        "calibration YAML with the true K (synthetic views): print the errors"}});
   app::mark_paths(cli, app::PathRole::kRead, {"input", "--truth"});
   app::mark_paths(cli, app::PathRole::kWrite, {"--out", "--figure"});
 }

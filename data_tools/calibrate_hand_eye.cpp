@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "board_options.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/core/se3.hpp"
@@ -54,15 +55,16 @@ void add_options(CLI::App& cli, Options& o) {
   cli.add_option("--figure", o.figure, "coverage/residual PNG (default: --out with .png)");
   tools::add_board_options(cli, o.board);
   cli.add_option("--every", o.every, "use every N-th frame")->check(CLI::PositiveNumber);
-  cli.add_option("--sequence", o.sequences, "HDF5: sequences to read (default: all)");
-  cli.add_option("--dt", o.dt_s, "frame period for 16-value pose rows without time [s]");
-  cli.add_option("--min-views", o.he.min_views, "refuse fewer views with the board");
-  cli.add_option("--min-rotation-deg", o.min_rot_deg,
-                 "refuse motion whose largest rotation between views is below this [deg]");
-  cli.add_option("--min-axis-spread-deg", o.min_axis_deg,
-                 "refuse rotations whose axes spread by less than this [deg]");
-  cli.add_option("--truth", o.truth,
-                 "calibration YAML with the true T_ee_cam (synthetic views): print the errors");
+  lapfov::app::add_option_rows(
+      cli, {{"--sequence", &o.sequences, "HDF5: sequences to read (default: all)"},
+            {"--dt", &o.dt_s, "frame period for 16-value pose rows without time [s]"},
+            {"--min-views", &o.he.min_views, "refuse fewer views with the board"},
+            {"--min-rotation-deg", &o.min_rot_deg,
+             "refuse motion whose largest rotation between views is below this [deg]"},
+            {"--min-axis-spread-deg", &o.min_axis_deg,
+             "refuse rotations whose axes spread by less than this [deg]"},
+            {"--truth", &o.truth,
+             "calibration YAML with the true T_ee_cam (synthetic views): print the errors"}});
   app::mark_paths(cli, app::PathRole::kRead, {"input", "--poses", "--camera", "--truth"});
   app::mark_paths(cli, app::PathRole::kWrite, {"--out", "--figure"});
 }

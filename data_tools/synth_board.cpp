@@ -16,6 +16,7 @@
 
 #include "board_options.hpp"
 #include "lapfov/app/csv.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/core/progress.hpp"
 #include "lapfov/core/se3.hpp"
@@ -50,30 +51,31 @@ void add_options(CLI::App& cli, Options& o) {
   cli.add_option("--out", o.out, "output folder")->required();
   tools::add_board_options(cli, o.board);
   cli.add_option("--views", o.views, "number of views")->check(CLI::PositiveNumber);
-  cli.add_option("--pattern", o.pattern,
-                 "views: random tilted views (camera calibration and hand-eye) | flat: the "
-                 "board fronto-parallel in every view | translate: one orientation, the "
-                 "camera only translates | one-axis: rotations about one axis only");
-  cli.add_option("--width", o.width, "image width [px]");
-  cli.add_option("--height", o.height, "image height [px]");
-  cli.add_option("--hfov-deg", o.hfov_deg, "horizontal field of view [deg]");
-  cli.add_option("--aspect", o.aspect, "fy / fx");
-  cli.add_option("--cx-offset", o.cx_off, "principal point offset from the image centre, x [px]");
-  cli.add_option("--cy-offset", o.cy_off, "principal point offset from the image centre, y [px]");
+  lapfov::app::add_option_rows(
+      cli, {{"--pattern", &o.pattern,
+             "views: random tilted views (camera calibration and hand-eye) | flat: the board "
+             "fronto-parallel in every view | translate: one orientation, the camera only "
+             "translates | one-axis: rotations about one axis only"},
+            {"--width", &o.width, "image width [px]"},
+            {"--height", &o.height, "image height [px]"},
+            {"--hfov-deg", &o.hfov_deg, "horizontal field of view [deg]"},
+            {"--aspect", &o.aspect, "fy / fx"},
+            {"--cx-offset", &o.cx_off, "principal point offset from the image centre, x [px]"},
+            {"--cy-offset", &o.cy_off, "principal point offset from the image centre, y [px]"}});
   cli.add_option("--dist", o.dist, "distortion k1,k2,p1,p2,k3 (OpenCV order)")
       ->delimiter(',')
       ->expected(5);
-  cli.add_option("--distance-min", o.view.distance_min_m, "camera to board centre, nearest [m]");
-  cli.add_option("--distance-max", o.view.distance_max_m, "camera to board centre, farthest [m]");
-  cli.add_option("--pose-noise-mm", o.noise_mm,
-                 "std of each logged flange translation component [mm]");
-  cli.add_option("--pose-noise-deg", o.noise_deg,
-                 "std of each logged flange rotation component [deg]");
-  cli.add_option("--image-noise", o.render.noise_std, "sensor noise std (in [0,1] units)");
-  cli.add_option("--seed", o.seed, "random seed (same seed = same views)");
-  cli.add_option("--h5", o.h5,
-                 "also write the views as an HDF5 sequence file (lapfov.sequence/1: images, "
-                 "logged T_base_ee, K, dist, the true T_ee_cam)");
+  lapfov::app::add_option_rows(
+      cli,
+      {{"--distance-min", &o.view.distance_min_m, "camera to board centre, nearest [m]"},
+       {"--distance-max", &o.view.distance_max_m, "camera to board centre, farthest [m]"},
+       {"--pose-noise-mm", &o.noise_mm, "std of each logged flange translation component [mm]"},
+       {"--pose-noise-deg", &o.noise_deg, "std of each logged flange rotation component [deg]"},
+       {"--image-noise", &o.render.noise_std, "sensor noise std (in [0,1] units)"},
+       {"--seed", &o.seed, "random seed (same seed = same views)"},
+       {"--h5", &o.h5,
+        "also write the views as an HDF5 sequence file (lapfov.sequence/1: images, logged "
+        "T_base_ee, K, dist, the true T_ee_cam)"}});
   app::mark_paths(cli, app::PathRole::kWrite, {"--out", "--h5"});
 }
 

@@ -8,6 +8,7 @@
 
 #include "bag_import.hpp"
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/data/pose_import.hpp"
 
@@ -32,23 +33,24 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--calibration", o.calibration,
                  "calibration YAML with T_ee_cam (calibrate_hand_eye; docs/formats.md)")
       ->required();
-  app.add_option("--sequence", b.sequence, "sequence name in the file");
-  app.add_option("--image-topic", b.image_topic,
-                 "sensor_msgs/Image or sensor_msgs/CompressedImage topic");
-  app.add_option("--camera-info-topic", b.camera_info_topic,
-                 "sensor_msgs/CameraInfo topic (default: the image topic's folder + /camera_info)");
-  app.add_option("--depth-topic", b.depth_topic,
-                 "optional depth image topic (32FC1 [m] or 16UC1 [mm], the images' stamps)");
-  app.add_option("--poses", o.poses,
-                 "flange poses: tf (--base-frame -> --ee-frame on /tf, /tf_static) | pose "
-                 "(--pose-topic, PoseStamped in the base frame) | joints (--joint-topic, UR5)");
-  app.add_option("--base-frame", b.base_frame, "robot base frame");
-  app.add_option("--ee-frame", b.ee_frame, "flange (tool0) frame");
-  app.add_option("--pose-topic", b.pose_topic, "geometry_msgs/PoseStamped topic (--poses pose)");
-  app.add_option("--joint-topic", b.joint_topic, "sensor_msgs/JointState topic (--poses joints)");
-  app.add_option("--max-pose-gap", b.max_pose_gap_s,
-                 "refuse an image farther than this from its nearest pose sample [s]");
-  app.add_flag("--quiet", o.quiet, "no summary line");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--sequence", &b.sequence, "sequence name in the file"},
+       {"--image-topic", &b.image_topic, "sensor_msgs/Image or sensor_msgs/CompressedImage topic"},
+       {"--camera-info-topic", &b.camera_info_topic,
+        "sensor_msgs/CameraInfo topic (default: the image topic's folder + /camera_info)"},
+       {"--depth-topic", &b.depth_topic,
+        "optional depth image topic (32FC1 [m] or 16UC1 [mm], the images' stamps)"},
+       {"--poses", &o.poses,
+        "flange poses: tf (--base-frame -> --ee-frame on /tf, /tf_static) | pose (--pose-topic, "
+        "PoseStamped in the base frame) | joints (--joint-topic, UR5)"},
+       {"--base-frame", &b.base_frame, "robot base frame"},
+       {"--ee-frame", &b.ee_frame, "flange (tool0) frame"},
+       {"--pose-topic", &b.pose_topic, "geometry_msgs/PoseStamped topic (--poses pose)"},
+       {"--joint-topic", &b.joint_topic, "sensor_msgs/JointState topic (--poses joints)"},
+       {"--max-pose-gap", &b.max_pose_gap_s,
+        "refuse an image farther than this from its nearest pose sample [s]"},
+       {"--quiet", &o.quiet, "no summary line"}});
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kRead, {"--bag", "--calibration"});
   lapfov::app::mark_paths(app, lapfov::app::PathRole::kWrite, {"--out"});
 }

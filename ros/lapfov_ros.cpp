@@ -29,6 +29,7 @@
 
 #include "bag_import.hpp"
 #include "deploy_options.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/control/ur5.hpp"
 #include "lapfov/core/enum_names.hpp"
@@ -192,27 +193,28 @@ class RosDiagnostics final : public rt::RunLogSink {
 
 void add_options(CLI::App& app, Options& o) {
   lapfov::deploy::add_deploy_options(app, o);
-  app.add_option("--mode", o.mode,
-                 "full (controller + limiter, ~cmd_twist for the robot driver) | perception "
-                 "(tip, target and depth only: the ROS side owns the controller)");
-  app.add_option("--image-topic", o.image_topic, "sensor_msgs/Image topic");
-  app.add_option("--transport", o.transport,
-                 "raw (--image-topic) | compressed (--image-topic/compressed, CompressedImage)");
-  app.add_option("--camera-info-topic", o.camera_info_topic,
-                 "sensor_msgs/CameraInfo (default: the image topic's folder + /camera_info)");
-  app.add_option("--base-frame", o.base_frame, "tf: robot base frame");
-  app.add_option("--ee-frame", o.ee_frame, "tf: flange (tool0) frame");
-  app.add_option("--pose-topic", o.pose_topic,
-                 "geometry_msgs/PoseStamped of the flange in the base frame instead of tf");
-  app.add_option("--joint-topic", o.joint_topic,
-                 "sensor_msgs/JointState (UR joint names) for the limiter's joint checks; "
-                 "empty: zero, as deploy's dry runs");
-  app.add_option("--camera-frame", o.camera_frame,
-                 "frame_id of ~tip and ~target (default: the CameraInfo's)");
-  app.add_option("--wait", o.wait_s, "wait this long for CameraInfo and the first pose [s]");
-  app.add_option("--pose-timeout", o.pose_timeout_s,
-                 "--mode full: a newest pose older than this is no robot state; 25 control ticks "
-                 "in a row without one end the run (robot link lost) [s]");
+  lapfov::app::add_option_rows(
+      app, {{"--mode", &o.mode,
+             "full (controller + limiter, ~cmd_twist for the robot driver) | perception (tip, "
+             "target and depth only: the ROS side owns the controller)"},
+            {"--image-topic", &o.image_topic, "sensor_msgs/Image topic"},
+            {"--transport", &o.transport,
+             "raw (--image-topic) | compressed (--image-topic/compressed, CompressedImage)"},
+            {"--camera-info-topic", &o.camera_info_topic,
+             "sensor_msgs/CameraInfo (default: the image topic's folder + /camera_info)"},
+            {"--base-frame", &o.base_frame, "tf: robot base frame"},
+            {"--ee-frame", &o.ee_frame, "tf: flange (tool0) frame"},
+            {"--pose-topic", &o.pose_topic,
+             "geometry_msgs/PoseStamped of the flange in the base frame instead of tf"},
+            {"--joint-topic", &o.joint_topic,
+             "sensor_msgs/JointState (UR joint names) for the limiter's joint checks; empty: zero, "
+             "as deploy's dry runs"},
+            {"--camera-frame", &o.camera_frame,
+             "frame_id of ~tip and ~target (default: the CameraInfo's)"},
+            {"--wait", &o.wait_s, "wait this long for CameraInfo and the first pose [s]"},
+            {"--pose-timeout", &o.pose_timeout_s,
+             "--mode full: a newest pose older than this is no robot state; 25 control ticks in a "
+             "row without one end the run (robot link lost) [s]"}});
 }
 
 geometry_msgs::PointStamped camera_point(const core::PinholeCamera& cam, double u, double v,

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "lapfov/app/cli.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/plot.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/perception/robodepth_train.hpp"
@@ -41,25 +42,27 @@ void add_training_options(CLI::App& app, Options& opt) {
                  "validation sequence file(s) with GT depth + tip masks (curves only)")
       ->check(CLI::ExistingFile);
   app.add_option("--out", opt.out, "output folder")->required();
-  app.add_option("--width-mult", o.net.width_mult,
-                 "encoder/decoder channel multiplier (1 = ResNet-18)");
-  app.add_option("--min-depth", o.net.min_depth_m, "Dmin of Eq. (1) [m]");
-  app.add_option("--max-depth", o.net.max_depth_m, "Dmax of Eq. (1) [m]");
-  app.add_option("--init-depth", o.net.init_depth_m,
-                 "depth the untrained net starts at [m] (disparity-head bias; 0 = bias 0)");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--width-mult", &o.net.width_mult, "encoder/decoder channel multiplier (1 = ResNet-18)"},
+       {"--min-depth", &o.net.min_depth_m, "Dmin of Eq. (1) [m]"},
+       {"--max-depth", &o.net.max_depth_m, "Dmax of Eq. (1) [m]"},
+       {"--init-depth", &o.net.init_depth_m,
+        "depth the untrained net starts at [m] (disparity-head bias; 0 = bias 0)"}});
   // --height/--width: the former names of --input-height/--input-width (train_seg's).
-  app.add_option("--input-height,--height", o.height, "network input height [px], multiple of 32");
-  app.add_option("--input-width,--width", o.width, "network input width [px], multiple of 32");
-  app.add_option("--epochs", o.epochs, "epochs");
-  app.add_option("--batch-size", o.batch_size, "pairs per step (each gives 2 target views)");
-  app.add_option("--lr", o.learning_rate, "Adam learning rate (betas 0.9, 0.999)");
-  app.add_option("--lr-step-epochs", o.lr_step_epochs,
-                 "decay lr by --lr-gamma every N epochs (0 = never)");
-  app.add_option("--lr-gamma", o.lr_gamma, "lr decay factor");
-  app.add_option("--max-pairs-per-epoch", o.max_pairs_per_epoch,
-                 "random subset of the pairs per epoch (0 = all of S)");
-  app.add_option("--min-level", o.min_level, "smallest pair level l (baseline 2^l frames)");
-  app.add_option("--max-level", o.max_level, "largest pair level l (-1 = all)");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--input-height,--height", &o.height, "network input height [px], multiple of 32"},
+       {"--input-width,--width", &o.width, "network input width [px], multiple of 32"},
+       {"--epochs", &o.epochs, "epochs"},
+       {"--batch-size", &o.batch_size, "pairs per step (each gives 2 target views)"},
+       {"--lr", &o.learning_rate, "Adam learning rate (betas 0.9, 0.999)"},
+       {"--lr-step-epochs", &o.lr_step_epochs, "decay lr by --lr-gamma every N epochs (0 = never)"},
+       {"--lr-gamma", &o.lr_gamma, "lr decay factor"},
+       {"--max-pairs-per-epoch", &o.max_pairs_per_epoch,
+        "random subset of the pairs per epoch (0 = all of S)"},
+       {"--min-level", &o.min_level, "smallest pair level l (baseline 2^l frames)"},
+       {"--max-level", &o.max_level, "largest pair level l (-1 = all)"}});
   app.add_option("--pair-sampling", o.pair_sampling,
                  "how an epoch's subset of S is drawn (with --max-pairs-per-epoch): uniform | "
                  "level (an equal share per level, so long baselines are not diluted)")
@@ -67,12 +70,13 @@ void add_training_options(CLI::App& app, Options& opt) {
 }
 
 void add_loss_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
-  app.add_option("--alpha", o.loss.alpha, "SSIM weight of Eq. (4)");
-  app.add_option("--mu", o.loss.mu, "reconstruction weight of Eq. (5)");
-  app.add_option("--lambda", o.loss.lambda, "smoothness weight of Eq. (5)");
-  app.add_option("--num-scales", o.loss.num_scales, "loss scales (4 = {1,1/2,1/4,1/8})");
-  app.add_option("--smoothness-on", o.loss.smoothness_on,
-                 "map the smoothness acts on: depth (paper, metres) | norm_disp (monodepth2)");
+  lapfov::app::add_option_rows(
+      app, {{"--alpha", &o.loss.alpha, "SSIM weight of Eq. (4)"},
+            {"--mu", &o.loss.mu, "reconstruction weight of Eq. (5)"},
+            {"--lambda", &o.loss.lambda, "smoothness weight of Eq. (5)"},
+            {"--num-scales", &o.loss.num_scales, "loss scales (4 = {1,1/2,1/4,1/8})"},
+            {"--smoothness-on", &o.loss.smoothness_on,
+             "map the smoothness acts on: depth (paper, metres) | norm_disp (monodepth2)"}});
   app.add_option("--brightness", o.loss.brightness,
                  "align the warped source's exposure before Eq. (4): none (paper) | gain (one "
                  "factor per pair, for a light that moves with the scope)")
@@ -103,12 +107,13 @@ void add_run_options(CLI::App& app, lp::RoboDepthTrainOptions& o) {
   app.add_option("--ema-decay", o.ema_decay,
                  "exponential moving average of the weights, validated and exported (0 = off)")
       ->check(CLI::Range(0.0, 0.9999));
-  app.add_option("--grad-clip", o.grad_clip_norm, "gradient norm clip (0 = off)");
-  app.add_flag("--freeze-batch-norm,!--no-freeze-batch-norm", o.freeze_batch_norm,
-               "BatchNorm uses its running statistics, not the batch's (data-parallel: exact "
-               "equivalence with one process)");
-  app.add_option("--val-every", o.val_every_epochs, "validate every N epochs");
-  app.add_option("--val-max-frames", o.val_max_frames, "validation frames per evaluation");
+  lapfov::app::add_option_rows(
+      app, {{"--grad-clip", &o.grad_clip_norm, "gradient norm clip (0 = off)"},
+            {"--freeze-batch-norm,!--no-freeze-batch-norm", &o.freeze_batch_norm,
+             "BatchNorm uses its running statistics, not the batch's (data-parallel: exact "
+             "equivalence with one process)"},
+            {"--val-every", &o.val_every_epochs, "validate every N epochs"},
+            {"--val-max-frames", &o.val_max_frames, "validation frames per evaluation"}});
   auto* keep = app.add_flag("--keep-best,!--keep-last", o.export_best_val,
                             "export the epoch with the lowest validation tip AbsRel (default; the "
                             "last without --val) or the last epoch");

@@ -12,6 +12,7 @@
 
 #include "lapfov/app/cli.hpp"
 #include "lapfov/app/csv.hpp"
+#include "lapfov/app/option_rows.hpp"
 #include "lapfov/app/plot.hpp"
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
@@ -82,94 +83,83 @@ void add_training_options(CLI::App& app, Options& opt) {
   app.add_option("--max-train-images", opt.max_train,
                  "use only the first N training images (0 = all)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--width-mult", o.width_mult, "UNet11 channel width multiplier (1 = TernausNet)");
-  app.add_flag("--batch-norm,!--no-batch-norm", o.batch_norm, "BatchNorm after every conv");
-  app.add_option("--input-height", o.input_height, "network input height [px], multiple of 32");
-  app.add_option("--input-width", o.input_width, "network input width [px], multiple of 32");
-  app.add_option("--epochs", o.epochs, "epochs");
-  app.add_option("--batch-size", o.batch_size, "batch size");
-  app.add_option("--lr", o.lr, "Adam learning rate");
-  app.add_option("--beta1", o.beta1, "Adam beta1");
-  app.add_option("--beta2", o.beta2, "Adam beta2");
-  app.add_option("--weight-decay", o.weight_decay, "Adam weight decay");
-  app.add_option("--w-ce", o.w_ce, "loss weight of cross entropy");
-  app.add_option("--w-lovasz", o.w_lovasz, "loss weight of Lovasz-softmax");
-  app.add_option("--w-gdl", o.w_gdl, "loss weight of generalized Dice");
-  app.add_option("--seed", o.seed, "random seed (init, order, augmentation)");
+  lapfov::app::add_option_rows(
+      app, {{"--width-mult", &o.width_mult, "UNet11 channel width multiplier (1 = TernausNet)"},
+            {"--batch-norm,!--no-batch-norm", &o.batch_norm, "BatchNorm after every conv"},
+            {"--input-height", &o.input_height, "network input height [px], multiple of 32"},
+            {"--input-width", &o.input_width, "network input width [px], multiple of 32"},
+            {"--epochs", &o.epochs, "epochs"},
+            {"--batch-size", &o.batch_size, "batch size"},
+            {"--lr", &o.lr, "Adam learning rate"},
+            {"--beta1", &o.beta1, "Adam beta1"},
+            {"--beta2", &o.beta2, "Adam beta2"},
+            {"--weight-decay", &o.weight_decay, "Adam weight decay"},
+            {"--w-ce", &o.w_ce, "loss weight of cross entropy"},
+            {"--w-lovasz", &o.w_lovasz, "loss weight of Lovasz-softmax"},
+            {"--w-gdl", &o.w_gdl, "loss weight of generalized Dice"},
+            {"--seed", &o.seed, "random seed (init, order, augmentation)"}});
   lapfov::app::add_compute_options(app, o.threads, &o.device);
   app.add_option("--dist-timeout", o.distributed.timeout_s,
                  "data-parallel: give up on a collective (a dead or hung rank) after this [s]")
       ->check(CLI::PositiveNumber);
-  app.add_option("--checkpoint-every", o.checkpoint_every_batches,
-                 "checkpoint every N batches (and at every epoch end)");
-  app.add_flag("--keep-best,!--keep-last", o.keep_best,
-               "export the epoch with the best validation IoU (default) or the last epoch");
-  app.add_option("--init-model", o.init_model,
-                 "TorchScript model (with card) to start from: fine-tuning");
-  app.add_option("--stop-after-batches", o.stop_after_batches,
-                 "stop after N batches in this call, as if killed (for testing resume)");
+  lapfov::app::add_option_rows(
+      app,
+      {{"--checkpoint-every", &o.checkpoint_every_batches,
+        "checkpoint every N batches (and at every epoch end)"},
+       {"--keep-best,!--keep-last", &o.keep_best,
+        "export the epoch with the best validation IoU (default) or the last epoch"},
+       {"--init-model", &o.init_model, "TorchScript model (with card) to start from: fine-tuning"},
+       {"--stop-after-batches", &o.stop_after_batches,
+        "stop after N batches in this call, as if killed (for testing resume)"}});
   lapfov::app::add_resume_flag(app, o.resume);
 }
-
-// The augmentation flags, one row each: a table, since the options struct has one field per flag.
-template <typename T>
-struct AugFlag {
-  const char* name;
-  T lp::AugmentOptions::*field;
-  const char* help;
-};
-using A = lp::AugmentOptions;
-constexpr AugFlag<double> kAugReal[] = {
-    {"--aug-hflip", &A::hflip_p, "horizontal flip probability"},
-    {"--aug-vflip", &A::vflip_p, "vertical flip probability"},
-    {"--aug-scale-min", &A::scale_min, "min zoom"},
-    {"--aug-scale-max", &A::scale_max, "max zoom"},
-    {"--aug-rotate-deg", &A::rotate_deg, "max rotation [deg]"},
-    {"--aug-brightness", &A::brightness, "max brightness shift [0,1 units]"},
-    {"--aug-contrast", &A::contrast, "contrast factor range 1 +- c"},
-    {"--aug-hue-deg", &A::hue_deg, "max hue shift [deg]"},
-    {"--aug-gamma-min", &A::gamma_min, "min gamma"},
-    {"--aug-gamma-max", &A::gamma_max, "max gamma"},
-    {"--aug-blur-p", &A::blur_p, "Gaussian blur probability"},
-    {"--aug-blur-sigma", &A::blur_sigma_max_px, "max blur sigma [px]"},
-    {"--aug-noise", &A::noise_sigma_max, "max noise std [0,1 units]"},
-    {"--crop-tip-p", &A::crop_tip_p, "probability that a crop contains a tip pixel"},
-    {"--aug-channel-gain", &A::channel_gain,
-     "per-channel gain range 1 +- g (white balance), 0 = off"},
-    {"--aug-blood-p", &A::blood_p, "blood tint probability"},
-    {"--aug-blood-max", &A::blood_max, "max blood tint (green/blue scaled by 1 - s)"},
-    {"--aug-haze-p", &A::haze_p, "smoke/haze probability"},
-    {"--aug-haze-max", &A::haze_max, "max haze opacity"},
-    {"--aug-specular-p", &A::specular_p, "specular highlight probability"},
-    {"--aug-motion-blur-p", &A::motion_blur_p, "motion blur probability"},
-    {"--aug-motion-blur-px", &A::motion_blur_max_px, "max motion blur length [px]"},
-    {"--aug-field-stop-p", &A::field_stop_p,
-     "probability of a random circular field stop (mask cleared outside)"},
-    {"--aug-recolour-p", &A::recolour_p,
-     "probability that the instrument pixels get their own grey/gain/offset"},
-    {"--aug-recolour-gain", &A::recolour_gain, "max instrument gain factor (and 1/g)"},
-    {"--aug-recolour-offset", &A::recolour_offset, "max |instrument offset| [0,1 units]"},
-    {"--aug-jpeg-p", &A::jpeg_p, "JPEG round-trip probability"},
-    {"--aug-paste-p", &A::paste_p,
-     "copy-paste probability: instruments of other images (--paste-sources) pasted"},
-    {"--aug-paste-scale-min", &A::paste_scale_min, "min zoom of a pasted instrument"},
-    {"--aug-paste-scale-max", &A::paste_scale_max, "max zoom of a pasted instrument"},
-    {"--aug-paste-rotate-deg", &A::paste_rotate_deg, "max rotation of a pasted instrument [deg]"},
-};
-constexpr AugFlag<int> kAugInt[] = {
-    {"--crop-height", &A::crop_height,
-     "train on crops of this height [px] (0 = whole input); inference uses whole frames"},
-    {"--crop-width", &A::crop_width, "train on crops of this width [px]"},
-    {"--aug-specular-max", &A::specular_max, "max highlights per image"},
-    {"--aug-jpeg-quality-min", &A::jpeg_quality_min, "min JPEG quality (max 95)"},
-    {"--aug-paste-max", &A::paste_max, "max instruments pasted per image"},
-};
 
 void add_augment_options(CLI::App& app, lp::SegTrainOptions& o) {
   auto& a = o.augment;
   app.add_flag("--augment,!--no-augment", a.enabled, "training augmentation");
-  for (const auto& f : kAugReal) app.add_option(f.name, a.*f.field, f.help);
-  for (const auto& f : kAugInt) app.add_option(f.name, a.*f.field, f.help);
+  lapfov::app::add_option_rows(
+      app,
+      {{"--aug-hflip", &a.hflip_p, "horizontal flip probability"},
+       {"--aug-vflip", &a.vflip_p, "vertical flip probability"},
+       {"--aug-scale-min", &a.scale_min, "min zoom"},
+       {"--aug-scale-max", &a.scale_max, "max zoom"},
+       {"--aug-rotate-deg", &a.rotate_deg, "max rotation [deg]"},
+       {"--aug-brightness", &a.brightness, "max brightness shift [0,1 units]"},
+       {"--aug-contrast", &a.contrast, "contrast factor range 1 +- c"},
+       {"--aug-hue-deg", &a.hue_deg, "max hue shift [deg]"},
+       {"--aug-gamma-min", &a.gamma_min, "min gamma"},
+       {"--aug-gamma-max", &a.gamma_max, "max gamma"},
+       {"--aug-blur-p", &a.blur_p, "Gaussian blur probability"},
+       {"--aug-blur-sigma", &a.blur_sigma_max_px, "max blur sigma [px]"},
+       {"--aug-noise", &a.noise_sigma_max, "max noise std [0,1 units]"},
+       {"--crop-tip-p", &a.crop_tip_p, "probability that a crop contains a tip pixel"},
+       {"--aug-channel-gain", &a.channel_gain,
+        "per-channel gain range 1 +- g (white balance), 0 = off"},
+       {"--aug-blood-p", &a.blood_p, "blood tint probability"},
+       {"--aug-blood-max", &a.blood_max, "max blood tint (green/blue scaled by 1 - s)"},
+       {"--aug-haze-p", &a.haze_p, "smoke/haze probability"},
+       {"--aug-haze-max", &a.haze_max, "max haze opacity"},
+       {"--aug-specular-p", &a.specular_p, "specular highlight probability"},
+       {"--aug-motion-blur-p", &a.motion_blur_p, "motion blur probability"},
+       {"--aug-motion-blur-px", &a.motion_blur_max_px, "max motion blur length [px]"},
+       {"--aug-field-stop-p", &a.field_stop_p,
+        "probability of a random circular field stop (mask cleared outside)"},
+       {"--aug-recolour-p", &a.recolour_p,
+        "probability that the instrument pixels get their own grey/gain/offset"},
+       {"--aug-recolour-gain", &a.recolour_gain, "max instrument gain factor (and 1/g)"},
+       {"--aug-recolour-offset", &a.recolour_offset, "max |instrument offset| [0,1 units]"},
+       {"--aug-jpeg-p", &a.jpeg_p, "JPEG round-trip probability"},
+       {"--aug-paste-p", &a.paste_p,
+        "copy-paste probability: instruments of other images (--paste-sources) pasted"},
+       {"--aug-paste-scale-min", &a.paste_scale_min, "min zoom of a pasted instrument"},
+       {"--aug-paste-scale-max", &a.paste_scale_max, "max zoom of a pasted instrument"},
+       {"--aug-paste-rotate-deg", &a.paste_rotate_deg, "max rotation of a pasted instrument [deg]"},
+       {"--crop-height", &a.crop_height,
+        "train on crops of this height [px] (0 = whole input); inference uses whole frames"},
+       {"--crop-width", &a.crop_width, "train on crops of this width [px]"},
+       {"--aug-specular-max", &a.specular_max, "max highlights per image"},
+       {"--aug-jpeg-quality-min", &a.jpeg_quality_min, "min JPEG quality (max 95)"},
+       {"--aug-paste-max", &a.paste_max, "max instruments pasted per image"}});
 }
 
 // The training and validation images and a description of where they came from.
