@@ -86,11 +86,18 @@ ros::Time bag_time(double t) {
   return ros::Time(kBag0 + t);
 }
 
+// The header of every message the test bags carry: its stamp and frame.
+std_msgs::Header header(const ros::Time& stamp, const char* frame_id) {
+  std_msgs::Header h;
+  h.stamp = stamp;
+  h.frame_id = frame_id;
+  return h;
+}
+
 // An rgb8 (CV_8UC3) or 32FC1 (CV_32FC1) image message of `m`.
 sensor_msgs::Image image_msg(const cv::Mat& m, const ros::Time& stamp) {
   sensor_msgs::Image msg;
-  msg.header.stamp = stamp;
-  msg.header.frame_id = "camera";
+  msg.header = header(stamp, "camera");
   msg.height = static_cast<unsigned>(m.rows);
   msg.width = static_cast<unsigned>(m.cols);
   msg.encoding = m.type() == CV_8UC3 ? sensor_msgs::image_encodings::RGB8
@@ -102,8 +109,7 @@ sensor_msgs::Image image_msg(const cv::Mat& m, const ros::Time& stamp) {
 
 sensor_msgs::CameraInfo info_msg(const core::PinholeCamera& cam, const ros::Time& stamp) {
   sensor_msgs::CameraInfo m;
-  m.header.stamp = stamp;
-  m.header.frame_id = "camera";
+  m.header = header(stamp, "camera");
   m.width = static_cast<unsigned>(cam.width);
   m.height = static_cast<unsigned>(cam.height);
   m.distortion_model = "plumb_bob";
@@ -114,8 +120,7 @@ sensor_msgs::CameraInfo info_msg(const core::PinholeCamera& cam, const ros::Time
 
 tf2_msgs::TFMessage tf_msg(const core::Mat4& T, const ros::Time& stamp) {
   geometry_msgs::TransformStamped t;
-  t.header.stamp = stamp;
-  t.header.frame_id = "base";
+  t.header = header(stamp, "base");
   t.child_frame_id = "tool0";
   t.transform = ros1::to_transform(T);
   tf2_msgs::TFMessage m;
@@ -324,8 +329,7 @@ TEST_F(Ros, ImportsPosesFromJointStatesAndPoseStamped) {
       }
       b.write("/joint_states", bag_time(t), js);
       geometry_msgs::PoseStamped ps;
-      ps.header.stamp = bag_time(t);
-      ps.header.frame_id = "base";
+      ps.header = header(bag_time(t), "base");
       const geometry_msgs::Transform tr = ros1::to_transform(control::ur5_forward(ph.ur5, q));
       ps.pose.position.x = tr.translation.x;
       ps.pose.position.y = tr.translation.y;
