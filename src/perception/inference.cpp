@@ -6,6 +6,7 @@
 #include <malloc.h>
 #endif
 
+#include <ATen/Parallel.h>
 #include <torch/torch.h>
 
 namespace lapfov::perception {
@@ -13,6 +14,10 @@ namespace lapfov::perception {
 void set_inference_threads(int n) {
   if (n < 0) throw std::invalid_argument("--threads must be >= 0 (0 = LibTorch default)");
   if (n > 0) torch::set_num_threads(n);
+}
+
+void adopt_inference_threads() {
+  at::init_num_threads();
 }
 
 bool keep_inference_memory() {

@@ -12,6 +12,7 @@
 #include "lapfov/data/errors.hpp"
 #include "lapfov/perception/depth_metrics.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
+#include "lapfov/perception/inference.hpp"
 #include "lapfov/perception/seg_infer.hpp"
 
 namespace lapfov::runtime {
@@ -69,6 +70,7 @@ class TipStep::DepthWorker {
 
  private:
   void loop() {
+    perception::adopt_inference_threads();
     std::unique_lock<std::mutex> lock(mutex_);
     for (;;) {
       cv_.wait(lock, [this] { return quit_ || (busy_ && !done_); });

@@ -17,6 +17,12 @@ enum class GraphMode { kOptimized, kAsExported };
 /// include torch headers; 0 leaves LibTorch's default (std::invalid_argument if n < 0).
 void set_inference_threads(int n);
 
+/// On a thread of the caller's that will run a network (TipStep's depth thread): give it the
+/// process's set_inference_threads count now. LibTorch applies that count to a new thread only at
+/// its first parallel operator, and until then OpenMP's per-thread setting, which oneDNN's
+/// kernels follow, is the core count.
+void adopt_inference_threads();
+
 /// glibc malloc: keep freed blocks of up to 256 MiB (32 MiB where glibc takes no more) in the heap
 /// instead of returning them to the kernel (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD fixed). Without
 /// it a network whose activations are a few MiB maps fresh pages for them and faults them in on
