@@ -332,15 +332,8 @@ void Deployment::Impl::make_backend() {
     so.p_base_trocar = trocar;
     backend = std::make_unique<robot::SimRobot>(so);
   } else {
-    robot::UrScriptOptions uo;
-    uo.host = cfg.ur_host;
-    uo.port = cfg.ur_port;
-    uo.period_s = dt;
-    uo.read_timeout_s = std::max(0.1, 4 * dt);
-    uo.speedl_time_s = cfg.speedl_time_s;
-    uo.stop_accel_mps2 = cfg.limits.max_linear_accel_mps2;  // stopl at the limiter's limit
-    uo.ur5 = ur5;
-    auto ur = std::make_unique<robot::UrScriptRobot>(uo);
+    auto ur = std::make_unique<robot::UrScriptRobot>(robot::UrScriptOptions::for_loop(
+        cfg.ur_host, cfg.ur_port, dt, cfg.speedl_time_s, cfg.limits.max_linear_accel_mps2, ur5));
     place_at_arm(*ur);
     backend = std::move(ur);
   }

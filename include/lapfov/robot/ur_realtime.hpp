@@ -101,7 +101,7 @@ struct UrScriptOptions {
   control::Ur5Model ur5;         ///< DH model: T_base_ee = forward(q_actual)
   void validate() const;
 
-  /// The options of a host control loop at `period_s` (record_sequence): the state
+  /// The options of a host control loop at `period_s` (deploy's, record_sequence's): the state
   /// read times out after 4 periods (at least 0.1 s), stopl decelerates at `stop_accel_mps2`
   /// (the safety limiter's linear acceleration limit); the other fields keep their defaults.
   static UrScriptOptions for_loop(const std::string& host, int port, double period_s,
