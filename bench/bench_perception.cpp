@@ -7,19 +7,19 @@
 //
 //   bench_perception [--frames 60] [--repeat 3] [--keep-memory 1] [--dump frames.rgb]
 //   bench_perception --frames 300 --repeat 0 --step-mm 0.05 --dump frames.rgb   (frames only)
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <functional>
-#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lapfov/app/tool_main.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/inference.hpp"
 #include "lapfov/perception/seg_infer.hpp"
+#include "lapfov/runtime/run_log.hpp"
 #include "lapfov/runtime/tip_step.hpp"
 #include "phantom_frames.hpp"
 
@@ -38,14 +38,6 @@ struct Options {
   std::string dump;
 };
 
-double percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  const double i = (static_cast<double>(v.size()) - 1.0) * p;
-  const auto lo = static_cast<std::size_t>(i);
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (v[hi] - v[lo]) * (i - static_cast<double>(lo));
-}
-
 int run(const Options& o) {
   if (o.frames < 1 || o.repeat < 0)
     throw std::invalid_argument("--frames must be >= 1 and --repeat >= 0");
@@ -60,49 +52,66 @@ int run(const Options& o) {
                 static_cast<std::streamsize>(f.rgb.total() * 3));
     if (!out) throw std::runtime_error("--dump " + o.dump + ": cannot write");
   }
-  if (o.repeat == 0) return 0;
+  const cv::Size size(p.cam.width, p.cam.height);
+  std::printf("{\"frames\": %d, \"width\": %d, \"height\": %d", o.frames, size.width, size.height);
+  if (o.repeat == 0) {
+    std::printf("}\n");
+    return 0;
+  }
   const auto seg_a = lp::SegmentationModel::load(o.seg_model, "cpu", GraphMode::kAsExported);
   const auto seg_o = lp::SegmentationModel::load(o.seg_model, "cpu", GraphMode::kOptimized);
   const lp::DepthPredictor depth_a(o.depth_model, "cpu", GraphMode::kAsExported);
   const lp::DepthPredictor depth_o(o.depth_model, "cpu", GraphMode::kOptimized);
-  const cv::Size size(p.cam.width, p.cam.height);
   lapfov::runtime::TipStepOptions so = lapfov::runtime::TipStepOptions::online(40.0, size);
-  lapfov::runtime::TipStep step_o(so, &seg_o, &depth_o);  // what deploy runs
+  lapfov::runtime::TipStep step_beside(so, &seg_o, &depth_o);  // what deploy runs
   so.concurrent_depth = false;
-  lapfov::runtime::TipStep step_a(so, &seg_a, &depth_a);  // the exported graphs, one after another
-  int found = 0;
-  std::vector<std::pair<std::string, std::function<void(const lapfov::data::SourceFrame&)>>>
-      variants{
-          {"segmenter, as exported", [&](const auto& f) { seg_a.predict_mask(f.rgb); }},
-          {"segmenter, optimized", [&](const auto& f) { seg_o.predict_mask(f.rgb); }},
-          {"depth, as exported", [&](const auto& f) { depth_a.predict(f.rgb); }},
-          {"depth, optimized", [&](const auto& f) { depth_o.predict(f.rgb); }},
-          {"step, as exported, depth after the segmenter",
-           [&](const auto& f) { step_a.process(f); }},
-          {"step, optimized, depth beside the segmenter",
-           [&](const auto& f) { found += step_o.process(f).found; }},
-      };
-  std::map<std::string, std::vector<double>> ms;
-  for (const auto& f : p.frames)  // warm-up
-    for (const auto& [name, fn] : variants) fn(f);
-  found = 0;
-  for (int r = 0; r < o.repeat; ++r)
+  lapfov::runtime::TipStep step_after(so, &seg_o, &depth_o);     // the same, one after the other
+  lapfov::runtime::TipStep step_exported(so, &seg_a, &depth_a);  // the exported graphs, likewise
+  struct Variant {
+    Variant(const char* n, std::function<bool(const lapfov::data::SourceFrame&)> r,
+            lapfov::runtime::TipStep* s = nullptr)
+        : name(n), run(std::move(r)), step(s) {}
+    const char* name;
+    std::function<bool(const lapfov::data::SourceFrame&)> run;  // true: a tip was found
+    lapfov::runtime::TipStep* step;                             // reset before every pass
+    std::vector<double> ms;
+    int found = 0;
+  };
+  std::vector<Variant> variants{
+      {"segmenter, as exported", [&](const auto& f) { return !seg_a.predict_mask(f.rgb).empty(); }},
+      {"segmenter, optimized", [&](const auto& f) { return !seg_o.predict_mask(f.rgb).empty(); }},
+      {"depth, as exported", [&](const auto& f) { return !depth_a.predict(f.rgb).empty(); }},
+      {"depth, optimized", [&](const auto& f) { return !depth_o.predict(f.rgb).empty(); }},
+      {"step, as exported, depth after the segmenter",
+       [&](const auto& f) { return step_exported.process(f).found; }, &step_exported},
+      {"step, optimized, depth after the segmenter",
+       [&](const auto& f) { return step_after.process(f).found; }, &step_after},
+      {"step, optimized, depth beside the segmenter",
+       [&](const auto& f) { return step_beside.process(f).found; }, &step_beside},
+  };
+  for (int r = -1; r < o.repeat; ++r) {  // pass -1: warm-up, not timed
+    for (Variant& v : variants)
+      if (v.step) v.step->reset();  // the view jumps back to the first frame
     for (const auto& f : p.frames)
-      for (const auto& [name, fn] : variants) {
+      for (Variant& v : variants) {
         const auto t0 = std::chrono::steady_clock::now();
-        fn(f);
-        ms[name].push_back(
+        const bool found = v.run(f);
+        const double ms =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                .count());
+                .count();
+        if (r < 0) continue;
+        v.ms.push_back(ms);
+        v.found += found;
       }
-  std::printf(
-      "{\"keep_inference_memory\": %s, \"frames\": %d, \"repeat\": %d, \"tips_found\": %d, "
-      "\"width\": %d, \"height\": %d, \"variants\": {",
-      kept ? "true" : "false", o.frames, o.repeat, found, size.width, size.height);
+  }
+  std::printf(", \"keep_inference_memory\": %s, \"repeat\": %d, \"variants\": {",
+              kept ? "true" : "false", o.repeat);
   const char* sep = "";
-  for (const auto& [name, fn] : variants) {
-    std::printf("%s\"%s\": {\"p50_ms\": %.3f, \"p95_ms\": %.3f}", sep, name.c_str(),
-                percentile(ms[name], 0.5), percentile(ms[name], 0.95));
+  for (const Variant& v : variants) {
+    std::printf("%s\"%s\": {\"p50_ms\": %.3f, \"p95_ms\": %.3f", sep, v.name,
+                lapfov::runtime::percentile(v.ms, 0.5), lapfov::runtime::percentile(v.ms, 0.95));
+    if (v.step) std::printf(", \"tips_found\": %d", v.found);
+    std::printf("}");
     sep = ", ";
   }
   std::printf("}}\n");

@@ -5,7 +5,7 @@
 # step without keep_inference_memory, and eager Python as a script runs it (glibc defaults, one
 # and two threads) and with the same malloc setting (MALLOC_MMAP_THRESHOLD_/MALLOC_TRIM_THRESHOLD_).
 # Run it on a quiet machine: every process here is timed on the same cores.
-#   bench/bench_perception.sh [BUILD_DIR=build] [FRAMES=60] [REPEAT=3]
+#   bench/bench_perception.sh [BUILD_DIR [FRAMES [REPEAT]]]      (defaults: build 60 3)
 #   (models: $LAPFOV_SEG_MODEL, $LAPFOV_DEPTH_MODEL; default the shipped phantom ones)
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -24,7 +24,10 @@ run_cpp --keep-memory 1 --dump "$TMP/frames.rgb" >"$TMP/cpp_keep.json"
 run_cpp --keep-memory 0 >"$TMP/cpp_default.json"
 W=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["width"])' "$TMP/cpp_keep.json")
 H=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["height"])' "$TMP/cpp_keep.json")
-eager() { /usr/bin/python3 "$ROOT/bench/bench_perception_eager.py" "$SEG" "$DEPTH" "$TMP/frames.rgb" "$W" "$H" "$@" 2>/dev/null; }
+eager() {  # LibTorch's Python warnings go to a log, shown if the script fails
+  /usr/bin/python3 "$ROOT/bench/bench_perception_eager.py" "$SEG" "$DEPTH" "$TMP/frames.rgb" "$W" \
+    "$H" "$@" 2>"$TMP/eager.err" || { cat "$TMP/eager.err" >&2; return 1; }
+}
 eager 1 "$REPEAT" >"$TMP/py1.json"
 eager 2 "$REPEAT" >"$TMP/py2.json"
 MALLOC_MMAP_THRESHOLD_=268435456 MALLOC_TRIM_THRESHOLD_=1073741824 eager 1 "$REPEAT" >"$TMP/py1_keep.json"
@@ -48,7 +51,9 @@ print("| variant | p50 [ms] | p95 [ms] |\n|---|---|---|")
 for name, v in rows:
     print(f"| {name} | {v['p50_ms']:.2f} | {v['p95_ms']:.2f} |")
 ours = ck["variants"]["step, optimized, depth beside the segmenter"]
-print("\nwhole step, eager / deploy's C++ step (p50, p95):")
+print("\ntips found per pass:", {k: v["tips_found"] for k, v in ck["variants"].items() if "tips_found" in v},
+      "eager:", py["py1"]["tips_found"] // ck["repeat"])
+print("whole step, eager / deploy's C++ step (p50, p95; deploy's step uses two cores, one thread per network):")
 for n, r in py.items():
     e = r["variants"]["step"]
     print(f"  eager {names[n]}: {e['p50_ms'] / ours['p50_ms']:.2f}x, {e['p95_ms'] / ours['p95_ms']:.2f}x")

@@ -7,6 +7,7 @@ the mask. Prints p50/p95 [ms] for the segmenter, the depth network and the step 
   bench_perception_eager.py SEG.pt DEPTH.pt FRAMES.rgb WIDTH HEIGHT THREADS [REPEAT]"""
 import json
 import os
+import statistics
 import sys
 import time
 
@@ -73,12 +74,8 @@ with torch.inference_mode():
                 found += k == "step" and r is not None
 
 
-def pct(v, p):
-    v = sorted(v)
-    i = (len(v) - 1) * p
-    lo = int(i)
-    hi = min(lo + 1, len(v) - 1)
-    return v[lo] + (v[hi] - v[lo]) * (i - lo)
+def pct(v, p):  # linear interpolation between order statistics, as numpy's default
+    return statistics.quantiles(v, n=100, method="inclusive")[round(100 * p) - 1]
 
 
 print(json.dumps({"threads": threads, "tips_found": found,

@@ -58,6 +58,9 @@ void add_deploy_options(CLI::App& app, DeployOptions& o) {
        {"--seg-model", &c.seg_model, "segmenter TorchScript (+ .json card)"},
        {"--depth-model", &c.depth_model, "depth TorchScript (+ .json card)"},
        {"--threads", &c.threads, "LibTorch intra-op threads"},
+       {"--sequential-depth", &c.sequential_depth,
+        "run the depth network after the segmenter instead of beside it on a second thread "
+        "(perception then keeps one core busy, not two; frames without a tip skip depth)"},
        {"--depth-source", &o.depth_source,
         "with --perception models: model (RoboDepth) | gt (segmenter tip, ground-truth depth "
         "map: sim, hdf5)"},

@@ -165,14 +165,15 @@ Models load_models(const Options& o) {
   Models m;
   if (o.use_net()) {
     if (o.threads > 0) lp::set_inference_threads(o.threads);
-    m.net = std::make_unique<lp::DepthPredictor>(
-        o.model, o.device,
-        o.exported_graph ? lp::GraphMode::kAsExported : lp::GraphMode::kOptimized);
+    m.net =
+        std::make_unique<lp::DepthPredictor>(o.model, o.device, lp::graph_mode(o.exported_graph));
   }
   if (!o.tip_seg_model.empty())
-    m.tip_seg.emplace(lp::SegmentationModel::load(o.tip_seg_model, o.device));
+    m.tip_seg.emplace(
+        lp::SegmentationModel::load(o.tip_seg_model, o.device, lp::graph_mode(o.exported_graph)));
   if (!o.tool_seg_model.empty())
-    m.tool_seg.emplace(lp::SegmentationModel::load(o.tool_seg_model, o.device));
+    m.tool_seg.emplace(
+        lp::SegmentationModel::load(o.tool_seg_model, o.device, lp::graph_mode(o.exported_graph)));
   return m;
 }
 
@@ -406,7 +407,7 @@ nlohmann::json run_description(const Options& o, const Evaluation& ev, size_t it
   extra["frames_evaluated"] = items - ev.skipped_no_tip;
   extra["frames_without_tip"] = ev.skipped_no_tip;
   extra["torch_threads"] = o.threads;
-  extra["graph"] = o.exported_graph ? "as exported" : "optimized";
+  extra["graph"] = lp::graph_name(lp::graph_mode(o.exported_graph));
   extra["shaft_radius_m"] = o.cyl.shaft_radius_m;
   extra["baseline_scale"] = o.baseline_scale;
   if (o.use_ms())

@@ -228,9 +228,8 @@ std::string markdown_footer(const Options& o, const lp::SegmentationModel& seg) 
 int run(const Options& o) {
   const std::vector<Set> sets = load_sets(o);
   if (o.threads > 0) lp::set_inference_threads(o.threads);
-  const lp::SegmentationModel seg = lp::SegmentationModel::load(
-      o.model_path, o.device,
-      o.exported_graph ? lp::GraphMode::kAsExported : lp::GraphMode::kOptimized);
+  const lp::SegmentationModel seg =
+      lp::SegmentationModel::load(o.model_path, o.device, lp::graph_mode(o.exported_graph));
   const fs::path out(o.out_dir);
   fs::create_directories(out / "overlays");
   size_t total = 0;
@@ -240,7 +239,7 @@ int run(const Options& o) {
             {"model_sha256", seg.card().sha256},
             {"input_size", {seg.card().input_height, seg.card().input_width}},
             {"tip_mode", o.tip_mode},
-            {"graph", o.exported_graph ? "as exported" : "optimized"},
+            {"graph", lp::graph_name(lp::graph_mode(o.exported_graph))},
             {"sets", json::array()}};
   std::string md =
       "| Set | n | IoU | Dice | Recall | Precision | ITPA | ITPA ceiling | ITPA on mask "

@@ -39,24 +39,35 @@ const ModelCard& SegmentationModel::card() const {
 
 namespace {
 
-// Tip score at the image's size: the logit of class 1 over class 0, l1 - l0, resized bilinearly
-// (the resize is linear, so this is the difference of the resized logits), or for more than two
-// classes the softmax probability of class 1 (then `*prob` is set). CV_32FC1.
+// Tip score at the image's size. Two classes: the logit of class 1 over class 0, l1 - l0, resized
+// bilinearly (the resize is linear: the difference of the resized logits). More classes: the
+// softmax probability of class 1 over the logits resized to the image (then `*prob` is set).
+// CV_32FC1.
 cv::Mat tip_score(torch::jit::Module& module, const ModelCard& card, const torch::Device& device,
                   const cv::Mat& rgb, bool* prob) {
   if (rgb.empty() || rgb.type() != CV_8UC3)
     throw std::invalid_argument("SegmentationModel: need a CV_8UC3 RGB image");
   torch::InferenceMode guard;
   const int h = card.input_height, w = card.input_width;
+  const bool same_size = rgb.rows == h && rgb.cols == w;
   torch::Tensor x = rgb_to_tensor(rgb, w, h).to(device);
   torch::Tensor logits = module.forward({x}).toTensor();
   *prob = logits.size(1) != 2;
-  torch::Tensor s =
-      *prob ? torch::softmax(logits, 1).select(1, 1) : logits.select(1, 1) - logits.select(1, 0);
-  s = s[0].contiguous().to(torch::kCPU);
-  const cv::Mat small(h, w, CV_32FC1, s.data_ptr<float>());
+  if (*prob) {
+    if (!same_size)
+      logits = torch::nn::functional::interpolate(
+          logits, torch::nn::functional::InterpolateFuncOptions()
+                      .size(std::vector<int64_t>{rgb.rows, rgb.cols})
+                      .mode(torch::kBilinear)
+                      .align_corners(false));
+    const torch::Tensor p = torch::softmax(logits, 1).select(1, 1)[0].contiguous().to(torch::kCPU);
+    return cv::Mat(rgb.rows, rgb.cols, CV_32FC1, p.data_ptr<float>()).clone();
+  }
+  const torch::Tensor d =
+      (logits.select(1, 1) - logits.select(1, 0))[0].contiguous().to(torch::kCPU);
+  const cv::Mat small(h, w, CV_32FC1, d.data_ptr<float>());
   cv::Mat out;
-  if (rgb.rows == h && rgb.cols == w)
+  if (same_size)
     small.copyTo(out);
   else  // bilinear, half-pixel centres: as interpolate(align_corners = false)
     cv::resize(small, out, rgb.size(), 0, 0, cv::INTER_LINEAR);

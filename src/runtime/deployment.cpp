@@ -490,6 +490,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     to.track.rule = cfg.tip_rule;
     to.gt_mask = cfg.masks == MaskSource::kGroundTruth;
     to.gt_depth = cfg.gt_depth();
+    to.concurrent_depth = !cfg.sequential_depth;
     TipStep step(to, seg ? &*seg : nullptr, depth.get());
     const double rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
     const bool live = !cfg.recorded();

@@ -49,8 +49,11 @@ class TipStep::DepthWorker {
   }
   void start(const cv::Mat& rgb) {
     {
-      const std::lock_guard<std::mutex> lock(mutex_);
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return !busy_ || done_; });  // a run nobody collected ends first
       rgb_ = rgb;
+      depth_map_.release();
+      error_ = nullptr;
       done_ = false;
       busy_ = true;
     }
@@ -66,6 +69,16 @@ class TipStep::DepthWorker {
   bool busy() const {
     const std::lock_guard<std::mutex> lock(mutex_);
     return busy_;
+  }
+  /// Waits for a run in flight whose map is not wanted (its error too); the time waited [ms].
+  double discard() noexcept {
+    if (!busy()) return 0.0;
+    const auto t0 = Clock::now();
+    try {
+      wait();
+    } catch (...) {
+    }
+    return ms_since(t0);
   }
 
  private:
@@ -156,22 +169,21 @@ TipResult TipStep::process_mask(const data::SourceFrame& f, const cv::Mat& mask,
 
 TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, double seg_ms,
                           DepthWorker* running) {
-  // A depth run in flight is collected on every path out (and its error rethrown only where the
-  // depth is used).
+  // A depth run in flight is collected on every path out: where there is no tip, its wait counts
+  // as the frame's depth time; should anything throw, the guard collects it (the frame must
+  // outlive the run).
   struct Collect {
     DepthWorker* w;
     ~Collect() {
-      if (w && w->busy()) try {
-          w->wait();
-        } catch (...) {
-        }
+      if (w) w->discard();
     }
-  } collect{running};
+  } guard{running};
   TipResult r;
   r.mask = mask;
   r.seg_ms = seg_ms;
   if (cv::countNonZero(mask) > opt_.max_mask_frac * static_cast<double>(mask.total())) {
     r.implausible = true;  // not a tip: the tracker keeps its lock for the next real mask
+    if (running) r.depth_ms = running->discard();
     return r;
   }
   const planning::TipObservation obs = tracker_.update_mask(f.rgb, r.mask);
@@ -184,6 +196,8 @@ TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, doubl
                                         : depth_->predict(f.rgb);
     r.depth_m = perception::median_in_mask(depth, r.mask);
     r.found = std::isfinite(r.depth_m);
+  } else if (running) {
+    running->discard();
   }
   r.depth_ms = ms_since(t1);
   return r;

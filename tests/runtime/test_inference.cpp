@@ -86,7 +86,7 @@ TEST(Inference, OptimizedGraphsMatchTheExportedOnes) {
 }
 
 // The depth network beside the segmenter gives the very same tips and depths as after it; a frame
-// the segmenter refuses waits for its depth run and leaves the step usable.
+// both networks refuse throws the segmenter's error and leaves the step usable.
 TEST(Inference, ConcurrentDepthGivesTheSequentialResults) {
   const auto seg = perception::SegmentationModel::load(kSeg);
   const perception::DepthPredictor depth(kDepth);

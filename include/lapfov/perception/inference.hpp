@@ -13,6 +13,15 @@ namespace lapfov::perception {
 /// compute the same function to float rounding; the optimized one is faster on the CPU.
 enum class GraphMode { kOptimized, kAsExported };
 
+/// The mode a tool's `--exported-graph` flag selects (app::add_exported_graph_flag).
+constexpr GraphMode graph_mode(bool exported) {
+  return exported ? GraphMode::kAsExported : GraphMode::kOptimized;
+}
+/// "optimized" | "as exported": how reports name the graph that ran.
+constexpr const char* graph_name(GraphMode g) {
+  return g == GraphMode::kAsExported ? "as exported" : "optimized";
+}
+
 /// LibTorch intra-op threads for this process (torch::set_num_threads), for tools that do not
 /// include torch headers; 0 leaves LibTorch's default (std::invalid_argument if n < 0).
 void set_inference_threads(int n);
@@ -24,11 +33,13 @@ void set_inference_threads(int n);
 void adopt_inference_threads();
 
 /// glibc malloc: keep freed blocks of up to 256 MiB (32 MiB where glibc takes no more) in the heap
-/// instead of returning them to the kernel (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD fixed). Without
-/// it a network whose activations are a few MiB maps fresh pages for them and faults them in on
-/// every forward: the 256x320 segmenter took 3x longer per frame (bench/bench_perception.sh). The
-/// process keeps its peak working set instead. Process-wide, once, from a front end; a no-op on
-/// other C libraries. Returns whether the setting took.
+/// instead of giving them back to the kernel (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD fixed; fixing
+/// either also stops glibc adjusting both). Under glibc's own adjustment, the top of the heap above
+/// twice the largest block freed so far is trimmed after a forward and faulted back in on the
+/// next, and larger blocks are mapped afresh: at 256x320 the shipped segmenter spent most of its
+/// time there (docs/RESULTS.md §17, bench/bench_perception.sh). The process keeps its peak working
+/// set instead. Process-wide, once, from a front end; a no-op on other C libraries. Returns whether
+/// the setting took.
 bool keep_inference_memory();
 
 }  // namespace lapfov::perception

@@ -55,8 +55,9 @@ torch::Device parse_device(const std::string& name);
 /// CPU, passed through `torch::jit::optimize_for_inference` (conv/BN folding, oneDNN weights
 /// reordered once at load instead of at every call, activations kept in oneDNN's layout), then
 /// run three times on zeros so the profiling executor's optimized plan exists before the first
-/// real frame. Outputs agree with the exported graph to float rounding (about 1e-5 on logits);
-/// bench/bench_perception.sh measures both. Training and export never see this module.
+/// real frame. Outputs agree with the exported graph to float rounding (tests/runtime/
+/// test_inference.cpp); bench/bench_perception.sh times both. Training and export never see this
+/// module.
 torch::jit::Module prepare_for_inference(const torch::jit::Module& module,
                                          const torch::Device& device,
                                          const std::vector<int64_t>& input_shape);

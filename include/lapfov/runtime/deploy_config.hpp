@@ -63,7 +63,10 @@ struct DeployConfig : LoopSettings {
   DepthSource depth = DepthSource::kModel;
   std::string seg_model = "weights/seg_phantom.pt";
   std::string depth_model = "weights/robodepth_phantom.pt";
-  int threads = 1;            ///< LibTorch intra-op threads
+  int threads = 1;  ///< LibTorch intra-op threads
+  /// The depth network after the segmenter, not beside it on a second thread
+  /// (TipStepOptions::concurrent_depth): one core less for perception.
+  bool sequential_depth = false;
   double tip_gate_px = 40.0;  ///< largest tip jump between processed frames; 0 = no gate
   /// The tip point of the chosen mask component: its centroid (tip masks, the shipped phantom
   /// segmenter) or its distal end (whole-instrument masks, e.g. a segmenter trained on real video).

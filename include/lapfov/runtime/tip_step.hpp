@@ -29,9 +29,10 @@ struct TipStepOptions {
   /// failure: the frame is rejected as implausible (TipResult::implausible).
   double max_mask_frac = 0.5;
   /// With a segmenter and a depth model, run the depth network on a second thread while the
-  /// segmenter runs (the depth map needs only the frame): the step takes about the longer of the
-  /// two instead of their sum. The same results either way; off, depth runs only after a tip is
-  /// found.
+  /// segmenter runs (the depth map needs only the frame): a frame with a tip takes about the
+  /// longer of the two instead of their sum, a frame without one the longer of the two instead
+  /// of the segmenter alone (the run is started before the mask is known). The same results
+  /// either way; off, depth runs only after a tip is found.
   bool concurrent_depth = true;
   /// The online defaults: `gate_px` is the largest tip jump between two processed frames [px]
   /// (0 = no gate: the largest component every frame), no area limits, no tracker bridging.
@@ -46,7 +47,7 @@ struct TipResult {
   bool implausible = false;  ///< the mask covers more than max_mask_frac of the image
   double seg_ms = 0;         ///< segmenter (or ground-truth mask) time [ms]
   /// Time depth added after the segmenter and tracker [ms]: the depth network's run, or with
-  /// concurrent_depth the wait for it (it ran beside the segmenter).
+  /// concurrent_depth the wait for it (it ran beside the segmenter), on frames without a tip too.
   double depth_ms = 0;
   cv::Mat mask;  ///< the tip mask used (CV_8UC1)
 };
