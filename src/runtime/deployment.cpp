@@ -492,6 +492,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     to.gt_depth = cfg.gt_depth();
     to.concurrent_depth = !cfg.sequential_depth;
     TipStep step(to, seg ? &*seg : nullptr, depth.get());
+    step.warm_up({cam.width, cam.height});
     const double rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
     const bool live = !cfg.recorded();
     double next_t = 0.0;

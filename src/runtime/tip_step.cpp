@@ -163,6 +163,16 @@ TipResult TipStep::process(const data::SourceFrame& f) {
   return finish(f, mask, ms_since(t0), worker_.get());
 }
 
+void TipStep::warm_up(cv::Size image) {
+  const cv::Mat black(image, CV_8UC3, cv::Scalar::all(0));
+  if (worker_) worker_->start(black);
+  if (!opt_.gt_mask) seg_->predict_mask(black);
+  if (worker_)
+    worker_->wait();
+  else if (!opt_.gt_depth)
+    depth_->predict(black);
+}
+
 TipResult TipStep::process_mask(const data::SourceFrame& f, const cv::Mat& mask, double seg_ms) {
   return finish(f, mask, seg_ms, nullptr);
 }

@@ -85,8 +85,9 @@ TEST(Inference, OptimizedGraphsMatchTheExportedOnes) {
   EXPECT_GT(tip_pixels, 8 * 50);
 }
 
-// The depth network beside the segmenter gives the very same tips and depths as after it; a frame
-// both networks refuse throws the segmenter's error and leaves the step usable.
+// The depth network beside the segmenter gives the very same tips and depths as after it (after a
+// warm-up, which leaves the tracker alone); a frame both networks refuse throws the segmenter's
+// error and leaves the step usable.
 TEST(Inference, ConcurrentDepthGivesTheSequentialResults) {
   const auto seg = perception::SegmentationModel::load(kSeg);
   const perception::DepthPredictor depth(kDepth);
@@ -95,6 +96,7 @@ TEST(Inference, ConcurrentDepthGivesTheSequentialResults) {
   runtime::TipStep concurrent(o, &seg, &depth);
   o.concurrent_depth = false;
   runtime::TipStep sequential(o, &seg, &depth);
+  concurrent.warm_up(size);  // black frames through both networks; the tracker is not touched
   int found = 0;
   for (const data::SourceFrame& f : frames().frames) {
     const runtime::TipResult a = concurrent.process(f), b = sequential.process(f);
