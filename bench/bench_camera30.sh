@@ -8,21 +8,19 @@
 # beside the segmenter, depth is the wait for it after the mask) and the capture-to-measurement
 # latency, p50 / p95. Run it on a quiet machine.
 #   bench/bench_camera30.sh [BUILD_DIR [SECONDS [RUNS]]]      (defaults: build 10 3)
-set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="$(cd "${1:-$ROOT/build}" && pwd)"
+. "$(dirname "$0")/../scripts/lib.sh"  # set -euo pipefail; ROOT, BIN
 SECONDS_PER_RUN="${2:-10}"
 RUNS="${3:-3}"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
-size=$("$BUILD/bin/bench_perception" --frames $((SECONDS_PER_RUN * 30)) --repeat 0 --step-mm 0.05 \
+size=$("$BIN/bench_perception" --frames $((SECONDS_PER_RUN * 30)) --repeat 0 --step-mm 0.05 \
   --dump "$TMP/frames.rgb")
 W=$(/usr/bin/python3 -c 'import json,sys; print(json.loads(sys.argv[1])["width"])' "$size")
 H=$(/usr/bin/python3 -c 'import json,sys; print(json.loads(sys.argv[1])["height"])' "$size")
 PIPE="filesrc location=$TMP/frames.rgb ! rawvideoparse width=$W height=$H format=rgb framerate=30/1 ! videoconvert ! appsink sync=true"
 for r in $(seq 1 "$RUNS"); do
   echo "load before run $r: $(cut -d' ' -f1-3 /proc/loadavg)"
-  "$BUILD/bin/deploy" --source camera --perception models --duration $((SECONDS_PER_RUN + 5)) \
+  "$BIN/deploy" --source camera --perception models --duration $((SECONDS_PER_RUN + 5)) \
     --input "$PIPE" --out "$TMP/run$r" --quiet >"$TMP/run$r.log" 2>&1 ||
     { cat "$TMP/run$r.log" >&2; exit 1; }
   /usr/bin/python3 - "$TMP/run$r" "$r" <<'PY'

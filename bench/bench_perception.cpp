@@ -5,7 +5,7 @@
 // they share the machine's noise. bench/bench_perception.sh runs it with and without
 // keep_inference_memory and next to the same weights in PyTorch eager (Python), in one run.
 //
-//   bench_perception [--frames 60] [--repeat 3] [--keep-memory 1] [--dump frames.rgb]
+//   bench_perception [--frames 60] [--repeat 3] [--glibc-defaults] [--dump frames.rgb]
 //   bench_perception --frames 300 --repeat 0 --step-mm 0.05 --dump frames.rgb   (frames only)
 #include <chrono>
 #include <cstdio>
@@ -34,7 +34,7 @@ struct Options {
   int frames = 60;
   int repeat = 3;
   double step_mm = 0.5;
-  bool keep_memory = true;
+  bool glibc_defaults = false;
   std::string dump;
 };
 
@@ -42,7 +42,7 @@ int run(const Options& o) {
   if (o.frames < 1 || o.repeat < 0)
     throw std::invalid_argument("--frames must be >= 1 and --repeat >= 0");
   lp::set_inference_threads(1);
-  const bool kept = o.keep_memory && lp::keep_inference_memory();
+  const bool kept = !o.glibc_defaults && lp::keep_inference_memory();
   const lapfov::test::PhantomFrames p =
       lapfov::test::sliding_phantom_frames(o.frames, 15.0, 1e-3 * o.step_mm);
   if (!o.dump.empty()) {  // raw RGB, frame after frame, for bench_perception_eager.py
@@ -124,7 +124,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--frames", o.frames, "phantom frames rendered");
   app.add_option("--repeat", o.repeat, "passes over the frames (0: only render and --dump)");
   app.add_option("--step-mm", o.step_mm, "sideways camera travel from frame to frame [mm]");
-  app.add_option("--keep-memory", o.keep_memory, "keep_inference_memory() first (1) or not (0)");
+  app.add_flag("--glibc-defaults", o.glibc_defaults,
+               "leave glibc malloc as it is (no keep_inference_memory())");
   app.add_option("--dump", o.dump, "write the frames here as raw RGB (for the Python side)");
 }
 

@@ -7,9 +7,7 @@
 # Run it on a quiet machine: every process here is timed on the same cores.
 #   bench/bench_perception.sh [BUILD_DIR [FRAMES [REPEAT]]]      (defaults: build 60 3)
 #   (models: $LAPFOV_SEG_MODEL, $LAPFOV_DEPTH_MODEL; default the shipped phantom ones)
-set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-BUILD="$(cd "${1:-$ROOT/build}" && pwd)"
+. "$(dirname "$0")/../scripts/lib.sh"  # set -euo pipefail; ROOT, BIN
 FRAMES="${2:-60}"
 REPEAT="${3:-3}"
 SEG="${LAPFOV_SEG_MODEL:-$ROOT/weights/seg_phantom.pt}"
@@ -17,11 +15,11 @@ DEPTH="${LAPFOV_DEPTH_MODEL:-$ROOT/weights/robodepth_phantom.pt}"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
 run_cpp() {
-  "$BUILD/bin/bench_perception" --seg-model "$SEG" --depth-model "$DEPTH" --frames "$FRAMES" \
+  "$BIN/bench_perception" --seg-model "$SEG" --depth-model "$DEPTH" --frames "$FRAMES" \
     --repeat "$REPEAT" "$@"
 }
-run_cpp --keep-memory 1 --dump "$TMP/frames.rgb" >"$TMP/cpp_keep.json"
-run_cpp --keep-memory 0 >"$TMP/cpp_default.json"
+run_cpp --dump "$TMP/frames.rgb" >"$TMP/cpp_keep.json"
+run_cpp --glibc-defaults >"$TMP/cpp_default.json"
 W=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["width"])' "$TMP/cpp_keep.json")
 H=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["height"])' "$TMP/cpp_keep.json")
 eager() {  # LibTorch's Python warnings go to a log, shown if the script fails
