@@ -36,10 +36,10 @@ void adopt_inference_threads();
 /// instead of giving them back to the kernel (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD fixed; fixing
 /// either also stops glibc adjusting both). Under glibc's own adjustment, the top of the heap above
 /// twice the largest block freed so far is trimmed after a forward and faulted back in on the
-/// next, and larger blocks are mapped afresh: at 256x320 the shipped segmenter spent most of its
-/// time there (docs/RESULTS.md §17, bench/bench_perception.sh). The process keeps its peak working
-/// set instead. Process-wide, once, from a front end; a no-op on other C libraries. Returns whether
-/// the setting took.
+/// next, and larger blocks are mapped afresh: at 256x320 the shipped segmenter spent half or more
+/// of its time there (docs/RESULTS.md §17, bench/bench_seg_eager.py). The process keeps its peak
+/// working set instead. Process-wide, once, from a front end; a no-op on other C libraries.
+/// Returns whether the setting took.
 bool keep_inference_memory();
 
 }  // namespace lapfov::perception
