@@ -134,8 +134,12 @@ PoseHistory read_pose_topic(const rosbag::Bag& bag, const BagImportOptions& o,
       err.fail(o.pose_topic + " is in frame '" + p->header.frame_id + "', not the base frame '" +
                o.base_frame + "' (--base-frame)");
     mono.check(p->header.stamp.toSec(), err);
+    try {
+      h.T.push_back(to_mat4(p->pose));
+    } catch (const data::DataError& e) {
+      err.fail(o.pose_topic + ": message " + std::to_string(h.t.size()) + ": " + e.what());
+    }
     h.t.push_back(p->header.stamp.toSec());
-    h.T.push_back(to_mat4(p->pose));
   }
   return h;
 }

@@ -291,7 +291,12 @@ int run(const Options& o) {
           t.header = p->header;
           t.header.frame_id = o.base_frame;
           t.child_frame_id = o.ee_frame;
-          t.transform = lapfov::ros1::to_transform(lapfov::ros1::to_mat4(p->pose));
+          try {
+            t.transform = lapfov::ros1::to_transform(lapfov::ros1::to_mat4(p->pose));
+          } catch (const lapfov::data::DataError& e) {  // skipped: the pose before it stays
+            ROS_WARN_THROTTLE(1.0, "%s: %s", o.pose_topic.c_str(), e.what());
+            return;
+          }
           tf.setTransform(t, o.pose_topic);
         });
   }

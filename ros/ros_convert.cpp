@@ -50,6 +50,13 @@ cv::Mat compressed_to_rgb(const sensor_msgs::CompressedImage& msg, const std::st
 
 core::Mat4 to_mat4(const geometry_msgs::Transform& t) {
   const Eigen::Quaterniond q(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z);
+  const core::Vec3 p(t.translation.x, t.translation.y, t.translation.z);
+  if (!q.coeffs().allFinite() || !p.allFinite())
+    throw data::DataError("a pose with a non-finite component");
+  if (std::abs(q.squaredNorm() - 1.0) > 0.01)
+    throw data::DataError(
+        "a pose whose rotation is no unit quaternion (x y z w = " + std::to_string(q.x()) + " " +
+        std::to_string(q.y()) + " " + std::to_string(q.z()) + " " + std::to_string(q.w()) + ")");
   core::Mat4 T = core::Mat4::Identity();
   T.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
   T.topRightCorner<3, 1>() = core::Vec3(t.translation.x, t.translation.y, t.translation.z);

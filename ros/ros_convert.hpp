@@ -25,6 +25,9 @@ cv::Mat depth_to_m(const sensor_msgs::Image& msg, const std::string& what);
 /// A compressed image (jpeg / png) as CV_8UC3 RGB. Throws data::DataError when it does not decode.
 cv::Mat compressed_to_rgb(const sensor_msgs::CompressedImage& msg, const std::string& what);
 
+/// A pose as a rigid transform. Throws data::DataError on a non-finite component or a rotation
+/// that is no unit quaternion (squared norm off 1 by more than 0.01, tf2's tolerance): a zero
+/// quaternion would otherwise become the identity and NaN a NaN pose, silently.
 core::Mat4 to_mat4(const geometry_msgs::Transform& t);
 core::Mat4 to_mat4(const geometry_msgs::Pose& p);
 geometry_msgs::Transform to_transform(const core::Mat4& T);

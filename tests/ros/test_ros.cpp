@@ -406,6 +406,22 @@ TEST_F(Ros, BadBagsAreOneClearErrorEach) {
   r = run_command(import(p("late.bag"), p("o.h5")), p("l.log"));
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("from the nearest pose sample"), std::string::npos) << r.output;
+  {
+    rosbag::Bag b(p("quat.bag"), rosbag::bagmode::Write);
+    for (int k = 0; k < 10; ++k) {
+      geometry_msgs::PoseStamped ps;  // a default Quaternion is (0, 0, 0, 0)
+      ps.header = header(bag_time(k / 125.0), "base");
+      ps.pose.orientation.w = k == 4 ? 0.0 : 1.0;
+      b.write("/tool_pose", bag_time(k / 125.0), ps);
+    }
+    b.write("/camera/camera_info", bag_time(0.01), info_msg(ph.cam, bag_time(0.01)));
+    b.write("/camera/image_raw", bag_time(0.01), image_msg(rgb, bag_time(0.01)));
+  }
+  r = run_command(import(p("quat.bag"), p("o.h5"), "--poses pose"), p("q.log"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("/tool_pose: message 4: a pose whose rotation is no unit quaternion"),
+            std::string::npos)
+      << r.output;
   EXPECT_FALSE(std::filesystem::exists(p("o.h5")) &&
                data::SequenceFile(p("o.h5")).meta("bag000").num_frames > 0);
 }
