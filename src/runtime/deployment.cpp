@@ -347,6 +347,9 @@ Deployment::Deployment(const DeployConfig& config, FrontEnd front)
     : impl_(std::make_unique<Impl>()) {
   if (config.source != SourceKind::kCamera || !front.camera)
     throw std::invalid_argument("a front end needs --source camera and its camera");
+  if (front.backend && !config.calibration)  // else the arm would be servoed on a nominal camera
+    throw std::invalid_argument(
+        "a front end that brings its own arm needs the camera's calibration (K, T_ee_cam)");
   impl_->front_camera = std::move(front.camera);
   impl_->front_backend = std::move(front.backend);
   impl_->setup(config);

@@ -102,6 +102,41 @@ TEST(FrontEnd, RefusesASourceThatIsNotACamera) {
   EXPECT_THROW(runtime::Deployment(c, runtime::FrontEnd{}), std::invalid_argument);
 }
 
+// An arm of its own without the camera's calibration, and a calibration for another frame size,
+// are refused before anything runs.
+TEST(FrontEnd, RefusesAnArmWithoutCalibrationAndACalibrationOfAnotherSize) {
+  runtime::DeployConfig c;
+  c.source = runtime::SourceKind::kCamera;
+  c.input = "pushed";
+  c.seg_model = LAPFOV_SOURCE_DIR "/weights/seg_phantom.pt";
+  c.depth_model = LAPFOV_SOURCE_DIR "/weights/robodepth_phantom.pt";
+  auto front = [](bool arm) {
+    runtime::FrontEnd fe;
+    fe.camera = std::make_unique<data::PushedCamera>(cv::Size(320, 256), 15.0, "pushed");
+    if (arm) fe.backend = std::make_unique<robot::SimRobot>(robot::SimRobotOptions{});
+    return fe;
+  };
+  try {
+    runtime::Deployment(c, front(true));
+    ADD_FAILURE() << "an arm without calibration was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("needs the camera's calibration"), std::string::npos)
+        << e.what();
+  }
+  c.calibration = data::Calibration{};
+  c.calibration->image_width = 640;
+  c.calibration->image_height = 512;
+  try {
+    runtime::Deployment(c, front(false));
+    ADD_FAILURE() << "a 640x512 calibration for 320x256 frames was accepted";
+  } catch (const data::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("--calibration is for 640x512 frames, the camera "
+                                         "delivers 320x256"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // Phantom frames pushed at the camera rate from a moving view; the run measures the frames it
 // processes exactly as TipStep does over the same frames, and drives the front end's arm.
 TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
