@@ -36,6 +36,7 @@
 #include "lapfov/data/errors.hpp"
 #include "lapfov/data/pushed_camera.hpp"
 #include "lapfov/robot/dry_robot.hpp"
+#include "lapfov/robot/latest_value.hpp"
 #include "lapfov/runtime/deployment.hpp"
 #include "ros_convert.hpp"
 
@@ -71,67 +72,97 @@ struct Options : lapfov::deploy::DeployOptions {
 // The arm behind the ROS side's robot driver: its pose from tf2 (the newest base -> ee; one older
 // than --pose-timeout is no state, and 25 ticks without one end the run as a lost link), its
 // joints from a JointState topic where given (else zero, as deploy's dry runs), its clock the ROS
-// clock; each limited twist is published as a TwistStamped for the driver.
+// clock; each limited twist is published as a TwistStamped for the driver. The control tick only
+// reads and writes latest-value buffers: the tf2 lookups (a lock shared with the listener, string
+// keys) and the publishing (serialization) run on the arm's own thread at twice the tick rate.
 class RosArm final : public lapfov::robot::RobotBackend {
  public:
   RosArm(const tf2_ros::Buffer& tf, const Options& o, ros::Publisher cmd, double period_s,
-         std::mutex& joints_mutex, const core::Vec6& joints)
+         lapfov::robot::LatestValue<core::Vec6>& joints)
       : tf_(tf),
         base_(o.base_frame),
         ee_(o.ee_frame),
         cmd_(std::move(cmd)),
         period_(period_s),
-        joints_mutex_(joints_mutex),
         joints_(joints),
         max_age_s_(o.pose_timeout_s),
-        t0_(ros::Time::now()) {}
+        t0_(ros::Time::now()),
+        io_([this] { io_loop(); }) {}
+  ~RosArm() override {
+    quit_ = true;
+    io_.join();
+    core::Vec6 v;
+    if (commands_.read(v)) publish(v);  // the last command (the stop) is not lost
+  }
   const char* name() const noexcept override { return "ros"; }
   lapfov::robot::BackendStatus read_state(lapfov::robot::RobotState& s) noexcept override {
-    try {
-      const geometry_msgs::TransformStamped t = tf_.lookupTransform(base_, ee_, ros::Time(0));
-      const ros::Time now = ros::Time::now();
-      // A stamp of 0: a static chain, always current.
-      if (!t.header.stamp.isZero() && (now - t.header.stamp).toSec() > max_age_s_)
-        return lapfov::robot::BackendStatus::kTimeout;
-      s.T_base_ee = lapfov::ros1::to_mat4(t.transform);
-      s.time_s = (now - t0_).toSec();
-      const std::lock_guard<std::mutex> lock(joints_mutex_);
-      s.q_rad = joints_;
-      return lapfov::robot::BackendStatus::kOk;
-    } catch (...) {
+    pose_.read(latest_);  // keeps the last sample when no newer one came
+    joints_.read(q_);
+    const ros::Time now = ros::Time::now();
+    // A stamp of 0: a static chain, always current.
+    if (!latest_.valid || (latest_.stamp_s > 0.0 && now.toSec() - latest_.stamp_s > max_age_s_))
       return lapfov::robot::BackendStatus::kTimeout;
-    }
+    s.T_base_ee = latest_.T;
+    s.time_s = (now - t0_).toSec();
+    s.q_rad = q_;
+    return lapfov::robot::BackendStatus::kOk;
   }
   lapfov::robot::BackendStatus command_twist(const core::Vec6& v) noexcept override {
-    try {
-      geometry_msgs::TwistStamped m;
-      m.header.stamp = ros::Time::now();
-      m.header.frame_id = base_;
-      m.twist.linear.x = v(0);
-      m.twist.linear.y = v(1);
-      m.twist.linear.z = v(2);
-      m.twist.angular.x = v(3);
-      m.twist.angular.y = v(4);
-      m.twist.angular.z = v(5);
-      cmd_.publish(m);
-      return lapfov::robot::BackendStatus::kOk;
-    } catch (...) {
-      return lapfov::robot::BackendStatus::kDisconnected;
-    }
+    commands_.write(v);
+    return lapfov::robot::BackendStatus::kOk;
   }
   void stop() noexcept override { command_twist(core::Vec6::Zero()); }
   bool paces_itself() const noexcept override { return false; }
   double period_s() const noexcept override { return period_; }
 
  private:
+  struct PoseSample {
+    core::Mat4 T = core::Mat4::Identity();
+    double stamp_s = 0.0;
+    bool valid = false;
+  };
+  void publish(const core::Vec6& v) {
+    geometry_msgs::TwistStamped m;
+    m.header.stamp = ros::Time::now();
+    m.header.frame_id = base_;
+    m.twist.linear.x = v(0);
+    m.twist.linear.y = v(1);
+    m.twist.linear.z = v(2);
+    m.twist.angular.x = v(3);
+    m.twist.angular.y = v(4);
+    m.twist.angular.z = v(5);
+    cmd_.publish(m);
+  }
+  void io_loop() {
+    const auto half = std::chrono::duration<double>(period_ / 2.0);
+    while (!quit_) {
+      try {
+        const geometry_msgs::TransformStamped t = tf_.lookupTransform(base_, ee_, ros::Time(0));
+        pose_.write({lapfov::ros1::to_mat4(t.transform), t.header.stamp.toSec(), true});
+      } catch (...) {  // none yet, or a broken chain: the tick sees the last sample age
+      }
+      core::Vec6 v;
+      if (commands_.read(v)) try {
+          publish(v);
+        } catch (...) {  // ros shutting down: the driver's own timeout stops the arm
+        }
+      std::this_thread::sleep_for(half);
+    }
+  }
+
   const tf2_ros::Buffer& tf_;
   std::string base_, ee_;
   ros::Publisher cmd_;
   double period_;
-  std::mutex& joints_mutex_;
-  const core::Vec6& joints_;
+  lapfov::robot::LatestValue<core::Vec6>& joints_;  // written by the JointState callback
   double max_age_s_;
   ros::Time t0_;
+  lapfov::robot::LatestValue<PoseSample> pose_;      // io thread -> tick
+  lapfov::robot::LatestValue<core::Vec6> commands_;  // tick -> io thread
+  PoseSample latest_;                                // the tick's own
+  core::Vec6 q_ = core::Vec6::Zero();
+  std::atomic<bool> quit_{false};
+  std::thread io_;  // last: starts once everything above exists
 };
 
 // The run's streamed records: the newest misorientation and the diagnostics, at each flush.
@@ -300,14 +331,14 @@ int run(const Options& o) {
           tf.setTransform(t, o.pose_topic);
         });
   }
-  std::mutex joints_mutex;
-  core::Vec6 joints = core::Vec6::Zero();
+  lapfov::robot::LatestValue<core::Vec6> joints(core::Vec6::Zero());
   if (!o.joint_topic.empty())
     joint_sub = nh.subscribe<sensor_msgs::JointState>(
         o.joint_topic, 10, [&](const sensor_msgs::JointState::ConstPtr& js) {
           if (js->position.size() < 6) return;
-          const std::lock_guard<std::mutex> lock(joints_mutex);
-          for (int j = 0; j < 6; ++j) joints(j) = js->position[static_cast<std::size_t>(j)];
+          core::Vec6 q;
+          for (int j = 0; j < 6; ++j) q(j) = js->position[static_cast<std::size_t>(j)];
+          joints.write(q);  // one subscription's callbacks never run concurrently
         });
   std::string why;
   if (!tf.canTransform(o.base_frame, o.ee_frame, ros::Time(0), ros::Duration(o.wait_s), &why))
@@ -369,7 +400,7 @@ int run(const Options& o) {
   rt::FrontEnd front;
   front.camera = std::move(pushed);
   if (mode == Mode::kFull) {
-    front.backend = std::make_unique<RosArm>(tf, o, cmd_pub, 1.0 / c.rate_hz, joints_mutex, joints);
+    front.backend = std::make_unique<RosArm>(tf, o, cmd_pub, 1.0 / c.rate_hz, joints);
   } else {  // the local controller runs dry, on the frames' poses, placed where the arm stands
     const geometry_msgs::TransformStamped t0 =
         tf.lookupTransform(o.base_frame, o.ee_frame, ros::Time(0));
