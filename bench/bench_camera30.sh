@@ -35,6 +35,7 @@ print(f"run {r}: captured {p['camera_frames']}, processed {p['frames_processed']
       f"{p['dropped_frames']} ({first} before the first grab), frozen {p['frozen_frames']}, camera "
       f"errors {p['camera_errors']}; step p50 / p95 {q(step, 50):.1f} / {q(step, 95):.1f} ms; "
       f"latency p50 / p95 {p['latency_ms_p50']:.1f} / {p['latency_ms_p95']:.1f} ms; rate "
-      f"{p['rate_hz']:.1f} Hz; tips in {sum(x['tip_found'] == '1' for x in rows)} frames")
+      f"{p['rate_hz']:.1f} Hz; tips in {sum(x['tip_found'] == '1' for x in rows)} frames; first "
+      f"frame's segmentation {float(rows[0]['segmentation_ms']):.1f} ms")
 PY
 done

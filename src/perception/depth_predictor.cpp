@@ -1,6 +1,5 @@
 #include "lapfov/perception/depth_predictor.hpp"
 
-#include <cstring>
 #include <stdexcept>
 
 #include <torch/script.h>
@@ -59,13 +58,7 @@ cv::Mat DepthPredictor::predict(const cv::Mat& rgb) const {
   const int h = impl_->card.input_height, w = impl_->card.input_width;
   torch::InferenceMode guard;
   auto x = rgb_to_tensor(rgb, w, h).to(impl_->device);
-  auto y = impl_->module.forward({x}).toTensor().to(torch::kCPU).contiguous();
-  cv::Mat depth(h, w, CV_32FC1);
-  std::memcpy(depth.data, y.data_ptr<float>(), sizeof(float) * h * w);
-  if (rgb.cols == w && rgb.rows == h) return depth;
-  cv::Mat up;
-  cv::resize(depth, up, rgb.size(), 0, 0, cv::INTER_LINEAR);
-  return up;
+  return map_to_image(impl_->module.forward({x}).toTensor()[0][0], rgb.size());
 }
 
 int DepthPredictor::input_height() const {

@@ -38,4 +38,18 @@ at::Tensor rgb_to_tensor(const cv::Mat& rgb, int width, int height) {
   return float_rgb_to_tensor(rgb_to_float(rgb, width, height));
 }
 
+cv::Mat map_to_image(const at::Tensor& map, cv::Size size) {
+  if (map.dim() != 2 || map.scalar_type() != torch::kFloat32)
+    throw std::invalid_argument("map_to_image: need a float tensor [H,W]");
+  const at::Tensor m = map.contiguous().to(torch::kCPU);
+  const cv::Mat small(static_cast<int>(m.size(0)), static_cast<int>(m.size(1)), CV_32FC1,
+                      m.data_ptr<float>());
+  cv::Mat out;
+  if (small.size() == size)
+    small.copyTo(out);
+  else
+    cv::resize(small, out, size, 0, 0, cv::INTER_LINEAR);
+  return out;
+}
+
 }  // namespace lapfov::perception

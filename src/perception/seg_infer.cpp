@@ -63,15 +63,7 @@ cv::Mat tip_score(torch::jit::Module& module, const ModelCard& card, const torch
     const torch::Tensor p = torch::softmax(logits, 1).select(1, 1)[0].contiguous().to(torch::kCPU);
     return cv::Mat(rgb.rows, rgb.cols, CV_32FC1, p.data_ptr<float>()).clone();
   }
-  const torch::Tensor d =
-      (logits.select(1, 1) - logits.select(1, 0))[0].contiguous().to(torch::kCPU);
-  const cv::Mat small(h, w, CV_32FC1, d.data_ptr<float>());
-  cv::Mat out;
-  if (same_size)
-    small.copyTo(out);
-  else  // bilinear, half-pixel centres: as interpolate(align_corners = false)
-    cv::resize(small, out, rgb.size(), 0, 0, cv::INTER_LINEAR);
-  return out;
+  return map_to_image((logits.select(1, 1) - logits.select(1, 0))[0], rgb.size());
 }
 
 }  // namespace

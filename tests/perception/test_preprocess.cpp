@@ -97,3 +97,28 @@ TEST(Preprocess, SegmentationTrainingInputMatchesInference) {
   const lp::AugmentedSample s = lp::augment_sample(rgb, mask, 32, 64, none, rng);
   EXPECT_TRUE(torch::equal(lp::float_rgb_to_tensor(s.image), lp::rgb_to_tensor(rgb, 64, 32)));
 }
+
+// A network's per-pixel map back at the image's size: the very values at the network's size,
+// torch's bilinear interpolation (align_corners = false) at another; not a [H,W] float tensor:
+// refused.
+TEST(Preprocess, MapToImageCopiesOrResizesAsInterpolate) {
+  torch::manual_seed(3);
+  const torch::Tensor m = torch::rand({16, 20});
+  const cv::Mat same = lapfov::perception::map_to_image(m, {20, 16});
+  ASSERT_EQ(same.size(), cv::Size(20, 16));
+  EXPECT_EQ(same.at<float>(7, 11), m[7][11].item<float>());
+  const cv::Mat up = lapfov::perception::map_to_image(m, {50, 40});
+  const torch::Tensor ref =
+      torch::nn::functional::interpolate(m.view({1, 1, 16, 20}),
+                                         torch::nn::functional::InterpolateFuncOptions()
+                                             .size(std::vector<int64_t>{40, 50})
+                                             .mode(torch::kBilinear)
+                                             .align_corners(false))[0][0]
+          .contiguous();
+  const cv::Mat want(40, 50, CV_32FC1, ref.data_ptr<float>());
+  EXPECT_LT(cv::norm(up, want, cv::NORM_INF), 1e-5);
+  EXPECT_THROW(lapfov::perception::map_to_image(m.view({1, 16, 20}), {20, 16}),
+               std::invalid_argument);
+  EXPECT_THROW(lapfov::perception::map_to_image(m.to(torch::kInt32), {20, 16}),
+               std::invalid_argument);
+}

@@ -25,4 +25,9 @@ at::Tensor float_rgb_to_tensor(const cv::Mat& rgb_float);
 /// float_rgb_to_tensor(rgb_to_float(rgb, width, height)): the network input, on the CPU.
 at::Tensor rgb_to_tensor(const cv::Mat& rgb, int width, int height);
 
+/// The way back for a per-pixel output: a float tensor [H,W] (any device) -> CV_32FC1 at `size`,
+/// copied at the network's own size, else resized bilinearly (half-pixel centres, as
+/// interpolate(align_corners = false)).
+cv::Mat map_to_image(const at::Tensor& map, cv::Size size);
+
 }  // namespace lapfov::perception

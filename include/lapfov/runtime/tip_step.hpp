@@ -70,9 +70,8 @@ class TipStep {
   void reset() { tracker_.reset(); }
   /// A black frame of `image` size through the networks on the threads that will serve them (the
   /// segmenter on the caller's, depth on its own with concurrent_depth), the tracker untouched: a
-  /// thread's first forward is several times slower than the rest (99 against 20 ms for the
-  /// shipped segmenter), and a live camera's first frames would queue behind it. No-op on ground
-  /// truth.
+  /// thread's first forward is several times slower than the rest (docs/RESULTS.md §17), and a
+  /// live camera's first frames would queue behind it. No-op on ground truth.
   void warm_up(cv::Size image);
 
  private:
