@@ -111,6 +111,26 @@ void read_all(hid_t dset, Kind k, void* data) {
     throw DataError("HDF5 read failed (file truncated or corrupt?)");
 }
 
+std::string storage_shortfall(hid_t dset, hsize_t rows) {
+  QuietErrors quiet;
+  const std::vector<hsize_t> d = dims(dset);
+  if (d.empty() || rows == 0) return {};
+  Handle type(H5Dget_type(dset), H5Tclose);
+  hsize_t row_bytes = H5Tget_size(type.get());
+  for (size_t i = 1; i < d.size(); ++i) row_bytes *= d[i];
+  const hsize_t bytes = rows * row_bytes;
+  Handle dcpl(H5Dget_create_plist(dset), H5Pclose);
+  const bool filtered = dcpl.valid() && H5Pget_nfilters(dcpl.get()) > 0;
+  const hsize_t least = filtered ? bytes / 1032 : bytes;
+  const hsize_t stored = H5Dget_storage_size(dset);
+  if (stored >= least) return {};
+  std::string shape = "[";
+  for (size_t i = 0; i < d.size(); ++i) shape += (i ? "," : "") + std::to_string(d[i]);
+  return std::to_string(stored) + " bytes stored for the " + std::to_string(bytes) + " bytes of " +
+         std::to_string(rows) + (rows == 1 ? " row" : " rows") + " of " + shape + "]" +
+         (filtered ? " (compressed: beyond deflate's best ratio, 1032:1)" : "");
+}
+
 namespace {
 void rows_io(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* rd, const void* wr) {
   QuietErrors quiet;

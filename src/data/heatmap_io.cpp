@@ -75,19 +75,9 @@ cv::Mat read_mat(hid_t file, const std::string& name, Kind k, int cv_type, size_
     throw DataError(path + ": /" + name + ": " + std::to_string(d[0]) + "x" + std::to_string(d[1]) +
                     " is larger than a heatmap file holds (" + std::to_string(kMaxValues) +
                     " values)");
-  // The data must be in the file: unfiltered, at least the shape's bytes (libhdf5 1.10 reads past
-  // its own buffer otherwise: an 8x8 float64 chunk stored in 18 bytes read as 512); compressed,
-  // at least deflate's best ratio allows (1032:1; a shape declared far beyond what is stored made
-  // libhdf5 allocate gigabytes chunk by chunk). Both found by fuzz/fuzz_heatmap_h5.cpp; every file
-  // the writer makes stores all of its data.
-  const hsize_t bytes = d[0] * d[1] * channels * H5Tget_size(type.get());
-  Handle dcpl(H5Dget_create_plist(ds.get()), H5Pclose);
-  const hsize_t stored = H5Dget_storage_size(ds.get());
-  const hsize_t least = H5Pget_nfilters(dcpl.get()) == 0 ? bytes : bytes / 1032;
-  if (stored < least)
-    throw DataError(path + ": /" + name + ": " + std::to_string(stored) + " bytes stored for a " +
-                    std::to_string(d[0]) + "x" + std::to_string(d[1]) + " dataset of " +
-                    std::to_string(bytes) + " bytes");
+  // The data must be in the file (every file the writer makes stores all of its data).
+  const std::string shortfall = h5::storage_shortfall(ds.get(), d[0]);
+  if (!shortfall.empty()) throw DataError(path + ": /" + name + ": " + shortfall);
   cv::Mat m(static_cast<int>(d[0]), static_cast<int>(d[1]), cv_type);
   try {
     h5::read_all(ds.get(), k, m.data);

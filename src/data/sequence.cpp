@@ -131,10 +131,17 @@ struct SequenceFile::Impl {
                  std::to_string(N) + (recovered ? " timestamps" : " images"));
     };
     if (recovered && N == 0) fail(name, "", "an interrupted recording with no complete frame");
+    // A field stores at least its rows to be read (N frames: an interrupted recording's partial
+    // row aside), checked before its H5Dread (h5::storage_shortfall).
+    auto require_stored = [&](const Handle& d, const char* field, hsize_t n) {
+      const std::string shortfall = h5::storage_shortfall(d.get(), n);
+      if (!shortfall.empty()) fail(name, field, shortfall);
+    };
     check_rows(ds.images, "images", "images");
 
     Handle pose_ds = open_checked(group.get(), name, {"T_base_ee", Kind::kF64, true}, {0, 4, 4});
     check_rows(pose_ds, "T_base_ee", "poses");
+    require_stored(pose_ds, "T_base_ee", N);
     std::vector<double> buf(N * 16);
     try {
       if (N > 0) h5::read_rows(pose_ds.get(), Kind::kF64, 0, N, buf.data());
@@ -151,6 +158,7 @@ struct SequenceFile::Impl {
     }
 
     Handle K_ds = open_checked(group.get(), name, {"K", Kind::kF64, true}, {3, 3});
+    require_stored(K_ds, "K", 3);
     double kbuf[9];
     h5::read_all(K_ds.get(), Kind::kF64, kbuf);
     for (int r = 0; r < 3; ++r)
@@ -160,6 +168,7 @@ struct SequenceFile::Impl {
       fail(name, "K", "not a valid intrinsic matrix (finite, fx, fy > 0, last row [0 0 1])");
 
     Handle X_ds = open_checked(group.get(), name, {"T_ee_cam", Kind::kF64, true}, {4, 4});
+    require_stored(X_ds, "T_ee_cam", 4);
     double xbuf[16];
     h5::read_all(X_ds.get(), Kind::kF64, xbuf);
     m.T_ee_cam = mat4_from_rowmajor(xbuf);
@@ -172,12 +181,14 @@ struct SequenceFile::Impl {
     if (h5::exists(group.get(), "dist")) {
       Handle d_ds = open_checked(group.get(), name, {"dist", Kind::kF64, true}, {0});
       m.dist.resize(h5::dims(d_ds.get())[0]);
+      require_stored(d_ds, "dist", m.dist.size());
       if (!m.dist.empty()) h5::read_all(d_ds.get(), Kind::kF64, m.dist.data());
       for (double v : m.dist)
         if (!std::isfinite(v)) fail(name, "dist", "non-finite coefficient");
     }
 
     check_rows(t_ds, "timestamps", "timestamps");
+    require_stored(t_ds, "timestamps", N);
     std::vector<double>& T = stamps[name];
     T.resize(N);
     if (N > 0) h5::read_rows(t_ds.get(), Kind::kF64, 0, N, T.data());
@@ -195,6 +206,12 @@ struct SequenceFile::Impl {
     m.has_depth = ds.depth.valid();
     m.has_tip_mask = ds.tip.valid();
     m.has_tool_mask = ds.tool.valid();
+
+    for (const auto& [h, field] : {std::pair<const Handle*, const char*>{&ds.images, "images"},
+                                   {&ds.depth, "depth"},
+                                   {&ds.tip, "tip_mask"},
+                                   {&ds.tool, "tool_mask"}})
+      if (h->valid()) require_stored(*h, field, N);
 
     metas[name] = m;
     dsets[name] = std::move(ds);

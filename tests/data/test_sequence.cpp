@@ -162,6 +162,34 @@ TEST(Sequence, RejectsTruncatedFile) {
   EXPECT_NE(err.find("trunc.h5"), std::string::npos) << err;
 }
 
+// Frames a file declares but does not store (a chunked /images of 4 frames with one chunk written;
+// libhdf5 1.10 has read past its buffers on such files, fuzz/) are refused before any H5Dread.
+TEST(Sequence, RejectsFramesDeclaredButNotStored) {
+  const auto file = write_valid(tmp_dir() / "sparse.h5");
+  replace_dataset(file, "images", -1, {}, nullptr);
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const hsize_t dims[4] = {4, 6, 8, 3}, chunk[4] = {1, 6, 8, 3}, start[4] = {0, 0, 0, 0};
+  const hid_t space = H5Screate_simple(4, dims, nullptr);
+  const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_chunk(dcpl, 4, chunk);
+  const hid_t ds =
+      H5Dcreate2(f, "/sequences/a/images", H5T_NATIVE_UINT8, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  const std::vector<std::uint8_t> frame(6 * 8 * 3, 128);
+  const hid_t row = H5Screate_simple(4, chunk, nullptr);
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, chunk, nullptr);
+  ASSERT_GE(H5Dwrite(ds, H5T_NATIVE_UINT8, row, space, H5P_DEFAULT, frame.data()), 0);
+  H5Sclose(row);
+  H5Dclose(ds);
+  H5Pclose(dcpl);
+  H5Sclose(space);
+  H5Fclose(f);
+  const auto err = error_of(file);
+  EXPECT_NE(err.find("/sequences/a/images: 144 bytes stored for the 576 bytes of 4 rows of "
+                     "[4,6,8,3]"),
+            std::string::npos)
+      << err;
+}
+
 TEST(Sequence, RejectsMissingFileAndWrongFormat) {
   EXPECT_NE(error_of((tmp_dir() / "nope.h5").string()).find("cannot open"), std::string::npos);
   const auto file = (tmp_dir() / "text.h5").string();

@@ -140,7 +140,7 @@ TEST_F(FuzzFindings, HeatmapAttributesOutOfRangeOrOfTheWrongShapeAreRefused) {
 TEST_F(FuzzFindings, HeatmapWithUnfilteredDataStoredShortIsRefused) {
   const std::string found = std::string(LAPFOV_SOURCE_DIR) +
                             "/fuzz/regressions/heatmap_h5/unfiltered_chunk_stored_short.h5";
-  expect_refused(found, "/tip_histogram: 18 bytes stored for a 8x8 dataset of 512 bytes");
+  expect_refused(found, "/tip_histogram: 18 bytes stored for the 512 bytes of 8 rows of [8,8]");
 }
 
 // fuzz/regressions/sequence_h5/link_name_length_negative.h5: /sequences' link table corrupt, the
@@ -196,5 +196,7 @@ TEST_F(FuzzFindings, SequenceDeclaringTooManyFramesIsRefused) {
 TEST_F(FuzzFindings, HeatmapDeclaringFarMoreDataThanItStoresIsRefused) {
   const std::string found =
       std::string(LAPFOV_SOURCE_DIR) + "/fuzz/regressions/heatmap_h5/declared_far_beyond_stored.h5";
-  expect_refused(found, "/tip_points: 50 bytes stored for a 2x9633796 dataset of 154140736 bytes");
+  expect_refused(found,
+                 "/tip_points: 50 bytes stored for the 154140736 bytes of 2 rows of [2,9633796] "
+                 "(compressed: beyond deflate's best ratio, 1032:1)");
 }
