@@ -49,7 +49,8 @@ fi
 start=$(date +%s)
 cmake --build "$TSAN_DIR" -j "$JOBS" --target "${targets[@]}"
 echo "[sanitize] TSan build: $(($(date +%s) - start)) s"
-export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
+# OpenCV's TBB pool and GDAL's locks are invisible to TSan (scripts/tsan.supp says which reports).
+export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp
 start=$(date +%s)
 ctest --test-dir "$TSAN_DIR" --output-on-failure -j "$JOBS" --timeout 1800 -R "$THREADED" \
   || status=1

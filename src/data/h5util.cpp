@@ -111,7 +111,7 @@ void read_all(hid_t dset, Kind k, void* data) {
     throw DataError("HDF5 read failed (file truncated or corrupt?)");
 }
 
-std::string storage_shortfall(hid_t dset, hsize_t rows) {
+std::string storage_problem(hid_t dset, hsize_t rows) {
   QuietErrors quiet;
   const std::vector<hsize_t> d = dims(dset);
   if (d.empty() || rows == 0) return {};
@@ -120,7 +120,25 @@ std::string storage_shortfall(hid_t dset, hsize_t rows) {
   for (size_t i = 1; i < d.size(); ++i) row_bytes *= d[i];
   const hsize_t bytes = rows * row_bytes;
   Handle dcpl(H5Dget_create_plist(dset), H5Pclose);
-  const bool filtered = dcpl.valid() && H5Pget_nfilters(dcpl.get()) > 0;
+  const H5D_layout_t layout = dcpl.valid() ? H5Pget_layout(dcpl.get()) : H5D_LAYOUT_ERROR;
+  if (layout != H5D_CONTIGUOUS && layout != H5D_CHUNKED)
+    return "layout " + std::to_string(static_cast<int>(layout)) +
+           " (only contiguous and chunked data is read)";
+  if (layout == H5D_CHUNKED) {
+    // libhdf5 refuses to create a chunk larger than a fixed dimension; a file that declares one
+    // is corrupt (an 8x8 dataset in chunks of 8x2818056 was read past the end of its buffer).
+    std::vector<hsize_t> chunk(d.size()), maxd(d.size());
+    Handle space(H5Dget_space(dset), H5Sclose);
+    if (H5Pget_chunk(dcpl.get(), static_cast<int>(d.size()), chunk.data()) !=
+            static_cast<int>(d.size()) ||
+        H5Sget_simple_extent_dims(space.get(), nullptr, maxd.data()) < 0)
+      return "unreadable chunk layout";
+    for (size_t i = 0; i < d.size(); ++i)
+      if (chunk[i] == 0 || (maxd[i] != H5S_UNLIMITED && chunk[i] > maxd[i]))
+        return "chunk dimension " + std::to_string(i) + " is " + std::to_string(chunk[i]) +
+               " for a dimension of at most " + std::to_string(maxd[i]);
+  }
+  const bool filtered = H5Pget_nfilters(dcpl.get()) > 0;
   const hsize_t least = filtered ? bytes / 1032 : bytes;
   const hsize_t stored = H5Dget_storage_size(dset);
   if (stored >= least) return {};

@@ -102,12 +102,13 @@ void write_matrix(hid_t loc, const std::string& name, const Eigen::MatrixXd& M);
 void write_all(hid_t dset, Kind k, const void* data);
 /// Reads the whole dataset into `data` (sizes must match).
 void read_all(hid_t dset, Kind k, void* data);
-/// Empty when `dset` stores at least what its first `rows` rows need, otherwise why not: without
-/// filters their bytes; with filters (deflate), their bytes over deflate's best ratio, 1032:1.
+/// Empty when `dset` can be read safely, otherwise why not: contiguous or chunked (chunks no larger
+/// than a fixed dimension, as libhdf5 creates them), storing at least what its first `rows` rows
+/// need (without filters their bytes; with filters, their bytes over deflate's best ratio, 1032:1).
 /// libhdf5 1.10 reads past its own buffers for data a file declares but does not store (an 8x8
 /// float64 chunk stored in 18 bytes was read as 512) and allocates chunk by chunk for a shape
 /// declared far beyond its data: a reader checks this before H5Dread (found by fuzz/).
-std::string storage_shortfall(hid_t dset, hsize_t rows);
+std::string storage_problem(hid_t dset, hsize_t rows);
 /// Reads/writes a slab [start0, start0+count0) along the first dimension, whole other dims.
 void read_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, void* data);
 void write_rows(hid_t dset, Kind k, hsize_t start0, hsize_t count0, const void* data);

@@ -76,8 +76,8 @@ cv::Mat read_mat(hid_t file, const std::string& name, Kind k, int cv_type, size_
                     " is larger than a heatmap file holds (" + std::to_string(kMaxValues) +
                     " values)");
   // The data must be in the file (every file the writer makes stores all of its data).
-  const std::string shortfall = h5::storage_shortfall(ds.get(), d[0]);
-  if (!shortfall.empty()) throw DataError(path + ": /" + name + ": " + shortfall);
+  const std::string problem = h5::storage_problem(ds.get(), d[0]);
+  if (!problem.empty()) throw DataError(path + ": /" + name + ": " + problem);
   cv::Mat m(static_cast<int>(d[0]), static_cast<int>(d[1]), cv_type);
   try {
     h5::read_all(ds.get(), k, m.data);

@@ -132,10 +132,10 @@ struct SequenceFile::Impl {
     };
     if (recovered && N == 0) fail(name, "", "an interrupted recording with no complete frame");
     // A field stores at least its rows to be read (N frames: an interrupted recording's partial
-    // row aside), checked before its H5Dread (h5::storage_shortfall).
+    // row aside), checked before its H5Dread (h5::storage_problem).
     auto require_stored = [&](const Handle& d, const char* field, hsize_t n) {
-      const std::string shortfall = h5::storage_shortfall(d.get(), n);
-      if (!shortfall.empty()) fail(name, field, shortfall);
+      const std::string problem = h5::storage_problem(d.get(), n);
+      if (!problem.empty()) fail(name, field, problem);
     };
     check_rows(ds.images, "images", "images");
 

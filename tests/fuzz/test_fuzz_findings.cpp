@@ -200,3 +200,19 @@ TEST_F(FuzzFindings, HeatmapDeclaringFarMoreDataThanItStoresIsRefused) {
                  "/tip_points: 50 bytes stored for the 154140736 bytes of 2 rows of [2,9633796] "
                  "(compressed: beyond deflate's best ratio, 1032:1)");
 }
+
+// fuzz/regressions/{heatmap_h5,sequence_h5}/chunk_*wider_than_dataset.h5: chunks declared wider
+// than a fixed dimension (an 8x8 /tip_histogram in chunks of 8x233 and 8x2818056, a [3,8,8,3]
+// /images in chunks of [1,8,8,65539]); libhdf5 1.10 read past its buffers in H5Dread
+// (heap-buffer-overflow, SEGV). Refused before the read.
+TEST_F(FuzzFindings, ChunksWiderThanTheDatasetAreRefused) {
+  const std::string dir = std::string(LAPFOV_SOURCE_DIR) + "/fuzz/regressions/";
+  expect_refused(dir + "heatmap_h5/chunk_wider_than_dataset.h5",
+                 "/tip_histogram: chunk dimension 1 is 233 for a dimension of at most 8");
+  expect_refused(dir + "heatmap_h5/chunk_far_wider_than_dataset.h5",
+                 "/tip_histogram: chunk dimension 1 is 2818056 for a dimension of at most 8");
+  const std::string seq = dir + "sequence_h5/chunk_wider_than_dataset.h5";
+  expect_data_error([&] { data::SequenceFile f(seq); }, seq,
+                    "/sequences/seq000/images: chunk dimension 3 is 65539 for a dimension of at "
+                    "most 3");
+}
