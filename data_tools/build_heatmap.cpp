@@ -131,6 +131,14 @@ json against_truth(const Options& o, const planning::DensityFit& fit, const data
           {"correlation_as_built", r_built}};
 }
 
+// The dots of the figure, as --tip-mode and --instruments found them.
+std::string tips_label(const Options& o) {
+  const bool distal = o.tip_mode == "distal", whole = o.tip_mode == "whole";
+  const char* point = distal ? "distal tip" : whole ? "mask centroid" : "tip-blob centroid";
+  if (o.instruments == "all") return std::string("every instrument's ") + point + " in every frame";
+  return std::string("one tracked ") + point + " a frame";
+}
+
 // Fits the density to the accumulated histogram and writes HDF5 + PNG (+ JSON by the caller).
 json finish(const Options& o, data::HeatmapFile& f, json report) {
   const std::string stats_path = o.stats.empty() ? with_extension(o.out, ".json") : o.stats;
@@ -170,7 +178,12 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
           {f.tip_points.at<double>(i, 0), f.tip_points.at<double>(i, 1)}, draw));
       bridged.push_back(f.tip_points.at<double>(i, 3) == 2.0);
     }
-    const cv::Mat overlay = planning::render_overlay(fit.heatmap, rep, pts, bridged);
+    planning::FigureLegend legend;
+    legend.tips = std::to_string(pts.size()) + " tips: " + tips_label(o);
+    const double sx = double(draw.width) / f.image_width, sy = double(draw.height) / f.image_height;
+    for (const auto& p : o.truth_points) legend.truth_px.emplace_back(p.x * sx, p.y * sy);
+    legend.truth = "annotated tips (" + fs::path(o.truth).filename().string() + ")";
+    const cv::Mat overlay = planning::render_figure(fit.heatmap, rep, pts, bridged, legend);
     cv::Mat bgr;
     cv::cvtColor(overlay, bgr, cv::COLOR_RGB2BGR);
     const std::string png = o.png.empty() ? with_extension(o.out, ".png") : o.png;

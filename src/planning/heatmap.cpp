@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -210,6 +211,76 @@ cv::Mat render_overlay(const cv::Mat& heatmap, const cv::Mat& rgb,
   cv::Point peak;
   cv::minMaxLoc(hm, nullptr, nullptr, nullptr, &peak);
   cv::drawMarker(out, peak, cv::Scalar(255, 255, 255), cv::MARKER_CROSS, 6 * rad, 2 * thick);
+  return out;
+}
+
+cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
+                      const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
+                      const FigureLegend& legend) {
+  const cv::Mat frame = render_overlay(heatmap, rgb, tips_px, bridged);
+  const int w = frame.cols;
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  const double fs = std::clamp(w / 1500.0, 0.3, 1.0);
+  const int text = std::max(1, cvRound(fs * 1.6));
+  const int line = cvRound(fs * 42);  // one text line
+  const int pad = line / 3, rad = std::max(2, w / 200);
+  const cv::Scalar white(255, 255, 255), dot(255, 0, 255), hollow(0, 255, 255);
+  const cv::Scalar grey(200, 200, 200);
+  auto cross = [&](cv::Mat& m, cv::Point p) {
+    cv::circle(m, p, 2 * rad, white, std::max(1, rad / 2), cv::LINE_AA);
+    cv::drawMarker(m, p, cv::Scalar(0, 255, 0), cv::MARKER_TILTED_CROSS, 3 * rad,
+                   std::max(1, rad / 2), cv::LINE_AA);
+  };
+  long n_bridged = 0;
+  for (size_t i = 0; i < tips_px.size(); ++i) n_bridged += i < bridged.size() && bridged[i];
+  cv::Mat out(frame.rows + 3 * line + pad, w, CV_8UC3, cv::Scalar(30, 30, 30));
+  frame.copyTo(out(cv::Rect(0, 0, w, frame.rows)));
+  cv::Mat image = out(cv::Rect(0, 0, w, frame.rows));
+  for (const cv::Point2d& p : legend.truth_px) cross(image, cv::Point(cvRound(p.x), cvRound(p.y)));
+
+  // The colour scale: the map's own colours, 0 to 1, the contour levels ticked.
+  const int y0 = frame.rows + pad, bar_w = std::max(64, w / 3), bar_h = line / 2;
+  const int x0 = pad;
+  cv::putText(out, "tip density (1 = peak)", {x0, y0 + line / 2}, font, fs, white, text,
+              cv::LINE_AA);
+  cv::Mat ramp(1, 256, CV_8UC1);
+  for (int i = 0; i < 256; ++i) ramp.at<uchar>(0, i) = static_cast<uchar>(i);
+  cv::Mat ramp_bgr, ramp_rgb;
+  cv::applyColorMap(ramp, ramp_bgr, cv::COLORMAP_JET);
+  cv::cvtColor(ramp_bgr, ramp_rgb, cv::COLOR_BGR2RGB);
+  const cv::Rect bar(x0, y0 + line * 3 / 4, bar_w, bar_h);
+  cv::resize(ramp_rgb, out(bar), bar.size(), 0, 0, cv::INTER_NEAREST);
+  for (const double level : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    const int x = bar.x + cvRound(level * (bar_w - 1));
+    if (level > 0.0 && level < 1.0)
+      cv::line(out, {x, bar.y}, {x, bar.y + bar_h - 1}, white, std::max(1, rad / 2));
+    char label[16];
+    std::snprintf(label, sizeof label, "%g", level);
+    int base = 0;
+    const cv::Size ts = cv::getTextSize(label, font, 0.8 * fs, text, &base);
+    const int tx = std::clamp(x - ts.width / 2, 0, w - ts.width);
+    cv::putText(out, label, {tx, bar.y + bar_h + ts.height + pad / 2}, font, 0.8 * fs, grey, text,
+                cv::LINE_AA);
+  }
+
+  // What the marks are, one line each, right of the scale.
+  const int x1 = bar.x + bar_w + 3 * pad;
+  int y = y0 + line / 2;
+  auto entry = [&](const std::string& s) {
+    cv::putText(out, s, {x1 + 3 * rad + pad, y}, font, fs, white, text, cv::LINE_AA);
+    y += line;
+  };
+  const int mark_dy = -line / 5;
+  cv::line(out, {x1, y + mark_dy}, {x1 + 3 * rad, y + mark_dy}, white, std::max(1, rad / 2));
+  entry("contours 0.25, 0.5, 0.75;  +: the peak (view target)");
+  cv::circle(out, {x1 + rad, y + mark_dy}, rad, dot, cv::FILLED, cv::LINE_AA);
+  if (n_bridged > 0) cv::circle(out, {x1 + 2 * rad + 2, y + mark_dy}, rad, hollow, 1, cv::LINE_AA);
+  entry(legend.tips +
+        (n_bridged > 0 ? " (" + std::to_string(n_bridged) + " hollow: tracker)" : ""));
+  if (!legend.truth_px.empty()) {
+    cross(out, {x1 + rad, y + mark_dy});
+    entry(std::to_string(legend.truth_px.size()) + " " + legend.truth);
+  }
   return out;
 }
 

@@ -4,7 +4,7 @@ lapfov_test(test_planning
 lapfov_malloc_guard_test(test_view_alloc SOURCES test_view_alloc.cpp DEPS lapfov::planning)
 lapfov_test(test_heatmap_io SOURCES test_heatmap_io.cpp DEPS lapfov::data HDF5::HDF5)
 # The builder end to end (needs the perception layer for the segmenter).
-if(LAPFOV_WITH_TORCH AND TARGET build_heatmap AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_build_heatmap.cpp)
+if(LAPFOV_WITH_TORCH)
   lapfov_test(test_build_heatmap SOURCES test_build_heatmap.cpp
     DEPS lapfov::perception lapfov::planning lapfov::data opencv_videoio opencv_imgproc opencv_imgcodecs
     nlohmann_json::nlohmann_json

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 
+#include <opencv2/imgproc.hpp>
+
 #include "known_mixture.hpp"
 #include "lapfov/planning/heatmap.hpp"
 
@@ -110,4 +112,48 @@ TEST(Heatmap, FixedBandwidthIsUsed) {
   // A single point: the map is the kernel itself; at one bandwidth from the centre exp(-1/2).
   EXPECT_NEAR(f.heatmap.at<float>(50, 60), std::exp(-0.5 * std::pow((60.5 / 101 - 0.505) / 0.1, 2)),
               1e-3);
+}
+
+// The figure: the overlay's frame on top (unchanged but for the annotated positions' markers), a
+// legend strip below it whose colour scale runs from the map's lowest colour to its highest.
+TEST(Heatmap, FigureAddsALegendBelowTheFrameAndMarksAnnotatedPositions) {
+  cv::Mat hm(90, 160, CV_32FC1);
+  for (int r = 0; r < hm.rows; ++r)
+    for (int c = 0; c < hm.cols; ++c)
+      hm.at<float>(r, c) = std::exp(-(std::pow(c - 100.0, 2) + std::pow(r - 40.0, 2)) / 400.0f);
+  const cv::Mat rgb(360, 640, CV_8UC3, cv::Scalar(90, 60, 50));
+  const std::vector<cv::Point2d> tips{{400, 160}, {410, 170}};
+  const std::vector<bool> bridged{false, true};
+  const cv::Mat plain = render_overlay(hm, rgb, tips, bridged);
+  FigureLegend legend;
+  legend.tips = "2 tips: test";
+  const cv::Mat fig = render_figure(hm, rgb, tips, bridged, legend);
+  ASSERT_EQ(fig.type(), CV_8UC3);
+  ASSERT_EQ(fig.cols, rgb.cols);
+  ASSERT_GT(fig.rows, rgb.rows + 20);
+  EXPECT_EQ(cv::norm(fig(cv::Rect(0, 0, rgb.cols, rgb.rows)), plain, cv::NORM_INF), 0.0);
+  // The colour scale: JET's dark blue at its left end, dark red at its right, both in the strip.
+  const cv::Mat strip = fig(cv::Rect(0, rgb.rows, fig.cols, fig.rows - rgb.rows));
+  cv::Mat ramp(1, 256, CV_8UC1), jet;
+  for (int i = 0; i < 256; ++i) ramp.at<uchar>(0, i) = static_cast<uchar>(i);
+  cv::applyColorMap(ramp, jet, cv::COLORMAP_JET);
+  for (const int end : {0, 252}) {
+    int hits = 0;
+    for (int i = end; i < end + 4; ++i) {
+      const cv::Vec3b bgr = jet.at<cv::Vec3b>(0, i);
+      cv::Mat hit;
+      cv::inRange(strip, cv::Vec3b(bgr[2], bgr[1], bgr[0]), cv::Vec3b(bgr[2], bgr[1], bgr[0]), hit);
+      hits += cv::countNonZero(hit);  // the figure is RGB
+    }
+    EXPECT_GE(hits, 5) << "colours " << end << "-" << end + 3;
+  }
+  // Annotated positions are drawn on the frame, and only there.
+  legend.truth_px = {{200, 100}};
+  const cv::Mat marked = render_figure(hm, rgb, tips, bridged, legend);
+  ASSERT_EQ(marked.cols, fig.cols);
+  const cv::Rect near_truth(180, 80, 41, 41);
+  EXPECT_GT(cv::norm(marked(near_truth), fig(near_truth), cv::NORM_INF), 0.0);
+  const cv::Rect far_away(500, 280, 100, 60);
+  EXPECT_EQ(cv::norm(marked(far_away), fig(far_away), cv::NORM_INF), 0.0);
+  EXPECT_THROW(render_figure(cv::Mat(), rgb, tips, bridged, legend), std::invalid_argument);
 }

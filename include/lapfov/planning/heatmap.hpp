@@ -10,6 +10,7 @@
 //   hist.merge(other_job);                                   // another video, another machine
 //   auto fit = lapfov::planning::fit_density(hist, {854, 480}, {});
 //   // fit.heatmap: CV_32FC1 480x854, max 1; fit.peak_px: the most frequent tip position
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -83,5 +84,20 @@ double correlation(const cv::Mat& a, const cv::Mat& b);
 cv::Mat render_overlay(const cv::Mat& heatmap, const cv::Mat& rgb,
                        const std::vector<cv::Point2d>& tips_px = {},
                        const std::vector<bool>& bridged = {}, double alpha = 0.55);
+
+/// What a heatmap figure's legend names beside the colour scale, the contours and the peak.
+struct FigureLegend {
+  std::string tips;                   ///< the dots, e.g. "162 tips: every instrument's distal tip"
+  std::vector<cv::Point2d> truth_px;  ///< annotated positions, drawn as white-ringed crosses
+  std::string truth = "annotated tips";  ///< what they are
+};
+
+/// render_overlay's figure with `legend.truth_px` marked and a legend strip below the frame: the
+/// colour scale (density, 1 = peak) with the contour levels, the peak marker, the dots (filled:
+/// segmenter, hollow: tracker, counted) and the annotated positions. Returns RGB, the frame's
+/// width and taller than it by the strip; the frame part is render_overlay's but for the markers.
+cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
+                      const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
+                      const FigureLegend& legend);
 
 }  // namespace lapfov::planning
