@@ -116,9 +116,11 @@ std::string storage_problem(hid_t dset, hsize_t rows) {
   const std::vector<hsize_t> d = dims(dset);
   if (d.empty() || rows == 0) return {};
   Handle type(H5Dget_type(dset), H5Tclose);
-  hsize_t row_bytes = H5Tget_size(type.get());
-  for (size_t i = 1; i < d.size(); ++i) row_bytes *= d[i];
-  const hsize_t bytes = rows * row_bytes;
+  // In long double: a declared shape may overflow 64 bits (the callers bound theirs first).
+  long double want = static_cast<long double>(H5Tget_size(type.get())) * rows;
+  for (size_t i = 1; i < d.size(); ++i) want *= d[i];
+  if (!(want < 0x1p62L)) return "a declared size beyond 2^62 bytes";
+  const hsize_t bytes = static_cast<hsize_t>(want);
   Handle dcpl(H5Dget_create_plist(dset), H5Pclose);
   const H5D_layout_t layout = dcpl.valid() ? H5Pget_layout(dcpl.get()) : H5D_LAYOUT_ERROR;
   if (layout != H5D_CONTIGUOUS && layout != H5D_CHUNKED)
