@@ -136,7 +136,7 @@ std::string tips_label(const Options& o) {
   const bool distal = o.tip_mode == "distal", whole = o.tip_mode == "whole";
   const char* point = distal ? "distal tip" : whole ? "mask centroid" : "tip-blob centroid";
   if (o.instruments == "all") return std::string("every instrument's ") + point + " in every frame";
-  return std::string("one tracked ") + point + " a frame";
+  return std::string("one tracked ") + point + " per frame";
 }
 
 // Fits the density to the accumulated histogram and writes HDF5 + PNG (+ JSON by the caller).

@@ -266,8 +266,12 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
   // What the marks are, one line each, right of the scale.
   const int x1 = bar.x + bar_w + 3 * pad;
   int y = y0 + line / 2;
-  auto entry = [&](const std::string& s) {
-    cv::putText(out, s, {x1 + 3 * rad + pad, y}, font, fs, white, text, cv::LINE_AA);
+  auto entry = [&](const std::string& s) {  // smaller type where a line would not fit
+    const int x = x1 + 3 * rad + pad;
+    int base = 0;
+    const int tw = cv::getTextSize(s, font, fs, text, &base).width;
+    const double f = tw > w - pad - x ? fs * (w - pad - x) / tw : fs;
+    cv::putText(out, s, {x, y}, font, f, white, text, cv::LINE_AA);
     y += line;
   };
   const int mark_dy = -line / 5;
@@ -276,7 +280,7 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
   cv::circle(out, {x1 + rad, y + mark_dy}, rad, dot, cv::FILLED, cv::LINE_AA);
   if (n_bridged > 0) cv::circle(out, {x1 + 2 * rad + 2, y + mark_dy}, rad, hollow, 1, cv::LINE_AA);
   entry(legend.tips +
-        (n_bridged > 0 ? " (" + std::to_string(n_bridged) + " hollow: tracker)" : ""));
+        (n_bridged > 0 ? " (" + std::to_string(n_bridged) + " hollow: bridged)" : ""));
   if (!legend.truth_px.empty()) {
     cross(out, {x1 + rad, y + mark_dy});
     entry(std::to_string(legend.truth_px.size()) + " " + legend.truth);
