@@ -32,7 +32,9 @@ const test::PhantomFrames& frames() {
 }  // namespace
 
 TEST(Inference, KeepInferenceMemoryTakesOnGlibc) {
-#if defined(__GLIBC__)
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "the sanitizer's allocator replaces glibc's: mallopt does not take";
+#elif defined(__GLIBC__)
   EXPECT_TRUE(perception::keep_inference_memory());
 #else
   EXPECT_FALSE(perception::keep_inference_memory());
