@@ -49,7 +49,13 @@ fi
 start=$(date +%s)
 cmake --build "$TSAN_DIR" -j "$JOBS" --target "${targets[@]}"
 echo "[sanitize] TSan build: $(($(date +%s) - start)) s"
-# OpenCV's TBB pool and GDAL's locks are invisible to TSan (scripts/tsan.supp says which reports).
+# Thread pools of libraries Debian does not build with TSan hand work over through atomics TSan
+# cannot see: every process runs OpenCV's loops on the calling thread (scripts/
+# tsan_opencv_serial.cpp, preloaded: no TBB workers) and OpenBLAS (LibTorch's GEMM) on one thread;
+# scripts/tsan.supp names the rest (GStreamer/GLib, GDAL's lock order).
+c++ -shared -fPIC -O1 -I/usr/include/opencv4 scripts/tsan_opencv_serial.cpp \
+  -o "$TSAN_DIR/libtsan_opencv_serial.so" -lopencv_core
+export LD_PRELOAD="$(realpath "$TSAN_DIR")/libtsan_opencv_serial.so" OPENBLAS_NUM_THREADS=1
 export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp
 start=$(date +%s)
 ctest --test-dir "$TSAN_DIR" --output-on-failure -j "$JOBS" --timeout 1800 -R "$THREADED" \
