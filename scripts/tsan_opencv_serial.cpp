@@ -3,4 +3,6 @@
 // with TSan and whose hand-offs TSan cannot see, never starts (scripts/tsan.supp covers the rest).
 #include <opencv2/core.hpp>
 
-__attribute__((constructor)) static void lapfov_tsan_opencv_serial() { cv::setNumThreads(1); }
+__attribute__((constructor)) static void lapfov_tsan_opencv_serial() {
+  cv::setNumThreads(1);
+}
