@@ -59,7 +59,7 @@ core::Mat4 to_mat4(const geometry_msgs::Transform& t) {
         std::to_string(q.y()) + " " + std::to_string(q.z()) + " " + std::to_string(q.w()) + ")");
   core::Mat4 T = core::Mat4::Identity();
   T.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
-  T.topRightCorner<3, 1>() = core::Vec3(t.translation.x, t.translation.y, t.translation.z);
+  T.topRightCorner<3, 1>() = p;
   return T;
 }
 

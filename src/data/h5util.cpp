@@ -124,8 +124,10 @@ std::string storage_problem(hid_t dset, hsize_t rows) {
   Handle dcpl(H5Dget_create_plist(dset), H5Pclose);
   const H5D_layout_t layout = dcpl.valid() ? H5Pget_layout(dcpl.get()) : H5D_LAYOUT_ERROR;
   if (layout != H5D_CONTIGUOUS && layout != H5D_CHUNKED)
-    return "layout " + std::to_string(static_cast<int>(layout)) +
-           " (only contiguous and chunked data is read)";
+    return std::string(layout == H5D_COMPACT   ? "compact"
+                       : layout == H5D_VIRTUAL ? "virtual"
+                                               : "unreadable") +
+           " layout (only contiguous and chunked data is read)";
   if (layout == H5D_CHUNKED) {
     // libhdf5 refuses to create a chunk larger than a fixed dimension; a file that declares one
     // is corrupt (an 8x8 dataset in chunks of 8x2818056 was read past the end of its buffer).

@@ -216,3 +216,15 @@ TEST_F(FuzzFindings, ChunksWiderThanTheDatasetAreRefused) {
                     "/sequences/seq000/images: chunk dimension 3 is 65539 for a dimension of at "
                     "most 3");
 }
+
+// A layout the writers never use (compact: the data inside the object header, where a corrupt
+// header gives libhdf5 a size to copy) is refused before the read, naming it.
+TEST_F(FuzzFindings, HeatmapWithACompactDatasetIsRefused) {
+  const std::string path = heatmap_with([](hid_t file) {
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_layout(dcpl, H5D_COMPACT);
+    replace_heatmap(file, {16, 16}, dcpl);
+    H5Pclose(dcpl);
+  });
+  expect_refused(path, "/heatmap: compact layout (only contiguous and chunked data is read)");
+}
