@@ -97,6 +97,9 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
       {"converged_px", c.converged_px},
       {"wall_time_s", log.wall_s},
   });
+  const char* depth_network = c.gt_depth()                 ? "none (ground-truth depth)"
+                              : log.depth_beside_segmenter ? "beside the segmenter"
+                                                           : "after the segmenter";
   s["perception"] = {{"frames_processed", processed},
                      {"camera_frames", log.camera_frames},
                      {"dropped_frames", log.missed_frames},
@@ -111,6 +114,7 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                      {"grab_ms_p50", p(grab_ms, 0.5)},
                      {"segmentation_ms_p50", p(seg_ms, 0.5)},
                      {"depth_ms_p50", p(depth_ms, 0.5)},
+                     {"depth_network", depth_network},
                      {"measurement_age_s_p50", p(age, 0.5)},
                      {"measurement_age_s_p95", p(age, 0.95)},
                      {"tip_error_vs_gt_mask_px_p50", p(tip_err, 0.5)},
@@ -163,6 +167,7 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << num(P["latency_ms_p95"]) << " |\n"
      << "| segmentation / depth / frame p50 [ms] | " << num(P["segmentation_ms_p50"]) << " / "
      << num(P["depth_ms_p50"]) << " / " << num(P["grab_ms_p50"]) << " |\n"
+     << "| depth network | " << P["depth_network"].get<std::string>() << " |\n"
      << "| measurement age p50 / p95 [s] | " << num(P["measurement_age_s_p50"]) << " / "
      << num(P["measurement_age_s_p95"]) << " |\n"
      << "| frames processed / dropped (busy) / no tip (of which gated) | " << P["frames_processed"]

@@ -496,6 +496,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     to.concurrent_depth = !cfg.sequential_depth;
     TipStep step(to, seg ? &*seg : nullptr, depth.get());
     step.warm_up({cam.width, cam.height});
+    log.depth_beside_segmenter = step.concurrent();
     const double rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
     const bool live = !cfg.recorded();
     double next_t = 0.0;

@@ -135,3 +135,34 @@ TEST(Deployment, MissingModelIsAOneLineError) {
     EXPECT_NE(std::string(e.what()).find("no/such/model.pt"), std::string::npos);
   }
 }
+
+// The depth network beside the segmenter by default and after it with sequential_depth (deploy
+// --sequential-depth): the run says which ran, and both find the tip with a finite depth.
+TEST(Deployment, SequentialDepthRunsTheNetworkAfterTheSegmenterAndSaysSo) {
+  for (const bool sequential : {false, true}) {
+    runtime::DeployConfig c;
+    c.seg_model = LAPFOV_SOURCE_DIR "/weights/seg_phantom.pt";
+    c.depth_model = LAPFOV_SOURCE_DIR "/weights/robodepth_phantom.pt";
+    c.script.motion = sim::ToolMotion::kStatic;
+    c.duration_s = 2.0;
+    c.sequential_depth = sequential;
+    runtime::Deployment dep(c);
+    const runtime::RunLog log = dep.run();
+    EXPECT_EQ(log.depth_beside_segmenter, !sequential);
+    const nlohmann::json s = runtime::deploy_summary_json(dep, log);
+    EXPECT_EQ(s["perception"]["depth_network"],
+              sequential ? "after the segmenter" : "beside the segmenter");
+    const auto found = std::count_if(log.frames.begin(), log.frames.end(), [](const auto& f) {
+      return std::isfinite(f.depth_m) && f.depth_m > 0.0;
+    });
+    EXPECT_GT(found, 0) << (sequential ? "sequential" : "concurrent");
+  }
+  runtime::DeployConfig gt;
+  gt.masks = runtime::MaskSource::kGroundTruth;
+  gt.duration_s = 1.0;
+  runtime::Deployment dep(gt);
+  const runtime::RunLog log = dep.run();
+  EXPECT_FALSE(log.depth_beside_segmenter);
+  EXPECT_EQ(runtime::deploy_summary_json(dep, log)["perception"]["depth_network"],
+            "none (ground-truth depth)");
+}

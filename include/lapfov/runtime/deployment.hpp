@@ -71,6 +71,9 @@ struct RunLog {
   long udp_malformed = 0;  ///< malformed datagrams sent by an injected udp-burst
   long late_ticks = 0, backend_errors = 0;
   long frozen_frames = 0, camera_errors = 0, invalid_frames = 0;
+  /// The depth network ran beside the segmenter on a second thread (TipStep::concurrent_depth);
+  /// false: after it, or no network (ground truth).
+  bool depth_beside_segmenter = false;
   /// A live camera that went away (disconnect, end of stream): the camera's reason; the run ends
   /// there (stop_reason "camera stream ended"). Empty: it did not.
   std::string camera_end;

@@ -68,6 +68,8 @@ class TipStep {
   TipResult process_mask(const data::SourceFrame& frame, const cv::Mat& mask, double seg_ms = 0);
   /// Forget the lock (next recording).
   void reset() { tracker_.reset(); }
+  /// Whether the depth network runs beside the segmenter (concurrent_depth with both networks).
+  bool concurrent() const noexcept { return worker_ != nullptr; }
   /// A black frame of `image` size through the networks on the threads that will serve them (the
   /// segmenter on the caller's, depth on its own with concurrent_depth), the tracker untouched: a
   /// thread's first forward is several times slower than the rest (docs/RESULTS.md §17), and a
