@@ -20,6 +20,7 @@ rt::DeployConfig to_deploy_config(const DeployOptions& o) {
   c.depth = rt::parse_depth_source(o.depth_source);
   c.depth_rule = rt::parse_depth_rule(o.depth_rule);
   c.tip_rule = lapfov::planning::parse_tip_rule(o.tip_mode);
+  c.clock = rt::parse_clock_kind(o.clock);
   static_cast<rt::LoopSettings&>(c) = o;
   c.script.motion = lapfov::sim::parse_tool_motion(o.motion);
   if (!o.target_px.empty()) {
@@ -73,6 +74,11 @@ void add_deploy_options(CLI::App& app, DeployOptions& o) {
         "masks)"},
        {"--motion", &o.motion, "sim tool script: static|relocate|spiral"},
        {"--duration", &c.duration_s, "simulated/control time [s]"},
+       {"--clock", &o.clock,
+        "wall (control period in wall time over --time-scale; perception skips frames it falls "
+        "behind on) | simulated (sim and recorded sources: the loop waits for perception at every "
+        "frame, each measurement applied one camera period after its capture; the same run on "
+        "any machine)"},
        {"--out", &o.out_dir, "output directory"},
        {"--video", &c.video_out, "annotated MJPG video (.avi) to write; empty = none"},
        {"--quiet", &o.quiet, "no progress output"},

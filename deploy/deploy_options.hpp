@@ -19,7 +19,7 @@ struct DeployOptions : ServoOptions {
   DeployOptions() { static_cast<runtime::LoopSettings&>(*this) = c; }
   runtime::DeployConfig c;  // the fields the flags set directly
   std::string source = "sim", backend = "sim", perception = "models", depth_source = "model";
-  std::string motion = "relocate", depth_rule = "fixed", tip_mode = "largest";
+  std::string motion = "relocate", depth_rule = "fixed", tip_mode = "largest", clock = "wall";
   std::string out_dir = "out/deploy";
   std::string calibration;
   std::vector<double> target_px;

@@ -13,6 +13,7 @@ constexpr const char* kBackendNames[] = {"sim", "urscript", "udp"};
 constexpr const char* kMaskNames[] = {"models", "gt"};
 constexpr const char* kDepthSourceNames[] = {"model", "gt"};
 constexpr const char* kDepthRuleNames[] = {"fixed", "interval"};
+constexpr const char* kClockNames[] = {"wall", "simulated"};
 }  // namespace
 
 SourceKind parse_source_kind(const std::string& s) {
@@ -30,6 +31,9 @@ DepthSource parse_depth_source(const std::string& s) {
 DepthRule parse_depth_rule(const std::string& s) {
   return core::enum_parse<DepthRule>(s, kDepthRuleNames, "--depth-rule");
 }
+ClockKind parse_clock_kind(const std::string& s) {
+  return core::enum_parse<ClockKind>(s, kClockNames, "--clock");
+}
 const char* to_string(SourceKind k) noexcept {
   return core::enum_name(k, kSourceNames);
 }
@@ -44,6 +48,9 @@ const char* to_string(DepthSource k) noexcept {
 }
 const char* to_string(DepthRule k) noexcept {
   return core::enum_name(k, kDepthRuleNames);
+}
+const char* to_string(ClockKind k) noexcept {
+  return core::enum_name(k, kClockNames);
 }
 
 DeployConfig::DeployConfig() {
@@ -80,6 +87,14 @@ void DeployConfig::validate() const {
     fail("--perception gt / --depth-source gt need ground truth: --source sim or hdf5");
   if (live_camera() && time_scale != 1.0)
     fail("--time-scale with --source camera: a live camera runs in wall time (1)");
+  if (clock == ClockKind::kSimulated) {
+    if (live_camera())
+      fail("--clock simulated with --source camera: a live camera runs in wall time");
+    if (backend == BackendKind::kUrScript)
+      fail("--clock simulated with --backend urscript: a robot's clock runs in wall time");
+    if (time_scale != 1.0)
+      fail("--time-scale with --clock simulated: the simulated clock runs as fast as the pipeline");
+  }
   if (rate_hz != 125 && rate_hz != 500) fail("--rate must be 125 or 500");
   // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
   if (!(duration_s > 0.0 && duration_s * rate_hz <= 150000.0))

@@ -87,6 +87,7 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
       {"rate_hz", c.rate_hz},
       {"camera_rate_hz", dep.camera_rate_hz()},
       {"time_scale", c.time_scale},
+      {"clock", to_string(c.clock)},
       {"duration_s", sim_time},
       {"stop_reason", log.stop_reason},
       {"interrupted", log.stop_request != 0},
@@ -149,6 +150,10 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << (c.live_camera() ? " s of wall time (" : " s simulated (") << log.stop_reason
      << "), target: " << dep.target_description() << ".\n";
   if (!dep.scene_note().empty()) md << "\n" << dep.scene_note() << ".\n";
+  if (c.clock == ClockKind::kSimulated)
+    md << "\nSimulated clock: the loop waited for perception at every frame time, each "
+          "measurement took effect one camera period after its capture; "
+       << num(s["wall_time_s"]) << " s of wall time.\n";
   if (c.live_camera()) {
     md << "\nLive camera" << (dep.drives_robot() ? ", driving the arm: " : ", dry run: ")
        << P["frames_processed"] << " frames processed of " << P["camera_frames"] << " captured ("

@@ -80,8 +80,20 @@ struct Shared {
   std::atomic<bool> sink_failed{false};  // the log sink threw: stop, the log cannot be kept
   std::atomic<bool> source_ended{false};
   std::atomic<long> ticks_done{0};  // ticks whose records are complete (release / acquire)
-  std::mutex frames_mutex;          // guards RunLog::frames (perception appends, run() streams)
+  // Frames perception has finished, measurement published (--clock simulated waits on it).
+  std::atomic<long> frames_done{0};
+  std::mutex frames_mutex;  // guards RunLog::frames (perception appends, run() streams)
 };
+
+// --clock simulated: blocks until perception has finished every frame due by robot time t (frame
+// j at j / rate, the perception thread's schedule), or can finish no more (the source ended,
+// perception failed, a stop request).
+void wait_for_frames(const Shared& sh, double t, double rate, const std::atomic<int>* stop) {
+  const long due = static_cast<long>(std::floor((t + 1e-9) * rate)) + 1;
+  while (sh.frames_done.load(std::memory_order_acquire) < due && !sh.source_ended.load() &&
+         !sh.perception_failed.load() && !(stop && stop->load(std::memory_order_relaxed)))
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+}
 
 // Room past the duration for the ramp to rest after a stop request: the limiter's slowest ramp
 // from its speed limits to zero, plus a margin.
@@ -573,6 +585,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         log.frames.push_back(st);
       }
       if (frame_done) frame_done(st);
+      sh.frames_done.fetch_add(1 + behind, std::memory_order_release);
     }
   } catch (const std::exception& e) {
     error = e.what();
@@ -606,8 +619,16 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
   const auto wall_period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(dt / cfg.time_scale));
   auto next_wall = Clock::now();
-  Measurement latest;
-  bool have = false;
+  const bool lockstep = cfg.clock == ClockKind::kSimulated;
+  const double frame_rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
+  Measurement latest, pending;  // lockstep: `pending` takes effect when the next frame is done
+  bool have = false, has_pending = false;
+  long frames_seen = 0;
+  auto take = [&](const Measurement& m) {
+    latest = m;
+    have = true;
+    if (dry && latest.has_pose) dry->set_pose(latest.T_base_ee);
+  };
   robot::RobotState st;
   long consecutive_errors = 0;
   bool halted = false;  // ticks without a command went by: the arm is at rest (speedl's t ran out)
@@ -655,9 +676,16 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
       }
       last_t = st.time_s;
       sh.robot_state.write({st.time_s, st.T_base_ee});
-      if (sh.measurement.read(latest)) {
-        have = true;
-        if (dry && latest.has_pose) dry->set_pose(latest.T_base_ee);
+      if (!lockstep) {
+        if (sh.measurement.read(pending)) take(pending);
+      } else {
+        if (!stopping) wait_for_frames(sh, st.time_s, frame_rate, stop);
+        const long done = sh.frames_done.load(std::memory_order_acquire);
+        if (done != frames_seen) {  // a frame was finished: the one before it takes effect
+          frames_seen = done;
+          if (has_pending) take(pending);
+          has_pending = sh.measurement.read(pending);
+        }
       }
       const auto t0 = Clock::now();
       ctl::TipMeasurement tm = ctl::TipMeasurement::none(control.servo.camera);
@@ -695,7 +723,7 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
         end = true;
       }
     }
-    const bool pace = !backend->paces_itself();
+    const bool pace = !backend->paces_itself() && !lockstep;
     if (pace) {
       next_wall += wall_period;
       const auto now = Clock::now();

@@ -58,14 +58,35 @@ int lines(const std::string& s) {
   for (char c : s) n += c == '\n';
   return n;
 }
+
+// The per-frame log's column `name`, one value per row.
+std::vector<double> frame_log_column(const fs::path& csv, const std::string& name) {
+  std::ifstream in(csv);
+  std::string line, cell;
+  std::getline(in, line);
+  std::stringstream header(line);
+  int col = -1;
+  for (int i = 0; std::getline(header, cell, ','); ++i)
+    if (cell == name) col = i;
+  std::vector<double> v;
+  if (col < 0) return v;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    for (int i = 0; std::getline(row, cell, ','); ++i)
+      if (i == col) v.push_back(std::stod(cell));
+  }
+  return v;
+}
 }  // namespace
 
 TEST(Deploy, ClosedLoopWithGroundTruthPerceptionConvergesAndHoldsTheRcm) {
   const fs::path dir = out_dir("gt");
   const fs::path video = dir / "annotated.avi";
   fs::create_directories(dir);
-  const Result r = run("--perception gt --motion static --duration 12 --camera-rate 15 --out " +
-                       dir.string() + " --video " + video.string());
+  // The simulated clock: the run is the same on any machine, however loaded.
+  const Result r =
+      run("--perception gt --motion static --duration 12 --camera-rate 15 --clock " +
+          std::string("simulated --out ") + dir.string() + " --video " + video.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
@@ -74,14 +95,17 @@ TEST(Deploy, ClosedLoopWithGroundTruthPerceptionConvergesAndHoldsTheRcm) {
   RecordProperty("max_rcm_error_m", std::to_string(s["max_rcm_error_m"].get<double>()));
   RecordProperty("perception_rate_hz", std::to_string(s["perception"]["rate_hz"].get<double>()));
   // The tool is still: the measured tip reaches the target, the true depth the band, the RCM
-  // stays on the trocar, and perception delivered frames at a useful rate.
+  // stays on the trocar, and perception took every frame of the 15 Hz camera.
   EXPECT_LT(s["final_measured_error_px"].get<double>(), 5.0);
   EXPECT_LT(s["final_error_px"].get<double>(), 10.0);  // truth point vs mask centroid bias
   EXPECT_GE(s["final_depth_m"].get<double>(), 0.08);
   EXPECT_LE(s["final_depth_m"].get<double>(), 0.12);
   EXPECT_LT(s["max_rcm_error_m"].get<double>(), 1e-3);
   EXPECT_EQ(s["safety"]["fault"].get<std::string>(), "none");
-  EXPECT_GT(s["perception"]["rate_hz"].get<double>(), 3.0);
+  EXPECT_EQ(s["clock"].get<std::string>(), "simulated");
+  EXPECT_EQ(s["perception"]["frames_processed"].get<long>(), 12 * 15);
+  EXPECT_EQ(s["perception"]["camera_frames"].get<long>(), 12 * 15);
+  EXPECT_EQ(s["perception"]["dropped_frames"].get<long>(), 0);
   EXPECT_EQ(s["perception"]["no_tip_frames"].get<long>(), 0);
   EXPECT_TRUE(fs::exists(dir / "errors.png"));
   EXPECT_TRUE(fs::exists(dir / "report.md"));
@@ -144,8 +168,9 @@ TEST(Deploy, HeatmapTargetsComeFromTheViewGenerator) {
   hf.sources = {"synthetic"};
   const fs::path h5 = dir / "heatmap.h5";
   lapfov::data::write_heatmap_file(h5.string(), hf);
-  const Result r = run("--perception gt --motion static --duration 10 --heatmap " + h5.string() +
-                       " --out " + dir.string());
+  const Result r =
+      run("--perception gt --motion static --duration 10 --clock simulated --heatmap " +
+          h5.string() + " --out " + dir.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
@@ -194,12 +219,12 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
     }
   });
   const Result r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
-                       " --duration 3 --camera-rate 15 --out " + dir.string());
+                       " --duration 3 --camera-rate 15 --clock simulated --out " + dir.string());
   listener.join();
   ASSERT_EQ(r.code, 0) << r.output;
   // One packet per processed frame, none lost on loopback: the listener counts every frame the
-  // perception log stamps at <= 2.5 s, plus the first one after (it stops there). How many frames
-  // the CPU manages in 2.5 s depends on the machine's load, so only a floor is asked of that.
+  // perception log stamps at <= 2.5 s, plus the first one after (it stops there). On the
+  // simulated clock that is every frame of the 15 Hz camera up to 2.5 s: 0 .. 37.
   long expected = 0;
   bool later_frame = false;
   {
@@ -214,7 +239,8 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
         later_frame = true;
     }
   }
-  EXPECT_GE(expected, 5);
+  EXPECT_EQ(expected, 38);
+  EXPECT_TRUE(later_frame);
   EXPECT_EQ(good, expected + (later_frame ? 1 : 0));
   EXPECT_EQ(valid_tip, good);
   EXPECT_TRUE(increasing);
@@ -305,20 +331,22 @@ TEST(Deploy, Hdf5ReplayRunsDryOnTheLoggedPosesWithGroundTruth) {
     w.end_sequence();
     w.close();
   }
-  const Result r =
-      run("--source hdf5 --input " + h5.string() + " --perception gt --out " + dir.string());
+  const Result r = run("--source hdf5 --input " + h5.string() +
+                       " --perception gt --clock simulated --out " + dir.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(dir / "report.json");
   const auto s = nlohmann::json::parse(in);
   EXPECT_EQ(s["backend"].get<std::string>(), "dry");
   EXPECT_EQ(s["stop_reason"].get<std::string>(), "end of recording");
-  EXPECT_GE(s["perception"]["frames_processed"].get<long>(), 15);
+  EXPECT_EQ(s["perception"]["frames_processed"].get<long>(), 20);  // every frame
+  EXPECT_EQ(s["perception"]["dropped_frames"].get<long>(), 0);
   EXPECT_NEAR(s["camera_rate_hz"].get<double>(), 10.0, 1e-6);
   EXPECT_EQ(s["perception"]["tip_error_vs_gt_mask_px_p95"].get<double>(), 0.0);
   EXPECT_NEAR(s["final_depth_m"].get<double>(), 0.12, 1e-6);
-  // Last measured tip: the centre of the last square that was processed (x 40..42.5, y 32.5).
-  EXPECT_NEAR(s["final_measured_error_px"].get<double>(), std::hypot(39.5 - 41.5, 31.5 - 32.5),
-              2.0);
+  // Last measured tip the servo used: frame 18's square (x 38..43, y 30..35), since each frame
+  // takes effect when the next is taken and the recording ends as frame 20 is asked for.
+  EXPECT_NEAR(s["final_measured_error_px"].get<double>(), std::hypot(39.5 - 40.5, 31.5 - 32.5),
+              1e-9);
 }
 
 TEST(Deploy, UrScriptBackendClosesTheLoopAgainstAFakeController) {
@@ -336,9 +364,29 @@ TEST(Deploy, UrScriptBackendClosesTheLoopAgainstAFakeController) {
   RecordProperty("final_measured_error_px",
                  std::to_string(s["final_measured_error_px"].get<double>()));
   EXPECT_EQ(s["backend"].get<std::string>(), "urscript");
-  EXPECT_GE(controller.speedl_lines(), 1000);  // ~1250 ticks of 8 ms
+  // The arm's clock runs in wall time: what is checked are counts and ratios, not rates. Every
+  // tick that had the arm's state sent its speedl line (the fake controller may not read the
+  // last few before it stops), and the stop followed.
+  const long ticks = s["control"]["ticks"].get<long>();
+  const long commanded = ticks - s["control"]["backend_errors"].get<long>();
+  EXPECT_EQ(ticks, 1250);  // 10 s of 8 ms ticks, whatever the load
+  EXPECT_GE(controller.speedl_lines(), commanded - 5);
+  EXPECT_LE(controller.speedl_lines(), commanded);
   EXPECT_TRUE(controller.got_stop());
-  EXPECT_LT(s["final_measured_error_px"].get<double>(), 5.0);
+  // The loop closed through the UR link: the measured error fell to a quarter of its first value
+  // (on the simulated clock the same loop converges to < 5 px in 2.5 s of its 10, see
+  // Deploy.ClosedLoopWithGroundTruthPerceptionConvergesAndHoldsTheRcm).
+  const auto tip_u = frame_log_column(dir / "deploy_log.csv", "measured_tip_u");
+  const auto tip_v = frame_log_column(dir / "deploy_log.csv", "measured_tip_v");
+  const auto target_u = frame_log_column(dir / "deploy_log.csv", "target_tip_u");
+  const auto target_v = frame_log_column(dir / "deploy_log.csv", "target_tip_v");
+  const auto frame = frame_log_column(dir / "deploy_log.csv", "frame");
+  ASSERT_EQ(frame.size(), tip_u.size());
+  double first = NAN;
+  for (std::size_t k = 0; k < frame.size() && std::isnan(first); ++k)
+    if (frame[k] > 0) first = std::hypot(tip_u[k] - target_u[k], tip_v[k] - target_v[k]);
+  ASSERT_GT(first, 20.0);  // the start view is off target
+  EXPECT_LT(s["final_measured_error_px"].get<double>(), 0.25 * first);
   EXPECT_LT(s["max_rcm_error_m"].get<double>(), 1e-3);
   EXPECT_EQ(s["safety"]["fault"].get<std::string>(), "none");
 }
@@ -374,25 +422,6 @@ nlohmann::json run_camera(int num_buffers, double duration_s, const fs::path& di
           dir.string());
   std::ifstream in(dir / "report.json");
   return r.code == 0 ? nlohmann::json::parse(in) : nlohmann::json();
-}
-
-// The per-frame log's column `name`, one value per row.
-std::vector<double> frame_log_column(const fs::path& csv, const std::string& name) {
-  std::ifstream in(csv);
-  std::string line, cell;
-  std::getline(in, line);
-  std::stringstream header(line);
-  int col = -1;
-  for (int i = 0; std::getline(header, cell, ','); ++i)
-    if (cell == name) col = i;
-  std::vector<double> v;
-  if (col < 0) return v;
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    for (int i = 0; std::getline(row, cell, ','); ++i)
-      if (i == col) v.push_back(std::stod(cell));
-  }
-  return v;
 }
 
 // Skipped, with the reason, where the test pipeline cannot be opened.
@@ -465,7 +494,10 @@ TEST_F(DeployLiveCamera, DrivesAUrArmWithACalibrationThroughTheSafetyLimiter) {
   EXPECT_FALSE(s["dry_run"].get<bool>());
   EXPECT_EQ(s["closed_loop"].get<std::string>(), "yes");
   EXPECT_GT(s["perception"]["frames_processed"].get<long>(), 0);
-  EXPECT_GE(controller.speedl_lines(), 300);  // ~375 ticks of 8 ms in 3 s
+  const long commanded =
+      s["control"]["ticks"].get<long>() - s["control"]["backend_errors"].get<long>();
+  EXPECT_GE(controller.speedl_lines(), commanded - 5);  // every commanded tick reached the arm
+  EXPECT_LE(controller.speedl_lines(), commanded);
   EXPECT_TRUE(controller.got_stop());
   EXPECT_LT(s["max_rcm_error_m"].get<double>(), 3e-3);  // the limiter's RCM stop never fired
   // Whatever the models make of the test pattern, no command broke the speed limit.

@@ -57,6 +57,22 @@ TEST(DeployConfig, ParsesOnceAndRefusesInconsistentRuns) {
   cam.time_scale = 1.0;
   cam.depth = runtime::DepthSource::kGroundTruth;
   EXPECT_THROW(cam.validate(), std::invalid_argument);  // a camera has no ground truth
+  // The simulated clock: by name, for the simulator and recordings, not for anything that runs
+  // in wall time (a live camera, a UR arm) nor with a time scale.
+  EXPECT_EQ(runtime::parse_clock_kind("simulated"), runtime::ClockKind::kSimulated);
+  EXPECT_STREQ(runtime::to_string(runtime::ClockKind::kWall), "wall");
+  EXPECT_THROW(runtime::parse_clock_kind("sim"), std::invalid_argument);
+  cam.depth = runtime::DepthSource::kModel;
+  cam.clock = runtime::ClockKind::kSimulated;
+  EXPECT_THROW(cam.validate(), std::invalid_argument);
+  runtime::DeployConfig sim;
+  sim.clock = runtime::ClockKind::kSimulated;
+  EXPECT_NO_THROW(sim.validate());
+  sim.time_scale = 2.0;
+  EXPECT_THROW(sim.validate(), std::invalid_argument);
+  sim.time_scale = 1.0;
+  sim.backend = runtime::BackendKind::kUrScript;
+  EXPECT_THROW(sim.validate(), std::invalid_argument);
 }
 
 TEST(SimFrameSource, RendersFromTheRequestedPoseWithTruth) {
@@ -95,20 +111,70 @@ TEST(Deployment, ClosesTheLoopOnTheSimulatorWithGroundTruthPerception) {
   EXPECT_GT(calls, 0);
   EXPECT_GT(log.frames.size(), 10u);
   EXPECT_EQ(log.stop_reason, "duration");
-  // Latest-frame policy: every camera frame is either processed or counted as dropped.
+  // Latest-frame policy: every camera frame is either processed or counted as dropped; the
+  // frames are counted on the robot clock, so their number does not depend on the load.
   EXPECT_EQ(log.camera_frames, static_cast<long>(log.frames.size()) + log.missed_frames);
   EXPECT_NEAR(log.camera_frames, c.duration_s * c.camera_rate_hz, 2.0);
   EXPECT_EQ(log.safety_fault, "none");
-  // The errors are the simulator's truth, and the loop closes: the error falls.
-  const double e0 = log.ticks.front().err_px.norm(), e1 = log.ticks.back().err_px.norm();
+  // The errors are the simulator's truth (how fast they fall depends on the machine's load in
+  // wall time: the closed loop is checked on the simulated clock, below).
   EXPECT_TRUE(std::isfinite(log.ticks.back().true_depth));
-  EXPECT_LT(e1, std::max(0.5 * e0, 5.0)) << e0 << " -> " << e1;
+  EXPECT_TRUE(std::isfinite(log.ticks.back().err_px.norm()));
   const nlohmann::json s = runtime::deploy_summary_json(dep, log);
   EXPECT_EQ(s["source"], "sim");
   EXPECT_EQ(s["control"]["ticks"].get<long>(), c.ticks());
   EXPECT_LT(s["max_rcm_error_m"].get<double>(), 1e-3);
   const std::string md = runtime::deploy_report_markdown(dep, log, s);
   EXPECT_NE(md.find("# deploy report"), std::string::npos);
+}
+
+TEST(Deployment, SimulatedClockTakesEveryFrameOnePeriodLateAndRepeatsTheRunExactly) {
+  runtime::DeployConfig c;
+  c.masks = runtime::MaskSource::kGroundTruth;
+  c.script.motion = sim::ToolMotion::kStatic;
+  c.duration_s = 6.0;
+  c.clock = runtime::ClockKind::kSimulated;
+  runtime::RunLog log[2];
+  for (runtime::RunLog& l : log) {
+    runtime::Deployment dep(c);
+    l = dep.run();
+  }
+  const runtime::RunLog& a = log[0];
+  ASSERT_EQ(static_cast<long>(a.ticks.size()), c.ticks());
+  EXPECT_EQ(a.stop_reason, "duration");
+  // Every frame of the 15 Hz camera was processed, none dropped, the loop never paced late.
+  const long frames =
+      static_cast<long>(std::floor((a.ticks.back().t + 1e-9) * c.camera_rate_hz)) + 1;
+  EXPECT_EQ(frames, 90);  // 0 .. 5.992 s
+  EXPECT_EQ(static_cast<long>(a.frames.size()), frames);
+  EXPECT_EQ(a.camera_frames, frames);
+  EXPECT_EQ(a.missed_frames, 0);
+  EXPECT_EQ(a.late_ticks, 0);
+  // Frame j is taken at the first tick at or after j / 15 s and steers the servo from the tick
+  // frame j + 1 is taken: the frame in use at time t is the second newest due by t.
+  for (const runtime::TickRecord& r : a.ticks) {
+    const long due = static_cast<long>(std::floor((r.t + 1e-9) * c.camera_rate_hz)) + 1;
+    ASSERT_EQ(static_cast<long>(r.frame), due - 1) << "t = " << r.t;
+    if (r.frame > 0) {
+      const double taken = a.frames[r.frame - 1].t_capture_s;
+      EXPECT_NEAR(r.age, r.t - taken, 1e-12);
+      EXPECT_GE(r.age, 1.0 / c.camera_rate_hz - 1.0 / c.rate_hz);
+      EXPECT_LE(r.age, 2.0 / c.camera_rate_hz);
+    }
+  }
+  // The loop closes on the true tool point.
+  const double e0 = a.ticks.front().err_px.norm(), e1 = a.ticks.back().err_px.norm();
+  EXPECT_LT(e1, 0.05 * e0) << e0 << " -> " << e1;
+  // The same run again, tick for tick (only the tick's own compute time differs).
+  ASSERT_EQ(log[1].ticks.size(), a.ticks.size());
+  for (std::size_t k = 0; k < a.ticks.size(); ++k) {
+    const runtime::TickRecord &x = a.ticks[k], &y = log[1].ticks[k];
+    ASSERT_EQ(x.t, y.t) << k;
+    ASSERT_EQ(x.frame, y.frame) << k;
+    ASSERT_EQ(x.cmd, y.cmd) << k;
+    ASSERT_EQ(x.T_base_ee, y.T_base_ee) << k;
+    ASSERT_EQ(x.err_px, y.err_px) << k;
+  }
 }
 
 TEST(Deployment, MissingOrWrongRecordingIsAnErrorNamingIt) {

@@ -31,13 +31,16 @@ class CountingSource final : public data::FrameSource {
   long n_ = 0;
 };
 
+// The simulated clock by default: the faults fall on the same frames and ticks however loaded
+// the machine is.
 runtime::DeployConfig faulty_run(std::vector<std::string> specs, double duration_s,
-                                 double time_scale = 2.0) {
+                                 runtime::ClockKind clock = runtime::ClockKind::kSimulated) {
   runtime::DeployConfig c;
   c.masks = runtime::MaskSource::kGroundTruth;
   c.script.motion = sim::ToolMotion::kStatic;
   c.duration_s = duration_s;
-  c.time_scale = time_scale;
+  c.clock = clock;
+  if (clock == runtime::ClockKind::kWall) c.time_scale = 2.0;
   for (const std::string& s : specs) c.inject.push_back(runtime::parse_fault(s));
   return c;
 }
@@ -143,12 +146,11 @@ TEST(FaultInjection, RobotWrapperDropsTheLinkAndTurnsTheClockBack) {
 
 TEST(FaultInjection, PerceptionFaultsHoldTheArmAndTheLoopResumes) {
   // Faults the loop rides out: each detected within a frame, the arm held at rest (commands
-  // ramped to zero), the loop back on the tip when it ends, and every tick logged. Real time
-  // (time scale 1): each 0.6 s window spans several frames even on a loaded machine.
+  // ramped to zero), the loop back on the tip when it ends, and every tick logged.
   const runtime::DeployConfig c =
       faulty_run({"camera-freeze@1.0:0.6", "nan-tip@2.0:0.6", "segment-all@3.0:0.6",
                   "camera-disconnect@4:0.6", "link-drop@5.0:0.1"},
-                 6.0, 1.0);
+                 6.0);
   runtime::Deployment dep(c);
   const runtime::RunLog log = dep.run();
   EXPECT_EQ(log.failure, "");
@@ -208,7 +210,8 @@ TEST(FaultInjection, AFailingLogSinkStopsTheArmAndEndsTheRun) {
     void frames(const runtime::FrameStat*, std::size_t) override {}
     void flush() override {}
   } sink;
-  runtime::Deployment dep(faulty_run({}, 6.0));
+  // Wall time: the sink is called about every flush period of wall time.
+  runtime::Deployment dep(faulty_run({}, 6.0, runtime::ClockKind::kWall));
   runtime::RunHooks hooks;
   hooks.sink = &sink;
   const runtime::RunLog log = dep.run(hooks);

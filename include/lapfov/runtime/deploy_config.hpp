@@ -22,17 +22,26 @@ enum class BackendKind { kSim, kUrScript, kUdp };
 enum class MaskSource { kSegmenter, kGroundTruth };  ///< `--perception models | gt`
 enum class DepthSource { kModel, kGroundTruth };
 enum class DepthRule { kFixed, kInterval };
+/// `--clock`: what paces the loop. kWall: the control period in wall time (over --time-scale),
+/// perception as fast as it goes beside it, frames it falls behind on skipped. kSimulated: the
+/// control thread advances the robot clock as fast as the pipeline allows and waits, at each
+/// frame time, for perception to take that frame; each measurement takes effect one camera period
+/// after its capture (a perception that just keeps up with the camera). Every frame is processed
+/// and a run is the same whatever the machine's load: for the simulator and recordings.
+enum class ClockKind { kWall, kSimulated };
 
 SourceKind parse_source_kind(const std::string& s);
 BackendKind parse_backend_kind(const std::string& s);
 MaskSource parse_perception_mode(const std::string& s);
 DepthSource parse_depth_source(const std::string& s);
 DepthRule parse_depth_rule(const std::string& s);
+ClockKind parse_clock_kind(const std::string& s);
 const char* to_string(SourceKind k) noexcept;
 const char* to_string(BackendKind k) noexcept;
 const char* to_string(MaskSource k) noexcept;  ///< "models" | "gt"
 const char* to_string(DepthSource k) noexcept;
 const char* to_string(DepthRule k) noexcept;
+const char* to_string(ClockKind k) noexcept;  ///< "wall" | "simulated"
 
 /// deploy's watchdog default [s]: a CPU segmenter + depth network takes ~0.1-0.2 s per frame,
 /// so the limiter's 0.2 s default would stop the arm between frames.
@@ -79,7 +88,8 @@ struct DeployConfig : LoopSettings {
 
   // control
   double duration_s = 24.0;
-  double time_scale = 1.0;  ///< simulated seconds per wall second
+  double time_scale = 1.0;  ///< simulated seconds per wall second (kWall)
+  ClockKind clock = ClockKind::kWall;
   control::ServoGains gains;
   control::OrientationMode orientation = control::OrientationMode::kMrc;
   control::ImageJacobian jacobian = control::ImageJacobian::kFull;

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The suite's robustness to a loaded machine: `ctest -j2` RUNS times in a row while two
+# single-thread trainings run beside it (a segmenter on the real frames, RoboDepth on a phantom
+# sequence), stopping at the first failing run. One line per run in WORK/runs.tsv (run, exit
+# status, tests passed/total, seconds) and each run's ctest output in WORK/ctest_N.log.
+#
+#   scripts/ctest_under_load.sh BUILD [RUNS=20] [WORK=runs/ctest_under_load]
+#
+# BUILD is a configured and built build folder (its tests included). The trainings are stopped
+# when the script ends, however it ends.
+. "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
+RUNS="${2:-20}"
+WORK="$(realpath -m "${3:-$ROOT/runs/ctest_under_load}")"
+BUILD_DIR="$(realpath "$1")"
+REAL="$ROOT/../shared/data/real/cholecseg8k_video01"
+mkdir -p "$WORK"
+[ -d "$REAL" ] || { echo "ctest_under_load: no real frames at $REAL" >&2; exit 2; }
+
+pids=()
+stop_trainings() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap stop_trainings EXIT
+
+"$BIN/synth_phantom" sequences --out "$WORK/load_train.h5" --num-sequences 2 --frames 60 \
+  --seed 7 >"$WORK/synth.log" 2>&1
+# Far more epochs than the runs take: the trainings run for as long as the script does.
+"$BIN/train_seg" --config "$ROOT/configs/seg_real.yaml" --data "$REAL" --holdout-last 5 \
+  --threads 1 --epochs 100000 --no-resume --out "$WORK/load_seg" >"$WORK/load_seg.log" 2>&1 &
+pids+=($!)
+"$BIN/train_robodepth" --config "$ROOT/configs/robodepth_cpu.yaml" --data "$WORK/load_train.h5" \
+  --threads 1 --epochs 100000 --no-resume --out "$WORK/load_depth" >"$WORK/load_depth.log" 2>&1 &
+pids+=($!)
+sleep 20  # both trainings past their start-up
+for p in "${pids[@]}"; do
+  kill -0 "$p" 2>/dev/null || { echo "ctest_under_load: a training did not start (see $WORK/load_*.log)" >&2; exit 1; }
+done
+
+printf 'run\texit\tpassed\ttotal\tseconds\tload_average\n' >"$WORK/runs.tsv"
+for i in $(seq 1 "$RUNS"); do
+  t0=$(date +%s)
+  rc=0
+  (cd "$BUILD_DIR" && ctest -j2 --timeout 900 -LE slow) >"$WORK/ctest_$i.log" 2>&1 || rc=$?
+  t1=$(date +%s)
+  summary=$(grep -E "tests passed, [0-9]+ tests failed out of" "$WORK/ctest_$i.log" || true)
+  total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$summary")
+  failed=$(sed -E 's/.*tests passed, ([0-9]+) tests failed.*/\1/' <<<"$summary")
+  for p in "${pids[@]}"; do
+    kill -0 "$p" 2>/dev/null || { echo "ctest_under_load: a training ended during run $i" >&2; exit 1; }
+  done
+  printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$rc" "$((total - failed))" "$total" "$((t1 - t0))" \
+    "$(cut -d' ' -f1 /proc/loadavg)" >>"$WORK/runs.tsv"
+  echo "run $i/$RUNS: exit $rc, $((total - failed))/$total passed, $((t1 - t0)) s"
+  [ "$rc" -eq 0 ] || { echo "ctest_under_load: run $i failed (see $WORK/ctest_$i.log)" >&2; exit 1; }
+done
+echo "ctest_under_load: $RUNS runs in a row passed beside two trainings ($WORK/runs.tsv)"
