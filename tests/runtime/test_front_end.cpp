@@ -4,6 +4,8 @@
 // reports it through RunHooks::frame_done and commands the front end's arm within the limits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -174,12 +176,18 @@ TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
   EXPECT_TRUE(dep.drives_robot());        // though the configuration alone reads as dry
   EXPECT_TRUE(c.dry_run());
 
+  // At most 15 Hz, and each frame only once the previous one was taken: however loaded the
+  // machine, perception sees every frame (the dropping of frames is tested above).
   std::thread feeder([&] {
+    long pushed_frames = 0;
     for (const data::SourceFrame& f : frames) {
       data::SourceFrame g = f;
       g.stamp_s = NAN;
       camera->push(g);
+      ++pushed_frames;
       std::this_thread::sleep_for(std::chrono::microseconds(1000000 / 15));
+      for (int i = 0; i < 3000 && camera->stats().delivered < pushed_frames; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     camera->close("end of the pushed frames");
   });
@@ -194,7 +202,9 @@ TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
   EXPECT_FALSE(summary["dry_run"].get<bool>());
   EXPECT_EQ(summary["closed_loop"], "yes");
   ASSERT_EQ(seen.size(), log.frames.size());
-  ASSERT_GE(seen.size(), 4u);
+  const auto taken = std::count_if(
+      seen.begin(), seen.end(), [](const runtime::FrameStat& st) { return st.source_frame >= 0; });
+  ASSERT_EQ(taken, n);  // every pushed frame, once
 
   // The same frames, in the same order, through a TipStep with deploy's options.
   perception::SegmentationModel seg = perception::SegmentationModel::load(c.seg_model);

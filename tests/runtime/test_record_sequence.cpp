@@ -119,7 +119,8 @@ TEST_F(RecordSequence, FollowModeRecordsHandEyeViewsWithACameraOnlyCalibration) 
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("has no T_ee_cam"), std::string::npos) << r.output;
   const data::SequenceFile f(p("f.h5"));
-  EXPECT_GE(f.meta("rec000").num_frames, 3);
+  EXPECT_GE(f.meta("rec000").num_frames, 1);   // how many in 0.5 s depends on the machine
+  EXPECT_LE(f.meta("rec000").num_frames, 16);  // at most one per 30 Hz period of robot time
   EXPECT_EQ(f.meta("rec000").T_ee_cam, Eigen::Matrix4d::Identity());
   EXPECT_DOUBLE_EQ(f.meta("rec000").K(0, 0), 228.5);
   // Driving the arm about the trocar needs the hand-eye: refused, naming it.

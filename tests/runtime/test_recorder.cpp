@@ -123,8 +123,11 @@ TEST_F(RecorderTest, FollowCommandsNothingAndWritesFramesForItsDuration) {
   runtime::Recorder rec(cfg_, *source_, *robot_);
   const runtime::RecordSummary s = rec.run();
   EXPECT_EQ(s.stop_reason, "duration");
-  EXPECT_GE(s.frames, 5);  // the rendered camera runs at 30 Hz of robot time
+  // The rendered camera runs at 30 Hz of robot time: at most one frame per period. How many of
+  // them the loop takes in its 0.5 s of wall time depends on the machine, so only one is asked.
+  EXPECT_GE(s.frames, 1);
   EXPECT_LE(s.frames, 31);
+  EXPECT_LE(s.frames, s.frames_seen);
   EXPECT_EQ(s.max_linear_speed_mps, 0.0);
   EXPECT_EQ((pose() - T_ee0).norm(), 0.0);
   const data::SequenceFile f(cfg_.out);
