@@ -77,8 +77,8 @@ void add_deploy_options(CLI::App& app, DeployOptions& o) {
        {"--clock", &o.clock,
         "wall (control period in wall time over --time-scale; perception skips frames it falls "
         "behind on) | simulated (sim and recorded sources: the loop waits for perception at every "
-        "frame, each measurement applied one camera period after its capture; the same run on "
-        "any machine)"},
+        "frame time, each measurement applied when the next frame is taken; the same run however "
+        "loaded the machine)"},
        {"--out", &o.out_dir, "output directory"},
        {"--video", &c.video_out, "annotated MJPG video (.avi) to write; empty = none"},
        {"--quiet", &o.quiet, "no progress output"},

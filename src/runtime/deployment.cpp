@@ -85,11 +85,16 @@ struct Shared {
   std::mutex frames_mutex;  // guards RunLog::frames (perception appends, run() streams)
 };
 
-// --clock simulated: blocks until perception has finished every frame due by robot time t (frame
-// j at j / rate, the perception thread's schedule), or can finish no more (the source ended,
-// perception failed, a stop request).
+// The frame schedule of a source that does not pace itself: frame j is due at robot time j / rate,
+// so by time t frames 0 .. frames_due(t) - 1 are (one integer rule for both threads).
+long frames_due(double t, double rate) {
+  return static_cast<long>(std::floor((t + 1e-9) * rate)) + 1;
+}
+
+// --clock simulated: blocks until perception has finished every frame due by robot time t, or
+// can finish no more (the source ended, perception failed, a stop request).
 void wait_for_frames(const Shared& sh, double t, double rate, const std::atomic<int>* stop) {
-  const long due = static_cast<long>(std::floor((t + 1e-9) * rate)) + 1;
+  const long due = frames_due(t, rate);
   while (sh.frames_done.load(std::memory_order_acquire) < due && !sh.source_ended.load() &&
          !sh.perception_failed.load() && !(stop && stop->load(std::memory_order_relaxed)))
     std::this_thread::sleep_for(std::chrono::microseconds(50));
@@ -511,7 +516,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     log.depth_beside_segmenter = step.concurrent();
     const double rate = cfg.recorded() ? source->nominal_rate_hz() : cfg.camera_rate_hz;
     const bool live = !cfg.recorded();
-    double next_t = 0.0;
+    long slots = 0;  // frame slots passed: taken or skipped (not for a live camera)
     RobotSnapshot snap;
     bool have_snap = false;
     Measurement m;
@@ -522,17 +527,17 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     while (!sh.stop.load()) {
       if (sh.robot_state.read(snap)) have_snap = true;
       // A live camera sets the pace itself: grab() waits for its next frame.
-      if (!have_snap || (!camera && snap.time_s + 1e-9 < next_t)) {
+      const long due = camera || !have_snap ? 0 : frames_due(snap.time_s, rate);
+      if (!have_snap || (!camera && due <= slots)) {
         std::this_thread::sleep_for(std::chrono::microseconds(500));
         continue;
       }
       // Latest-frame policy: camera frames that arrived while we were busy are skipped (a live
       // camera counts them itself, below).
-      const long behind =
-          camera ? 0 : static_cast<long>(std::floor((snap.time_s - next_t) * rate + 1e-9));
+      const long behind = camera ? 0 : due - slots - 1;
       log.camera_frames += camera ? 0 : behind + 1;
       log.missed_frames += behind;
-      next_t += (behind + 1) / rate;
+      slots = camera ? 0 : due;
       bool ended = false;
       if (cfg.recorded())  // a recording has every frame: pass over the ones we are behind on
         for (long i = 0; i < behind && !ended; ++i) ended = !source->skip();

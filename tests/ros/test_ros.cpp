@@ -534,7 +534,7 @@ void RosNode::check(const std::string& mode) {
   }
   const ToolRun d =
       run_command(bin("deploy --config " + p("deploy.yaml") + " --source hdf5 --input " +
-                      p("a.h5") + " --time-scale 0.1 --duration 3 --out " + p("deploy")),
+                      p("a.h5") + " --clock simulated --duration 3 --out " + p("deploy")),
                   p("d.log"));
   ASSERT_EQ(d.code, 0) << d.output;
   const nlohmann::json rep = nlohmann::json::parse(std::ifstream(p("deploy/report.json")));
@@ -546,10 +546,10 @@ void RosNode::check(const std::string& mode) {
   const std::size_t cu = col("tip_u_px"), cv_ = col("tip_v_px"), cf = col("tip_found"),
                     ci = col("source_frame");
   ASSERT_LT(ci, cols.size());
-  // deploy's rows by frame index (a row per frame it processed: it may skip one under load).
+  // deploy's rows by frame index: on the simulated clock a row for every frame.
   std::map<int, std::vector<double>> rows;
   for (const auto& r : log_rows) rows[static_cast<int>(r[ci])] = r;
-  ASSERT_GE(static_cast<int>(rows.size()), n / 2) << rep.dump(1);
+  ASSERT_EQ(static_cast<int>(rows.size()), n) << rep.dump(1);
 
   const Master master;
   ASSERT_TRUE(master.listening()) << "rosmaster did not start on " << master.uri();
@@ -677,7 +677,7 @@ void RosNode::check(const std::string& mode) {
     ASSERT_NEAR(k, i, 1e-3);  // the image's own stamp
     ASSERT_GE(i, 0);
     ASSERT_LT(i, n);
-    if (!rows.count(i)) continue;  // a frame deploy skipped
+    ASSERT_TRUE(rows.count(i)) << "frame " << i;
     const auto& row = rows.at(i);
     ++compared;
     ASSERT_EQ(row[cf], 1.0) << "frame " << i << ": the node found a tip, deploy did not";

@@ -176,8 +176,8 @@ TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
   EXPECT_TRUE(dep.drives_robot());        // though the configuration alone reads as dry
   EXPECT_TRUE(c.dry_run());
 
-  // At most 15 Hz, and each frame only once the previous one was taken: however loaded the
-  // machine, perception sees every frame (the dropping of frames is tested above).
+  // At most 15 Hz, and each frame only once the previous one was taken (waiting up to 60 s):
+  // however loaded the machine, perception sees every frame (dropping is tested above).
   std::thread feeder([&] {
     long pushed_frames = 0;
     for (const data::SourceFrame& f : frames) {
@@ -186,7 +186,7 @@ TEST(FrontEnd, PushedFramesGiveTheTipStepsTipsAndLimitedCommands) {
       camera->push(g);
       ++pushed_frames;
       std::this_thread::sleep_for(std::chrono::microseconds(1000000 / 15));
-      for (int i = 0; i < 3000 && camera->stats().delivered < pushed_frames; ++i)
+      for (int i = 0; i < 60000 && camera->stats().delivered < pushed_frames; ++i)
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     camera->close("end of the pushed frames");

@@ -25,9 +25,10 @@ enum class DepthRule { kFixed, kInterval };
 /// `--clock`: what paces the loop. kWall: the control period in wall time (over --time-scale),
 /// perception as fast as it goes beside it, frames it falls behind on skipped. kSimulated: the
 /// control thread advances the robot clock as fast as the pipeline allows and waits, at each
-/// frame time, for perception to take that frame; each measurement takes effect one camera period
-/// after its capture (a perception that just keeps up with the camera). Every frame is processed
-/// and a run is the same whatever the machine's load: for the simulator and recordings.
+/// frame time, for perception to take that frame; each measurement takes effect when the next
+/// frame is taken, one camera period after its capture (a perception that just keeps up with the
+/// camera). Every frame is processed (at most one per control tick) and a run is the same however
+/// loaded the machine, up to a stop request or a failure: for the simulator and recordings.
 enum class ClockKind { kWall, kSimulated };
 
 SourceKind parse_source_kind(const std::string& s);
