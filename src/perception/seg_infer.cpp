@@ -40,11 +40,11 @@ const ModelCard& SegmentationModel::card() const {
 namespace {
 
 // Tip score at the image's size. Two classes: the logit of class 1 over class 0, l1 - l0, resized
-// bilinearly (the resize is linear: the difference of the resized logits). More classes: the
-// softmax probability of class 1 over the logits resized to the image (then `*prob` is set).
-// CV_32FC1.
+// bilinearly (the resize is linear: the difference of the resized logits). More classes (then
+// `*prob` is set), over the logits resized to the image: the softmax probability of class 1, or
+// with `argmax` 1 where class 1 is the most likely and 0 elsewhere. CV_32FC1.
 cv::Mat tip_score(torch::jit::Module& module, const ModelCard& card, const torch::Device& device,
-                  const cv::Mat& rgb, bool* prob) {
+                  const cv::Mat& rgb, bool argmax, bool* prob) {
   if (rgb.empty() || rgb.type() != CV_8UC3)
     throw std::invalid_argument("SegmentationModel: need a CV_8UC3 RGB image");
   torch::InferenceMode guard;
@@ -60,7 +60,10 @@ cv::Mat tip_score(torch::jit::Module& module, const ModelCard& card, const torch
                       .size(std::vector<int64_t>{rgb.rows, rgb.cols})
                       .mode(torch::kBilinear)
                       .align_corners(false));
-    const torch::Tensor p = torch::softmax(logits, 1).select(1, 1)[0].contiguous().to(torch::kCPU);
+    const torch::Tensor p = (argmax ? (logits.argmax(1) == 1).to(torch::kFloat)
+                                    : torch::softmax(logits, 1).select(1, 1))[0]
+                                .contiguous()
+                                .to(torch::kCPU);
     return cv::Mat(rgb.rows, rgb.cols, CV_32FC1, p.data_ptr<float>()).clone();
   }
   return map_to_image((logits.select(1, 1) - logits.select(1, 0))[0], rgb.size());
@@ -70,7 +73,7 @@ cv::Mat tip_score(torch::jit::Module& module, const ModelCard& card, const torch
 
 cv::Mat SegmentationModel::predict_prob(const cv::Mat& rgb) const {
   bool prob = false;
-  cv::Mat s = tip_score(impl_->module, impl_->card, impl_->device, rgb, &prob);
+  cv::Mat s = tip_score(impl_->module, impl_->card, impl_->device, rgb, false, &prob);
   if (prob) return s;
   // softmax over two classes: 1 / (1 + exp(l0 - l1))
   cv::exp(-s, s);
@@ -80,9 +83,9 @@ cv::Mat SegmentationModel::predict_prob(const cv::Mat& rgb) const {
 }
 
 cv::Mat SegmentationModel::predict_mask(const cv::Mat& rgb) const {
-  // argmax over two classes == l1 - l0 > 0 (== probability of class 1 above 0.5).
+  // Where class 1 is the argmax: over two classes l1 - l0 > 0 (== probability above 0.5).
   bool prob = false;
-  const cv::Mat s = tip_score(impl_->module, impl_->card, impl_->device, rgb, &prob);
+  const cv::Mat s = tip_score(impl_->module, impl_->card, impl_->device, rgb, true, &prob);
   cv::Mat m = prob ? s > 0.5f : s > 0.0f;
   m.convertTo(m, CV_8U, 1.0 / 255.0);
   return m;

@@ -13,6 +13,7 @@
 #include "lapfov/data/errors.hpp"
 #include "lapfov/perception/checkpoint.hpp"
 #include "lapfov/perception/model_io.hpp"
+#include "lapfov/perception/preprocess.hpp"
 #include "lapfov/perception/seg_infer.hpp"
 #include "lapfov/perception/seg_metrics.hpp"
 #include "lapfov/perception/seg_train.hpp"
@@ -129,6 +130,45 @@ TEST(Export, TorchScriptReloadMatchesEagerAtAnotherSize) {
     f.write(&c, 1);
   }
   EXPECT_THROW(lp::load_torchscript(path), lapfov::data::DataError);  // sha256 mismatch
+  fs::remove_all(dir);
+}
+
+// A segmenter of more than two classes (e.g. background, shaft, tip): the tip probability is the
+// softmax of class 1 over the logits resized to the image, and the tip mask is where class 1 is
+// the argmax, which is not "probability above one half" once there are three classes.
+TEST(SegmentationModel, MoreThanTwoClassesGiveTheSoftmaxAndTheArgmaxOfClassOne) {
+  torch::manual_seed(4);
+  lp::UNet11 net{lp::UNet11Options{}.width_mult(0.125).num_classes(3)};
+  net->eval();
+  const fs::path dir = temp_dir("three_classes");
+  const std::string path = (dir / "seg3.pt").string();
+  lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 96}),
+                           [&](const torch::Tensor& x) { return net->forward(x); })
+      .save(path);
+  lp::testing::write_segmentation_card(path, "unet11", 64, 96);
+  const auto seg = lp::SegmentationModel::load(path);
+  cv::Mat rgb(75, 130, CV_8UC3);
+  cv::randu(rgb, 0, 255);
+  const cv::Mat prob = seg.predict_prob(rgb), mask = seg.predict_mask(rgb);
+  // The reference: the eager network on the same tensor, its logits resized to the image.
+  torch::NoGradGuard g;
+  torch::Tensor logits = net->forward(lp::rgb_to_tensor(rgb, 96, 64));
+  logits =
+      torch::nn::functional::interpolate(logits, torch::nn::functional::InterpolateFuncOptions()
+                                                     .size(std::vector<int64_t>{rgb.rows, rgb.cols})
+                                                     .mode(torch::kBilinear)
+                                                     .align_corners(false));
+  const torch::Tensor p1 = torch::softmax(logits, 1).select(1, 1)[0].contiguous();
+  const torch::Tensor arg = (logits.argmax(1)[0] == 1).to(torch::kUInt8).contiguous();
+  const cv::Mat want_prob(rgb.rows, rgb.cols, CV_32FC1, p1.data_ptr<float>());
+  const cv::Mat want_mask(rgb.rows, rgb.cols, CV_8UC1, arg.data_ptr<std::uint8_t>());
+  ASSERT_EQ(prob.size(), want_prob.size());
+  EXPECT_LT(cv::norm(prob, want_prob, cv::NORM_INF), 1e-5);
+  ASSERT_EQ(mask.size(), want_mask.size());
+  ASSERT_EQ(mask.type(), CV_8UC1);
+  EXPECT_EQ(cv::countNonZero(mask != want_mask), 0);
+  // The case that tells the two rules apart occurs: class 1 the argmax at under one half.
+  EXPECT_GT(cv::countNonZero(want_mask & (want_prob < 0.5f)), 0);
   fs::remove_all(dir);
 }
 

@@ -24,9 +24,9 @@ class SegmentationModel {
 
   const ModelCard& card() const;
   /// `rgb`: CV_8UC3 RGB of any size. The image is resized to the card's input size, the logits
-  /// are resized back bilinearly, and a pixel is tip where class 1's softmax probability exceeds
-  /// one half (two classes: the argmax, computed as the sign of l1 - l0). Returns CV_8UC1 {0,1}
-  /// at the image's size.
+  /// are resized back bilinearly, and a pixel is tip where class 1 is the argmax, the rule the
+  /// trainer validates with (two classes: the sign of l1 - l0, i.e. probability above one half).
+  /// Returns CV_8UC1 {0,1} at the image's size.
   cv::Mat predict_mask(const cv::Mat& rgb) const;
   /// Tip probability (softmax class 1), CV_32FC1 at the image's size.
   cv::Mat predict_prob(const cv::Mat& rgb) const;
