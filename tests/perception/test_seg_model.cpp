@@ -25,6 +25,13 @@ namespace lp = lapfov::perception;
 
 namespace {
 
+// Traces `net` (in eval mode) at a 1 x 3 x h x w example and saves it to `path`.
+void export_unet11(lp::UNet11& net, const std::string& path, int h, int w) {
+  lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, h, w}), [&](const torch::Tensor& x) {
+    return net->forward(x);
+  }).save(path);
+}
+
 fs::path temp_dir(const std::string& name) {
   fs::path p =
       fs::temp_directory_path() / ("lapfov_segm_" + std::to_string(::getpid()) + "_" + name);
@@ -98,10 +105,7 @@ TEST(Export, TorchScriptReloadMatchesEagerAtAnotherSize) {
   net->eval();
   const fs::path dir = temp_dir("export");
   const std::string path = (dir / "seg.pt").string();
-  torch::jit::Module jm =
-      lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 96}),
-                               [&](const torch::Tensor& x) { return net->forward(x); });
-  jm.save(path);
+  export_unet11(net, path, 64, 96);
   lp::testing::write_segmentation_card(path, "unet11", 64, 96);
 
   // Plain torch::jit::load (no card, no classes of ours involved in the module).
@@ -142,9 +146,7 @@ TEST(SegmentationModel, MoreThanTwoClassesGiveTheSoftmaxAndTheArgmaxOfClassOne) 
   net->eval();
   const fs::path dir = temp_dir("three_classes");
   const std::string path = (dir / "seg3.pt").string();
-  lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 96}),
-                           [&](const torch::Tensor& x) { return net->forward(x); })
-      .save(path);
+  export_unet11(net, path, 64, 96);
   lp::testing::write_segmentation_card(path, "unet11", 64, 96);
   const auto seg = lp::SegmentationModel::load(path);
   cv::Mat rgb(75, 130, CV_8UC3);
@@ -152,12 +154,8 @@ TEST(SegmentationModel, MoreThanTwoClassesGiveTheSoftmaxAndTheArgmaxOfClassOne) 
   const cv::Mat prob = seg.predict_prob(rgb), mask = seg.predict_mask(rgb);
   // The reference: the eager network on the same tensor, its logits resized to the image.
   torch::NoGradGuard g;
-  torch::Tensor logits = net->forward(lp::rgb_to_tensor(rgb, 96, 64));
-  logits =
-      torch::nn::functional::interpolate(logits, torch::nn::functional::InterpolateFuncOptions()
-                                                     .size(std::vector<int64_t>{rgb.rows, rgb.cols})
-                                                     .mode(torch::kBilinear)
-                                                     .align_corners(false));
+  const torch::Tensor logits =
+      lp::testing::resize_logits(net->forward(lp::rgb_to_tensor(rgb, 96, 64)), rgb.rows, rgb.cols);
   const torch::Tensor p1 = torch::softmax(logits, 1).select(1, 1)[0].contiguous();
   const torch::Tensor arg = (logits.argmax(1)[0] == 1).to(torch::kUInt8).contiguous();
   const cv::Mat want_prob(rgb.rows, rgb.cols, CV_32FC1, p1.data_ptr<float>());
@@ -179,9 +177,7 @@ TEST(Export, PyTorchLoadsTheFileWithIdenticalOutput) {
   net->eval();
   const fs::path dir = temp_dir("py");
   const std::string path = (dir / "seg.pt").string();
-  lp::trace_to_torchscript(*net, "UNet11", torch::rand({1, 3, 64, 64}),
-                           [&](const torch::Tensor& x) { return net->forward(x); })
-      .save(path);
+  export_unet11(net, path, 64, 64);
   const torch::Tensor x = torch::rand({1, 3, 64, 96}).contiguous();
   std::ofstream((dir / "x.bin").string(), std::ios::binary)
       .write(reinterpret_cast<const char*>(x.data_ptr<float>()), x.numel() * sizeof(float));

@@ -10,6 +10,7 @@
 #include <torch/torch.h>
 #include <opencv2/imgproc.hpp>
 
+#include "common/seg_model_card.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/inference.hpp"
 #include "lapfov/perception/model_io.hpp"
@@ -53,11 +54,7 @@ TEST(Inference, TipProbabilityIsSoftmaxOfTheResizedLogits) {
   torch::InferenceMode guard;
   torch::Tensor logits =
       m.forward({perception::rgb_to_tensor(rgb, card.input_width, card.input_height)}).toTensor();
-  logits =
-      torch::nn::functional::interpolate(logits, torch::nn::functional::InterpolateFuncOptions()
-                                                     .size(std::vector<int64_t>{rgb.rows, rgb.cols})
-                                                     .mode(torch::kBilinear)
-                                                     .align_corners(false));
+  logits = perception::testing::resize_logits(logits, rgb.rows, rgb.cols);
   const torch::Tensor ref = torch::softmax(logits, 1).select(1, 1)[0].contiguous();
   const cv::Mat want(rgb.rows, rgb.cols, CV_32FC1, ref.data_ptr<float>());
   ASSERT_EQ(p.size(), want.size());
