@@ -16,8 +16,9 @@ REAL="$ROOT/../shared/data/real/cholecseg8k_video01"
 mkdir -p "$WORK"
 [ -d "$REAL" ] || { echo "ctest_under_load: no real frames at $REAL" >&2; exit 2; }
 
-pids=()
-stop_trainings() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+# The trainings are found by their output folders (below WORK), whatever their process ids.
+trainings_alive() { pgrep -f -- "--out $WORK/load_seg" >/dev/null && pgrep -f -- "--out $WORK/load_depth" >/dev/null; }
+stop_trainings() { pkill -f -- "--out $WORK/load_" || true; }
 trap stop_trainings EXIT
 
 "$BIN/synth_phantom" sequences --out "$WORK/load_train.h5" --num-sequences 2 --frames 60 \
@@ -25,14 +26,10 @@ trap stop_trainings EXIT
 # Far more epochs than the runs take: the trainings run for as long as the script does.
 "$BIN/train_seg" --config "$ROOT/configs/seg_real.yaml" --data "$REAL" --holdout-last 5 \
   --threads 1 --epochs 100000 --no-resume --out "$WORK/load_seg" >"$WORK/load_seg.log" 2>&1 &
-pids+=($!)
 "$BIN/train_robodepth" --config "$ROOT/configs/robodepth_cpu.yaml" --data "$WORK/load_train.h5" \
   --threads 1 --epochs 100000 --no-resume --out "$WORK/load_depth" >"$WORK/load_depth.log" 2>&1 &
-pids+=($!)
 sleep 20  # both trainings past their start-up
-for p in "${pids[@]}"; do
-  kill -0 "$p" 2>/dev/null || { echo "ctest_under_load: a training did not start (see $WORK/load_*.log)" >&2; exit 1; }
-done
+trainings_alive || { echo "ctest_under_load: a training did not start (see $WORK/load_*.log)" >&2; exit 1; }
 
 printf 'run\texit\tpassed\ttotal\tseconds\tload_average\n' >"$WORK/runs.tsv"
 for i in $(seq 1 "$RUNS"); do
@@ -43,9 +40,7 @@ for i in $(seq 1 "$RUNS"); do
   summary=$(grep -E "tests passed, [0-9]+ tests failed out of" "$WORK/ctest_$i.log" || true)
   total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$summary")
   failed=$(sed -E 's/.*tests passed, ([0-9]+) tests failed.*/\1/' <<<"$summary")
-  for p in "${pids[@]}"; do
-    kill -0 "$p" 2>/dev/null || { echo "ctest_under_load: a training ended during run $i" >&2; exit 1; }
-  done
+  trainings_alive || { echo "ctest_under_load: a training ended during run $i" >&2; exit 1; }
   printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$rc" "$((total - failed))" "$total" "$((t1 - t0))" \
     "$(cut -d' ' -f1 /proc/loadavg)" >>"$WORK/runs.tsv"
   echo "run $i/$RUNS: exit $rc, $((total - failed))/$total passed, $((t1 - t0)) s"
