@@ -507,9 +507,9 @@ TEST_F(Ros, TheNodeNamesWhatIsMissing) {
       << r.output;
 }
 
-// lapfov_ros in `mode` (full | perception) fed a 45-frame bag at the camera rate through a master
-// of this process's own; its tips against deploy's on the same frames, its commands against the
-// limits (full) or none at all (perception).
+// lapfov_ros in `mode` (full | perception) fed a 45-frame bag at the camera rate (pausing after
+// each image for its tip) through a master of this process's own; its tips against deploy's on
+// the same frames, its commands against the limits (full) or none at all (perception).
 class RosNode : public Ros {
  protected:
   void check(const std::string& mode);
@@ -524,8 +524,7 @@ void RosNode::check(const std::string& mode) {
   // deploy's pipeline on the same frames: the bag imported, every frame processed.
   ASSERT_EQ(run_command(import(p("a.bag"), p("a.h5")), p("i.log")).code, 0);
   // One YAML for both, as a lab runs them. --tip-gate 0 (the largest component every frame) makes
-  // a frame's tip a function of that frame alone: the node drops frames when the CPU falls
-  // behind (latest-frame policy), and with the gate the tracker's lock depends on which it saw.
+  // a frame's tip a function of that frame alone, whatever the tracker saw before it.
   {
     std::ofstream y(p("deploy.yaml"));
     y << "seg-model: " << LAPFOV_SOURCE_DIR
@@ -609,26 +608,50 @@ void RosNode::check(const std::string& mode) {
     tf_pub.publish(tf_msg(ph.T0, ros::Time::now()));
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  // Play the bag at its own rate, stamps moved onto the ROS clock.
+  // Play the bag at its own rate, stamps moved onto the ROS clock. After each image the playback
+  // pauses until the node has published that frame's tip (at most 2 s), the arm held where it
+  // is by a fresh /tf every 8 ms; the pauses move the later stamps on with the clock. However
+  // loaded the machine, the node sees every frame.
   ros::Time now0;
-  auto shifted = [&](const ros::Time& t) { return now0 + (t - bag_time(0)); };
+  ros::Duration paused(0.0);
+  auto shifted = [&](const ros::Time& t) { return now0 + paused + (t - bag_time(0)); };
+  std::map<std::uint64_t, int> frame_of_stamp;  // a published image's stamp [ns] -> its frame
   {
     rosbag::Bag bag(p("a.bag"));
     rosbag::View view(bag);
     const ros::Time play0 = ros::Time::now() + ros::Duration(0.02);
     // The bag's stamps moved onto the ROS clock of its playback.
     now0 = play0 - (view.getBeginTime() - bag_time(0));
+    tf2_msgs::TFMessage last_tf;
     for (const rosbag::MessageInstance& m : view) {
-      ros::Time::sleepUntil(play0 + (m.getTime() - view.getBeginTime()));
+      ros::Time::sleepUntil(play0 + paused + (m.getTime() - view.getBeginTime()));
       if (const auto im = m.instantiate<sensor_msgs::Image>()) {
         if (m.getTopic() != "/camera/image_raw") continue;
         sensor_msgs::Image c = *im;
         c.header.stamp = shifted(im->header.stamp);
+        frame_of_stamp[c.header.stamp.toNSec()] =
+            static_cast<int>(std::lround((im->header.stamp - bag_time(0)).toSec() * kRate));
+        std::size_t before = 0;
+        {
+          const std::lock_guard<std::mutex> lock(mu);
+          before = tips.size();
+        }
         img_pub.publish(c);
+        const ros::Time wait0 = ros::Time::now();
+        for (bool answered = false; !answered && (ros::Time::now() - wait0).toSec() < 2.0;) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(8));
+          tf2_msgs::TFMessage hold = last_tf;
+          for (auto& t : hold.transforms) t.header.stamp = ros::Time::now();
+          if (!hold.transforms.empty()) tf_pub.publish(hold);
+          const std::lock_guard<std::mutex> lock(mu);
+          answered = tips.size() > before;
+        }
+        paused += ros::Time::now() - wait0;
       } else if (const auto tf = m.instantiate<tf2_msgs::TFMessage>()) {
         tf2_msgs::TFMessage c = *tf;
         for (auto& t : c.transforms) t.header.stamp = shifted(t.header.stamp);
         tf_pub.publish(c);
+        last_tf = c;
       } else if (const auto info = m.instantiate<sensor_msgs::CameraInfo>()) {
         sensor_msgs::CameraInfo c = *info;
         c.header.stamp = shifted(info->header.stamp);
@@ -668,13 +691,18 @@ void RosNode::check(const std::string& mode) {
   const std::lock_guard<std::mutex> lock(mu);
   const nlohmann::json node_rep = nlohmann::json::parse(std::ifstream(p("node/report.json")));
   EXPECT_EQ(node_rep["safety"]["fault"], "none") << node_rep.dump(1);
-  ASSERT_GE(tips.size(), 10u) << node_log;
+  // A tip for every frame deploy found one in (the node saw every frame), each stamped with its
+  // image's own stamp.
+  long deploy_tips = 0;
+  for (const auto& kv : rows) deploy_tips += kv.second[cf] == 1.0;
+  ASSERT_GE(deploy_tips, 10);
+  ASSERT_EQ(static_cast<long>(tips.size()), deploy_tips) << node_log;
   double worst = 0;
   int compared = 0;
   for (const geometry_msgs::PointStamped& t : tips) {
-    const double k = (t.header.stamp - now0).toSec() * kRate;
-    const int i = static_cast<int>(std::lround(k));
-    ASSERT_NEAR(k, i, 1e-3);  // the image's own stamp
+    const auto it = frame_of_stamp.find(t.header.stamp.toNSec());
+    ASSERT_NE(it, frame_of_stamp.end()) << "a tip stamped " << t.header.stamp << ": no such image";
+    const int i = it->second;
     ASSERT_GE(i, 0);
     ASSERT_LT(i, n);
     ASSERT_TRUE(rows.count(i)) << "frame " << i;
@@ -686,7 +714,7 @@ void RosNode::check(const std::string& mode) {
       std::cout << "frame " << i << " node " << t.point.x << "," << t.point.y << " deploy "
                 << row[cu] << "," << row[cv_] << "\n";
   }
-  EXPECT_GE(compared, 10);
+  EXPECT_EQ(compared, deploy_tips);
   EXPECT_LE(worst, 0.5);
   const control::SafetyLimits limits;
   double vmax = 0, wmax = 0;
