@@ -165,33 +165,31 @@ TEST(Deployment, SimulatedClockTakesEveryFrameOnePeriodLateAndRepeatsTheRunExact
   // The loop closes on the true tool point.
   const double e0 = a.ticks.front().err_px.norm(), e1 = a.ticks.back().err_px.norm();
   EXPECT_LT(e1, 0.05 * e0) << e0 << " -> " << e1;
-  // The same run again, tick for tick and frame for frame (only compute times differ).
-  ASSERT_EQ(log[1].ticks.size(), a.ticks.size());
-  for (std::size_t k = 0; k < a.ticks.size(); ++k) {
-    const runtime::TickRecord &x = a.ticks[k], &y = log[1].ticks[k];
-    ASSERT_EQ(x.t, y.t) << k;
-    ASSERT_EQ(x.frame, y.frame) << k;
-    ASSERT_EQ(x.age, y.age) << k;
-    ASSERT_EQ(x.meas_px, y.meas_px) << k;
-    ASSERT_EQ(x.meas_depth, y.meas_depth) << k;
-    ASSERT_EQ(x.req, y.req) << k;
-    ASSERT_EQ(x.cmd, y.cmd) << k;
-    ASSERT_EQ(x.T_base_ee, y.T_base_ee) << k;
-    ASSERT_EQ(x.q, y.q) << k;
-    ASSERT_EQ(x.err_px, y.err_px) << k;
-    ASSERT_EQ(x.events, y.events) << k;
-    ASSERT_EQ(x.safety_state, y.safety_state) << k;
-  }
-  ASSERT_EQ(log[1].frames.size(), a.frames.size());
-  for (std::size_t j = 0; j < a.frames.size(); ++j) {
-    const runtime::FrameStat &x = a.frames[j], &y = log[1].frames[j];
-    ASSERT_EQ(x.t_capture_s, y.t_capture_s) << j;
-    ASSERT_TRUE(x.tip_found) << j;  // the still tool is always in view
-    ASSERT_TRUE(y.tip_found) << j;
-    ASSERT_EQ(x.tip_u_px, y.tip_u_px) << j;
-    ASSERT_EQ(x.tip_v_px, y.tip_v_px) << j;
-    ASSERT_EQ(x.depth_m, y.depth_m) << j;
-  }
+  // The same run again, tick for tick and frame for frame: every column of both logs as deploy
+  // writes them, but the compute times (tick_us, the *_ms latencies).
+  auto same_rows = [](const std::vector<std::string>& cols, auto row_of, const auto& xs,
+                      const auto& ys) {
+    ASSERT_EQ(xs.size(), ys.size());
+    std::vector<double> x, y;
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      row_of(xs[k], x);
+      row_of(ys[k], y);
+      ASSERT_EQ(x.size(), cols.size());
+      for (std::size_t i = 0; i < cols.size(); ++i) {
+        if (cols[i] == "tick_us" || cols[i].find("_ms") != std::string::npos) continue;
+        ASSERT_TRUE(x[i] == y[i] || (std::isnan(x[i]) && std::isnan(y[i])))
+            << cols[i] << " at row " << k << ": " << x[i] << " vs " << y[i];
+      }
+    }
+  };
+  same_rows(
+      runtime::tick_log_columns(true),
+      [](const runtime::TickRecord& r, std::vector<double>& row) {
+        runtime::tick_log_row(r, true, row);
+      },
+      a.ticks, log[1].ticks);
+  same_rows(runtime::frame_log_columns(), runtime::frame_log_row, a.frames, log[1].frames);
+  for (const runtime::FrameStat& f : a.frames) ASSERT_TRUE(f.tip_found);  // the still tool
 }
 
 TEST(Deployment, MissingOrWrongRecordingIsAnErrorNamingIt) {
