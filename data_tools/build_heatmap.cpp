@@ -168,9 +168,15 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
                          (fit.peak_px.y + 0.5) / f.image_height};
     report["heatmap_size"] = {f.image_width, f.image_height};
     if (!o.truth_points.empty()) report["truth"] = against_truth(o, fit, f, hist);
+  }
+  // The heatmap first: a figure that cannot be drawn or written loses no work.
+  report["partial"] = f.partial;
+  report["out"] = o.out;
+  data::write_heatmap_file(o.out, f);
+  if (!f.partial) {
     // PNG over the representative frame, every tip position drawn at that frame's scale.
     const cv::Mat& rep = f.representative_rgb;
-    const cv::Size draw = rep.empty() ? fit.heatmap.size() : rep.size();
+    const cv::Size draw = rep.empty() ? f.heatmap.size() : rep.size();
     std::vector<cv::Point2d> pts;
     std::vector<bool> bridged;
     for (int i = 0; i < f.tip_points.rows; ++i) {
@@ -183,16 +189,13 @@ json finish(const Options& o, data::HeatmapFile& f, json report) {
     const double sx = double(draw.width) / f.image_width, sy = double(draw.height) / f.image_height;
     for (const auto& p : o.truth_points) legend.truth_px.emplace_back(p.x * sx, p.y * sy);
     legend.truth = "annotated tips (" + fs::path(o.truth).filename().string() + ")";
-    const cv::Mat overlay = planning::render_figure(fit.heatmap, rep, pts, bridged, legend);
+    const cv::Mat overlay = planning::render_figure(f.heatmap, rep, pts, bridged, legend);
     cv::Mat bgr;
     cv::cvtColor(overlay, bgr, cv::COLOR_RGB2BGR);
     const std::string png = o.png.empty() ? with_extension(o.out, ".png") : o.png;
     if (!cv::imwrite(png, bgr)) throw std::runtime_error(png + ": cannot write PNG");
     report["png"] = png;
   }
-  report["partial"] = f.partial;
-  report["out"] = o.out;
-  data::write_heatmap_file(o.out, f);
   std::ofstream js(stats_path);
   if (!js) throw std::runtime_error(stats_path + ": cannot write");
   js << report.dump(2) << "\n";

@@ -9,7 +9,7 @@
 # The HDF5 seeds are the smallest files these writers make (HDF5's own structure is most of it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BIN=${BUILD_DIR:-build}/bin
+BIN=$(realpath "${BUILD_DIR:-build}/bin")
 OUT=fuzz/corpus
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
@@ -107,10 +107,12 @@ grep -v '^image_size' "$OUT/calibration_yaml/calib.yaml" > "$TMP/calib.yaml"
 "$BIN/synth_phantom" sequences --out "$TMP/synth.h5" --num-sequences 1 --frames 2 --width 32 \
   --height 32 >/dev/null
 cp "$TMP/synth.h5" "$OUT/sequence_h5/synth_32x32_labels.h5"
-"$BIN/build_heatmap" --seg-model weights/seg_phantom.pt --inputs "$TMP/synth.h5" \
-  --out "$TMP/hm.h5" --size 16x16 --bins 8 >/dev/null
-"$BIN/build_heatmap" --seg-model weights/seg_phantom.pt --inputs "$TMP/synth.h5" \
-  --out "$TMP/hm_partial.h5" --partial --bins 8 >/dev/null
+# Run from $TMP: a heatmap records its sources as given, and a seed keeps no machine path.
+REPO=$PWD
+(cd "$TMP" && "$BIN/build_heatmap" --seg-model "$REPO/weights/seg_phantom.pt" \
+  --inputs synth.h5 --out hm.h5 --size 16x16 --bins 8 >/dev/null)
+(cd "$TMP" && "$BIN/build_heatmap" --seg-model "$REPO/weights/seg_phantom.pt" \
+  --inputs synth.h5 --out hm_partial.h5 --partial --bins 8 >/dev/null)
 cp "$TMP/hm.h5" "$OUT/heatmap_h5/heatmap_16x16.h5"
 cp "$TMP/hm_partial.h5" "$OUT/heatmap_h5/partial.h5"
 du -ab "$OUT" | sort -k2

@@ -9,6 +9,8 @@
 #    --contact-sheet, --video, --png, --stats, or mkdir -p), or be declared in the block by a
 #    comment line the reader sees: `# yours: PATH ...` (the reader's own data) or
 #    `# writes: PATH ...` (what a script in the block writes, e.g. under runs/).
+#  - no committed file, text or binary, holds an absolute machine path (below tmp, home, work,
+#    root or Users at the file system's root): cards, seeds and figures record relative paths.
 # It is a light check: it does not run the commands. One line per problem; exit 1 if any.
 #   scripts/check_docs.sh
 set -euo pipefail
@@ -147,9 +149,28 @@ for doc in docs:
                                         "(declare it with '# yours: PATH' or '# writes: PATH')")
                 prev = w
 
+# 3. Absolute machine paths, in every file git tracks (every file, outside a git checkout).
+import subprocess
+try:
+    top = subprocess.run(["git", "rev-parse", "--show-toplevel"], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    tracked = subprocess.run(["git", "ls-files", "-z"], capture_output=True, text=True,
+                             check=True).stdout.split("\0") if os.path.samefile(top, root) else None
+except (OSError, subprocess.CalledProcessError):
+    tracked = None
+if tracked is None:
+    tracked = [rel(os.path.join(d, f)) for d, _, fs in os.walk(root) for f in fs]
+machine_path = re.compile(rb"(?<![\w.~-])/(?:tmp|home|work|root|Users)/[\w.+-]*")
+for f in sorted(t for t in tracked if t and os.path.isfile(t)):
+    with open(f, "rb") as fh:
+        m = machine_path.search(fh.read())
+    if m:
+        problems.append(f"{f}: holds an absolute machine path ({m.group().decode(errors='replace')}); "
+                        "record a repository-relative one")
+
 for p in problems:
     print("check_docs: " + p)
 if problems:
     sys.exit(1)
-print(f"check_docs: {len(docs)} documents: links and commands OK")
+print(f"check_docs: {len(docs)} documents: links and commands OK; {len(tracked)} files: no machine path")
 EOF

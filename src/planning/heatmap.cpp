@@ -217,7 +217,25 @@ cv::Mat render_overlay(const cv::Mat& heatmap, const cv::Mat& rgb,
 cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
                       const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
                       const FigureLegend& legend) {
-  const cv::Mat frame = render_overlay(heatmap, rgb, tips_px, bridged);
+  // A small frame is drawn enlarged by a whole factor, so that the legend fits beside the scale
+  // and the marks stay readable (a pixel's centre p lands on (p + 0.5) k - 0.5).
+  const int frame_w = rgb.empty() ? heatmap.cols : rgb.cols;
+  const int k =
+      frame_w > 0 && frame_w < kMinFigureWidth ? (kMinFigureWidth + frame_w - 1) / frame_w : 1;
+  auto enlarge = [k](cv::Point2d p) {
+    return cv::Point2d((p.x + 0.5) * k - 0.5, (p.y + 0.5) * k - 0.5);
+  };
+  cv::Mat shown = rgb;
+  std::vector<cv::Point2d> tips = tips_px, truth = legend.truth_px;
+  if (k > 1) {
+    if (!rgb.empty())
+      cv::resize(rgb, shown, {}, k, k, cv::INTER_NEAREST);
+    else
+      shown = cv::Mat(heatmap.rows * k, heatmap.cols * k, CV_8UC3, cv::Scalar::all(0));
+    for (cv::Point2d& p : tips) p = enlarge(p);
+    for (cv::Point2d& p : truth) p = enlarge(p);
+  }
+  const cv::Mat frame = render_overlay(heatmap, shown, tips, bridged);
   const int w = frame.cols;
   const int font = cv::FONT_HERSHEY_SIMPLEX;
   const double fs = std::clamp(w / 1500.0, 0.3, 1.0);
@@ -236,7 +254,7 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
   cv::Mat out(frame.rows + 3 * line + pad, w, CV_8UC3, cv::Scalar(30, 30, 30));
   frame.copyTo(out(cv::Rect(0, 0, w, frame.rows)));
   cv::Mat image = out(cv::Rect(0, 0, w, frame.rows));
-  for (const cv::Point2d& p : legend.truth_px) cross(image, cv::Point(cvRound(p.x), cvRound(p.y)));
+  for (const cv::Point2d& p : truth) cross(image, cv::Point(cvRound(p.x), cvRound(p.y)));
 
   // The colour scale: the map's own colours, 0 to 1, the contour levels ticked.
   const int y0 = frame.rows + pad, bar_w = std::max(64, w / 3), bar_h = line / 2;

@@ -267,6 +267,31 @@ TEST_F(BuildHeatmap, ImageFoldersAndHdf5SequencesToo) {
   EXPECT_EQ(f.heatmap.size(), cv::Size(160, 120));
 }
 
+// Frames far narrower than the figure's legend (a 40x30 folder): the heatmap at their size and a
+// figure enlarged so the legend fits (it once failed in drawing, after every frame was read, and
+// the heatmap was not written).
+TEST_F(BuildHeatmap, TinyFramesGiveTheHeatmapAndAnEnlargedFigure) {
+  const fs::path folder = dir_ / "tiny";
+  fs::create_directories(folder);
+  for (int i = 0; i < 4; ++i) {
+    cv::Mat bgr(30, 40, CV_8UC3, cv::Scalar(120, 110, 100));
+    cv::circle(bgr, {10 + 5 * i, 12}, 3, cv::Scalar(20, 20, 235), cv::FILLED);
+    ASSERT_TRUE(cv::imwrite((folder / ("f" + std::to_string(i) + ".png")).string(), bgr));
+  }
+  std::string err;
+  ASSERT_EQ(
+      tool("--seg-model " + model_ + " --inputs " + folder.string() + " --out " + path("tiny.h5"),
+           &err),
+      0)
+      << err;
+  const data::HeatmapFile f = data::read_heatmap_file(path("tiny.h5"));
+  EXPECT_EQ(f.stats.detections, 4);
+  EXPECT_EQ(f.heatmap.size(), cv::Size(40, 30));
+  const cv::Mat png = cv::imread(path("tiny.png"));
+  ASSERT_FALSE(png.empty());
+  EXPECT_EQ(png.cols, 40 * ((planning::kMinFigureWidth + 39) / 40));
+}
+
 TEST_F(BuildHeatmap, EveryNSubsamples) {
   ASSERT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
                  " --every 4 --max-jump 0 --out " + path("every4.h5")),

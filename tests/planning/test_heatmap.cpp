@@ -157,3 +157,40 @@ TEST(Heatmap, FigureAddsALegendBelowTheFrameAndMarksAnnotatedPositions) {
   EXPECT_EQ(cv::norm(marked(far_away), fig(far_away), cv::NORM_INF), 0.0);
   EXPECT_THROW(render_figure(cv::Mat(), rgb, tips, bridged, legend), std::invalid_argument);
 }
+
+// A frame too narrow for the legend (a 32-px sequence, say) is drawn enlarged by a whole factor:
+// the figure's frame part is the overlay of the enlarged frame, marks moved with its pixels.
+TEST(Heatmap, FigureOfASmallFrameIsEnlargedByAWholeFactor) {
+  cv::Mat hm(16, 16, CV_32FC1);
+  for (int r = 0; r < hm.rows; ++r)
+    for (int c = 0; c < hm.cols; ++c)
+      hm.at<float>(r, c) = std::exp(-(std::pow(c - 10.0, 2) + std::pow(r - 5.0, 2)) / 8.0f);
+  cv::Mat rgb(24, 40, CV_8UC3, cv::Scalar(90, 60, 50));
+  rgb.at<cv::Vec3b>(3, 7) = cv::Vec3b(255, 0, 0);
+  const std::vector<cv::Point2d> tips{{20, 12}};
+  const std::vector<bool> bridged{false};
+  FigureLegend legend;
+  legend.tips = "1 tip: test";
+  legend.truth_px = {{4, 4}};
+  const int k = (kMinFigureWidth + rgb.cols - 1) / rgb.cols;  // 12
+  const cv::Mat fig = render_figure(hm, rgb, tips, bridged, legend);
+  ASSERT_EQ(fig.cols, k * rgb.cols);
+  ASSERT_GE(fig.cols, kMinFigureWidth);
+  ASSERT_GT(fig.rows, k * rgb.rows);
+  cv::Mat big;
+  cv::resize(rgb, big, {}, k, k, cv::INTER_NEAREST);
+  const cv::Point2d tip_big((20 + 0.5) * k - 0.5, (12 + 0.5) * k - 0.5);
+  const cv::Mat plain = render_overlay(hm, big, {tip_big}, bridged);
+  const cv::Mat top = fig(cv::Rect(0, 0, big.cols, big.rows));
+  // Away from the annotated position's marker, the frame part is exactly that overlay ...
+  const cv::Rect away(big.cols / 2, 0, big.cols / 2, big.rows);
+  EXPECT_EQ(cv::norm(top(away), plain(away), cv::NORM_INF), 0.0);
+  // ... and the marker sits on the enlarged position of (4, 4).
+  const cv::Point truth_big(cvRound(4.5 * k - 0.5), cvRound(4.5 * k - 0.5));
+  EXPECT_GT(cv::norm(top(cv::Rect(truth_big.x - 8, truth_big.y - 8, 17, 17)),
+                     plain(cv::Rect(truth_big.x - 8, truth_big.y - 8, 17, 17)), cv::NORM_INF),
+            0.0);
+  // Frames at least kMinFigureWidth wide keep their size (the test above: 640 px).
+  EXPECT_EQ(render_figure(hm, cv::Mat(30, kMinFigureWidth, CV_8UC3), {}, {}, legend).cols,
+            kMinFigureWidth);
+}

@@ -96,6 +96,10 @@ struct FigureLegend {
 /// colour scale (density, 1 = peak) with the contour levels, the peak marker, the dots (filled:
 /// segmenter, hollow: tracker, counted) and the annotated positions. Returns RGB, the frame's
 /// width and taller than it by the strip; the frame part is render_overlay's but for the markers.
+/// A frame narrower than kMinFigureWidth is drawn enlarged k = ceil(kMinFigureWidth / width)
+/// times (nearest neighbour; tip and annotated positions scaled with it): the figure is then k
+/// times the frame's width, its frame part render_overlay's of the enlarged frame.
+constexpr int kMinFigureWidth = 480;
 cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
                       const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
                       const FigureLegend& legend);
