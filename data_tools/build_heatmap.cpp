@@ -42,8 +42,9 @@ struct Options {
   std::string model, out, device = "cpu", size, tip_mode = "largest", png, stats, truth,
                           instruments = "tracked";
   std::vector<std::string> inputs, merge;
-  int every = 1, bins = 256, threads = 1, max_frames = 0;
+  int every = 1, bins = 256, threads = 1, max_frames = 0, field_stop_frames = 0;
   bool partial = false;
+  double min_edge_distance = 0.0;
   planning::KdeOptions kde;
   planning::TipTrackOptions track;
   std::vector<data::FramePoint> truth_points;  ///< read from `truth` before any work
@@ -244,6 +245,19 @@ std::vector<planning::TipDetection> component_centroids(const cv::Mat& mask, int
   return out;
 }
 
+// The field stop of one input, fitted on its first `frames` frames (nullopt: none visible).
+std::optional<planning::FieldStop> fit_field_stop(const std::string& input, int frames) {
+  const auto src = data::open_recording(input);
+  std::vector<cv::Mat> first;
+  data::SourceFrame f;
+  while (static_cast<int>(first.size()) < frames && src->grab({}, f)) {
+    if (!first.empty() && f.rgb.size() != first.front().size()) break;  // one size per fit
+    first.push_back(f.rgb.clone());
+  }
+  if (first.empty()) return std::nullopt;
+  return planning::detect_field_stop(first);
+}
+
 int run_build(const Options& o) {
   if (o.every < 1) throw std::invalid_argument("--every must be >= 1");
   if (o.bins < 2 || o.bins > 4096) throw std::invalid_argument("--bins must be in [2, 4096]");
@@ -281,6 +295,12 @@ int run_build(const Options& o) {
   for (size_t k = 0; k < sources.size(); ++k) {
     data::FrameSource& src = *sources[k];
     planning::TipTracker tracker(track);
+    // The video's circular field stop, fitted on its first frames (a second pass over them).
+    std::optional<planning::FieldStop> stop;
+    if (o.field_stop_frames > 0 && track.rule == planning::TipRule::kDistal) {
+      stop = fit_field_stop(o.inputs[k], o.field_stop_frames);
+      tracker.set_field_stop(stop);
+    }
     data::HeatmapStats s;
     data::SourceFrame frame;
     const cv::Mat& rgb = frame.rgb;
@@ -307,8 +327,9 @@ int run_build(const Options& o) {
       const cv::Mat mask = seg.predict_mask(rgb);
       if (all) {  // every instrument's tip, no tracking
         const int min_area = static_cast<int>(std::ceil(track.min_area_frac * rgb.total()));
+        const double edge_px = o.min_edge_distance * std::hypot(rgb.cols, rgb.rows);
         const auto tips = track.rule == planning::TipRule::kDistal
-                              ? planning::distal_tip_points(mask, min_area)
+                              ? planning::distal_tip_points(mask, min_area, stop, edge_px)
                               : component_centroids(mask, min_area);
         int used = 0;
         for (const auto& t : tips) {
@@ -360,6 +381,12 @@ int run_build(const Options& o) {
     json j = stats_json(s);
     j["input"] = o.inputs[k];
     j["image_size"] = {size0.width, size0.height};
+    if (stop)
+      j["field_stop"] = {{"centre_px", {stop->centre_px.x, stop->centre_px.y}},
+                         {"radius_px", stop->radius_px},
+                         {"rms_px", stop->rms_px}};
+    else if (o.field_stop_frames > 0)
+      j["field_stop"] = nullptr;  // none found: the image border
     per_input.push_back(j);
   }
   prog.finish();
@@ -411,6 +438,16 @@ void add_options(CLI::App& app, Options& o) {
         "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
         "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
         "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)"}});
+  app.add_option("--field-stop", o.field_stop_frames,
+                 "with --tip-mode distal: fit each input's circular field stop on its first N "
+                 "frames and measure where instruments enter from it (and from the image border "
+                 "where it leaves the frame); 0 = from the image border")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--min-edge-distance", o.min_edge_distance,
+                 "with --instruments all and --tip-mode distal: drop a tip closer than this to "
+                 "the edge of the view [fraction of the image diagonal] (an instrument's end on "
+                 "the edge is where it leaves the view, not its tip); 0 = keep every tip")
+      ->check(CLI::Range(0.0, 0.5));
   app.add_option("--instruments", o.instruments,
                  "tracked: one tip per frame, the tracked instrument's, as deploy follows it | "
                  "all: every instrument's tip in every frame (no tracking; with distal, merged "

@@ -159,7 +159,8 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
 }
 
 std::vector<TipDetection> distal_tip_points(const cv::Mat& mask, int min_area_px,
-                                            const std::optional<FieldStop>& stop) {
+                                            const std::optional<FieldStop>& stop,
+                                            double min_edge_distance_px) {
   check_mask(mask, "distal_tip_points");
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(mask != 0, labels, stats, centroids, 8, CV_32S);
@@ -167,7 +168,10 @@ std::vector<TipDetection> distal_tip_points(const cv::Mat& mask, int min_area_px
   for (int i = 1; i < n; ++i) {
     if (stats.at<int>(i, cv::CC_STAT_AREA) < min_area_px) continue;
     for (const EntryPart& p : entry_parts(labels, stats, i, stop))
-      if (p.area_px >= min_area_px) tips.push_back({p.tip, p.area_px});
+      if (p.area_px >= min_area_px &&
+          (min_edge_distance_px <= 0.0 ||
+           distance_to_view_edge(p.tip, mask.size(), stop) >= min_edge_distance_px))
+        tips.push_back({p.tip, p.area_px});
   }
   std::sort(tips.begin(), tips.end(),
             [](const TipDetection& a, const TipDetection& b) { return a.area_px > b.area_px; });

@@ -292,6 +292,51 @@ TEST_F(BuildHeatmap, TinyFramesGiveTheHeatmapAndAnEnlargedFigure) {
   EXPECT_EQ(png.cols, 40 * ((planning::kMinFigureWidth + 39) / 40));
 }
 
+// --field-stop N fits each input's circular field stop on its first N frames and reports it; the
+// distal tips of every instrument are then measured from the circle, and --min-edge-distance drops
+// an end on the edge of the view (a red speck against the circle's rim here).
+TEST_F(BuildHeatmap, FieldStopIsFittedPerInputAndEndsOnTheViewEdgeAreDropped) {
+  const fs::path folder = dir_ / "scope";
+  fs::create_directories(folder);
+  const cv::Size size(320, 240);
+  const cv::Point centre(160, 120);
+  const int radius = 130;  // cut by the top and bottom of the frame
+  for (int i = 0; i < 6; ++i) {
+    cv::Mat bgr(size, CV_8UC3);
+    cv::randu(bgr, cv::Scalar(60, 70, 130), cv::Scalar(110, 120, 190));
+    cv::line(bgr, {0, 150}, {120 + 4 * i, 130}, cv::Scalar(20, 20, 235), 9);  // the instrument
+    cv::circle(bgr, {centre.x + radius - 6, centre.y}, 5, cv::Scalar(20, 20, 235), cv::FILLED);
+    cv::Mat outside(size, CV_8UC1, cv::Scalar(255));
+    cv::circle(outside, centre, radius, cv::Scalar(0), cv::FILLED);
+    bgr.setTo(cv::Scalar(4, 4, 4), outside);
+    ASSERT_TRUE(cv::imwrite((folder / ("f" + std::to_string(i) + ".png")).string(), bgr));
+  }
+  const std::string base = "--seg-model " + model_ + " --inputs " + folder.string() +
+                           " --tip-mode distal --instruments all --min-area-frac 0.0002 ";
+  std::string err;
+  ASSERT_EQ(tool(base + "--field-stop 4 --min-edge-distance 0.03 --out " + path("scope.h5"), &err),
+            0)
+      << err;
+  const auto js = nlohmann::json::parse(std::ifstream(path("scope.json")));
+  const auto& stop = js["inputs"][0]["field_stop"];
+  ASSERT_TRUE(stop.is_object()) << js.dump(1);
+  EXPECT_NEAR(stop["radius_px"].get<double>(), radius, 3.0);
+  EXPECT_NEAR(stop["centre_px"][0].get<double>(), centre.x, 3.0);
+  EXPECT_NEAR(stop["centre_px"][1].get<double>(), centre.y, 3.0);
+  // One tip a frame, the instrument's: its end, well inside the view.
+  const data::HeatmapFile f = data::read_heatmap_file(path("scope.h5"));
+  ASSERT_EQ(f.tip_points.rows, 6);
+  for (int r = 0; r < f.tip_points.rows; ++r)
+    EXPECT_LT(f.tip_points.at<double>(r, 0) * size.width, 160.0) << "row " << r;
+  // Without the margin the speck at the rim gives a second "tip" in every frame; without
+  // --field-stop nothing is fitted.
+  ASSERT_EQ(tool(base + "--field-stop 4 --out " + path("scope_all.h5")), 0);
+  EXPECT_EQ(data::read_heatmap_file(path("scope_all.h5")).tip_points.rows, 12);
+  ASSERT_EQ(tool(base + "--out " + path("scope_border.h5")), 0);
+  const auto js0 = nlohmann::json::parse(std::ifstream(path("scope_border.json")));
+  EXPECT_FALSE(js0["inputs"][0].contains("field_stop"));
+}
+
 TEST_F(BuildHeatmap, EveryNSubsamples) {
   ASSERT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
                  " --every 4 --max-jump 0 --out " + path("every4.h5")),

@@ -117,6 +117,30 @@ TEST(FieldStop, DistalTipIsMeasuredFromTheCircle) {
   EXPECT_GT(cv::norm(t.update_mask(frames[0], mask).px - tip), 150.0);
 }
 
+// Every instrument's tip with a minimal distance to the view's edge: an instrument entering at the
+// left keeps its tip; a speck against the top border and one against the circle (their far ends
+// on the edge: no instrument ends there) give none. Measured from the circle where there is one.
+TEST(FieldStop, TipsOnTheEdgeOfTheViewAreDropped) {
+  const cv::Size size(640, 360);
+  const FieldStop stop{{320, 180}, 290, 0, 0, 0};
+  cv::Mat mask = cv::Mat::zeros(size, CV_8UC1), inside = mask.clone();
+  cv::line(mask, {0, 200}, {300, 220}, cv::Scalar(1), 14);     // the instrument
+  cv::rectangle(mask, {400, 0}, {440, 9}, cv::Scalar(1), -1);  // a speck at the top border
+  cv::circle(mask, {604, 180}, 5, cv::Scalar(1), -1);          // a speck at the circle's rim
+  cv::circle(inside, {320, 180}, 290, cv::Scalar(1), -1);
+  mask &= inside;
+  const int min_area = 40;
+  const auto all = distal_tip_points(mask, min_area, stop);
+  ASSERT_EQ(all.size(), 3u);  // without the margin each gives a "tip"
+  const auto kept = distal_tip_points(mask, min_area, stop, 15.0);
+  ASSERT_EQ(kept.size(), 1u);
+  EXPECT_LT(cv::norm(kept[0].px - cv::Point2d(300, 220)), 10.0) << kept[0].px;
+  // The margin is measured to the edge of the view: against the image border alone, the speck at
+  // the rim lies 30 px inside the image and counts as a tip.
+  EXPECT_EQ(distal_tip_points(mask, min_area, std::nullopt, 15.0).size(), 2u);
+  EXPECT_EQ(distal_tip_points(mask, min_area, stop, 0.0).size(), 3u);  // 0 = keep every tip
+}
+
 // What it does on the shared real frames: the field stop of CholecSeg8k video01 (20 frames) and
 // of video3.mp4 (its first 25 frames), and where the two distal rules differ on video01's
 // ground-truth instrument masks. Skips when the data folder is absent.

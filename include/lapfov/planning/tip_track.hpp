@@ -92,7 +92,8 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
 /// `min_area_px` pixels gives its farthest pixel (area_px: the part's). Two instruments whose
 /// masks merge where they cross give two tips. Sorted by area, largest first.
 std::vector<TipDetection> distal_tip_points(const cv::Mat& mask, int min_area_px,
-                                            const std::optional<FieldStop>& stop = std::nullopt);
+                                            const std::optional<FieldStop>& stop = std::nullopt,
+                                            double min_edge_distance_px = 0.0);
 
 class TipTracker {
  public:
