@@ -481,6 +481,15 @@ void add_options(CLI::App& app, Options& o) {
 
 int run(const Options& opt) {
   Options o = opt;
+  // Every option checked before any work: a typo must not cost a pass over the videos.
+  if (!o.size.empty()) (void)parse_size(o.size);
+  if (o.partial && !o.truth.empty())
+    throw std::invalid_argument(
+        "--truth-points scores the finished heatmap: not with --partial (give it to --merge)");
+  if (o.field_stop_frames > 0 && o.tip_mode != "distal")
+    throw std::invalid_argument("--field-stop is for --tip-mode distal");
+  if (o.min_edge_distance > 0.0 && (o.tip_mode != "distal" || o.instruments != "all"))
+    throw std::invalid_argument("--min-edge-distance is for --tip-mode distal --instruments all");
   if (!o.truth.empty()) {
     if (!o.size.empty())
       throw std::invalid_argument("--truth-points are pixels of the frames: not with --size");

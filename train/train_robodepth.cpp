@@ -52,8 +52,9 @@ void add_training_options(CLI::App& app, Options& opt) {
   // --height/--width: the former names of --input-height/--input-width (train_seg's).
   lapfov::app::add_option_rows(
       app,
-      {{"--input-height,--height", &o.height, "network input height [px], multiple of 32"},
-       {"--input-width,--width", &o.width, "network input width [px], multiple of 32"},
+      {{"--input-height,--height", &o.height,
+        "network input height [px], multiple of 32, at least 64"},
+       {"--input-width,--width", &o.width, "network input width [px], multiple of 32, at least 64"},
        {"--epochs", &o.epochs, "epochs"},
        {"--batch-size", &o.batch_size, "pairs per step (each gives 2 target views)"},
        {"--lr", &o.learning_rate, "Adam learning rate (betas 0.9, 0.999)"},

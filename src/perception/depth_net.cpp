@@ -10,6 +10,13 @@ namespace lapfov::perception {
 
 namespace nn = torch::nn;
 
+void DepthNetOptions::check_input_size(int width, int height, const char* what) {
+  if (width < kMinSide || height < kMinSide || width % kStride || height % kStride)
+    throw std::invalid_argument(std::string(what) + " must be multiples of " +
+                                std::to_string(kStride) + ", at least " + std::to_string(kMinSide) +
+                                ", got " + std::to_string(width) + "x" + std::to_string(height));
+}
+
 void DepthNetOptions::validate() const {
   if (!(width_mult > 0.0) || width_mult > 4.0)
     throw std::invalid_argument("DepthNetOptions.width_mult must be in (0, 4], got " +
@@ -151,9 +158,7 @@ torch::Tensor DepthNetImpl::forward_depth(const torch::Tensor& rgb01) {
 }
 
 void export_depth_torchscript(DepthNet& net, int height, int width, const std::string& path) {
-  if (height % DepthNetOptions::kStride != 0 || width % DepthNetOptions::kStride != 0)
-    throw std::invalid_argument("export_depth_torchscript: height and width must be multiples of " +
-                                std::to_string(DepthNetOptions::kStride));
+  DepthNetOptions::check_input_size(width, height, "export_depth_torchscript: height and width");
   const bool was_training = net->is_training();
   net->eval();
   const auto example = torch::rand({1, 3, height, width});

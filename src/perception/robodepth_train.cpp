@@ -56,10 +56,7 @@ void RoboDepthLossOptions::validate() const {
 void RoboDepthTrainOptions::validate() const {
   net.validate();
   loss.validate();
-  if (height <= 0 || width <= 0 || height % DepthNetOptions::kStride ||
-      width % DepthNetOptions::kStride)
-    throw std::invalid_argument("height and width must be positive multiples of 32, got " +
-                                std::to_string(width) + "x" + std::to_string(height));
+  DepthNetOptions::check_input_size(width, height, "height and width");
   if (epochs < 1) throw std::invalid_argument("epochs must be >= 1");
   if (batch_size < 1) throw std::invalid_argument("batch_size must be >= 1");
   if (!(learning_rate > 0.0)) throw std::invalid_argument("learning_rate must be > 0");

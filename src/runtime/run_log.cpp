@@ -24,9 +24,12 @@ void record_control_period(const control::ControlModel& model, const control::Co
   r.t = t_s;
   r.T_base_ee = T_base_ee;
   r.T_base_cam = out.T_base_cam;
-  r.meas_px = m.tip_px;
-  r.meas_depth = m.tip_depth_m;
-  r.age = std::isfinite(m.age_s) ? m.age_s : 1e9;
+  // Never measured (TipMeasurement::none's placeholder tip and depth): no measured value, so that
+  // no error, depth or convergence is reported from it.
+  const bool measured = std::isfinite(m.age_s);
+  r.meas_px = measured ? m.tip_px : Vec2(NAN, NAN);
+  r.meas_depth = measured ? m.tip_depth_m : NAN;
+  r.age = measured ? m.age_s : 1e9;
   r.target_px = m.target_px;
   r.target_depth = m.target_depth_m;
   r.cmd = out.safety.twist_base_ee;

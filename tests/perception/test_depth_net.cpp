@@ -260,5 +260,30 @@ TEST(DepthNet, ExportRejectsSizesNotMultipleOf32) {
                std::invalid_argument);
 }
 
+// 32 is a multiple of 32 but too small: the 1/32 features are 1 px, which the decoder's reflection
+// padding cannot pad (LibTorch failed with a stack trace in the first forward). The smallest side
+// that runs, 64, does.
+TEST(DepthNet, SidesBelow64AreRefusedAndTheSmallestAllowedRuns) {
+  RoboDepthTrainOptions t;
+  t.width = 64;
+  t.height = 32;
+  try {
+    t.validate();
+    FAIL() << "32 px accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 64, got 64x32"), std::string::npos) << e.what();
+  }
+  t.height = 64;
+  EXPECT_NO_THROW(t.validate());
+  DepthNet net(small_options());
+  net->eval();
+  torch::NoGradGuard no_grad;
+  EXPECT_EQ(net->forward_depth(torch::rand({1, 3, 64, 64})).sizes(),
+            torch::IntArrayRef({1, 1, 64, 64}));
+  EXPECT_THROW(export_depth_torchscript(
+                   net, 32, 64, (std::filesystem::temp_directory_path() / "never.pt").string()),
+               std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace lapfov::perception

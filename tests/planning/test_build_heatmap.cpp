@@ -410,3 +410,25 @@ TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
   EXPECT_NE(err.find("no such folder " + nowhere), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(nowhere));
 }
+
+// Options that cannot work are refused before any input is opened (the input here does not even
+// exist): a bad --size once failed after every frame had been segmented.
+TEST_F(BuildHeatmap, BadOptionsFailBeforeAnyInputIsOpened) {
+  const std::string run =
+      "--seg-model " + model_ + " --inputs " + path("missing.mp4") + " --out " + path("x.h5") + " ";
+  const std::pair<std::string, std::string> cases[] = {
+      {"--size 64", "--size must be WIDTHxHEIGHT"},
+      {"--partial --truth-points " + path("t.csv"), "not with --partial"},
+      {"--field-stop 10", "--field-stop is for --tip-mode distal"},
+      {"--tip-mode distal --min-edge-distance 0.02",
+       "--min-edge-distance is for --tip-mode distal --instruments all"}};
+  for (const auto& [args, message] : cases) {
+    std::string err;
+    EXPECT_EQ(tool(run + args, &err), 2) << args;
+    EXPECT_NE(err.find(message), std::string::npos) << args << ": " << err;
+    EXPECT_EQ(err.find("missing.mp4"), std::string::npos) << args << ": " << err;
+  }
+  std::string err;
+  EXPECT_EQ(tool("--merge " + path("missing.h5") + " --size 64 --out " + path("x.h5"), &err), 2);
+  EXPECT_NE(err.find("--size must be WIDTHxHEIGHT"), std::string::npos) << err;
+}

@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "control/servo_fixture.hpp"
 #include "lapfov/control/safety.hpp"
 #include "lapfov/runtime/run_log.hpp"
 
@@ -105,4 +106,42 @@ TEST(RunLog, TickRowMatchesItsColumns) {
       EXPECT_EQ(at("frame"), 7.0);
     }
   }
+}
+
+// Ticks before any measurement (TipMeasurement::none: its tip at the image centre, 0.1 m deep, as
+// a placeholder) log no measured tip and, with no ground truth, no error: a run in which nothing
+// was ever measured reports n/a, not a converged 0 px at the target depth.
+TEST(RunLog, NeverMeasuredTicksReportNoErrorNoDepthAndNoConvergence) {
+  using namespace lapfov::control;
+  lapfov::control::testing::PeriodFixture f;
+  const TipMeasurement none = TipMeasurement::none(f.s.model.camera);
+  const Vec3 no_truth = Vec3::Constant(NAN);
+  std::vector<TickRecord> log;
+  ConvergenceTracker conv(1.0, 5.0, 0.08, 0.12);
+  ControlData data{SafetyLimits{}};
+  for (int k = 0; k < 10; ++k) {
+    const ControlOutput out = control_period(f.model, data, f.state, none);
+    TickRecord r;
+    record_control_period(f.model, out, data, none, 0.008 * k, f.state.q_rad, f.state.T_base_ee,
+                          no_truth, r);
+    EXPECT_FALSE(r.meas_px.allFinite());
+    EXPECT_TRUE(std::isnan(r.meas_depth));
+    EXPECT_FALSE(r.err_px.allFinite());
+    EXPECT_TRUE(std::isnan(r.check_depth()));
+    conv.push(r.t, r.err_px.norm(), r.check_depth(), r.rcm);
+    log.push_back(r);
+  }
+  const nlohmann::json s = loop_summary_json(log, conv);
+  for (const char* key : {"final_error_px", "final_measured_error_px", "final_depth_m",
+                          "time_to_converge_s", "segments_worst_final_error_px"})
+    EXPECT_TRUE(s[key].is_null()) << key << ": " << s[key];
+  EXPECT_FALSE(conv.all_converged());
+  // A measured tick logs its measurement and the error from it.
+  const ControlOutput out = control_period(f.model, data, f.state, f.m);
+  TickRecord r;
+  record_control_period(f.model, out, data, f.m, 0.1, f.state.q_rad, f.state.T_base_ee, no_truth,
+                        r);
+  EXPECT_EQ(r.meas_px, f.m.tip_px);
+  EXPECT_EQ(r.meas_depth, f.m.tip_depth_m);
+  EXPECT_NEAR((r.err_px - (f.m.tip_px - f.m.target_px)).norm(), 0.0, 1e-12);
 }

@@ -14,6 +14,11 @@ struct DepthNetOptions {
   double init_depth_m = 0.1;
   static constexpr int kNumScales = 4;
   static constexpr int kStride = 32;  ///< input H and W must be multiples of this
+  /// ... and at least this: the deepest features (1/32) must be 2 px a side for the decoder's
+  /// reflection padding.
+  static constexpr int kMinSide = 2 * kStride;
+  /// Throws std::invalid_argument ("WHAT must be multiples of 32, at least 64, got WxH").
+  static void check_input_size(int width, int height, const char* what);
 
   /// Throws std::invalid_argument naming the offending field.
   void validate() const;

@@ -48,7 +48,7 @@ struct RoboDepthLossOptions {
 struct RoboDepthTrainOptions {
   DepthNetOptions net;
   RoboDepthLossOptions loss;
-  int height = 256, width = 320;  ///< network input size [px], multiples of 32
+  int height = 256, width = 320;  ///< network input size [px], multiples of 32, at least 64
   int epochs = 30;
   int batch_size = 12;  ///< images per step; each pair gives 2 (both directions)
   double learning_rate = 1e-4;
