@@ -136,8 +136,11 @@ int run(const Options& o) {
               << ": arm at rest, logs and report in " << o.out_dir << "\n";
     return 128 + log.stop_request;  // 130 / 143, as the shell reports a signal
   }
-  if (!log.failure.empty())
-    throw std::runtime_error(log.failure + " (arm stopped; logs and report in " + o.out_dir + ")");
+  if (!log.failure.empty()) {
+    const std::string what = log.failure + " (arm stopped; logs and report in " + o.out_dir + ")";
+    if (log.failure_is_bad_input) throw std::invalid_argument(what);  // exit 2
+    throw std::runtime_error(what);                                   // exit 1
+  }
   return 0;
 }
 

@@ -97,14 +97,17 @@ void DeployConfig::validate() const {
   }
   if (rate_hz != 125 && rate_hz != 500) fail("--rate must be 125 or 500");
   // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
-  if (!(duration_s > 0.0 && duration_s * rate_hz <= 150000.0))
-    fail("--duration must be > 0 and at most 150000 ticks (1200 s at 125 Hz, 300 s at 500 Hz)");
+  if (!(duration_s * rate_hz >= 1.0 && duration_s * rate_hz <= 150000.0))
+    fail(
+        "--duration must be at least one control period (1/--rate s) and at most 150000 ticks "
+        "(1200 s at 125 Hz, 300 s at 500 Hz)");
   if (!(camera_rate_hz > 0.0 && camera_rate_hz <= 120.0))
     fail("--camera-rate must be in (0, 120] Hz");
   if (!(time_scale > 0.0 && time_scale <= 4.0)) fail("--time-scale must be in (0, 4]");
   if (threads < 1) fail("--threads must be >= 1");
   if (!(tip_gate_px >= 0.0)) fail("--tip-gate must be >= 0");
-  if (image_width < 32 || image_height < 32) fail("--image-width/--image-height: image too small");
+  if (image_width < 32 || image_height < 32)
+    fail("--image-width/--image-height must be at least 32 px");
   if (!(hfov_deg > 10.0 && hfov_deg < 150.0)) fail("--hfov-deg must be in (10, 150)");
   if (!(start_depth_m >= 0.04 && start_depth_m <= 0.2))
     fail("--start-depth must be in [0.04, 0.2] m");

@@ -294,6 +294,15 @@ void Deployment::Impl::load_models() {
 }
 
 void Deployment::Impl::make_target() {
+  // A target off the picture cannot be reached: refused (pixel centres at 0 .. W-1).
+  if (cfg.target_px) {
+    const Vec2& t = *cfg.target_px;
+    if (!(t.x() >= -0.5 && t.x() <= cam.width - 0.5 && t.y() >= -0.5 && t.y() <= cam.height - 0.5))
+      throw std::invalid_argument("--target-px " + std::to_string(t.x()) + " " +
+                                  std::to_string(t.y()) + " lies outside the " +
+                                  std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+                                  " image");
+  }
   fixed_target_px = cfg.target_px ? *cfg.target_px : Vec2(cam.cx, cam.cy);
   depth_rule.min_depth_m = cfg.depth_lo_m;
   depth_rule.max_depth_m = cfg.depth_hi_m;
@@ -592,6 +601,10 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
       if (frame_done) frame_done(st);
       sh.frames_done.fetch_add(1 + behind, std::memory_order_release);
     }
+  } catch (const data::DataError& e) {  // a recording found malformed part way: bad input
+    error = e.what();
+    log.failure_is_bad_input = true;
+    sh.perception_failed = true;
   } catch (const std::exception& e) {
     error = e.what();
     sh.perception_failed = true;
@@ -807,7 +820,10 @@ RunLog Deployment::run(const RunHooks& hooks) {
   stream();
   log.ticks.resize(static_cast<std::size_t>(sh.ticks_done.load()));
   if (!error.empty()) log.failure = "perception: " + error;
-  if (!sink_error.empty()) log.failure = "log writer: " + sink_error;
+  if (!sink_error.empty()) {
+    log.failure = "log writer: " + sink_error;
+    log.failure_is_bad_input = false;
+  }
   if (log.ticks.empty()) throw std::runtime_error("no control tick ran (" + log.stop_reason + ")");
   log.safety_fault = ctl::to_string(data.limiter.fault());
   log.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();

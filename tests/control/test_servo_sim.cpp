@@ -79,4 +79,6 @@ TEST(ServoSim, BadInputExitsWithCode2) {
   EXPECT_EQ(run("--motion zigzag"), 2);
   EXPECT_EQ(run("--orientation sideways --duration 1"), 2);
   EXPECT_EQ(run("--config /nonexistent.yaml"), 2);
+  EXPECT_EQ(run("--duration 0.001"), 2);  // shorter than one control period: no tick to report
+  EXPECT_EQ(run("--duration -1"), 2);
 }

@@ -8,7 +8,7 @@ lapfov_malloc_guard_test(test_robot_malloc_guard SOURCES test_robot_malloc_guard
 if(TARGET deploy)
   lapfov_test(test_deploy
     SOURCES test_deploy.cpp
-    DEPS lapfov::data lapfov::robot nlohmann_json::nlohmann_json Threads::Threads
+    DEPS lapfov::data lapfov::robot nlohmann_json::nlohmann_json Threads::Threads opencv_imgcodecs
     LABELS integration)
   add_dependencies(test_deploy deploy)
 endif()

@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "common/fake_ur_controller.hpp"
 #include "common/run_tool.hpp"
@@ -142,7 +143,8 @@ TEST(Deploy, BadInputGivesOneLineAndANonZeroExit) {
        {"--rate 250", "--motion zigzag", "--backend ros", "--source video",
         "--source video --input x.mp4 --backend urscript", "--config /nonexistent.yaml",
         "--source camera", "--source camera --input 0 --backend urscript",
-        "--source camera --input 0 --time-scale 0.5", "--backend urscript --inject link-drop@1"}) {
+        "--source camera --input 0 --time-scale 0.5", "--backend urscript --inject link-drop@1",
+        "--duration 0.001", "--target-px 400 100", "--target-px 10 -3"}) {
     const Result r = run(std::string(args) + " --out " + dir.string());
     EXPECT_EQ(r.code, 2) << args << ": " << r.output;
     EXPECT_EQ(lines(r.output), 1) << args << ": " << r.output;
@@ -295,6 +297,28 @@ TEST(Deploy, UdpBurstOfMalformedDatagramsIsRefusedAndValidPacketsStillArrive) {
   for (const PacketStatus st : {PacketStatus::kBadMagic, PacketStatus::kBadChecksum,
                                 PacketStatus::kBadVersion, PacketStatus::kNonFinite})
     EXPECT_EQ(rx.rejected(st), bursts) << lapfov::robot::to_string(st);
+}
+
+// A recording found malformed part way (here a folder whose third image has another size) ends
+// the run as bad input: exit 2 with one line naming the file, and the frames before it logged
+// and reported.
+TEST(Deploy, InputFoundMalformedPartWayExits2WithTheLogsKept) {
+  const fs::path dir = out_dir("midway");
+  const fs::path frames = dir / "frames";
+  fs::create_directories(frames);
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(cv::imwrite(
+        (frames / ("f" + std::to_string(i) + ".png")).string(),
+        cv::Mat(i < 2 ? cv::Size(64, 48) : cv::Size(80, 60), CV_8UC3, cv::Scalar(90, 60, 50))));
+  const Result r = run("--source folder --input " + frames.string() + " --clock simulated --out " +
+                       (dir / "out").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(lines(r.output), 1) << r.output;
+  EXPECT_NE(r.output.find("f2.png"), std::string::npos) << r.output;
+  const auto s = nlohmann::json::parse(std::ifstream(dir / "out" / "report.json"));
+  EXPECT_NE(s["failure"].get<std::string>().find("f2.png"), std::string::npos) << s.dump(1);
+  EXPECT_EQ(s["perception"]["frames_processed"].get<long>(), 2);
+  EXPECT_TRUE(fs::exists(dir / "out" / "deploy_log.csv"));
 }
 
 TEST(Deploy, Hdf5ReplayRunsDryOnTheLoggedPosesWithGroundTruth) {

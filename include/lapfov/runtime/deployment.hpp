@@ -82,6 +82,9 @@ struct RunLog {
   /// A run-time failure that ended the run after a controlled stop (perception exception, robot
   /// link lost, robot clock going backwards); empty: none. The log is complete up to it.
   std::string failure;
+  /// The failure is input found malformed part way through (a data::DataError in perception: a
+  /// corrupt recording, a frame of another size): deploy exits 2 for it, as for bad input.
+  bool failure_is_bad_input = false;
   std::string safety_fault = "none";
   double wall_s = 0;
   cv::Mat first_frame, last_frame;  ///< annotated (BGR): green = measured tip, red = target
