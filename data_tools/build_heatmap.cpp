@@ -487,9 +487,12 @@ int run(const Options& opt) {
     throw std::invalid_argument(
         "--truth-points scores the finished heatmap: not with --partial (give it to --merge)");
   if (o.field_stop_frames > 0 && o.tip_mode != "distal")
-    throw std::invalid_argument("--field-stop is for --tip-mode distal");
+    throw std::invalid_argument(
+        "--field-stop is for --tip-mode distal (--field-stop 0 with another tip mode)");
   if (o.min_edge_distance > 0.0 && (o.tip_mode != "distal" || o.instruments != "all"))
-    throw std::invalid_argument("--min-edge-distance is for --tip-mode distal --instruments all");
+    throw std::invalid_argument(
+        "--min-edge-distance is for --tip-mode distal --instruments all (--min-edge-distance 0 "
+        "otherwise)");
   if (!o.truth.empty()) {
     if (!o.size.empty())
       throw std::invalid_argument("--truth-points are pixels of the frames: not with --size");

@@ -103,6 +103,11 @@ double tip_depth_m(const sim::RenderOutput& out) {
   return d[d.size() / 2];
 }
 
+// A depth range's end, or null when no frame showed the tip (the range is still empty).
+nlohmann::json depth_or_null(double lo, double hi, double v) {
+  return lo <= hi ? nlohmann::json(v) : nlohmann::json();
+}
+
 nlohmann::json sequences_summary(const SeqOpts& o, const sim::SequenceProtocol& pr, double secs,
                                  double tip_min, double tip_max,
                                  const std::array<long, 6>& bin_frames,
@@ -113,8 +118,8 @@ nlohmann::json sequences_summary(const SeqOpts& o, const sim::SequenceProtocol& 
           {"frames_total", total},
           {"seconds", secs},
           {"frames_per_second", total / secs},
-          {"tip_depth_min_m", tip_min},
-          {"tip_depth_max_m", tip_max},
+          {"tip_depth_min_m", depth_or_null(tip_min, tip_max, tip_min)},
+          {"tip_depth_max_m", depth_or_null(tip_min, tip_max, tip_max)},
           {"frames_per_tip_depth_bin",
            {{"below_0.04", bin_frames[0]},
             {"0.04-0.08", bin_frames[1]},
@@ -208,8 +213,8 @@ int run_sequences(const SeqOpts& o) {
          {"frames", meta.num_frames},
          {"seed", seq_seed},
          {"nominal_depth_m", sc.nominal_depth_m},
-         {"tip_depth_min_m", seq_tip_min},
-         {"tip_depth_max_m", seq_tip_max},
+         {"tip_depth_min_m", depth_or_null(seq_tip_min, seq_tip_max, seq_tip_min)},
+         {"tip_depth_max_m", depth_or_null(seq_tip_min, seq_tip_max, seq_tip_max)},
          {"trocar_base", {sc.trocar_base.x(), sc.trocar_base.y(), sc.trocar_base.z()}}});
   }
   writer.close();
@@ -219,7 +224,12 @@ int run_sequences(const SeqOpts& o) {
   std::ofstream(o.out + ".json")
       << sequences_summary(o, pr, secs, tip_min, tip_max, bin_frames, index).dump(2) << "\n";
   std::cerr << "[synth_phantom] wrote " << o.out << ": " << total << " frames in " << secs << " s ("
-            << total / secs << " frames/s), tip depth " << tip_min << ".." << tip_max << " m\n";
+            << total / secs << " frames/s), ";
+  if (tip_min <= tip_max)
+    std::cerr << "tip depth " << tip_min << ".." << tip_max << " m\n";
+  else
+    std::cerr << "no tip visible in any frame\n[synth_phantom] warning: no frame shows the tool "
+                 "tip (check --width/--height, --hfov-deg and the depth range)\n";
   if (!o.contact_sheet.empty())
     write_sheet(sheet, o.contact_sheet, "synth_phantom sequences: " + o.out, o.reference,
                 o.cam.width, o.cam.height);

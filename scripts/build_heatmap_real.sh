@@ -22,9 +22,10 @@ TRUTH="$ROOT/data/annotations/video3_tips.csv"
 hm() { "$BIN/build_heatmap" --config "$ROOT/configs/heatmap_real.yaml" --seg-model "$MODEL" \
   --inputs "$VIDEO" --truth-points "$TRUTH" "$@"; }
 hm --out "$OUT/heatmap.h5"
-hm --instruments tracked --out "$OUT/heatmap_tracked.h5"
-hm --instruments tracked --max-bridge 0 --out "$OUT/heatmap_no_tracker.h5"
-hm --instruments tracked --tip-mode largest --out "$OUT/heatmap_centroid.h5"
+TRACKED="--instruments tracked --min-edge-distance 0"  # the edge margin is for every-instrument tips
+hm $TRACKED --out "$OUT/heatmap_tracked.h5"
+hm $TRACKED --max-bridge 0 --out "$OUT/heatmap_no_tracker.h5"
+hm $TRACKED --tip-mode largest --field-stop 0 --out "$OUT/heatmap_centroid.h5"
 cp "$OUT/heatmap.png" "$ROOT/docs/figures/heatmap_video3.png"
 cp "$OUT/heatmap_tracked.png" "$ROOT/docs/figures/heatmap_video3_tracked.png"
 python3 - "$OUT" <<'PY'

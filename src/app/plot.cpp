@@ -16,6 +16,8 @@ cv::Scalar color(int rgb) {
   return cv::Scalar(rgb & 0xff, (rgb >> 8) & 0xff, (rgb >> 16) & 0xff);
 }
 
+}  // namespace
+
 std::string tick_label(double v) {
   char buf[32];
   const double a = std::abs(v);
@@ -26,6 +28,7 @@ std::string tick_label(double v) {
   return buf;
 }
 
+namespace {
 // "Nice" tick step for a range (1, 2, 5 x 10^k).
 double nice_step(double range, int target_ticks) {
   const double raw = range / std::max(1, target_ticks);
@@ -35,6 +38,15 @@ double nice_step(double range, int target_ticks) {
   return 10.0 * mag;
 }
 }  // namespace
+
+std::vector<double> axis_ticks(double lo, double hi, int target) {
+  std::vector<double> out;
+  if (!(hi > lo) || !std::isfinite(lo) || !std::isfinite(hi)) return out;
+  const double step = nice_step(hi - lo, target);
+  for (long k = static_cast<long>(std::ceil(lo / step)); k * step <= hi + 1e-9 * step; ++k)
+    out.push_back(k == 0 ? 0.0 : k * step);  // -0 would print as "-0"
+  return out;
+}
 
 void save_plot(const Figure& fig, const std::string& path) {
   const int W = fig.width_px, PH = fig.panel_height_px;
@@ -81,14 +93,12 @@ void save_plot(const Figure& fig, const std::string& path) {
       cv::rectangle(img, {left, Y(p.band_hi)}, {W - right, Y(p.band_lo)}, {225, 245, 225},
                     cv::FILLED);
     // Grid and ticks.
-    const double ys = nice_step(ymax - ymin, 4);
-    for (double t = std::ceil(ymin / ys) * ys; t <= ymax; t += ys) {
+    for (const double t : axis_ticks(ymin, ymax, 4)) {
       cv::line(img, {left, Yt(t)}, {W - right, Yt(t)}, {230, 230, 230}, 1);
       const std::string lab = p.log_y ? tick_label(std::pow(10.0, t)) : tick_label(t);
       cv::putText(img, lab, {4, Yt(t) + 4}, font, 0.38, {60, 60, 60}, 1, cv::LINE_AA);
     }
-    const double xs = nice_step(xmax - xmin, 8);
-    for (double t = std::ceil(xmin / xs) * xs; t <= xmax; t += xs) {
+    for (const double t : axis_ticks(xmin, xmax, 8)) {
       cv::line(img, {X(t), y0}, {X(t), y1}, {235, 235, 235}, 1);
       if (pi + 1 == fig.panels.size())
         cv::putText(img, tick_label(t), {X(t) - 10, y1 + 16}, font, 0.38, {60, 60, 60}, 1,

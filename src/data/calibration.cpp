@@ -622,7 +622,7 @@ cv::Mat calibration_figure(const std::vector<BoardView>& views, cv::Size size,
   for (int t = 0; t <= 4; ++t) {
     const int y = b0.y + bh - bh * t / 4;
     cv::line(fig, {b0.x - 4, y}, {b0.x, y}, {0, 0, 0}, 1);
-    cv::putText(fig, fmt("%.2f", ymax * t / 4), {b0.x - 40, y + 4}, font, 0.35, {0, 0, 0}, 1,
+    cv::putText(fig, fmt("%.3g", ymax * t / 4), {b0.x - 40, y + 4}, font, 0.35, {0, 0, 0}, 1,
                 cv::LINE_AA);
   }
   const int n = static_cast<int>(err.size());

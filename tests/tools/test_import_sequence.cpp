@@ -188,6 +188,24 @@ TEST(SynthPhantom, WritesAReadableSequenceFile) {
   EXPECT_GT(hi, 0.03);
 }
 
+// A set in which no frame shows the tip (a 4096x32 strip misses it) says so, and its summary
+// records no depth range (it once printed and wrote "tip depth 1e+09..0 m").
+TEST(SynthPhantom, NoVisibleTipIsSaidAndItsDepthRangeIsNull) {
+  const fs::path out =
+      fs::temp_directory_path() / ("lapfov_synth_notip_" + std::to_string(::getpid()) + ".h5");
+  const ToolRun r = run("synth_phantom sequences --out " + out.string() +
+                        " --num-sequences 1 --frames 2 --width 4096 --height 32");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("no tip visible in any frame"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("1e+09"), std::string::npos) << r.output;
+  std::ifstream in(out.string() + ".json");
+  const std::string js((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(js.find("\"tip_depth_min_m\": null"), std::string::npos) << js;
+  EXPECT_NE(js.find("\"tip_depth_max_m\": null"), std::string::npos) << js;
+  fs::remove(out);
+  fs::remove(out.string() + ".json");
+}
+
 // The mistakes of a user's first import, each fed on purpose: exit 2, one line naming the file and
 // the key or column, nothing written.
 TEST_F(ImportSequence, RefusesMisspeltKeysColumnsAndSizesBeforeWriting) {

@@ -29,6 +29,12 @@ struct Figure {
   int panel_height_px = 260;
 };
 
+/// Axis ticks over [lo, hi]: the multiples of a 1, 2 or 5 x 10^k step giving about `target`
+/// ticks, each computed as index x step (no accumulated rounding) and exactly 0 at zero.
+std::vector<double> axis_ticks(double lo, double hi, int target);
+/// A tick's label: 3 significant digits, exponent form below 0.01 and from 10^4.
+std::string tick_label(double v);
+
 /// Renders the figure to `path` (PNG). Throws std::runtime_error if the file cannot be written.
 void save_plot(const Figure& fig, const std::string& path);
 
