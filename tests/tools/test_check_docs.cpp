@@ -34,9 +34,11 @@ TEST(CheckDocs, ReportsEveryKindOfBrokenReference) {
       "build/bin/tool --config configs/a.yaml --out data/x.h5/y\n# yours: mine/\n"
       "build/bin/tool --out mine/z\n```\n");
   EXPECT_EQ(ok.code, 0) << ok.output;
-  // A binary file (an HDF5 attribute, say) that recorded where it was made.
+  // A binary file (an HDF5 attribute, say) that recorded where it was made (the path is put
+  // together so that this source file holds none).
+  const std::string made_in = std::string("/") + "tmp/tmp.x1";
   std::ofstream(dir / "seed.h5", std::ios::binary)
-      << std::string("\x89HDF\0sources\0", 14) << "/tmp/tmp.x1/synth.h5\n";
+      << std::string("\x89HDF\0sources\0", 14) << made_in << "/synth.h5\n";
   const auto bad = check(
       "# T\n[s](../shared/SPEC.md) [a](docs/f.md#nope) [g](docs/gone.md)\n```sh\n"
       "build/bin/tool --seeed 1 --config configs/b.yaml\nbuild/bin/nosuch --out y\n"
@@ -48,7 +50,8 @@ TEST(CheckDocs, ReportsEveryKindOfBrokenReference) {
         "tool --seeed: no such option in the sources", "configs/b.yaml: no such file",
         "no executable target 'nosuch' in CMake", "scripts/run_main.sh: no such file",
         "data/never.h5: no such file, and no earlier command writes it",
-        "seed.h5: holds an absolute machine path (/tmp/tmp.x1)"})
+        "seed.h5: holds an absolute machine path"})
     EXPECT_NE(bad.output.find(needle), std::string::npos) << needle << "\n" << bad.output;
+  EXPECT_NE(bad.output.find("(" + made_in + ")"), std::string::npos) << bad.output;
   fs::remove_all(dir);
 }
