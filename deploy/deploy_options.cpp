@@ -72,6 +72,10 @@ void add_deploy_options(CLI::App& app, DeployOptions& o) {
         "tip point of the mask component, as build_heatmap --tip-mode: largest (its centroid: "
         "tip masks) | distal (its far end from where it enters the image: whole-instrument "
         "masks)"},
+       {"--field-stop", &c.field_stop_frames,
+        "with --tip-mode distal: fit the video's circular field stop on the first N frames and "
+        "measure where instruments enter from it (build_heatmap --field-stop); 0 = the image "
+        "border"},
        {"--motion", &o.motion, "sim tool script: static|relocate|spiral"},
        {"--duration", &c.duration_s, "simulated/control time [s]"},
        {"--clock", &o.clock,

@@ -44,6 +44,29 @@ std::string deploy_title(const Deployment& dep) {
   return t.str();
 }
 
+namespace {
+// --field-stop: "off", the circle found, "none found" or "not fitted (fewer than N frames)".
+nlohmann::json field_stop_json(const DeployConfig& c, const RunLog& log) {
+  if (c.field_stop_frames <= 0) return "off: entries from the image border";
+  if (!log.field_stop_fitted)
+    return "not fitted: fewer than " + std::to_string(c.field_stop_frames) + " frames";
+  if (!log.field_stop) return "none found: entries from the image border";
+  const planning::FieldStop& f = *log.field_stop;
+  return {{"centre_px", {f.centre_px.x, f.centre_px.y}},
+          {"radius_px", f.radius_px},
+          {"rms_px", f.rms_px},
+          {"fitted_on_frames", c.field_stop_frames}};
+}
+std::string field_stop_text(const nlohmann::json& f) {
+  if (f.is_string()) return f.get<std::string>();
+  std::ostringstream t;
+  t << "circle at (" << report_number(f["centre_px"][0], 4) << ", "
+    << report_number(f["centre_px"][1], 4) << ") px, radius " << report_number(f["radius_px"], 4)
+    << " px (fitted on " << f["fitted_on_frames"] << " frames)";
+  return t.str();
+}
+}  // namespace
+
 nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
   const DeployConfig& c = dep.config();
   ConvergenceTracker conv(c.source == SourceKind::kSim ? sim::tool_script_segment_length_s(c.script)
@@ -116,6 +139,7 @@ nlohmann::json deploy_summary_json(const Deployment& dep, const RunLog& log) {
                      {"segmentation_ms_p50", p(seg_ms, 0.5)},
                      {"depth_ms_p50", p(depth_ms, 0.5)},
                      {"depth_network", depth_network},
+                     {"field_stop", field_stop_json(c, log)},
                      {"measurement_age_s_p50", p(age, 0.5)},
                      {"measurement_age_s_p95", p(age, 0.95)},
                      {"tip_error_vs_gt_mask_px_p50", p(tip_err, 0.5)},
@@ -173,6 +197,7 @@ std::string deploy_report_markdown(const Deployment& dep, const RunLog& log,
      << "| segmentation / depth / frame p50 [ms] | " << num(P["segmentation_ms_p50"]) << " / "
      << num(P["depth_ms_p50"]) << " / " << num(P["grab_ms_p50"]) << " |\n"
      << "| depth network | " << P["depth_network"].get<std::string>() << " |\n"
+     << "| field stop (tip entries) | " << field_stop_text(P["field_stop"]) << " |\n"
      << "| measurement age p50 / p95 [s] | " << num(P["measurement_age_s_p50"]) << " / "
      << num(P["measurement_age_s_p95"]) << " |\n"
      << "| frames processed / dropped (busy) / no tip (of which gated) | " << P["frames_processed"]

@@ -520,6 +520,7 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
     to.gt_mask = cfg.masks == MaskSource::kGroundTruth;
     to.gt_depth = cfg.gt_depth();
     to.concurrent_depth = !cfg.sequential_depth;
+    to.field_stop_frames = cfg.field_stop_frames;
     TipStep step(to, seg ? &*seg : nullptr, depth.get());
     step.warm_up({cam.width, cam.height});
     log.depth_beside_segmenter = step.concurrent();
@@ -599,6 +600,10 @@ void Deployment::Impl::perception_loop(Shared& sh, RunLog& log, std::string& err
         log.frames.push_back(st);
       }
       if (frame_done) frame_done(st);
+      if (step.field_stop_fitted() && !log.field_stop_fitted) {
+        log.field_stop_fitted = true;
+        log.field_stop = step.field_stop();
+      }
       sh.frames_done.fetch_add(1 + behind, std::memory_order_release);
     }
   } catch (const data::DataError& e) {  // a recording found malformed part way: bad input

@@ -136,8 +136,18 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
     : opt_(options), seg_(seg), depth_(depth), tracker_(options.track) {
   if (!opt_.gt_mask && !seg_) throw std::invalid_argument("TipStep: no segmenter given");
   if (!opt_.gt_depth && !depth_) throw std::invalid_argument("TipStep: no depth model given");
+  if (opt_.field_stop_frames < 0) throw std::invalid_argument("--field-stop must be >= 0");
+  if (opt_.field_stop_frames > 0 && opt_.track.rule != planning::TipRule::kDistal)
+    throw std::invalid_argument("--field-stop is for --tip-mode distal");
   if (opt_.concurrent_depth && !opt_.gt_mask && !opt_.gt_depth)
     worker_ = std::make_unique<DepthWorker>(*depth_);
+}
+
+void TipStep::reset() {
+  tracker_.reset();  // the field stop too
+  stop_frames_.clear();
+  stop_.reset();
+  stop_fitted_ = false;
 }
 
 TipStep::~TipStep() = default;
@@ -188,6 +198,17 @@ TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, doubl
       if (w) w->discard();
     }
   } guard{running};
+  if (opt_.field_stop_frames > 0 && !stop_fitted_) {  // the video's circle, from its first frames
+    if (stop_frames_.empty() || f.rgb.size() == stop_frames_.front().size())
+      stop_frames_.push_back(f.rgb.clone());
+    if (static_cast<int>(stop_frames_.size()) >= opt_.field_stop_frames) {
+      stop_ = planning::detect_field_stop(stop_frames_);
+      tracker_.set_field_stop(stop_);
+      stop_fitted_ = true;
+      stop_frames_.clear();
+      stop_frames_.shrink_to_fit();
+    }
+  }
   TipResult r;
   r.mask = mask;
   r.seg_ms = seg_ms;

@@ -8,6 +8,7 @@
 #include "lapfov/control/ur5.hpp"
 #include "lapfov/runtime/deployment.hpp"
 #include "lapfov/runtime/sim_source.hpp"
+#include "lapfov/sim/renderer.hpp"
 #include "lapfov/sim/scenario.hpp"
 
 using namespace lapfov;
@@ -190,6 +191,40 @@ TEST(Deployment, SimulatedClockTakesEveryFrameOnePeriodLateAndRepeatsTheRunExact
       a.ticks, log[1].ticks);
   same_rows(runtime::frame_log_columns(), runtime::frame_log_row, a.frames, log[1].frames);
   for (const runtime::FrameStat& f : a.frames) ASSERT_TRUE(f.tip_found);  // the still tool
+}
+
+// --field-stop on the simulator, whose renderer draws a circular field stop (radius 0.52 of the
+// width, centred): fitted on the first frames, reported, and only with the distal rule.
+TEST(Deployment, FieldStopIsFittedOnTheFirstFramesAndReported) {
+  runtime::DeployConfig c;
+  c.masks = runtime::MaskSource::kGroundTruth;
+  c.script.motion = sim::ToolMotion::kStatic;
+  c.clock = runtime::ClockKind::kSimulated;
+  c.duration_s = 1.0;
+  c.tip_rule = planning::TipRule::kDistal;
+  c.field_stop_frames = 4;
+  runtime::Deployment dep(c);
+  const runtime::RunLog log = dep.run();
+  ASSERT_TRUE(log.field_stop_fitted);
+  ASSERT_TRUE(log.field_stop);
+  EXPECT_NEAR(log.field_stop->radius_px, sim::RenderOptions{}.field_stop_radius * c.image_width,
+              3.0);
+  EXPECT_NEAR(log.field_stop->centre_px.x, (c.image_width - 1) / 2.0, 2.0);
+  EXPECT_NEAR(log.field_stop->centre_px.y, (c.image_height - 1) / 2.0, 2.0);
+  const nlohmann::json s = runtime::deploy_summary_json(dep, log);
+  EXPECT_NEAR(s["perception"]["field_stop"]["radius_px"].get<double>(), log.field_stop->radius_px,
+              1e-9);
+  EXPECT_NE(
+      runtime::deploy_report_markdown(dep, log, s).find("| field stop (tip entries) | circle"),
+      std::string::npos);
+  c.field_stop_frames = 100;  // more frames than the run has
+  runtime::Deployment short_run(c);
+  const runtime::RunLog none = short_run.run();
+  EXPECT_FALSE(none.field_stop_fitted);
+  EXPECT_EQ(runtime::deploy_summary_json(short_run, none)["perception"]["field_stop"],
+            "not fitted: fewer than 100 frames");
+  c.tip_rule = planning::TipRule::kCentroid;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
 }
 
 TEST(Deployment, MissingOrWrongRecordingIsAnErrorNamingIt) {

@@ -67,3 +67,52 @@ TEST(TipStep, EmptyMaskAndMissingTruthAndModels) {
   EXPECT_THROW(runtime::TipStep(models, nullptr, nullptr), std::invalid_argument);
   EXPECT_THROW(runtime::TipStepOptions::online(-1.0, {320, 256}), std::invalid_argument);
 }
+
+// --field-stop N online: the first N frames are measured from the image border; then the video's
+// circle, fitted on them, is where instruments enter. An instrument entering through the left of
+// the circle with its tip near the top border: the border rule answers the shaft's end, the field
+// stop the tip (as FieldStop.DistalTipIsMeasuredFromTheCircle, through the step deploy runs).
+TEST(TipStep, FieldStopIsFittedOnTheFirstFramesThenUsed) {
+  const cv::Size size(640, 360);
+  const cv::Point centre(320, 180);
+  const int radius = 290;
+  auto scope_frame = [&](unsigned seed) {
+    data::SourceFrame f;
+    f.rgb = cv::Mat(size, CV_8UC3);
+    cv::theRNG().state = seed;
+    cv::randu(f.rgb, cv::Scalar(90, 40, 30), cv::Scalar(230, 140, 120));
+    cv::Mat outside(size, CV_8UC1, cv::Scalar(255));
+    cv::circle(outside, centre, radius, cv::Scalar(0), cv::FILLED);
+    f.rgb.setTo(cv::Scalar(5, 5, 5), outside);
+    f.gt_tip_mask = cv::Mat::zeros(size, CV_8UC1);
+    cv::line(f.gt_tip_mask, {0, 160}, {200, 14}, cv::Scalar(1), 12);
+    f.gt_tip_mask.setTo(0, outside);  // the segmenter sees nothing in the vignette
+    f.gt_depth = cv::Mat(size, CV_32FC1, cv::Scalar(0.1f));
+    return f;
+  };
+  runtime::TipStepOptions o = runtime::TipStepOptions::online(0.0, size);
+  o.gt_mask = o.gt_depth = true;
+  o.track.rule = planning::TipRule::kDistal;
+  o.field_stop_frames = 3;
+  runtime::TipStep step(o, nullptr, nullptr);
+  const cv::Point2d tip(200, 14);
+  for (unsigned k = 0; k < 2; ++k) {  // before the fit: from the border (the shaft's end)
+    const runtime::TipResult r = step.process(scope_frame(k));
+    ASSERT_TRUE(r.found);
+    EXPECT_GT(cv::norm(r.px - tip), 150.0) << r.px;
+    EXPECT_FALSE(step.field_stop_fitted());
+  }
+  runtime::TipResult r = step.process(scope_frame(2));  // the third frame: fitted, and used
+  ASSERT_TRUE(step.field_stop_fitted());
+  ASSERT_TRUE(step.field_stop());
+  EXPECT_NEAR(step.field_stop()->radius_px, radius, 3.0);
+  EXPECT_LT(cv::norm(r.px - tip), 8.0) << r.px;
+  r = step.process(scope_frame(3));
+  EXPECT_LT(cv::norm(r.px - tip), 8.0) << r.px;
+  step.reset();  // the next recording: fitted again on its own first frames
+  EXPECT_FALSE(step.field_stop_fitted());
+  EXPECT_GT(cv::norm(step.process(scope_frame(4)).px - tip), 150.0);
+  runtime::TipStepOptions centroid = o;
+  centroid.track.rule = planning::TipRule::kCentroid;
+  EXPECT_THROW(runtime::TipStep(centroid, nullptr, nullptr), std::invalid_argument);
+}

@@ -81,6 +81,9 @@ struct DeployConfig : LoopSettings {
   /// The tip point of the chosen mask component: its centroid (tip masks, the shipped phantom
   /// segmenter) or its distal end (whole-instrument masks, e.g. a segmenter trained on real video).
   planning::TipRule tip_rule = planning::TipRule::kCentroid;  ///< `--tip-mode largest | distal`
+  /// With the distal rule: instruments enter through the video's circular field stop, fitted on
+  /// the first N frames processed (TipStepOptions::field_stop_frames); 0 = the image border.
+  int field_stop_frames = 0;
 
   // target
   std::string heatmap;                       ///< view generator over it; empty: fixed target

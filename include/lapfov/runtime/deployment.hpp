@@ -18,6 +18,7 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,9 @@ struct RunLog {
   /// The depth network ran beside the segmenter on a second thread (TipStep::concurrent_depth);
   /// false: after it, or no network (ground truth).
   bool depth_beside_segmenter = false;
+  /// --field-stop: whether the fit ran (enough frames), and the circle it found (nullopt: none).
+  bool field_stop_fitted = false;
+  std::optional<planning::FieldStop> field_stop;
   /// A live camera that went away (disconnect, end of stream): the camera's reason; the run ends
   /// there (stop_reason "camera stream ended"). Empty: it did not.
   std::string camera_end;

@@ -8,6 +8,7 @@
 //   const TipResult r = step.process(frame);   // r.found, r.px, r.depth_m
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -34,6 +35,11 @@ struct TipStepOptions {
   /// of the segmenter alone (the run is started before the mask is known). The same results
   /// either way; off, depth runs only after a tip is found.
   bool concurrent_depth = true;
+  /// With the distal rule: fit the video's circular field stop (planning::detect_field_stop) on
+  /// the first N frames processed and measure where instruments enter from it from then on (the
+  /// frames before, and a video without a visible circle, from the image border); 0 = the border.
+  /// build_heatmap --field-stop fits on the same first N frames before its pass.
+  int field_stop_frames = 0;
   /// The online defaults: `gate_px` is the largest tip jump between two processed frames [px]
   /// (0 = no gate: the largest component every frame), no area limits, no tracker bridging.
   static TipStepOptions online(double gate_px, cv::Size image, int reacquire_after = 8);
@@ -66,8 +72,12 @@ class TipStep {
   /// The step after the segmenter, on a given tip mask (CV_8UC1, the frame's size): plausibility,
   /// tracker, depth. process() is the segmenter's (or the ground-truth) mask through this.
   TipResult process_mask(const data::SourceFrame& frame, const cv::Mat& mask, double seg_ms = 0);
-  /// Forget the lock (next recording).
-  void reset() { tracker_.reset(); }
+  /// Forget the lock and the field stop (next recording).
+  void reset();
+  /// The field stop in use: nullopt before the fit (field_stop_frames not yet seen), when none
+  /// was found, or with field_stop_frames 0. field_stop_fitted() says whether the fit has run.
+  const std::optional<planning::FieldStop>& field_stop() const noexcept { return stop_; }
+  bool field_stop_fitted() const noexcept { return stop_fitted_; }
   /// Whether the depth network runs beside the segmenter (concurrent_depth with both networks).
   bool concurrent() const noexcept { return worker_ != nullptr; }
   /// A black frame of `image` size through the networks on the threads that will serve them (the
@@ -85,6 +95,9 @@ class TipStep {
   const perception::SegmentationModel* seg_;
   const perception::DepthPredictor* depth_;
   planning::TipTracker tracker_;
+  std::vector<cv::Mat> stop_frames_;  // the first frames, until the field stop is fitted
+  std::optional<planning::FieldStop> stop_;
+  bool stop_fitted_ = false;
   std::unique_ptr<DepthWorker> worker_;
 };
 
