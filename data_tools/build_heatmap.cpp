@@ -291,6 +291,7 @@ int run_build(const Options& o) {
   planning::TipHistogram hist(o.bins);
   std::vector<double> points;  // u, v, frame, source
   json per_input = json::array();
+  long last_index = -1;  // the last frame read (--max-frames: the truth points beyond it drop)
   core::Progress prog(std::max(1L, estimate), "build_heatmap", "frames", std::cerr, 2.0);
   for (size_t k = 0; k < sources.size(); ++k) {
     data::FrameSource& src = *sources[k];
@@ -321,6 +322,7 @@ int run_build(const Options& o) {
       first = false;
       ++s.frames_total;
       const long index = frame.index;
+      last_index = std::max(last_index, index);
       // A copy: the source reuses its frame buffer.
       if (k == 0 && (f.representative_rgb.empty() || index <= mid))
         rgb.copyTo(f.representative_rgb);
@@ -402,7 +404,18 @@ int run_build(const Options& o) {
               {"inputs", per_input},
               {"seconds", prog.elapsed_s()},
               {"fps", f.stats.frames_total / std::max(1e-9, prog.elapsed_s())}};
-  report = finish(o, f, report);
+  // --max-frames stopped before the end: only the truth points of frames that were read count.
+  Options scored = o;
+  if (o.max_frames > 0 && !o.truth_points.empty()) {
+    scored.truth_points.clear();
+    for (const auto& p : o.truth_points)
+      if (p.frame <= last_index) scored.truth_points.push_back(p);
+    report["truth_points_unread"] = o.truth_points.size() - scored.truth_points.size();
+    if (scored.truth_points.empty())
+      std::cerr << "[build_heatmap] warning: every --truth-points point is of a frame after the "
+                << last_index + 1 << " read (--max-frames): nothing to score against\n";
+  }
+  report = finish(scored, f, report);
   const json& st = report["stats"];
   std::cerr << "[build_heatmap] " << f.stats.frames_total << " frames: detections "
             << f.stats.detections << " (" << st["detection_rate"].get<double>() * 100
@@ -471,7 +484,8 @@ void add_options(CLI::App& app, Options& o) {
       app,
       {{"--truth-points", &o.truth,
         "CSV of annotated positions (header frame,x,y; pixels of the frames; every point counts, "
-        "whatever --every): report the heatmap's peak error and correlation against their density"},
+        "whatever --every, but those of frames --max-frames left unread): report the heatmap's "
+        "peak error and correlation against their density"},
        {"--png", &o.png, "PNG path (default OUT.png)"},
        {"--stats", &o.stats, "JSON stats path (default OUT.json)"}});
   app::mark_paths(app, app::PathRole::kRead,

@@ -119,8 +119,9 @@ std::vector<rt::TickRecord> simulate(const Options& o, const ctl::ControlModel& 
   lapfov::sim::TipSensor sensor(o.sensor, o.seed);
   const Vec2 target_px(model.servo.camera.cx, model.servo.camera.cy);
   std::vector<rt::TickRecord> ticks(static_cast<std::size_t>(n_ticks));
+  std::ostream silent(nullptr);  // --quiet: no progress lines, the final one included
   lapfov::core::Progress progress(n_ticks, "servo_sim " + o.motion + "/" + o.orientation, "ticks",
-                                  std::cerr, o.quiet ? 1e9 : 2.0);
+                                  o.quiet ? silent : std::cerr, 2.0);
   for (long k = 0; k < n_ticks; ++k) {
     const double t = k * dt;
     const Vec3 p_tip = tool.at(t);

@@ -74,6 +74,19 @@ TEST(ServoSim, SpiralSideBySideMrcKeepsTheOrientation) {
   EXPECT_LT(mis[2], mis[1]);
 }
 
+// --quiet means no output at all on success (the progress's final "done" line included).
+TEST(ServoSim, QuietPrintsNothing) {
+  const fs::path dir = out_dir("quiet");
+  const auto r = lapfov::testing::run_command(
+      kSim + " --quiet --motion static --duration 0.2 --out " + dir.string(),
+      fs::temp_directory_path() /
+          ("lapfov_test_servo_sim_quiet_" + std::to_string(::getpid()) + ".log"),
+      lapfov::testing::Capture::kStdoutAndStderr);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, "");
+  EXPECT_TRUE(fs::exists(dir / "summary.json"));
+}
+
 TEST(ServoSim, BadInputExitsWithCode2) {
   EXPECT_EQ(run("--rate 250"), 2);
   EXPECT_EQ(run("--motion zigzag"), 2);

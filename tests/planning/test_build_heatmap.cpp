@@ -192,6 +192,14 @@ TEST_F(BuildHeatmap, TruthPointsScoreTheHeatmapAgainstAnnotatedPositions) {
   const auto all = nlohmann::json::parse(all_js);
   EXPECT_GE(all["stats"]["detections"].get<int>(), 198);
   EXPECT_GE(all["truth"]["correlation"].get<double>(), 0.9) << all["truth"].dump();
+  // --max-frames 50: the points of the 150 frames left unread do not count.
+  ASSERT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
+                 " --max-jump 0 --max-frames 50 --truth-points " + path("truth.csv") + " --out " +
+                 path("first50.h5")),
+            0);
+  const auto first50 = nlohmann::json::parse(std::ifstream(path("first50.json")));
+  EXPECT_EQ(first50["truth"]["points"].get<double>(), 50) << first50.dump(1);
+  EXPECT_EQ(first50["truth_points_unread"].get<long>(), 350);
   const auto corner = truth_of("corner.csv");
   EXPECT_LT(corner["correlation"].get<double>(), 0.2) << corner.dump();
   EXPECT_GT(corner["peak_error_diag"].get<double>(), 0.3) << corner.dump();
