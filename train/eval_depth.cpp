@@ -391,7 +391,12 @@ std::vector<lp::DepthMethodResult> method_results(const Options& o, const Evalua
     results.push_back(ev.net.finish(o.edges));
     results.back().dense = ev.dense.result();
   }
-  if (o.use_ms()) results.push_back(ev.net_ms.finish(o.edges));
+  if (o.use_ms()) {
+    results.push_back(ev.net_ms.finish(o.edges));
+    // No estimate passed its checks: every frame kept x1, a copy of RoboDepth's row; say so.
+    if (ev.ms_accepted == 0)
+      results.back().method += " [no scale estimate accepted: x1, the same as RoboDepth]";
+  }
   if (o.use_cyl()) results.push_back(ev.cyl.finish(o.edges));
   return results;
 }

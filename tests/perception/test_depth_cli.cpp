@@ -330,6 +330,20 @@ TEST_F(DepthCli, MotionScaleIsReportedAsAThirdMethodOnTheSameFrames) {
   EXPECT_NE(j["methods"][1]["method"].get<std::string>().find("motion scale"), std::string::npos);
   EXPECT_EQ(j["methods"][1]["frames"], j["methods"][0]["frames"]);
   EXPECT_EQ(j["motion_scale"]["estimates_tried"].get<int>(), 5);  // frames 4..8
+  EXPECT_GT(j["motion_scale"]["estimates_accepted"].get<int>(), 0);
+  EXPECT_EQ(j["methods"][1]["method"].get<std::string>().find("no scale estimate"),
+            std::string::npos);
+  {  // No estimate accepted (a baseline no pair of these frames has): the row says it is x1.
+    const std::string ev0 = (kDir / "motion_eval_none").string();
+    const auto r0 = run("eval_depth --method net --depth-model " + model + " --data " + seq +
+                        " --out " + ev0 + " --motion-scale-gap 4 --motion-scale-min-baseline 0.5");
+    ASSERT_EQ(r0.code, 0) << r0.output;
+    const auto j0 = read_json(ev0 + "/depth_eval.json");
+    EXPECT_EQ(j0["motion_scale"]["estimates_accepted"].get<int>(), 0);
+    EXPECT_NE(j0["methods"][1]["method"].get<std::string>().find("no scale estimate accepted"),
+              std::string::npos)
+        << j0["methods"][1]["method"];
+  }
   std::ifstream csv(ev + "/per_frame.csv");
   std::string line;
   std::getline(csv, line);
