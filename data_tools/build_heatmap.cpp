@@ -450,17 +450,15 @@ void add_options(CLI::App& app, Options& o) {
        {"--tip-mode", &o.tip_mode,
         "tip point from the mask, on the component nearest the last tip (else the largest, SPEC "
         "§6), as deploy finds it: largest (its centroid) | distal (its farthest point from where "
-        "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)"}});
-  app.add_option("--field-stop", o.field_stop_frames,
-                 "with --tip-mode distal: fit each input's circular field stop on its first N "
-                 "frames and measure where instruments enter from it (and from the image border "
-                 "where it leaves the frame); 0 = from the image border")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--min-edge-distance", o.min_edge_distance,
-                 "with --instruments all and --tip-mode distal: drop a tip closer than this to "
-                 "the edge of the view [fraction of the image diagonal] (an instrument's end on "
-                 "the edge is where it leaves the view, not its tip); 0 = keep every tip")
-      ->check(CLI::Range(0.0, 0.5));
+        "it enters the image: for whole-instrument masks) | whole (centroid of all pixels)"},
+       {"--field-stop", &o.field_stop_frames,
+        "with --tip-mode distal: fit each input's circular field stop on its first N frames and "
+        "measure where instruments enter from it (and from the image border where it leaves the "
+        "frame); 0 = from the image border"},
+       {"--min-edge-distance", &o.min_edge_distance,
+        "with --instruments all and --tip-mode distal: drop a tip closer than this to the edge "
+        "of the view [fraction of the image diagonal, < 0.5] (an instrument's end on the edge is "
+        "where it leaves the view, not its tip); 0 = keep every tip"}});
   app.add_option("--instruments", o.instruments,
                  "tracked: one tip per frame, the tracked instrument's, as deploy follows it | "
                  "all: every instrument's tip in every frame (no tracking; with distal, merged "
@@ -500,6 +498,9 @@ int run(const Options& opt) {
   if (o.partial && !o.truth.empty())
     throw std::invalid_argument(
         "--truth-points scores the finished heatmap: not with --partial (give it to --merge)");
+  if (o.field_stop_frames < 0) throw std::invalid_argument("--field-stop must be >= 0");
+  if (!(o.min_edge_distance >= 0.0 && o.min_edge_distance < 0.5))
+    throw std::invalid_argument("--min-edge-distance must be in [0, 0.5)");
   if (o.field_stop_frames > 0 && o.tip_mode != "distal")
     throw std::invalid_argument(
         "--field-stop is for --tip-mode distal (--field-stop 0 with another tip mode)");

@@ -170,11 +170,17 @@ TEST(SynthPhantom, HelpAndBadFlags) {
   EXPECT_NE(r.output.find("--frames"), std::string::npos) << r.output;
 }
 
+namespace {
+// synth_phantom sequences into a per-process file named after `name`, with `args`.
+ToolRun synth_sequences(const std::string& name, const std::string& args, fs::path& out) {
+  out = fs::temp_directory_path() / ("lapfov_" + name + "_" + std::to_string(::getpid()) + ".h5");
+  return run("synth_phantom sequences --out " + out.string() + " " + args);
+}
+}  // namespace
+
 TEST(SynthPhantom, WritesAReadableSequenceFile) {
-  const fs::path out =
-      fs::temp_directory_path() / ("lapfov_synth_" + std::to_string(::getpid()) + ".h5");
-  const ToolRun r = run("synth_phantom sequences --out " + out.string() +
-                        " --num-sequences 2 --frames 5 --seed 3");
+  fs::path out;
+  const ToolRun r = synth_sequences("synth", "--num-sequences 2 --frames 5 --seed 3", out);
   ASSERT_EQ(r.code, 0) << r.output;
   lapfov::data::SequenceFile f(out.string());
   ASSERT_EQ(f.names().size(), 2u);
@@ -191,10 +197,9 @@ TEST(SynthPhantom, WritesAReadableSequenceFile) {
 // A set in which no frame shows the tip (a 4096x32 strip misses it) says so, and its summary
 // records no depth range (it once printed and wrote "tip depth 1e+09..0 m").
 TEST(SynthPhantom, NoVisibleTipIsSaidAndItsDepthRangeIsNull) {
-  const fs::path out =
-      fs::temp_directory_path() / ("lapfov_synth_notip_" + std::to_string(::getpid()) + ".h5");
-  const ToolRun r = run("synth_phantom sequences --out " + out.string() +
-                        " --num-sequences 1 --frames 2 --width 4096 --height 32");
+  fs::path out;
+  const ToolRun r =
+      synth_sequences("synth_notip", "--num-sequences 1 --frames 2 --width 4096 --height 32", out);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("no tip visible in any frame"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("1e+09"), std::string::npos) << r.output;
