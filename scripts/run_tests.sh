@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs the whole ctest suite and the rig
-# walk-through on the simulator, then checks that the docs' links and commands match the tree
-# (scripts/check_docs.sh, seconds).
-#   scripts/run_tests.sh            (BUILD_DIR=build by default)
+# walk-through on the simulator, checks that the docs' links and commands match the tree
+# (scripts/check_docs.sh, seconds), then runs the sanitizers over the layers without LibTorch
+# (scripts/sanitize.sh --no-torch: their ctest suite under ASan + UBSan, the threaded robot-layer
+# tests under TSan; any report fails).
+#   scripts/run_tests.sh            (BUILD_DIR=build by default; SANITIZE=0 skips the sanitizers)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -18,3 +20,4 @@ scripts/walkthrough_rig.sh "$BUILD_DIR" "$BUILD_DIR/walkthrough" > "$BUILD_DIR/w
   { tail -40 "$BUILD_DIR/walkthrough.log"; exit 1; }
 tail -1 "$BUILD_DIR/walkthrough.log"
 scripts/check_docs.sh
+[ "${SANITIZE:-1}" = 0 ] || scripts/sanitize.sh --no-torch

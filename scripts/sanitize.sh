@@ -5,7 +5,8 @@
 # fails the test it happens in (halt_on_error), so the script's exit status is ctest's.
 #   scripts/sanitize.sh              everything, with LibTorch (slow: LibTorch code under ASan)
 #   scripts/sanitize.sh --no-torch   -DLAPFOV_WITH_TORCH=OFF: the layers without perception,
-#                                    their tests and tools (the quick mode CI runs)
+#                                    their tests and tools (the mode scripts/run_tests.sh, and
+#                                    so CI, runs)
 # Not built under the sanitizers: the malloc-guard tests (they replace malloc, as a sanitizer
 # does: cmake/LapfovHelpers.cmake). Leaks inside libhdf5 on the malformed files the tests feed on purpose are suppressed
 # (fuzz/lsan.supp). ASAN_DIR / TSAN_DIR (default build-asan / build-tsan), JOBS (default nproc).
