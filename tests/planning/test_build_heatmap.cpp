@@ -420,23 +420,35 @@ TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
 }
 
 // Options that cannot work are refused before any input is opened (the input here does not even
-// exist): a bad --size once failed after every frame had been segmented.
-TEST_F(BuildHeatmap, BadOptionsFailBeforeAnyInputIsOpened) {
-  const std::string run =
-      "--seg-model " + model_ + " --inputs " + path("missing.mp4") + " --out " + path("x.h5") + " ";
+// exist): a bad --size once failed after every frame had been segmented. No fixture: nothing is
+// read, so the shipped segmenter's path will do.
+TEST(BuildHeatmapOptions, BadOptionsFailBeforeAnyInputIsOpened) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("lapfov_test_build_heatmap_options_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto tool = [&](const std::string& args, std::string& err) {
+    const auto r = lapfov::testing::run_command(lapfov::testing::bin("build_heatmap " + args),
+                                                dir / "stderr.txt");
+    err = r.output;
+    return r.code;
+  };
+  const std::string missing = (dir / "missing.mp4").string(), out = (dir / "x.h5").string();
+  const std::string run = "--seg-model " LAPFOV_SOURCE_DIR "/weights/seg_phantom.pt --inputs " +
+                          missing + " --out " + out + " ";
   const std::pair<std::string, std::string> cases[] = {
       {"--size 64", "--size must be WIDTHxHEIGHT"},
-      {"--partial --truth-points " + path("t.csv"), "not with --partial"},
+      {"--partial --truth-points " + (dir / "t.csv").string(), "not with --partial"},
       {"--field-stop 10", "--field-stop is for --tip-mode distal"},
       {"--tip-mode distal --min-edge-distance 0.02",
        "--min-edge-distance is for --tip-mode distal --instruments all"}};
+  std::string err;
   for (const auto& [args, message] : cases) {
-    std::string err;
-    EXPECT_EQ(tool(run + args, &err), 2) << args;
+    EXPECT_EQ(tool(run + args, err), 2) << args;
     EXPECT_NE(err.find(message), std::string::npos) << args << ": " << err;
     EXPECT_EQ(err.find("missing.mp4"), std::string::npos) << args << ": " << err;
   }
-  std::string err;
-  EXPECT_EQ(tool("--merge " + path("missing.h5") + " --size 64 --out " + path("x.h5"), &err), 2);
+  EXPECT_EQ(tool("--merge " + (dir / "missing.h5").string() + " --size 64 --out " + out, err), 2);
   EXPECT_NE(err.find("--size must be WIDTHxHEIGHT"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(out));
+  fs::remove_all(dir);
 }
