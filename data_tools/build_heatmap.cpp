@@ -245,8 +245,10 @@ std::vector<planning::TipDetection> component_centroids(const cv::Mat& mask, int
   return out;
 }
 
-// The field stop of one input, fitted on its first `frames` frames (nullopt: none visible).
-std::optional<planning::FieldStop> fit_field_stop(const std::string& input, int frames) {
+// The field stop of one input, fitted on its first `frames` frames (nullopt: none visible), and
+// the frame size it holds for.
+std::optional<planning::FieldStop> fit_field_stop(const std::string& input, int frames,
+                                                  cv::Size& size) {
   const auto src = data::open_recording(input);
   std::vector<cv::Mat> first;
   data::SourceFrame f;
@@ -255,6 +257,7 @@ std::optional<planning::FieldStop> fit_field_stop(const std::string& input, int 
     first.push_back(f.rgb.clone());
   }
   if (first.empty()) return std::nullopt;
+  size = first.front().size();
   return planning::detect_field_stop(first);
 }
 
@@ -292,16 +295,17 @@ int run_build(const Options& o) {
   std::vector<double> points;  // u, v, frame, source
   json per_input = json::array();
   long last_index = -1;  // the last frame read (--max-frames: the truth points beyond it drop)
+  bool stopped_early = false;  // an input ended at --max-frames
   core::Progress prog(std::max(1L, estimate), "build_heatmap", "frames", std::cerr, 2.0);
   for (size_t k = 0; k < sources.size(); ++k) {
     data::FrameSource& src = *sources[k];
     planning::TipTracker tracker(track);
-    // The video's circular field stop, fitted on its first frames (a second pass over them).
-    std::optional<planning::FieldStop> stop;
-    if (o.field_stop_frames > 0 && track.rule == planning::TipRule::kDistal) {
-      stop = fit_field_stop(o.inputs[k], o.field_stop_frames);
-      tracker.set_field_stop(stop);
-    }
+    // The input's circular field stop, fitted on its first frames (a second pass over them); it
+    // holds for the input's frames of that size, every sequence of a file (one camera).
+    std::optional<planning::FieldStop> stop, frame_stop;
+    cv::Size stop_size;
+    if (o.field_stop_frames > 0 && track.rule == planning::TipRule::kDistal)
+      stop = fit_field_stop(o.inputs[k], o.field_stop_frames, stop_size);
     data::HeatmapStats s;
     data::SourceFrame frame;
     const cv::Mat& rgb = frame.rgb;
@@ -316,8 +320,11 @@ int run_build(const Options& o) {
     };
     while ((o.max_frames <= 0 || s.frames_total < o.max_frames) && next()) {
       if (first) size0 = rgb.size();
-      if (rgb.size() != size0 || frame.segment != segment)
-        tracker.reset();  // mixed sizes, new sequence
+      if (first || rgb.size() != size0 || frame.segment != segment) {
+        tracker.reset();  // mixed sizes, new sequence (the field stop too: set again)
+        frame_stop = rgb.size() == stop_size ? stop : std::nullopt;
+        tracker.set_field_stop(frame_stop);
+      }
       segment = frame.segment;
       first = false;
       ++s.frames_total;
@@ -331,7 +338,7 @@ int run_build(const Options& o) {
         const int min_area = static_cast<int>(std::ceil(track.min_area_frac * rgb.total()));
         const double edge_px = o.min_edge_distance * std::hypot(rgb.cols, rgb.rows);
         const auto tips = track.rule == planning::TipRule::kDistal
-                              ? planning::distal_tip_points(mask, min_area, stop, edge_px)
+                              ? planning::distal_tip_points(mask, min_area, frame_stop, edge_px)
                               : component_centroids(mask, min_area);
         int used = 0;
         for (const auto& t : tips) {
@@ -374,6 +381,7 @@ int run_build(const Options& o) {
                           std::to_string(s.bridged) + " rejected " + std::to_string(s.rejected));
     }
     if (s.frames_total == 0) throw data::DataError(o.inputs[k] + ": no decodable frames");
+    stopped_early = stopped_early || (o.max_frames > 0 && s.frames_total >= o.max_frames);
     if (k == 0) {
       f.image_width = size0.width;
       f.image_height = size0.height;
@@ -406,7 +414,7 @@ int run_build(const Options& o) {
               {"fps", f.stats.frames_total / std::max(1e-9, prog.elapsed_s())}};
   // --max-frames stopped before the end: only the truth points of frames that were read count.
   Options scored = o;
-  if (o.max_frames > 0 && !o.truth_points.empty()) {
+  if (stopped_early && !o.truth_points.empty()) {
     scored.truth_points.clear();
     for (const auto& p : o.truth_points)
       if (p.frame <= last_index) scored.truth_points.push_back(p);
@@ -498,7 +506,9 @@ int run(const Options& opt) {
   if (o.partial && !o.truth.empty())
     throw std::invalid_argument(
         "--truth-points scores the finished heatmap: not with --partial (give it to --merge)");
-  if (o.field_stop_frames < 0) throw std::invalid_argument("--field-stop must be >= 0");
+  if (o.field_stop_frames < 0 || o.field_stop_frames > planning::kMaxFieldStopFrames)
+    throw std::invalid_argument("--field-stop must be in [0, " +
+                                std::to_string(planning::kMaxFieldStopFrames) + "] frames");
   if (!(o.min_edge_distance >= 0.0 && o.min_edge_distance < 0.5))
     throw std::invalid_argument("--min-edge-distance must be in [0, 0.5)");
   if (o.field_stop_frames > 0 && o.tip_mode != "distal")

@@ -151,17 +151,16 @@ for doc in docs:
 
 # 3. Absolute machine paths, in every file git tracks (every file, outside a git checkout).
 import subprocess
-try:
-    top = subprocess.run(["git", "rev-parse", "--show-toplevel"], capture_output=True, text=True,
-                         check=True).stdout.strip()
-    tracked = subprocess.run(["git", "ls-files", "-z"], capture_output=True, text=True,
-                             check=True).stdout.split("\0") if os.path.samefile(top, root) else None
-except (OSError, subprocess.CalledProcessError):
-    tracked = None
-if tracked is None:
-    tracked = [rel(os.path.join(d, f)) for d, _, fs in os.walk(root) for f in fs]
+try:  # the files under this folder that git tracks, relative to it
+    out = subprocess.run(["git", "ls-files", "-z"], capture_output=True, check=True).stdout
+    tracked = [t for t in out.decode("utf-8", "surrogateescape").split("\0") if t]
+except (OSError, subprocess.CalledProcessError):  # no git, or not a checkout: the tree, less what
+    tracked = []                                   # builds and runs write
+    for d, dirs, fs in os.walk(root):
+        dirs[:] = [x for x in dirs if x != ".git" and not x.startswith("build") and x not in ("runs", "out")]
+        tracked += [rel(os.path.join(d, f)) for f in fs]
 machine_path = re.compile(rb"(?<![\w.~-])/(?:tmp|home|work|root|Users)/[\w.+-]*")
-for f in sorted(t for t in tracked if t and os.path.isfile(t)):
+for f in sorted(t for t in tracked if os.path.isfile(t)):
     with open(f, "rb") as fh:
         m = machine_path.search(fh.read())
     if m:

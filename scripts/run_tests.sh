@@ -20,4 +20,7 @@ scripts/walkthrough_rig.sh "$BUILD_DIR" "$BUILD_DIR/walkthrough" > "$BUILD_DIR/w
   { tail -40 "$BUILD_DIR/walkthrough.log"; exit 1; }
 tail -1 "$BUILD_DIR/walkthrough.log"
 scripts/check_docs.sh
-[ "${SANITIZE:-1}" = 0 ] || scripts/sanitize.sh --no-torch
+case "${SANITIZE:-1}" in
+  0 | false | no | off) echo "run_tests: sanitizers skipped (SANITIZE=$SANITIZE)" ;;
+  *) scripts/sanitize.sh --no-torch ;;
+esac

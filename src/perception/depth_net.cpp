@@ -14,7 +14,8 @@ void DepthNetOptions::check_input_size(int width, int height, const char* what) 
   if (width < kMinSide || height < kMinSide || width % kStride || height % kStride)
     throw std::invalid_argument(std::string(what) + " must be multiples of " +
                                 std::to_string(kStride) + ", at least " + std::to_string(kMinSide) +
-                                ", got " + std::to_string(width) + "x" + std::to_string(height));
+                                ", got " + std::to_string(width) + "x" + std::to_string(height) +
+                                " (width x height)");
 }
 
 void DepthNetOptions::validate() const {

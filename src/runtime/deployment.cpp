@@ -297,11 +297,13 @@ void Deployment::Impl::make_target() {
   // A target off the picture cannot be reached: refused (pixel centres at 0 .. W-1).
   if (cfg.target_px) {
     const Vec2& t = *cfg.target_px;
-    if (!(t.x() >= -0.5 && t.x() <= cam.width - 0.5 && t.y() >= -0.5 && t.y() <= cam.height - 0.5))
-      throw std::invalid_argument("--target-px " + std::to_string(t.x()) + " " +
-                                  std::to_string(t.y()) + " lies outside the " +
-                                  std::to_string(cam.width) + "x" + std::to_string(cam.height) +
-                                  " image");
+    if (!(t.x() >= -0.5 && t.x() <= cam.width - 0.5 && t.y() >= -0.5 &&
+          t.y() <= cam.height - 0.5)) {
+      std::ostringstream m;
+      m << "--target-px " << t.x() << " " << t.y() << " lies outside the " << cam.width << "x"
+        << cam.height << " image";
+      throw std::invalid_argument(m.str());
+    }
   }
   fixed_target_px = cfg.target_px ? *cfg.target_px : Vec2(cam.cx, cam.cy);
   depth_rule.min_depth_m = cfg.depth_lo_m;

@@ -136,7 +136,9 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
     : opt_(options), seg_(seg), depth_(depth), tracker_(options.track) {
   if (!opt_.gt_mask && !seg_) throw std::invalid_argument("TipStep: no segmenter given");
   if (!opt_.gt_depth && !depth_) throw std::invalid_argument("TipStep: no depth model given");
-  if (opt_.field_stop_frames < 0) throw std::invalid_argument("--field-stop must be >= 0");
+  if (opt_.field_stop_frames < 0 || opt_.field_stop_frames > planning::kMaxFieldStopFrames)
+    throw std::invalid_argument("--field-stop must be in [0, " +
+                                std::to_string(planning::kMaxFieldStopFrames) + "] frames");
   if (opt_.field_stop_frames > 0 && opt_.track.rule != planning::TipRule::kDistal)
     throw std::invalid_argument("--field-stop is for --tip-mode distal");
   if (opt_.concurrent_depth && !opt_.gt_mask && !opt_.gt_depth)
@@ -203,6 +205,9 @@ TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, doubl
       stop_frames_.push_back(f.rgb.clone());
     if (static_cast<int>(stop_frames_.size()) >= opt_.field_stop_frames) {
       stop_ = planning::detect_field_stop(stop_frames_);
+      // The rule changes where the tip lies (a shaft's end becomes the tip): the lock taken under
+      // the old rule is dropped, or the gate would reject the first frames measured by the new one.
+      tracker_.reset();
       tracker_.set_field_stop(stop_);
       stop_fitted_ = true;
       stop_frames_.clear();

@@ -192,7 +192,7 @@ TEST_F(BuildHeatmap, TruthPointsScoreTheHeatmapAgainstAnnotatedPositions) {
   const auto all = nlohmann::json::parse(all_js);
   EXPECT_GE(all["stats"]["detections"].get<int>(), 198);
   EXPECT_GE(all["truth"]["correlation"].get<double>(), 0.9) << all["truth"].dump();
-  // --max-frames 50: the points of the 150 frames left unread do not count.
+  // --max-frames 50 of 200 frames: the 350 points of the frames left unread do not count.
   ASSERT_EQ(tool("--seg-model " + model_ + " --inputs " + path("half_a.avi") +
                  " --max-jump 0 --max-frames 50 --truth-points " + path("truth.csv") + " --out " +
                  path("first50.h5")),

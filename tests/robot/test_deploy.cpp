@@ -149,6 +149,10 @@ TEST(Deploy, BadInputGivesOneLineAndANonZeroExit) {
     EXPECT_EQ(r.code, 2) << args << ": " << r.output;
     EXPECT_EQ(lines(r.output), 1) << args << ": " << r.output;
   }
+  const Result off = run("--target-px 400 100 --out " + dir.string());
+  EXPECT_NE(off.output.find("--target-px 400 100 lies outside the 320x256 image"),
+            std::string::npos)
+      << off.output;
 }
 
 TEST(Deploy, HeatmapTargetsComeFromTheViewGenerator) {

@@ -90,7 +90,9 @@ TEST(TipStep, FieldStopIsFittedOnTheFirstFramesThenUsed) {
     f.gt_depth = cv::Mat(size, CV_32FC1, cv::Scalar(0.1f));
     return f;
   };
-  runtime::TipStepOptions o = runtime::TipStepOptions::online(0.0, size);
+  // deploy's default gate: the tip's move from the shaft's end to the real tip when the rule
+  // changes is no jump of the instrument (the lock is dropped at the fit).
+  runtime::TipStepOptions o = runtime::TipStepOptions::online(40.0, size);
   o.gt_mask = o.gt_depth = true;
   o.track.rule = planning::TipRule::kDistal;
   o.field_stop_frames = 3;
@@ -104,6 +106,7 @@ TEST(TipStep, FieldStopIsFittedOnTheFirstFramesThenUsed) {
   }
   runtime::TipResult r = step.process(scope_frame(2));  // the third frame: fitted, and used
   ASSERT_TRUE(step.field_stop_fitted());
+  ASSERT_TRUE(r.found) << "gated: " << r.gated;
   ASSERT_TRUE(step.field_stop());
   EXPECT_NEAR(step.field_stop()->radius_px, radius, 3.0);
   EXPECT_LT(cv::norm(r.px - tip), 8.0) << r.px;

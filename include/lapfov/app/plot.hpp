@@ -32,7 +32,7 @@ struct Figure {
 /// Axis ticks over [lo, hi]: the multiples of a 1, 2 or 5 x 10^k step giving about `target`
 /// ticks, each computed as index x step (no accumulated rounding) and exactly 0 at zero.
 std::vector<double> axis_ticks(double lo, double hi, int target);
-/// A tick's label: 3 significant digits, exponent form below 0.01 and from 10^4.
+/// A tick's label: 3 significant digits; below 0.01 and from 10^4 in exponent form, 2 digits.
 std::string tick_label(double v);
 
 /// Renders the figure to `path` (PNG). Throws std::runtime_error if the file cannot be written.

@@ -41,6 +41,10 @@ struct FieldStopOptions {
   void validate() const;  ///< throws std::invalid_argument
 };
 
+/// The most frames a tool keeps to fit one video's field stop on (build_heatmap and deploy
+/// --field-stop): each is a full frame held until the fit.
+constexpr int kMaxFieldStopFrames = 200;
+
 /// Fits the field stop over `frames` (CV_8UC3, all the same size) of one video.
 std::optional<FieldStop> detect_field_stop(const std::vector<cv::Mat>& frames,
                                            const FieldStopOptions& opt = {});

@@ -90,7 +90,9 @@ std::optional<TipDetection> distal_tip_point(const cv::Mat& mask,
 /// places where it enters the view (runs of its pixels nearest the edge, runs closer than 3 px
 /// joined), each pixel going to the entry nearest along the component; each part of at least
 /// `min_area_px` pixels gives its farthest pixel (area_px: the part's). Two instruments whose
-/// masks merge where they cross give two tips. Sorted by area, largest first.
+/// masks merge where they cross give two tips. With `min_edge_distance_px` > 0, a part whose far
+/// end lies nearer than that to the edge of the view (distance_to_view_edge) gives none: it ends
+/// where the instrument leaves the view. Sorted by area, largest first.
 std::vector<TipDetection> distal_tip_points(const cv::Mat& mask, int min_area_px,
                                             const std::optional<FieldStop>& stop = std::nullopt,
                                             double min_edge_distance_px = 0.0);
