@@ -24,8 +24,9 @@ void record_control_period(const control::ControlModel& model, const control::Co
   r.t = t_s;
   r.T_base_ee = T_base_ee;
   r.T_base_cam = out.T_base_cam;
-  // Never measured (TipMeasurement::none's placeholder tip and depth): no measured value, so that
-  // no error, depth or convergence is reported from it.
+  // No measurement this tick (TipMeasurement::none's placeholder tip and depth: none yet, one
+  // flagged invalid, or the stop ramp): no measured value, so that no error, depth or
+  // convergence is reported from it.
   const bool measured = std::isfinite(m.age_s);
   r.meas_px = measured ? m.tip_px : Vec2(NAN, NAN);
   r.meas_depth = measured ? m.tip_depth_m : NAN;

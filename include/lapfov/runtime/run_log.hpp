@@ -25,10 +25,12 @@ struct TickRecord {
   double t = 0;  ///< robot clock [s]
   core::Mat4 T_base_ee = core::Mat4::Identity(), T_base_cam = core::Mat4::Identity();
   core::Vec3 tip_base = core::Vec3::Constant(NAN);  ///< true tool point in base (sim only)
-  Vec2 meas_px = Vec2::Zero();                      ///< measured tip the servo used [px]
-  double meas_depth = 0, age = 0;                   ///< its depth [m] and age [s]
-  Vec2 true_px = Vec2::Constant(NAN);               ///< true tool point [px] (sim only)
-  double true_depth = NAN;                          ///< true tool depth [m] (sim only)
+  /// The measured tip the servo used [px], its depth [m] and age [s]; NaN (age 1e9) on a tick
+  /// without a measurement: none yet, one flagged invalid, or the stop ramp.
+  Vec2 meas_px = Vec2::Zero();
+  double meas_depth = 0, age = 0;
+  Vec2 true_px = Vec2::Constant(NAN);  ///< true tool point [px] (sim only)
+  double true_depth = NAN;             ///< true tool depth [m] (sim only)
   Vec2 target_px = Vec2::Zero();
   double target_depth = 0;
   core::Vec6 cmd = core::Vec6::Zero(), req = core::Vec6::Zero();  ///< limited / requested twist
