@@ -622,7 +622,10 @@ void RosNode::check(const std::string& mode) {
     const ros::Time play0 = ros::Time::now() + ros::Duration(0.02);
     // The bag's stamps moved onto the ROS clock of its playback.
     now0 = play0 - (view.getBeginTime() - bag_time(0));
-    tf2_msgs::TFMessage last_tf;
+    // The pose held while playback waits: the start pose until the bag's first /tf (a first
+    // image waited on before any /tf of the bag would otherwise leave the node without a fresh
+    // pose while it starts on a loaded machine: "no state from the robot").
+    tf2_msgs::TFMessage last_tf = tf_msg(ph.T0, ros::Time::now());
     for (const rosbag::MessageInstance& m : view) {
       ros::Time::sleepUntil(play0 + paused + (m.getTime() - view.getBeginTime()));
       if (const auto im = m.instantiate<sensor_msgs::Image>()) {
