@@ -250,15 +250,15 @@ std::vector<planning::TipDetection> component_centroids(const cv::Mat& mask, int
 std::optional<planning::FieldStop> fit_field_stop(const std::string& input, int frames,
                                                   cv::Size& size) {
   const auto src = data::open_recording(input);
-  std::vector<cv::Mat> first;
+  planning::FieldStopFitter fitter;
   data::SourceFrame f;
-  while (static_cast<int>(first.size()) < frames && src->grab({}, f)) {
-    if (!first.empty() && f.rgb.size() != first.front().size()) break;  // one size per fit
-    first.push_back(f.rgb.clone());
+  while (fitter.frames() < frames && src->grab({}, f)) {
+    if (fitter.frames() > 0 && f.rgb.size() != size) break;  // one size per fit
+    fitter.add(f.rgb);
+    size = f.rgb.size();
   }
-  if (first.empty()) return std::nullopt;
-  size = first.front().size();
-  return planning::detect_field_stop(first);
+  if (fitter.frames() == 0) return std::nullopt;
+  return fitter.fit();
 }
 
 int run_build(const Options& o) {

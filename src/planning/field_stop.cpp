@@ -54,19 +54,34 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
+void FieldStopFitter::add(const cv::Mat& f) {
+  if (f.type() != CV_8UC3 || (frames_ > 0 && f.size() != brightest_.size()))
+    throw std::invalid_argument("detect_field_stop: frames must be CV_8UC3 of one size");
+  std::vector<cv::Mat> ch;
+  cv::split(f, ch);
+  const cv::Mat b = cv::max(ch[0], cv::max(ch[1], ch[2]));
+  brightest_ = frames_ == 0 ? b : cv::max(brightest_, b);
+  ++frames_;
+}
+
+void FieldStopFitter::clear() {
+  brightest_.release();
+  frames_ = 0;
+}
+
 std::optional<FieldStop> detect_field_stop(const std::vector<cv::Mat>& frames,
                                            const FieldStopOptions& opt) {
   opt.validate();
-  if (frames.empty()) throw std::invalid_argument("detect_field_stop: no frame");
-  const cv::Size size = frames[0].size();
-  cv::Mat brightest = cv::Mat::zeros(size, CV_8UC1);
-  for (const auto& f : frames) {
-    if (f.type() != CV_8UC3 || f.size() != size)
-      throw std::invalid_argument("detect_field_stop: frames must be CV_8UC3 of one size");
-    std::vector<cv::Mat> ch;
-    cv::split(f, ch);
-    brightest = cv::max(brightest, cv::max(ch[0], cv::max(ch[1], ch[2])));
-  }
+  FieldStopFitter fitter;
+  for (const auto& f : frames) fitter.add(f);
+  return fitter.fit(opt);
+}
+
+std::optional<FieldStop> FieldStopFitter::fit(const FieldStopOptions& opt) const {
+  opt.validate();
+  if (frames_ == 0) throw std::invalid_argument("detect_field_stop: no frame");
+  const cv::Mat& brightest = brightest_;
+  const cv::Size size = brightest.size();
   cv::Mat bright = brightest > opt.dark_threshold;
   cv::medianBlur(bright, bright, 5);  // specks of noise in the vignette, dark specular holes
   std::vector<std::vector<cv::Point>> contours;

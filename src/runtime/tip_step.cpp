@@ -147,7 +147,7 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
 
 void TipStep::reset() {
   tracker_.reset();  // the field stop too
-  stop_frames_.clear();
+  stop_fitter_.clear();
   stop_.reset();
   stop_fitted_ = false;
 }
@@ -201,17 +201,18 @@ TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, doubl
     }
   } guard{running};
   if (opt_.field_stop_frames > 0 && !stop_fitted_) {  // the video's circle, from its first frames
-    if (stop_frames_.empty() || f.rgb.size() == stop_frames_.front().size())
-      stop_frames_.push_back(f.rgb.clone());
-    if (static_cast<int>(stop_frames_.size()) >= opt_.field_stop_frames) {
-      stop_ = planning::detect_field_stop(stop_frames_);
+    if (stop_fitter_.frames() == 0 || f.rgb.size() == stop_size_) {
+      stop_fitter_.add(f.rgb);
+      stop_size_ = f.rgb.size();
+    }
+    if (stop_fitter_.frames() >= opt_.field_stop_frames) {
+      stop_ = stop_fitter_.fit();
       // The rule changes where the tip lies (a shaft's end becomes the tip): the lock taken under
       // the old rule is dropped, or the gate would reject the first frames measured by the new one.
       tracker_.reset();
       tracker_.set_field_stop(stop_);
       stop_fitted_ = true;
-      stop_frames_.clear();
-      stop_frames_.shrink_to_fit();
+      stop_fitter_.clear();
     }
   }
   TipResult r;

@@ -213,3 +213,24 @@ TEST(FieldStop, RealFrames) {
               static_cast<int>(clip.size()), clip[0].cols, clip[0].rows, s3->centre_px.x,
               s3->centre_px.y, s3->radius_px, s3->rms_px);
 }
+
+// The fitter takes the frames one at a time and gives detect_field_stop's fit over all of them
+// exactly; a frame of another size or type is refused, and no frame is an error.
+TEST(FieldStop, FitterGivesTheSameFitFrameByFrame) {
+  const cv::Size size(640, 360);
+  std::vector<cv::Mat> frames;
+  for (unsigned k = 0; k < 4; ++k)
+    frames.push_back(scope_frame(size, {318.5, 181.0}, 292.0, k, k == 1));
+  FieldStopFitter fitter;
+  EXPECT_THROW(fitter.fit(), std::invalid_argument);
+  for (const cv::Mat& f : frames) fitter.add(f);
+  EXPECT_EQ(fitter.frames(), 4);
+  const auto a = fitter.fit(), b = detect_field_stop(frames);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->centre_px, b->centre_px);
+  EXPECT_EQ(a->radius_px, b->radius_px);
+  EXPECT_THROW(fitter.add(cv::Mat(100, 100, CV_8UC3)), std::invalid_argument);
+  EXPECT_THROW(fitter.add(cv::Mat(size, CV_8UC1)), std::invalid_argument);
+  fitter.clear();
+  EXPECT_EQ(fitter.frames(), 0);
+}

@@ -41,9 +41,24 @@ struct FieldStopOptions {
   void validate() const;  ///< throws std::invalid_argument
 };
 
-/// The most frames a tool keeps to fit one video's field stop on (build_heatmap and deploy
-/// --field-stop): each is a full frame held until the fit.
+/// The most frames one video's field-stop fit takes (build_heatmap and deploy --field-stop).
 constexpr int kMaxFieldStopFrames = 200;
+
+/// detect_field_stop over frames given one at a time, in constant memory: only the brightest
+/// channel value of each pixel over the frames so far is kept (all the fit needs).
+class FieldStopFitter {
+ public:
+  /// A CV_8UC3 frame; std::invalid_argument on another type or a size other than the first's.
+  void add(const cv::Mat& frame);
+  int frames() const noexcept { return frames_; }
+  /// The fit over the frames added (nullopt: none visible); std::invalid_argument if none added.
+  std::optional<FieldStop> fit(const FieldStopOptions& opt = {}) const;
+  void clear();
+
+ private:
+  cv::Mat brightest_;  // CV_8UC1
+  int frames_ = 0;
+};
 
 /// Fits the field stop over `frames` (CV_8UC3, all the same size) of one video.
 std::optional<FieldStop> detect_field_stop(const std::vector<cv::Mat>& frames,

@@ -39,7 +39,7 @@ struct TipStepOptions {
   /// the first N frames processed and measure where instruments enter from it from then on (the
   /// frames before, and a video without a visible circle, from the image border); 0 = the border.
   /// build_heatmap --field-stop fits on the same first N frames before its pass.
-  int field_stop_frames = 0;  ///< at most planning::kMaxFieldStopFrames (kept until the fit)
+  int field_stop_frames = 0;  ///< at most planning::kMaxFieldStopFrames
   /// The online defaults: `gate_px` is the largest tip jump between two processed frames [px]
   /// (0 = no gate: the largest component every frame), no area limits, no tracker bridging.
   static TipStepOptions online(double gate_px, cv::Size image, int reacquire_after = 8);
@@ -95,7 +95,8 @@ class TipStep {
   const perception::SegmentationModel* seg_;
   const perception::DepthPredictor* depth_;
   planning::TipTracker tracker_;
-  std::vector<cv::Mat> stop_frames_;  // the first frames, until the field stop is fitted
+  planning::FieldStopFitter stop_fitter_;  // the first frames, until the field stop is fitted
+  cv::Size stop_size_;                     // their size
   std::optional<planning::FieldStop> stop_;
   bool stop_fitted_ = false;
   std::unique_ptr<DepthWorker> worker_;
