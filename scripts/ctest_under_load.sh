@@ -2,17 +2,22 @@
 # The suite's robustness to a loaded machine: `ctest -j2` RUNS times in a row while two
 # single-thread trainings run beside it (a segmenter on the real frames, RoboDepth on a phantom
 # sequence), stopping at the first failing run. One line per run in WORK/runs.tsv (run, exit
-# status, tests passed/total, seconds) and each run's ctest output in WORK/ctest_N.log.
+# status, tests passed/total, seconds, load average, commit) and each run's ctest output in
+# WORK/ctest_N.log.
 #
 #   scripts/ctest_under_load.sh BUILD [RUNS=20] [WORK=runs/ctest_under_load]
+#   RESUME=1 scripts/ctest_under_load.sh BUILD 20    # go on after an interrupted series
 #
 # BUILD is a configured and built build folder (its tests included). The trainings are stopped
-# when the script ends, however it ends.
+# when the script ends, however it ends. With RESUME=1 an interrupted series (the machine stopped,
+# not a test) goes on from its next run, provided every run recorded so far passed at the
+# commit checked out now; otherwise the script refuses and a new series has to start.
 . "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 RUNS="${2:-20}"
 WORK="$(realpath -m "${3:-$ROOT/runs/ctest_under_load}")"
 BUILD_DIR="$(realpath "$1")"
 REAL="$ROOT/../shared/data/real/cholecseg8k_video01"
+COMMIT="$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)"
 mkdir -p "$WORK"
 [ -d "$REAL" ] || { echo "ctest_under_load: no real frames at $REAL" >&2; exit 2; }
 
@@ -31,8 +36,20 @@ trap stop_trainings EXIT
 sleep 20  # both trainings past their start-up
 trainings_alive || { echo "ctest_under_load: a training did not start (see $WORK/load_*.log)" >&2; exit 1; }
 
-printf 'run\texit\tpassed\ttotal\tseconds\tload_average\n' >"$WORK/runs.tsv"
-for i in $(seq 1 "$RUNS"); do
+first=1
+if [ "${RESUME:-0}" = 1 ] && [ -s "$WORK/runs.tsv" ]; then
+  awk -F'\t' -v c="$COMMIT" 'NR > 1 && ($2 != 0 || $7 != c) { bad = 1 } END { exit bad }' \
+    "$WORK/runs.tsv" || {
+    echo "ctest_under_load: cannot resume: $WORK/runs.tsv holds a failed run or another commit" \
+      "than $COMMIT" >&2
+    exit 2
+  }
+  first=$(($(tail -n +2 "$WORK/runs.tsv" | wc -l) + 1))
+  echo "ctest_under_load: resuming at run $first of $RUNS (commit $COMMIT)"
+else
+  printf 'run\texit\tpassed\ttotal\tseconds\tload_average\tcommit\n' >"$WORK/runs.tsv"
+fi
+for i in $(seq "$first" "$RUNS"); do
   t0=$(date +%s)
   rc=0
   (cd "$BUILD_DIR" && ctest -j2 --timeout 900 -LE slow) >"$WORK/ctest_$i.log" 2>&1 || rc=$?
@@ -41,8 +58,8 @@ for i in $(seq 1 "$RUNS"); do
   total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$summary")
   failed=$(sed -E 's/.*tests passed, ([0-9]+) tests failed.*/\1/' <<<"$summary")
   trainings_alive || { echo "ctest_under_load: a training ended during run $i" >&2; exit 1; }
-  printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$rc" "$((total - failed))" "$total" "$((t1 - t0))" \
-    "$(cut -d' ' -f1 /proc/loadavg)" >>"$WORK/runs.tsv"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$rc" "$((total - failed))" "$total" \
+    "$((t1 - t0))" "$(cut -d' ' -f1 /proc/loadavg)" "$COMMIT" >>"$WORK/runs.tsv"
   echo "run $i/$RUNS: exit $rc, $((total - failed))/$total passed, $((t1 - t0)) s"
   [ "$rc" -eq 0 ] || { echo "ctest_under_load: run $i failed (see $WORK/ctest_$i.log)" >&2; exit 1; }
 done
