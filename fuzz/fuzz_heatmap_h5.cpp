@@ -1,6 +1,7 @@
 // libFuzzer target: the heatmap HDF5 readers (data::read_heatmap_file, data::read_heatmap,
-// format "lapfov.heatmap/1") on arbitrary file bytes. What an accepted file holds must satisfy
-// what the reader documents it validated.
+// format "lapfov.heatmap/1") on arbitrary file bytes (heatmap_h5), or on the files libhdf5 writes
+// of arbitrary objects (heatmap_h5_objects). What an accepted file holds must satisfy what the
+// reader documents it validated.
 #include <cmath>
 #include <stdexcept>
 
@@ -12,7 +13,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const lapfov::fuzz::InputFile file("heatmap.h5");
   using lapfov::fuzz::require;
-  const std::string& path = file.write(data, size);
+  const std::string& path = lapfov::fuzz::write_h5_input(file, data, size);
   try {
     const lapfov::data::HeatmapFile h = lapfov::data::read_heatmap_file(path);
     require(h.partial == h.heatmap.empty(), "a heatmap exactly when not partial");

@@ -15,6 +15,10 @@
 #include <fstream>
 #include <string>
 
+#ifdef LAPFOV_FUZZ_H5_OBJECTS
+#include "h5_objects.hpp"
+#endif
+
 namespace lapfov::fuzz {
 
 class InputFile {
@@ -47,6 +51,19 @@ class InputFile {
  private:
   std::string path_;
 };
+
+/// The file an HDF5 reader's target opens: the input's bytes as they are, or, in a
+/// `*_h5_objects` target (LAPFOV_FUZZ_H5_OBJECTS), the objects they describe written by libhdf5
+/// (h5_objects.hpp).
+inline const std::string& write_h5_input(const InputFile& file, const std::uint8_t* data,
+                                         std::size_t size) {
+#ifdef LAPFOV_FUZZ_H5_OBJECTS
+  h5obj::write_file(data, size, file.path());
+  return file.path();
+#else
+  return file.write(data, size);
+#endif
+}
 
 /// Reports an exception other than the reader's documented one and aborts (a finding).
 [[noreturn]] inline void unexpected_exception(const std::exception& e) {

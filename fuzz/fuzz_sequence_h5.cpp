@@ -1,4 +1,5 @@
-// libFuzzer target: data::SequenceFile (format "lapfov.sequence/1") on arbitrary file bytes.
+// libFuzzer target: data::SequenceFile (format "lapfov.sequence/1") on arbitrary file bytes
+// (sequence_h5), or on the files libhdf5 writes of arbitrary objects (sequence_h5_objects).
 // Opening validates every sequence; each accepted one has its first and last frames read with
 // every field, and what comes back must match the validated metadata.
 #include <stdexcept>
@@ -10,7 +11,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const lapfov::fuzz::InputFile file("sequence.h5");
   using lapfov::fuzz::require;
   try {
-    const lapfov::data::SequenceFile f(file.write(data, size));
+    const lapfov::data::SequenceFile f(lapfov::fuzz::write_h5_input(file, data, size));
     for (const std::string& name : f.names()) {
       const lapfov::data::SequenceMeta& m = f.meta(name);
       require(m.num_frames > 0 && m.height > 0 && m.width > 0, "validated sizes are positive");

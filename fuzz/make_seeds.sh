@@ -4,12 +4,14 @@
 # cards in weights/, sequences written by import_sequence (three real frames of
 # ../shared/data/real/cholecseg8k_video01, scaled to 8x8) and synth_phantom (32x32), heatmaps
 # written by build_heatmap, UR state messages laid out as tests/robot/test_ur_realtime.cpp builds
-# them, and UDP tip packets laid out as include/lapfov/robot/udp_bridge.hpp documents.
+# them, and UDP tip packets laid out as include/lapfov/robot/udp_bridge.hpp documents; the HDF5
+# seeds again in the objects form of the *_h5_objects targets (fuzz/h5_objects_encode).
 #   fuzz/make_seeds.sh            (BUILD_DIR=build: a LibTorch build with the data tools)
 # The HDF5 seeds are the smallest files these writers make (HDF5's own structure is most of it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=$(realpath "${BUILD_DIR:-build}/bin")
+ENCODE=$(realpath "${BUILD_DIR:-build}/fuzz/h5_objects_encode")
 OUT=fuzz/corpus
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
@@ -115,4 +117,11 @@ REPO=$PWD
   --inputs synth.h5 --out hm_partial.h5 --partial --bins 8 >/dev/null)
 cp "$TMP/hm.h5" "$OUT/heatmap_h5/heatmap_16x16.h5"
 cp "$TMP/hm_partial.h5" "$OUT/heatmap_h5/partial.h5"
+# The same files in the objects form of the *_h5_objects targets (fuzz/h5_objects.hpp).
+for kind in sequence_h5 heatmap_h5; do
+  mkdir -p "$OUT/${kind}_objects"
+  for f in "$OUT/$kind"/*.h5; do
+    "$ENCODE" "$f" "$OUT/${kind}_objects/$(basename "$f" .h5).bin" >/dev/null
+  done
+done
 du -ab "$OUT" | sort -k2

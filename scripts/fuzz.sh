@@ -4,7 +4,13 @@
 # for SECONDS (default 20) from its seed corpus fuzz/corpus/<target>/, replays that corpus and
 # the inputs of past findings fuzz/regressions/<target>/, and prints one row per target: inputs
 # executed, coverage (libFuzzer's cov: edges, ft: features), crashes.
-#   scripts/fuzz.sh [SECONDS]          (BUILD_DIR=build-fuzz, JOBS=nproc)
+#   scripts/fuzz.sh [SECONDS [TARGET...]]   (BUILD_DIR=build-fuzz, JOBS=nproc; default: all)
+#   scripts/fuzz.sh 20 --ci                 the targets CI runs: all but the two that mutate HDF5
+#                                           files byte by byte (below)
+# The HDF5 readers have two targets each: `sequence_h5` / `heatmap_h5` mutate a file's bytes,
+# `*_h5_objects` mutate the objects of a file that libhdf5 then writes (fuzz/h5_objects.hpp).
+# The byte-level ones find crashes inside libhdf5 1.10.8's own decoder within seconds to minutes,
+# which no reader on that library can prevent, so CI runs the objects form.
 # A crash's input is kept in BUILD_DIR/fuzz-runs/<target>/ (the exit status is then 1). New
 # corpus entries go there too, never into fuzz/corpus/. Inputs that crash inside libhdf5 itself
 # are kept in fuzz/known_hdf5/ and not replayed (docs/RESULTS.md).
@@ -13,8 +19,21 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-20}
 BUILD_DIR=${BUILD_DIR:-build-fuzz}
 JOBS=${JOBS:-$(nproc)}
-TARGETS=(sequence_h5 heatmap_h5 pose_csv calibration_yaml config_yaml model_card ur_state
-         udp_packet)
+CI_TARGETS=(sequence_h5_objects heatmap_h5_objects pose_csv calibration_yaml config_yaml
+            model_card ur_state udp_packet)
+ALL_TARGETS=(sequence_h5 heatmap_h5 "${CI_TARGETS[@]}")
+shift $(($# > 0 ? 1 : 0))
+if [ $# -eq 0 ]; then
+  TARGETS=("${ALL_TARGETS[@]}")
+elif [ "$1" = --ci ]; then
+  TARGETS=("${CI_TARGETS[@]}")
+else
+  TARGETS=("$@")
+  for t in "${TARGETS[@]}"; do
+    [[ " ${ALL_TARGETS[*]} " == *" $t "* ]] ||
+      { echo "fuzz.sh: no target '$t' (${ALL_TARGETS[*]})" >&2; exit 2; }
+  done
+fi
 export CCACHE_BASEDIR="$PWD"
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DLAPFOV_BUILD_FUZZ=ON \
@@ -62,12 +81,12 @@ for t in "${TARGETS[@]}"; do
     crashes="$crashes ($site)"
   fi
   [ "$crashes" = 0 ] && [ "$replay" = ok ] || status=1
-  rows+=("$(printf '| %-16s | %10s | %-18s | %-11s | %-6s |' "$t" "${execs:-?}" "${cov:-?}" \
+  rows+=("$(printf '| %-19s | %10s | %-18s | %-11s | %-6s |' "$t" "${execs:-?}" "${cov:-?}" \
     "$crashes" "$replay")")
 done
 echo
 echo "fuzz: ${SECONDS_PER_TARGET} s per target ($BUILD_DIR/fuzz-runs/<target>/fuzz.log)"
-printf '| %-16s | %10s | %-18s | %-11s | %-6s |\n' target executions coverage crashes replay
-echo "|------------------|------------|--------------------|-------------|--------|"
+printf '| %-19s | %10s | %-18s | %-11s | %-6s |\n' target executions coverage crashes replay
+echo "|---------------------|------------|--------------------|-------------|--------|"
 printf '%s\n' "${rows[@]}"
 exit $status

@@ -3,8 +3,10 @@
 # walk-through on the simulator, checks that the docs' links and commands match the tree
 # (scripts/check_docs.sh, seconds), then runs the sanitizers over the layers without LibTorch
 # (scripts/sanitize.sh --no-torch: their ctest suite under ASan + UBSan, the threaded robot-layer
-# tests under TSan; any report fails).
-#   scripts/run_tests.sh            (BUILD_DIR=build by default; SANITIZE=0 skips the sanitizers)
+# tests under TSan; any report fails), and fuzzes every parser of outside input for 20 s a target
+# (scripts/fuzz.sh 20 --ci; any crash fails).
+#   scripts/run_tests.sh    (BUILD_DIR=build by default; SANITIZE=0 skips the sanitizers, FUZZ=0
+#                            the fuzzing)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -23,4 +25,8 @@ scripts/check_docs.sh
 case "${SANITIZE:-1}" in
   0 | false | no | off) echo "run_tests: sanitizers skipped (SANITIZE=$SANITIZE)" ;;
   *) scripts/sanitize.sh --no-torch ;;
+esac
+case "${FUZZ:-1}" in
+  0 | false | no | off) echo "run_tests: fuzzing skipped (FUZZ=$FUZZ)" ;;
+  *) scripts/fuzz.sh 20 --ci ;;
 esac
