@@ -163,6 +163,13 @@ HeatmapFile read_heatmap_file(const std::string& path) {
 
   const bool has_heatmap = h5::exists(root, "heatmap");
   if (!f.partial && !has_heatmap) throw DataError(path + ": /heatmap: missing");
+  // A partial file holds the counts of part of a run; a density of its own would be the density
+  // of that part alone, and a consumer (deploy) would take it for the whole run's (found by
+  // fuzz_heatmap_h5_objects).
+  if (f.partial && has_heatmap)
+    throw DataError(path +
+                    ": /heatmap: present in a partial file (attribute partial = 1); a "
+                    "partial result has counts only: merge it (build_heatmap --merge)");
   if (has_heatmap) {
     f.heatmap = read_mat(root, "heatmap", Kind::kF32, CV_32FC1, 2, path);
     if (f.heatmap.cols != f.image_width || f.heatmap.rows != f.image_height)

@@ -228,3 +228,15 @@ TEST_F(FuzzFindings, HeatmapWithACompactDatasetIsRefused) {
   });
   expect_refused(path, "/heatmap: compact layout (only contiguous and chunked data is read)");
 }
+
+// fuzz/regressions/heatmap_h5_objects/partial_with_heatmap.bin (fuzz_heatmap_h5_objects): a file
+// marked partial that also holds a /heatmap was read with both, and read_heatmap handed the
+// density of part of a run to its consumer as the whole run's.
+TEST_F(FuzzFindings, PartialHeatmapFileWithADensityIsRefused) {
+  const std::string path = heatmap_with([](hid_t file) { set_attr(file, "partial", {1.0}); });
+  expect_refused(path, "present in a partial file");
+  expect_data_error([&] { data::read_heatmap(path); }, path, "present in a partial file");
+  // The same file not marked partial is a whole result.
+  const std::string whole = heatmap_with([](hid_t file) { set_attr(file, "partial", {0.0}); });
+  EXPECT_FALSE(data::read_heatmap_file(whole).partial);
+}
