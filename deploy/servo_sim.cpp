@@ -65,9 +65,11 @@ struct Options : lapfov::deploy::ServoOptions {
   void validate() const {
     ServoOptions::validate();
     if (trocar_m.size() != 3) throw std::invalid_argument("--trocar needs 3 values");
-    if (!(duration_s == 0.0 || duration_s * rate_hz >= 1.0))
+    if (!(duration_s == 0.0 ||
+          (duration_s * rate_hz >= 1.0 && duration_s * rate_hz <= lapfov::runtime::kMaxRunTicks)))
       throw std::invalid_argument(
-          "--duration must be 0 (the motion's own) or at least one control period (1/--rate s)");
+          "--duration must be 0 (the motion's own) or from one control period (1/--rate s) to "
+          "150000 ticks (1200 s at 125 Hz)");
     if (!(insertion_m > 0.0)) throw std::invalid_argument("--insertion must be > 0");
     if (!(scope_length_m > insertion_m))
       throw std::invalid_argument("--scope-length must exceed --insertion");

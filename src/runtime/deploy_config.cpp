@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "lapfov/core/enum_names.hpp"
+#include "lapfov/runtime/run_log.hpp"
 
 namespace lapfov::runtime {
 
@@ -97,7 +98,7 @@ void DeployConfig::validate() const {
   }
   if (rate_hz != 125 && rate_hz != 500) fail("--rate must be 125 or 500");
   // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
-  if (!(duration_s * rate_hz >= 1.0 && duration_s * rate_hz <= 150000.0))
+  if (!(duration_s * rate_hz >= 1.0 && duration_s * rate_hz <= kMaxRunTicks))
     fail(
         "--duration must be at least one control period (1/--rate s) and at most 150000 ticks "
         "(1200 s at 125 Hz, 300 s at 500 Hz)");

@@ -94,4 +94,6 @@ TEST(ServoSim, BadInputExitsWithCode2) {
   EXPECT_EQ(run("--config /nonexistent.yaml"), 2);
   EXPECT_EQ(run("--duration 0.001"), 2);  // shorter than one control period: no tick to report
   EXPECT_EQ(run("--duration -1"), 2);
+  EXPECT_EQ(run("--duration inf"), 2);   // every tick is kept: a bounded run only
+  EXPECT_EQ(run("--duration 1201"), 2);  // 150 125 ticks at 125 Hz, above the cap
 }

@@ -20,6 +20,11 @@ namespace lapfov::runtime {
 
 using Vec2 = Eigen::Vector2d;
 
+/// The most control ticks a run keeps (every tick's record is preallocated, so this bounds a
+/// run's memory: 1200 s at 125 Hz, 300 s at 500 Hz). deploy and servo_sim refuse a longer
+/// --duration.
+inline constexpr double kMaxRunTicks = 150000.0;
+
 /// One control tick (preallocated; the control thread writes by index and never allocates).
 struct TickRecord {
   double t = 0;  ///< robot clock [s]
