@@ -439,6 +439,7 @@ TEST(BuildHeatmapOptions, BadOptionsFailBeforeAnyInputIsOpened) {
       {"--size 64", "--size must be WIDTHxHEIGHT"},
       {"--partial --truth-points " + (dir / "t.csv").string(), "not with --partial"},
       {"--field-stop 10", "--field-stop is for --tip-mode distal"},
+      {"--tip-mode distal --field-stop 201", "--field-stop must be in [0, 200] frames"},
       {"--tip-mode distal --min-edge-distance 0.02",
        "--min-edge-distance is for --tip-mode distal --instruments all"}};
   std::string err;

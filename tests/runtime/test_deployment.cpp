@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "lapfov/control/ur5.hpp"
+#include "lapfov/planning/field_stop.hpp"
 #include "lapfov/runtime/deployment.hpp"
 #include "lapfov/runtime/sim_source.hpp"
 #include "lapfov/sim/renderer.hpp"
@@ -74,6 +76,23 @@ TEST(DeployConfig, ParsesOnceAndRefusesInconsistentRuns) {
   sim.time_scale = 1.0;
   sim.backend = runtime::BackendKind::kUrScript;
   EXPECT_THROW(sim.validate(), std::invalid_argument);
+  // The run's length is bounded (every tick's record is preallocated), and so is the field-stop
+  // fit (planning::kMaxFieldStopFrames).
+  runtime::DeployConfig len;
+  len.duration_s = 150000.0 / len.rate_hz;
+  EXPECT_NO_THROW(len.validate());
+  len.duration_s = 150001.0 / len.rate_hz;
+  EXPECT_THROW(len.validate(), std::invalid_argument);
+  len.duration_s = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(len.validate(), std::invalid_argument);
+  runtime::DeployConfig fs;
+  fs.tip_rule = planning::TipRule::kDistal;
+  fs.field_stop_frames = planning::kMaxFieldStopFrames;
+  EXPECT_NO_THROW(fs.validate());
+  fs.field_stop_frames = planning::kMaxFieldStopFrames + 1;
+  EXPECT_THROW(fs.validate(), std::invalid_argument);
+  fs.field_stop_frames = -1;
+  EXPECT_THROW(fs.validate(), std::invalid_argument);
 }
 
 TEST(SimFrameSource, RendersFromTheRequestedPoseWithTruth) {
