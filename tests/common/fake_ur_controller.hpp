@@ -51,7 +51,9 @@ class FakeUrController {
   long speedl_lines() const { return speedl_lines_; }
   bool got_stop() const { return got_stop_; }
   double stop_time_s() const { return stop_time_s_; }  ///< controller time of the first stopl
-  double time_s() const { return time_s_; }            ///< the controller's clock [s]
+  /// Controller time of the first speedl line: when the client's loop began (< 0: none yet).
+  double first_speedl_time_s() const { return first_speedl_time_s_; }
+  double time_s() const { return time_s_; }  ///< the controller's clock [s]
   bool connected() const { return connected_; }
 
  private:
@@ -96,6 +98,7 @@ class FakeUrController {
                         &v[2], &v[3], &v[4], &v[5], &acc, &t) == 8) {
           for (int i = 0; i < 6; ++i) twist(i) = v[i];
           t_cmd = st.time_s;
+          if (speedl_lines_ == 0) first_speedl_time_s_ = st.time_s;
           ++speedl_lines_;
         } else if (line.rfind("stopl(", 0) == 0) {
           if (!got_stop_) stop_time_s_ = st.time_s;
@@ -116,7 +119,7 @@ class FakeUrController {
   std::thread thread_;
   std::atomic<bool> done_{false}, got_stop_{false}, connected_{false};
   std::atomic<long> speedl_lines_{0};
-  std::atomic<double> time_s_{0.0}, stop_time_s_{-1.0};
+  std::atomic<double> time_s_{0.0}, stop_time_s_{-1.0}, first_speedl_time_s_{-1.0};
 };
 
 }  // namespace lapfov::testing

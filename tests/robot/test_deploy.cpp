@@ -211,11 +211,12 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
   long good = 0, valid_tip = 0;
   std::uint32_t last_seq = 0;
   bool increasing = true;
+  std::atomic<bool> done{false};  // deploy's start-up may take seconds on a loaded machine
   std::thread listener([&] {
     lapfov::robot::TipPacket p;
     for (;;) {
-      const auto st = rx.receive(p, 8.0);
-      if (st == lapfov::robot::PacketStatus::kTimeout) break;
+      const auto st = rx.receive(p, 0.5);
+      if (st == lapfov::robot::PacketStatus::kTimeout && done) break;
       if (st != lapfov::robot::PacketStatus::kOk) continue;
       ++good;
       valid_tip += (p.status & lapfov::robot::kTipValid) != 0;
@@ -226,6 +227,7 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
   });
   const Result r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
                        " --duration 3 --camera-rate 15 --clock simulated --out " + dir.string());
+  done = true;
   listener.join();
   ASSERT_EQ(r.code, 0) << r.output;
   // One packet per processed frame, none lost on loopback: the listener counts every frame the

@@ -126,9 +126,12 @@ void expect_in_time_order(const Csv& log) {
 
 // Waits until the fake controller's clock reaches `t_s` (deploy connected and running); false
 // if the child ended or a minute passed first.
-bool wait_for_clock(const lapfov::testing::FakeUrController& ctl, pid_t pid, double t_s) {
+// Waits until the run has gone `t_s` s on the controller's clock from its first command (its
+// start-up before that, from the connection on, takes longer on a loaded machine).
+bool wait_for_run_time(const lapfov::testing::FakeUrController& ctl, pid_t pid, double t_s) {
   for (int i = 0; i < 6000; ++i) {
-    if (ctl.time_s() >= t_s) return true;
+    const double t0 = ctl.first_speedl_time_s();
+    if (t0 >= 0.0 && ctl.time_s() >= t0 + t_s) return true;
     int st = 0;
     if (::waitpid(pid, &st, WNOHANG) == pid) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -138,8 +141,9 @@ bool wait_for_clock(const lapfov::testing::FakeUrController& ctl, pid_t pid, dou
 
 // What a deploy run against the fake UR controller did when signalled.
 struct SignalledRun {
-  fs::path dir;           ///< its --out folder
-  double t_signal = NAN;  ///< the controller's clock when the signal went
+  fs::path dir;                  ///< its --out folder
+  double t_signal = NAN;         ///< the controller's clock when the signal went
+  double t_first_command = NAN;  ///< ... when the run's first speedl arrived
   Exit exit;
   bool got_stop = false;     ///< stopl reached the controller
   double stop_time_s = NAN;  ///< the controller's clock at the stopl
@@ -157,7 +161,8 @@ void signal_ur_run(const std::string& name, double at_s, int sig, SignalledRun& 
                           "--duration 20 --ur-port " +
                               std::to_string(ctl.port()) + " --out " + run.dir.string(),
                           run.dir / "output.txt");
-  run.t_signal = wait_for_clock(ctl, pid, at_s) ? ctl.time_s() : NAN;
+  run.t_signal = wait_for_run_time(ctl, pid, at_s) ? ctl.time_s() : NAN;
+  run.t_first_command = ctl.first_speedl_time_s();
   ::kill(pid, sig);
   run.exit = wait_for(pid, run.dir / "output.txt");
   ctl.stop();
@@ -228,6 +233,7 @@ TEST(DeploySignals, SigtermStopsTheArmWritesEveryTickAndTheReportAndExits143) {
   ASSERT_GT(log.rows.size(), 100u);
   const int t = log.col("time"), ev = log.col("events");
   expect_in_time_order(log);
+  EXPECT_LE(log.rows.front()[t], run.t_first_command);  // from the run's first tick
   EXPECT_LT(log.rows.front()[t], t_signal - 3.0);
   EXPECT_GE(log.rows.back()[t], t_signal);
   EXPECT_LE(log.rows.back()[t], run.stop_time_s);
