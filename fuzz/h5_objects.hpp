@@ -43,34 +43,14 @@
 namespace lapfov::fuzz::h5obj {
 
 /// The names both file formats use (docs/formats.md), so that mutation meets them often.
-inline constexpr const char* kNames[] = {"sequences",
-                                         "seq",
-                                         "images",
-                                         "depth",
-                                         "tip_mask",
-                                         "tool_mask",
-                                         "T_base_ee",
-                                         "timestamps",
-                                         "K",
-                                         "T_ee_cam",
-                                         "dist",
-                                         "format",
-                                         "heatmap",
-                                         "tip_histogram",
-                                         "tip_points",
-                                         "sources",
-                                         "representative_frame",
-                                         "image_width",
-                                         "image_height",
-                                         "bandwidth_u",
-                                         "bandwidth_v",
-                                         "frames_total",
-                                         "frames_used",
-                                         "detections",
-                                         "missed",
-                                         "rejected",
-                                         "bridged",
-                                         "partial"};
+// clang-format off
+inline constexpr const char* kNames[] = {
+    "sequences", "seq000", "images", "depth", "tip_mask", "tool_mask", "T_base_ee",
+    "timestamps", "K", "T_ee_cam", "dist", "format", "heatmap", "tip_histogram", "tip_points",
+    "sources", "representative_frame", "image_width", "image_height", "bandwidth_u",
+    "bandwidth_v", "frames_total", "frames_used", "detections", "missed", "rejected", "bridged",
+    "partial"};
+// clang-format on
 inline constexpr std::size_t kNumNames = sizeof(kNames) / sizeof(kNames[0]);
 inline constexpr const char* kStrings[] = {"lapfov.sequence/1", "lapfov.heatmap/1", "",
                                            "a.mp4\nb.mp4\n"};
