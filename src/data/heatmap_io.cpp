@@ -169,7 +169,8 @@ HeatmapFile read_heatmap_file(const std::string& path) {
   if (f.partial && has_heatmap)
     throw DataError(path +
                     ": /heatmap: present in a partial file (attribute partial = 1); a "
-                    "partial result has counts only: merge it (build_heatmap --merge)");
+                    "partial result holds counts only; build_heatmap --merge makes the density "
+                    "of merged parts");
   if (has_heatmap) {
     f.heatmap = read_mat(root, "heatmap", Kind::kF32, CV_32FC1, 2, path);
     if (f.heatmap.cols != f.image_width || f.heatmap.rows != f.image_height)
