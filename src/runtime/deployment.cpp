@@ -738,13 +738,14 @@ void Deployment::Impl::control_loop(Shared& sh, RunLog& log, ctl::ControlData& d
       // At rest after a stop request: the backend's stop follows.
       end = stopping && out.safety.twist_base_ee.isZero(0.0);
       if (cb == robot::BackendStatus::kNotRunning) {
-        // The robot controller stopped the arm (UR protective stop, program stopped) and refuses
-        // motion: it stays stopped until a person clears it, so the run ends here.
+        // The robot controller stopped the arm (robot mode not RUNNING or safety mode not NORMAL:
+        // a protective or emergency stop, the arm powered off) and refuses motion: it stays
+        // stopped until a person clears it, so the run ends here.
         events |= kEventBackendError;
         r.events = events;
         r.cmd.setZero();  // refused: nothing reached the arm
         log.stop_reason = "robot not running";
-        log.failure = "robot not running (protective stop or program stopped)";
+        log.failure = "robot not running (protective or emergency stop, or the arm not powered)";
         end = true;
       }
     }

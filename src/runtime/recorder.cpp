@@ -327,8 +327,8 @@ void Recorder::Impl::control_loop(RecordSummary& sum, const std::atomic<int>* st
         const robot::BackendStatus cs = backend.command_twist(out.twist_base_ee);
         if (cs == robot::BackendStatus::kNotRunning || cs == robot::BackendStatus::kDisconnected ||
             cs == robot::BackendStatus::kJointLimit) {
-          // A protective stop, a stopped program or a lost link: the arm is at rest outside our
-          // control; end the run rather than stream commands into it.
+          // A protective or emergency stop, a joint limit or a lost link: the arm is at rest
+          // outside our control; end the run rather than stream commands into it.
           fail(std::string("robot refused the command (") + robot::to_string(cs) + ")");
           break;
         }

@@ -29,8 +29,8 @@ enum class FaultKind {
   kSegmentAll,           ///< the segmenter marks every pixel
   kLinkDrop,             ///< no robot state arrives (read_state times out)
   kClockBack,            ///< the robot clock jumps back by DURATION seconds at TIME
-  kProtectiveStop,       ///< the robot controller stops the arm and refuses commands (UR
-                         ///< protective stop / program stopped: kNotRunning)
+  kProtectiveStop,       ///< the robot controller stops the arm and refuses commands (a UR
+                         ///< protective or emergency stop: kNotRunning)
   kUdpBurst,  ///< each tip packet to the UDP receiver comes after a burst of malformed datagrams
               ///< (malformed_tip_datagrams); needs --backend udp
 };
