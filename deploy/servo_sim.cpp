@@ -68,8 +68,10 @@ struct Options : lapfov::deploy::ServoOptions {
     if (!(duration_s == 0.0 ||
           (duration_s * rate_hz >= 1.0 && duration_s * rate_hz <= lapfov::runtime::kMaxRunTicks)))
       throw std::invalid_argument(
-          "--duration must be 0 (the motion's own) or from one control period (1/--rate s) to "
-          "150000 ticks (1200 s at 125 Hz)");
+          "--duration must be 0 (the motion's own) or from one control period (1/--rate s) to " +
+          std::to_string(static_cast<long>(lapfov::runtime::kMaxRunTicks)) + " ticks (" +
+          std::to_string(static_cast<long>(lapfov::runtime::kMaxRunTicks / rate_hz)) + " s at " +
+          std::to_string(static_cast<long>(rate_hz)) + " Hz)");
     if (!(insertion_m > 0.0)) throw std::invalid_argument("--insertion must be > 0");
     if (!(scope_length_m > insertion_m))
       throw std::invalid_argument("--scope-length must exceed --insertion");

@@ -72,5 +72,15 @@ if(NOT LAPFOV_BUILD_FUZZ)
     ${CMAKE_CURRENT_SOURCE_DIR}/corpus/heatmap_h5/*)
   add_test(NAME fuzz_h5_objects.RoundTripOfTheSeeds
     COMMAND h5_objects_encode --round-trip ${h5_seeds})
-  set_tests_properties(fuzz_h5_objects.RoundTripOfTheSeeds PROPERTIES LABELS unit)
+  # The committed objects-form seeds are those files' encodings now.
+  set(seed_pairs)
+  foreach(h5 ${h5_seeds})
+    get_filename_component(kind_dir ${h5} DIRECTORY)
+    get_filename_component(kind ${kind_dir} NAME)
+    get_filename_component(stem ${h5} NAME_WE)
+    list(APPEND seed_pairs ${h5} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${kind}_objects/${stem}.bin)
+  endforeach()
+  add_test(NAME fuzz_h5_objects.SeedsAreCurrent COMMAND h5_objects_encode --current ${seed_pairs})
+  set_tests_properties(fuzz_h5_objects.RoundTripOfTheSeeds fuzz_h5_objects.SeedsAreCurrent
+    PROPERTIES LABELS unit)
 endif()

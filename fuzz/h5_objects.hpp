@@ -20,12 +20,18 @@
 //   layout   u8 (datasets): 0 contiguous, 1 chunked, 2 chunked + shuffle + deflate, 3 compact,
 //            bit 2 an unlimited first dimension (chunked); chunked then u8 per dimension
 //            (1 + mod the dimension)
+//            (more than kMaxChunks chunks: contiguous instead, so that no input is slow)
 //   values   u8 fill: 0 the next element-size bytes per element, 1 nothing written (declared,
 //            not stored), 2 zeros, 3 ones, 4 NaN, 5 +Inf, 6 1e300, 7 0, 1, 2, ... (mod 8);
 //            strings take a u8 per element: < kStrings size a string of the vocabulary, else
-//            u8 length (mod 65) and raw bytes. At most kMaxElements elements are written.
-// encode_file() writes an existing file in this form (fuzz/make_seeds.sh: the seeds are the
-// project's own files), and write_file() of that gives back the same objects.
+//            u8 length (mod 65) and raw bytes. An object of more than kMaxElements elements, or
+//            more than the file has left of kMaxFileElements, has only its fill byte read and
+//            nothing written (declared, not stored).
+// At most kMaxOps ops a file. encode_file() writes an existing file in this form
+// (fuzz/make_seeds.sh: the seeds are the project's own files); write_file() of that gives back
+// what the form describes: names, types and byte orders, shapes, the first dimension's
+// unlimited flag, layout (contiguous, chunked with or without shuffle + deflate, compact), chunk
+// sizes and values. Other filters, other maximum dimensions and string padding are not kept.
 #include <hdf5.h>
 
 #include <algorithm>
@@ -80,6 +86,7 @@ inline constexpr std::uint8_t kUnlimited = 0x04;
 inline constexpr std::size_t kMaxOps = 256;
 inline constexpr std::uint64_t kMaxElements = 1u << 17;      // written an object; declared: any
 inline constexpr std::uint64_t kMaxFileElements = 1u << 19;  // written a file
+inline constexpr std::uint64_t kMaxChunks = 4096;            // a chunked dataset
 inline constexpr std::size_t kMaxRawName = 16;
 inline constexpr std::size_t kMaxRawString = 64;
 
@@ -234,7 +241,10 @@ inline std::vector<hsize_t> read_shape(Reader& r, int max_rank) {
   return d;
 }
 
-inline void write_shape(Writer& w, const std::vector<hsize_t>& d) {
+/// False (nothing written) for a dimension this form cannot hold (2^31 or more).
+inline bool write_shape(Writer& w, const std::vector<hsize_t>& d) {
+  for (const hsize_t v : d)
+    if (v >= (hsize_t{1} << 31)) return false;
   w.u8(static_cast<std::uint8_t>(d.size()));
   for (const hsize_t v : d) {
     if (v < 255) {
@@ -244,6 +254,7 @@ inline void write_shape(Writer& w, const std::vector<hsize_t>& d) {
       w.u32(static_cast<std::uint32_t>(v));
     }
   }
+  return true;
 }
 
 inline std::uint64_t element_count(const std::vector<hsize_t>& d) {
@@ -372,8 +383,13 @@ inline void write_file(const std::uint8_t* data, std::size_t size, const std::st
     const int kind = layout & 0x03;
     if (kind == 1 || kind == 2) {
       std::vector<hsize_t> chunk(d.size());
-      for (std::size_t i = 0; i < d.size(); ++i) chunk[i] = 1 + r.u8() % std::max<hsize_t>(1, d[i]);
-      if (!d.empty()) {
+      std::uint64_t chunks = 1;
+      for (std::size_t i = 0; i < d.size(); ++i) {
+        chunk[i] = 1 + r.u8() % std::max<hsize_t>(1, d[i]);
+        chunks =
+            std::min<std::uint64_t>(chunks * ((d[i] + chunk[i] - 1) / chunk[i]), kMaxChunks + 1);
+      }
+      if (!d.empty() && chunks <= kMaxChunks) {
         H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
         if (layout & kUnlimited) maxd[0] = H5S_UNLIMITED;
       }
@@ -424,7 +440,10 @@ inline bool write_values(Writer& w, hid_t obj, hid_t type, hid_t space, bool is_
         s.assign(&buf[i * size], size);
         s.resize(std::min(s.find('\0'), s.size()));
       }
-      if (s.size() > kMaxRawString) return false;
+      if (s.size() > kMaxRawString) {
+        if (vlen) H5Dvlen_reclaim(mem.get(), space, H5P_DEFAULT, buf.data());
+        return false;
+      }
       const auto* hit = std::find_if(std::begin(kStrings), std::end(kStrings),
                                      [&](const char* k) { return s == k; });
       if (hit != std::end(kStrings)) {
@@ -476,11 +495,11 @@ inline void encode_attributes(VisitState* vs, hid_t obj, const std::string& path
     if (rank > 0) H5Sget_simple_extent_dims(space.get(), d.data(), nullptr);
     Writer one;
     one.u8(static_cast<std::uint8_t>(Op::kAttribute));
-    const bool ok =
-        (std::strlen(name) <= kMaxRawName || is_name(name)) && rank >= 0 && rank <= 1 &&
-        write_path(one, path.empty() ? "/" : path) &&
-        (write_component(one, name), write_type(one, type.get())) &&
-        (write_shape(one, d), write_values(one, attr.get(), type.get(), space.get(), true));
+    const bool ok = (std::strlen(name) <= kMaxRawName || is_name(name)) && rank >= 0 && rank <= 1 &&
+                    write_path(one, path.empty() ? "/" : path) &&
+                    (write_component(one, name), write_type(one, type.get())) &&
+                    write_shape(one, d) &&
+                    write_values(one, attr.get(), type.get(), space.get(), true);
     if (!ok) {
       ++vs->skipped;
       continue;
@@ -511,9 +530,11 @@ inline herr_t visit_object(hid_t root, const char* name, const H5O_info_t* info,
     std::vector<hsize_t> d(rank), maxd(rank);
     if (rank > 0) H5Sget_simple_extent_dims(space.get(), d.data(), maxd.data());
     one.u8(static_cast<std::uint8_t>(Op::kDataset));
-    if (!write_path(one, path) || !write_type(one, type.get())) return ++vs->skipped, 0;
-    write_shape(one, d);
+    if (!write_path(one, path) || !write_type(one, type.get()) || !write_shape(one, d))
+      return ++vs->skipped, 0;
     const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+    if (layout != H5D_CHUNKED && layout != H5D_CONTIGUOUS && layout != H5D_COMPACT)
+      return ++vs->skipped, 0;
     if (layout == H5D_CHUNKED) {
       bool deflate = false;
       for (int f = 0; f < H5Pget_nfilters(dcpl.get()); ++f) {
@@ -528,11 +549,16 @@ inline herr_t visit_object(hid_t root, const char* name, const H5O_info_t* info,
       one.u8(static_cast<std::uint8_t>((deflate ? 2 : 1) | (unlimited ? kUnlimited : 0)));
       std::vector<hsize_t> chunk(rank);
       H5Pget_chunk(dcpl.get(), rank, chunk.data());
+      std::uint64_t chunks = 1;
       for (int i = 0; i < rank; ++i) {
-        if (chunk[i] < 1 || chunk[i] > 256 || (d[i] > 0 && chunk[i] > d[i]))
+        // write_file() reads a chunk side as 1 + byte mod the dimension (1 for an empty one).
+        if (chunk[i] < 1 || chunk[i] > 256 || (d[i] > 0 ? chunk[i] > d[i] : chunk[i] != 1))
           return ++vs->skipped, 0;
+        chunks = std::min<std::uint64_t>(chunks * (d[i] > 0 ? (d[i] + chunk[i] - 1) / chunk[i] : 1),
+                                         kMaxChunks + 1);
         one.u8(static_cast<std::uint8_t>(chunk[i] - 1));
       }
+      if (chunks > kMaxChunks) return ++vs->skipped, 0;
     } else {
       one.u8(layout == H5D_COMPACT ? 3 : 0);
     }

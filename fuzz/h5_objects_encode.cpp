@@ -4,9 +4,13 @@
 //   h5_objects_encode --decode IN.bin OUT.h5 write the file an input describes (a finding's)
 //   h5_objects_encode --round-trip IN.h5...  encode, write the objects back with libhdf5, encode
 //                                            again: the same bytes, and nothing skipped
+//   h5_objects_encode --current IN.h5 SEED.bin...  each SEED.bin is IN.h5's encoding now (a
+//                                            committed seed that no longer is: rerun
+//                                            fuzz/make_seeds.sh)
 // Exit 0, or 2 for a file that cannot be read, 1 for a round trip that differs.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -23,6 +27,35 @@ bool encode(const std::string& path, std::vector<std::uint8_t>* out, int* skippe
   if (h5obj::encode_file(path, out, skipped)) return true;
   std::fprintf(stderr, "h5_objects_encode: %s: cannot read as HDF5\n", path.c_str());
   return false;
+}
+
+std::vector<char> read_bytes(const std::string& path, bool* ok) {
+  std::ifstream in(path, std::ios::binary);
+  *ok = static_cast<bool>(in);
+  return {(std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()};
+}
+
+int current(int argc, char** argv) {
+  if (argc < 4 || argc % 2 != 0) return 2;
+  int status = 0;
+  for (int i = 2; i + 1 < argc; i += 2) {
+    std::vector<std::uint8_t> now;
+    int skipped = 0;
+    bool ok = false;
+    const std::vector<char> seed = read_bytes(argv[i + 1], &ok);
+    if (!ok) {
+      std::fprintf(stderr, "h5_objects_encode: cannot read %s\n", argv[i + 1]);
+      return 2;
+    }
+    if (!encode(argv[i], &now, &skipped)) return 2;
+    const bool same = now.size() == seed.size() &&
+                      std::equal(now.begin(), now.end(), seed.begin(), [](std::uint8_t a, char b) {
+                        return a == static_cast<std::uint8_t>(b);
+                      });
+    std::printf("%s: %s\n", argv[i + 1], same ? "current" : "STALE (rerun fuzz/make_seeds.sh)");
+    if (!same) status = 1;
+  }
+  return status;
 }
 
 int round_trip(int argc, char** argv) {
@@ -48,14 +81,14 @@ int round_trip(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   if (argc >= 2 && std::string(argv[1]) == "--round-trip") return round_trip(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "--current") return current(argc, argv);
   if (argc == 4 && std::string(argv[1]) == "--decode") {
-    std::ifstream in(argv[2], std::ios::binary);
-    if (!in) {
+    bool ok = false;
+    const std::vector<char> bytes = read_bytes(argv[2], &ok);
+    if (!ok) {
       std::fprintf(stderr, "h5_objects_encode: cannot read %s\n", argv[2]);
       return 2;
     }
-    const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
-                                  std::istreambuf_iterator<char>());
     h5obj::write_file(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), argv[3]);
     std::printf("%s: written from %zu bytes\n", argv[3], bytes.size());
     return 0;
@@ -63,7 +96,7 @@ int main(int argc, char** argv) {
   if (argc != 3) {
     std::fprintf(stderr,
                  "usage: h5_objects_encode IN.h5 OUT.bin | --decode IN.bin OUT.h5 | --round-trip "
-                 "IN.h5...\n");
+                 "IN.h5... | --current IN.h5 SEED.bin...\n");
     return 2;
   }
   std::vector<std::uint8_t> bytes;

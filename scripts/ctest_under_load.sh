@@ -11,15 +11,32 @@
 # BUILD is a configured and built build folder (its tests included). The trainings are stopped
 # when the script ends, however it ends. With RESUME=1 an interrupted series (the machine stopped,
 # not a test) goes on from its next run, provided every run recorded so far passed at the
-# commit checked out now; otherwise the script refuses and a new series has to start.
+# commit checked out now, with no local change; otherwise the script refuses (exit 2) and a new
+# series has to start. BUILD must be built from that checkout (the script does not build).
 . "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 RUNS="${2:-20}"
 WORK="$(realpath -m "${3:-$ROOT/runs/ctest_under_load}")"
 BUILD_DIR="$(realpath "$1")"
 REAL="$ROOT/../shared/data/real/cholecseg8k_video01"
-COMMIT="$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)"
-mkdir -p "$WORK"
 [ -d "$REAL" ] || { echo "ctest_under_load: no real frames at $REAL" >&2; exit 2; }
+# The commit the runs test; "+changes" when the checkout differs from it (never resumed).
+COMMIT="$(git -C "$ROOT" rev-parse HEAD 2>/dev/null || echo unknown)"
+[ -z "$(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null)" ] ||
+  COMMIT="$COMMIT+changes"
+mkdir -p "$WORK"
+first=1
+if [ "${RESUME:-0}" = 1 ] && [ -s "$WORK/runs.tsv" ]; then
+  awk -F'\t' -v c="$COMMIT" 'NR > 1 && ($2 != 0 || $7 != c) { bad = 1 } END { exit bad }' \
+    "$WORK/runs.tsv" && [[ "$COMMIT" != *+changes ]] || {
+    echo "ctest_under_load: cannot resume: $WORK/runs.tsv holds a failed run or another commit" \
+      "than $COMMIT" >&2
+    exit 2
+  }
+  first=$(($(tail -n +2 "$WORK/runs.tsv" | wc -l) + 1))
+  echo "ctest_under_load: resuming at run $first of $RUNS (commit $COMMIT)"
+else
+  printf 'run\texit\tpassed\ttotal\tseconds\tload_average\tcommit\n' >"$WORK/runs.tsv"
+fi
 
 # The trainings are found by their output folders (below WORK), whatever their process ids.
 trainings_alive() { pgrep -f -- "--out $WORK/load_seg" >/dev/null && pgrep -f -- "--out $WORK/load_depth" >/dev/null; }
@@ -36,19 +53,6 @@ trap stop_trainings EXIT
 sleep 20  # both trainings past their start-up
 trainings_alive || { echo "ctest_under_load: a training did not start (see $WORK/load_*.log)" >&2; exit 1; }
 
-first=1
-if [ "${RESUME:-0}" = 1 ] && [ -s "$WORK/runs.tsv" ]; then
-  awk -F'\t' -v c="$COMMIT" 'NR > 1 && ($2 != 0 || $7 != c) { bad = 1 } END { exit bad }' \
-    "$WORK/runs.tsv" || {
-    echo "ctest_under_load: cannot resume: $WORK/runs.tsv holds a failed run or another commit" \
-      "than $COMMIT" >&2
-    exit 2
-  }
-  first=$(($(tail -n +2 "$WORK/runs.tsv" | wc -l) + 1))
-  echo "ctest_under_load: resuming at run $first of $RUNS (commit $COMMIT)"
-else
-  printf 'run\texit\tpassed\ttotal\tseconds\tload_average\tcommit\n' >"$WORK/runs.tsv"
-fi
 for i in $(seq "$first" "$RUNS"); do
   t0=$(date +%s)
   rc=0

@@ -6,7 +6,8 @@
 # executed, coverage (libFuzzer's cov: edges, ft: features), crashes.
 #   scripts/fuzz.sh [SECONDS [TARGET...]]   (BUILD_DIR=build-fuzz, JOBS=nproc; default: all)
 #   scripts/fuzz.sh 20 --ci                 the targets CI runs: all but the two that mutate HDF5
-#                                           files byte by byte (below)
+#                                           files byte by byte (below), with SEED=1
+# SEED: libFuzzer's -seed (default 0: a new one each run; --ci: 1).
 # The HDF5 readers have two targets each: `sequence_h5` / `heatmap_h5` mutate a file's bytes,
 # `*_h5_objects` mutate the objects of a file that libhdf5 then writes (fuzz/h5_objects.hpp).
 # The byte-level ones find crashes inside libhdf5 1.10.8's own decoder within seconds to minutes,
@@ -17,6 +18,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-20}
+[[ "$SECONDS_PER_TARGET" =~ ^[1-9][0-9]*$ ]] ||
+  { echo "fuzz.sh: SECONDS must be a whole number of seconds, got '$SECONDS_PER_TARGET'" >&2; exit 2; }
 BUILD_DIR=${BUILD_DIR:-build-fuzz}
 JOBS=${JOBS:-$(nproc)}
 CI_TARGETS=(sequence_h5_objects heatmap_h5_objects pose_csv calibration_yaml config_yaml
@@ -27,6 +30,7 @@ if [ $# -eq 0 ]; then
   TARGETS=("${ALL_TARGETS[@]}")
 elif [ "$1" = --ci ]; then
   TARGETS=("${CI_TARGETS[@]}")
+  SEED=${SEED:-1}  # the same mutations every CI run: what it finds, it finds again
 else
   TARGETS=("$@")
   for t in "${TARGETS[@]}"; do
@@ -65,8 +69,8 @@ for t in "${TARGETS[@]}"; do
   bin="$BUILD_DIR/fuzz/fuzz_$t"
   inputs=("fuzz/corpus/$t")
   [ -d "fuzz/regressions/$t" ] && inputs+=("fuzz/regressions/$t")
-  "$bin" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 -timeout=25 \
-    -rss_limit_mb=4096 -artifact_prefix="$run/artifacts/" "$run/corpus" "fuzz/corpus/$t" \
+  "$bin" -max_total_time="$SECONDS_PER_TARGET" -seed="${SEED:-0}" -print_final_stats=1 \
+    -timeout=25 -rss_limit_mb=4096 -artifact_prefix="$run/artifacts/" "$run/corpus" "fuzz/corpus/$t" \
     >"$run/fuzz.log" 2>&1 || true
   # Replay: the seed corpus and past findings, each input once (no mutation).
   replay=ok

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/runtime/run_log.hpp"
@@ -99,9 +100,10 @@ void DeployConfig::validate() const {
   if (rate_hz != 125 && rate_hz != 500) fail("--rate must be 125 or 500");
   // Every tick's record is kept in memory (the tick must not allocate or do IO): cap the run.
   if (!(duration_s * rate_hz >= 1.0 && duration_s * rate_hz <= kMaxRunTicks))
-    fail(
-        "--duration must be at least one control period (1/--rate s) and at most 150000 ticks "
-        "(1200 s at 125 Hz, 300 s at 500 Hz)");
+    fail("--duration must be at least one control period (1/--rate s) and at most " +
+         std::to_string(static_cast<long>(kMaxRunTicks)) + " ticks (" +
+         std::to_string(static_cast<long>(kMaxRunTicks / rate_hz)) + " s at " +
+         std::to_string(static_cast<long>(rate_hz)) + " Hz)");
   if (!(camera_rate_hz > 0.0 && camera_rate_hz <= 120.0))
     fail("--camera-rate must be in (0, 120] Hz");
   if (!(time_scale > 0.0 && time_scale <= 4.0)) fail("--time-scale must be in (0, 4]");

@@ -17,6 +17,20 @@
 
 namespace lapfov::testing {
 
+/// Runs `f` when it goes out of scope: a listener thread stopped and joined however the block
+/// that ran the tool is left.
+template <typename F>
+class ScopeExit {
+ public:
+  explicit ScopeExit(F f) : f_(std::move(f)) {}
+  ~ScopeExit() { f_(); }
+  ScopeExit(const ScopeExit&) = delete;
+  ScopeExit& operator=(const ScopeExit&) = delete;
+
+ private:
+  F f_;
+};
+
 struct ToolRun {
   int code = -1;
   std::string output;  ///< what the command wrote to the captured stream(s)

@@ -225,10 +225,16 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
       if (p.stamp_s > 2.5) break;
     }
   });
-  const Result r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
-                       " --duration 3 --camera-rate 15 --clock simulated --out " + dir.string());
-  done = true;
-  listener.join();
+  Result r;
+  {
+    // The listener stops once deploy has exited, however the run ends.
+    const lapfov::testing::ScopeExit stop([&] {
+      done = true;
+      listener.join();
+    });
+    r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
+            " --duration 3 --camera-rate 15 --clock simulated --out " + dir.string());
+  }
   ASSERT_EQ(r.code, 0) << r.output;
   // One packet per processed frame, none lost on loopback: the listener counts every frame the
   // perception log stamps at <= 2.5 s, plus the first one after (it stops there). On the
@@ -283,11 +289,15 @@ TEST(Deploy, UdpBurstOfMalformedDatagramsIsRefusedAndValidPacketsStillArrive) {
       ++good;
     }
   });
-  const Result r =
-      run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
-          " --duration 2 --camera-rate 15 --inject udp-burst@0.5:1 --out " + dir.string());
-  done = true;
-  listener.join();
+  Result r;
+  {
+    const lapfov::testing::ScopeExit stop([&] {
+      done = true;
+      listener.join();
+    });
+    r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
+            " --duration 2 --camera-rate 15 --inject udp-burst@0.5:1 --out " + dir.string());
+  }
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(dir / "report.json");
   const nlohmann::json s = nlohmann::json::parse(in)["perception"];

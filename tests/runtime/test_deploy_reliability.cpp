@@ -124,10 +124,9 @@ void expect_in_time_order(const Csv& log) {
   }
 }
 
-// Waits until the fake controller's clock reaches `t_s` (deploy connected and running); false
-// if the child ended or a minute passed first.
 // Waits until the run has gone `t_s` s on the controller's clock from its first command (its
-// start-up before that, from the connection on, takes longer on a loaded machine).
+// start-up before that, from the connection on, takes longer on a loaded machine); false if the
+// child ended or a minute passed first.
 bool wait_for_run_time(const lapfov::testing::FakeUrController& ctl, pid_t pid, double t_s) {
   for (int i = 0; i < 6000; ++i) {
     const double t0 = ctl.first_speedl_time_s();
@@ -150,8 +149,8 @@ struct SignalledRun {
 };
 
 // A 20 s deploy run (urscript backend, into out_dir(name)) against a fake UR controller,
-// signalled with `sig` once the controller's clock passes `at_s`; a fatal failure when it never
-// got there.
+// signalled with `sig` `at_s` s of the controller's clock after the run's first command; a
+// fatal failure when it never got there.
 void signal_ur_run(const std::string& name, double at_s, int sig, SignalledRun& run) {
   lapfov::testing::FakeUrController ctl;
   ASSERT_TRUE(ctl.listening()) << "the fake UR controller does not listen";
