@@ -47,6 +47,17 @@ Result run(const std::string& args) {
                                       lapfov::testing::Capture::kStdoutAndStderr);
 }
 
+// deploy with `args` while `listener` receives from it: the listener is told to stop (`done`) and
+// joined once deploy has exited, however the run ends (its start-up may take seconds on a
+// loaded machine, so the listener waits for the exit, not for a timeout).
+Result run_beside(std::thread& listener, std::atomic<bool>& done, const std::string& args) {
+  const lapfov::testing::ScopeExit stop([&] {
+    done = true;
+    listener.join();
+  });
+  return run(args);
+}
+
 fs::path out_dir(const std::string& name) {
   const fs::path p =
       fs::temp_directory_path() / ("lapfov_test_deploy_" + std::to_string(::getpid()) + "_" + name);
@@ -211,7 +222,7 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
   long good = 0, valid_tip = 0;
   std::uint32_t last_seq = 0;
   bool increasing = true;
-  std::atomic<bool> done{false};  // deploy's start-up may take seconds on a loaded machine
+  std::atomic<bool> done{false};
   std::thread listener([&] {
     lapfov::robot::TipPacket p;
     for (;;) {
@@ -225,16 +236,10 @@ TEST(Deploy, UdpBackendStreamsValidTipPacketsToTheController) {
       if (p.stamp_s > 2.5) break;
     }
   });
-  Result r;
-  {
-    // The listener stops once deploy has exited, however the run ends.
-    const lapfov::testing::ScopeExit stop([&] {
-      done = true;
-      listener.join();
-    });
-    r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
-            " --duration 3 --camera-rate 15 --clock simulated --out " + dir.string());
-  }
+  const Result r =
+      run_beside(listener, done,
+                 "--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
+                     " --duration 3 --camera-rate 15 --clock simulated --out " + dir.string());
   ASSERT_EQ(r.code, 0) << r.output;
   // One packet per processed frame, none lost on loopback: the listener counts every frame the
   // perception log stamps at <= 2.5 s, plus the first one after (it stops there). On the
@@ -289,15 +294,10 @@ TEST(Deploy, UdpBurstOfMalformedDatagramsIsRefusedAndValidPacketsStillArrive) {
       ++good;
     }
   });
-  Result r;
-  {
-    const lapfov::testing::ScopeExit stop([&] {
-      done = true;
-      listener.join();
-    });
-    r = run("--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
-            " --duration 2 --camera-rate 15 --inject udp-burst@0.5:1 --out " + dir.string());
-  }
+  const Result r = run_beside(
+      listener, done,
+      "--perception gt --backend udp --udp-port " + std::to_string(rx.port()) +
+          " --duration 2 --camera-rate 15 --inject udp-burst@0.5:1 --out " + dir.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(dir / "report.json");
   const nlohmann::json s = nlohmann::json::parse(in)["perception"];
