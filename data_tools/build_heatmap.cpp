@@ -253,10 +253,10 @@ std::optional<planning::FieldStop> fit_field_stop(const std::string& input, int 
   planning::FieldStopFitter fitter;
   data::SourceFrame f;
   while (fitter.frames() < frames && src->grab({}, f)) {
-    if (fitter.frames() > 0 && f.rgb.size() != size) break;  // one size per fit
+    if (fitter.frames() > 0 && f.rgb.size() != fitter.size()) break;  // one size per fit
     fitter.add(f.rgb);
-    size = f.rgb.size();
   }
+  size = fitter.size();
   if (fitter.frames() == 0) return std::nullopt;
   return fitter.fit();
 }
@@ -506,14 +506,9 @@ int run(const Options& opt) {
   if (o.partial && !o.truth.empty())
     throw std::invalid_argument(
         "--truth-points scores the finished heatmap: not with --partial (give it to --merge)");
-  if (o.field_stop_frames < 0 || o.field_stop_frames > planning::kMaxFieldStopFrames)
-    throw std::invalid_argument("--field-stop must be in [0, " +
-                                std::to_string(planning::kMaxFieldStopFrames) + "] frames");
+  planning::check_field_stop_frames(o.field_stop_frames, o.tip_mode == "distal");
   if (!(o.min_edge_distance >= 0.0 && o.min_edge_distance < 0.5))
     throw std::invalid_argument("--min-edge-distance must be in [0, 0.5)");
-  if (o.field_stop_frames > 0 && o.tip_mode != "distal")
-    throw std::invalid_argument(
-        "--field-stop is for --tip-mode distal (--field-stop 0 with another tip mode)");
   if (o.min_edge_distance > 0.0 && (o.tip_mode != "distal" || o.instruments != "all"))
     throw std::invalid_argument(
         "--min-edge-distance is for --tip-mode distal --instruments all (--min-edge-distance 0 "

@@ -183,12 +183,11 @@ inline bool write_path(Writer& w, const std::string& path) {
 }
 
 /// The file type for a type byte (fixed strings read their size too); the caller closes it.
-inline hid_t read_type(Reader& r, bool* is_string) {
+inline hid_t read_type(Reader& r) {
   const std::uint8_t b = r.u8();
   const Type t = static_cast<Type>((b & 0x0f) % kNumTypes);
   const bool be = (b & kBigEndian) != 0;
-  *is_string = t == Type::kStrFixed || t == Type::kStrVlen;
-  if (*is_string) {
+  if (t == Type::kStrFixed || t == Type::kStrVlen) {
     const hid_t s = H5Tcopy(H5T_C_S1);
     if (t == Type::kStrVlen) {
       H5Tset_size(s, H5T_VARIABLE);
@@ -271,13 +270,12 @@ inline std::uint64_t element_count(const std::vector<hsize_t>& d) {
 /// after a refused one read what the input meant). Nothing for Fill::kNone, more than
 /// kMaxElements elements, or more than the file's remaining `budget`.
 template <typename WriteFn>
-void read_values(Reader& r, hid_t type, bool is_string, std::uint64_t n, std::uint64_t* budget,
-                 WriteFn write) {
+void read_values(Reader& r, hid_t type, std::uint64_t n, std::uint64_t* budget, WriteFn write) {
   const Fill fill = static_cast<Fill>(r.u8() % kNumFills);
   if (fill == Fill::kNone || n > kMaxElements || n > *budget) return;
   *budget -= n;
   const std::size_t count = static_cast<std::size_t>(n);
-  if (is_string) {
+  if (H5Tget_class(type) == H5T_STRING) {
     std::vector<std::string> s(count);
     for (std::string& v : s) {
       const std::uint8_t b = r.u8();
@@ -352,8 +350,7 @@ inline void write_file(const std::uint8_t* data, std::size_t size, const std::st
     }
     if (op == Op::kAttribute) {
       const std::string name = read_component(r);
-      bool is_string = false;
-      Id type(read_type(r, &is_string), H5Tclose);
+      Id type(read_type(r), H5Tclose);
       const std::vector<hsize_t> d = read_shape(r, 1);
       Id space(d.empty() ? H5Screate(H5S_SCALAR)
                          : H5Screate_simple(static_cast<int>(d.size()), d.data(), nullptr),
@@ -368,14 +365,12 @@ inline void write_file(const std::uint8_t* data, std::size_t size, const std::st
                                H5P_DEFAULT)
                   : -1,
               H5Aclose);
-      read_values(r, type.get(), is_string, element_count(d), &budget,
-                  [&](hid_t mem, const void* buf) {
-                    if (attr.valid()) H5Awrite(attr.get(), mem, buf);
-                  });
+      read_values(r, type.get(), element_count(d), &budget, [&](hid_t mem, const void* buf) {
+        if (attr.valid()) H5Awrite(attr.get(), mem, buf);
+      });
       continue;
     }
-    bool is_string = false;
-    Id type(read_type(r, &is_string), H5Tclose);
+    Id type(read_type(r), H5Tclose);
     const std::vector<hsize_t> d = read_shape(r, 4);
     const std::uint8_t layout = r.u8();
     Id dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
@@ -408,10 +403,9 @@ inline void write_file(const std::uint8_t* data, std::size_t size, const std::st
                            dcpl.get(), H5P_DEFAULT)
               : -1,
           H5Dclose);
-    read_values(r, type.get(), is_string, element_count(d), &budget,
-                [&](hid_t mem, const void* buf) {
-                  if (ds.valid()) H5Dwrite(ds.get(), mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
-                });
+    read_values(r, type.get(), element_count(d), &budget, [&](hid_t mem, const void* buf) {
+      if (ds.valid()) H5Dwrite(ds.get(), mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
+    });
   }
 }
 
@@ -466,7 +460,6 @@ inline bool write_values(Writer& w, hid_t obj, hid_t type, hid_t space, bool is_
 }
 
 struct VisitState {
-  hid_t file;
   Writer* w;
   int skipped = 0;
 };
@@ -582,7 +575,7 @@ inline bool encode_file(const std::string& path, std::vector<std::uint8_t>* out,
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.valid()) return false;
   Writer w;
-  detail::VisitState vs{file.get(), &w};
+  detail::VisitState vs{&w};
   if (H5Ovisit2(file.get(), H5_INDEX_NAME, H5_ITER_INC, detail::visit_object, &vs, H5O_INFO_BASIC) <
       0)
     return false;

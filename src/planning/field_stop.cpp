@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -53,6 +54,15 @@ double median(std::vector<double> v) {
 }
 
 }  // namespace
+
+void check_field_stop_frames(int frames, bool distal) {
+  if (frames < 0 || frames > kMaxFieldStopFrames)
+    throw std::invalid_argument("--field-stop must be in [0, " +
+                                std::to_string(kMaxFieldStopFrames) + "] frames");
+  if (frames > 0 && !distal)
+    throw std::invalid_argument(
+        "--field-stop is for --tip-mode distal (--field-stop 0 with another tip mode)");
+}
 
 void FieldStopFitter::add(const cv::Mat& f) {
   if (f.type() != CV_8UC3 || (frames_ > 0 && f.size() != brightest_.size()))

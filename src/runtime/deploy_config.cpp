@@ -109,11 +109,7 @@ void DeployConfig::validate() const {
   if (!(time_scale > 0.0 && time_scale <= 4.0)) fail("--time-scale must be in (0, 4]");
   if (threads < 1) fail("--threads must be >= 1");
   if (!(tip_gate_px >= 0.0)) fail("--tip-gate must be >= 0");
-  if (field_stop_frames < 0 || field_stop_frames > planning::kMaxFieldStopFrames)
-    fail("--field-stop must be in [0, " + std::to_string(planning::kMaxFieldStopFrames) +
-         "] frames");
-  if (field_stop_frames > 0 && tip_rule != planning::TipRule::kDistal)
-    fail("--field-stop is for --tip-mode distal");
+  planning::check_field_stop_frames(field_stop_frames, tip_rule == planning::TipRule::kDistal);
   if (image_width < 32 || image_height < 32)
     fail("--image-width/--image-height must be at least 32 px");
   if (!(hfov_deg > 10.0 && hfov_deg < 150.0)) fail("--hfov-deg must be in (10, 150)");

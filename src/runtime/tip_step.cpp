@@ -136,11 +136,8 @@ TipStep::TipStep(const TipStepOptions& options, const perception::SegmentationMo
     : opt_(options), seg_(seg), depth_(depth), tracker_(options.track) {
   if (!opt_.gt_mask && !seg_) throw std::invalid_argument("TipStep: no segmenter given");
   if (!opt_.gt_depth && !depth_) throw std::invalid_argument("TipStep: no depth model given");
-  if (opt_.field_stop_frames < 0 || opt_.field_stop_frames > planning::kMaxFieldStopFrames)
-    throw std::invalid_argument("--field-stop must be in [0, " +
-                                std::to_string(planning::kMaxFieldStopFrames) + "] frames");
-  if (opt_.field_stop_frames > 0 && opt_.track.rule != planning::TipRule::kDistal)
-    throw std::invalid_argument("--field-stop is for --tip-mode distal");
+  planning::check_field_stop_frames(opt_.field_stop_frames,
+                                    opt_.track.rule == planning::TipRule::kDistal);
   if (opt_.concurrent_depth && !opt_.gt_mask && !opt_.gt_depth)
     worker_ = std::make_unique<DepthWorker>(*depth_);
 }
@@ -201,10 +198,7 @@ TipResult TipStep::finish(const data::SourceFrame& f, const cv::Mat& mask, doubl
     }
   } guard{running};
   if (opt_.field_stop_frames > 0 && !stop_fitted_) {  // the video's circle, from its first frames
-    if (stop_fitter_.frames() == 0 || f.rgb.size() == stop_size_) {
-      stop_fitter_.add(f.rgb);
-      stop_size_ = f.rgb.size();
-    }
+    if (stop_fitter_.frames() == 0 || f.rgb.size() == stop_fitter_.size()) stop_fitter_.add(f.rgb);
     if (stop_fitter_.frames() >= opt_.field_stop_frames) {
       stop_ = stop_fitter_.fit();
       // The rule changes where the tip lies (a shaft's end becomes the tip): the lock taken under

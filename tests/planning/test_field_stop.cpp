@@ -234,3 +234,15 @@ TEST(FieldStop, FitterGivesTheSameFitFrameByFrame) {
   fitter.clear();
   EXPECT_EQ(fitter.frames(), 0);
 }
+
+// The --field-stop N check build_heatmap, deploy and TipStep share.
+TEST(FieldStop, FrameCountIsCheckedOnceForEveryTool) {
+  EXPECT_NO_THROW(lapfov::planning::check_field_stop_frames(0, false));
+  EXPECT_NO_THROW(
+      lapfov::planning::check_field_stop_frames(lapfov::planning::kMaxFieldStopFrames, true));
+  EXPECT_THROW(lapfov::planning::check_field_stop_frames(-1, true), std::invalid_argument);
+  EXPECT_THROW(
+      lapfov::planning::check_field_stop_frames(lapfov::planning::kMaxFieldStopFrames + 1, true),
+      std::invalid_argument);
+  EXPECT_THROW(lapfov::planning::check_field_stop_frames(10, false), std::invalid_argument);
+}

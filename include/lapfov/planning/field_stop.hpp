@@ -44,6 +44,10 @@ struct FieldStopOptions {
 /// The most frames one video's field-stop fit takes (build_heatmap and deploy --field-stop).
 constexpr int kMaxFieldStopFrames = 200;
 
+/// The --field-stop N check every tool shares: N in [0, kMaxFieldStopFrames], and N > 0 only with
+/// the distal tip rule (`distal`); std::invalid_argument naming the flag otherwise.
+void check_field_stop_frames(int frames, bool distal);
+
 /// detect_field_stop over frames given one at a time, in constant memory: only the brightest
 /// channel value of each pixel over the frames so far is kept (all the fit needs).
 class FieldStopFitter {
@@ -51,6 +55,8 @@ class FieldStopFitter {
   /// A CV_8UC3 frame; std::invalid_argument on another type or a size other than the first's.
   void add(const cv::Mat& frame);
   int frames() const noexcept { return frames_; }
+  /// The size of the frames added (0x0 before the first): the frames the fit holds for.
+  cv::Size size() const noexcept { return brightest_.size(); }
   /// The fit over the frames added (nullopt: none visible); std::invalid_argument if none added.
   std::optional<FieldStop> fit(const FieldStopOptions& opt = {}) const;
   void clear();

@@ -96,7 +96,6 @@ class TipStep {
   const perception::DepthPredictor* depth_;
   planning::TipTracker tracker_;
   planning::FieldStopFitter stop_fitter_;  // the first frames, until the field stop is fitted
-  cv::Size stop_size_;                     // their size
   std::optional<planning::FieldStop> stop_;
   bool stop_fitted_ = false;
   std::unique_ptr<DepthWorker> worker_;
