@@ -1,41 +1,65 @@
 #!/usr/bin/env bash
 # The suite's robustness to a loaded machine: `ctest -j2` RUNS times in a row while two
 # single-thread trainings run beside it (a segmenter on the real frames, RoboDepth on a phantom
-# sequence), stopping at the first failing run. One line per run in WORK/runs.tsv (run, exit
-# status, tests passed/total, seconds, load average, commit) and each run's ctest output in
-# WORK/ctest_N.log.
+# sequence), stopping at the first failing run. One line per run in RECORD (run, exit status,
+# tests passed/total, seconds, load average, the series' commit, the commit checked out, when the
+# run ended) and each run's ctest output in WORK/ctest_N.log.
 #
 #   scripts/ctest_under_load.sh BUILD [RUNS=20] [WORK=runs/ctest_under_load]
-#   RESUME=1 scripts/ctest_under_load.sh BUILD 20    # go on after an interrupted series
+#   RECORD=docs/results/ctest_under_load.tsv RESUME=1 scripts/ctest_under_load.sh BUILD 20
 #
-# BUILD is a configured and built build folder (its tests included). The trainings are stopped
-# when the script ends, however it ends. With RESUME=1 an interrupted series (the machine stopped,
-# not a test) goes on from its next run, provided every run recorded so far passed at the
-# commit checked out now, with no local change; otherwise the script refuses (exit 2) and a new
-# series has to start. BUILD must be built from that checkout (the script does not build).
+# BUILD is a configured and built build folder (its tests included), built from this checkout
+# (the script does not build). RECORD is WORK/runs.tsv unless set. The trainings are stopped when
+# the script ends, however it ends.
+#
+# Twenty runs take longer than a working session on a 2-core machine, so a series can be resumed
+# (RESUME=1), on another day or machine, from the next run of RECORD (a run cut short records
+# nothing): provided every run in RECORD passed, and the checkout holds the series' code, i.e. it
+# differs from the series' commit in nothing but the result pages (docs/RESULTS.md,
+# docs/experiments.md, docs/results/) and RECORD itself. Otherwise the script refuses (exit 2) and
+# a new series has to start. A series started on a checkout with other local changes is recorded
+# as COMMIT+changes and can never be resumed.
 . "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 RUNS="${2:-20}"
 WORK="$(realpath -m "${3:-$ROOT/runs/ctest_under_load}")"
+RECORD="$(realpath -m "${RECORD:-$WORK/runs.tsv}")"
 BUILD_DIR="$(realpath "$1")"
 REAL="$ROOT/../shared/data/real/cholecseg8k_video01"
 [ -d "$REAL" ] || { echo "ctest_under_load: no real frames at $REAL" >&2; exit 2; }
-# The commit the runs test; "+changes" when the checkout differs from it (never resumed).
-COMMIT="$(git -C "$ROOT" rev-parse HEAD 2>/dev/null || echo unknown)"
-[ -z "$(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null)" ] ||
-  COMMIT="$COMMIT+changes"
-mkdir -p "$WORK"
+
+# The paths in which the checkout differs from commit $1 (tracked files, committed or not, and
+# untracked files git does not ignore), less those that carry no code: the result pages, RECORD.
+code_changes_since() {
+  local record_rel="${RECORD#"$ROOT"/}"
+  { git -C "$ROOT" diff --name-only "$1" -- && git -C "$ROOT" ls-files --others --exclude-standard; } |
+    grep -Ev '^(docs/RESULTS\.md|docs/experiments\.md|docs/results/.*)$' |
+    grep -Fxv -- "$record_rel" || true
+}
+HEAD="$(git -C "$ROOT" rev-parse HEAD 2>/dev/null || echo unknown)"
+mkdir -p "$WORK" "$(dirname "$RECORD")"
 first=1
-if [ "${RESUME:-0}" = 1 ] && [ -s "$WORK/runs.tsv" ]; then
-  awk -F'\t' -v c="$COMMIT" 'NR > 1 && ($2 != 0 || $7 != c) { bad = 1 } END { exit bad }' \
-    "$WORK/runs.tsv" && [[ "$COMMIT" != *+changes ]] || {
-    echo "ctest_under_load: cannot resume: $WORK/runs.tsv holds a failed run or another commit" \
-      "than $COMMIT" >&2
-    exit 2
-  }
-  first=$(($(tail -n +2 "$WORK/runs.tsv" | wc -l) + 1))
-  echo "ctest_under_load: resuming at run $first of $RUNS (commit $COMMIT)"
+if [ "${RESUME:-0}" = 1 ] && [ -s "$RECORD" ]; then
+  COMMIT="$(awk -F'\t' 'NR == 2 { print $7 }' "$RECORD")"
+  why=""
+  if ! awk -F'\t' -v c="$COMMIT" 'NR > 1 && ($2 != 0 || $7 != c) { bad = 1 } END { exit bad }' "$RECORD"; then
+    why="it holds a failed run, or runs of more than one commit"
+  elif [[ "$COMMIT" == *+changes ]] || ! git -C "$ROOT" cat-file -e "$COMMIT^{commit}" 2>/dev/null; then
+    why="its commit '$COMMIT' is not a commit of this repository"
+  elif [ -n "$(code_changes_since "$COMMIT")" ]; then
+    why="this checkout's code differs from $COMMIT's: $(code_changes_since "$COMMIT" | head -3 | paste -sd' ')"
+  fi
+  [ -z "$why" ] || { echo "ctest_under_load: cannot resume from $RECORD: $why" >&2; exit 2; }
+  first=$(($(tail -n +2 "$RECORD" | wc -l) + 1))
+  if [ "$first" -gt "$RUNS" ]; then
+    echo "ctest_under_load: $((first - 1)) runs in a row passed beside two trainings, as recorded" \
+      "($RECORD, the code of $COMMIT)"
+    exit 0
+  fi
+  echo "ctest_under_load: resuming at run $first of $RUNS (the code of $COMMIT, checked out $HEAD)"
 else
-  printf 'run\texit\tpassed\ttotal\tseconds\tload_average\tcommit\n' >"$WORK/runs.tsv"
+  COMMIT="$HEAD"
+  [ -z "$(code_changes_since "$HEAD")" ] || COMMIT="$HEAD+changes"
+  printf 'run\texit\tpassed\ttotal\tseconds\tload_average\tcommit\tcheckout\tfinished_utc\n' >"$RECORD"
 fi
 
 # The trainings are found by their output folders (below WORK), whatever their process ids.
@@ -62,9 +86,10 @@ for i in $(seq "$first" "$RUNS"); do
   total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$summary")
   failed=$(sed -E 's/.*tests passed, ([0-9]+) tests failed.*/\1/' <<<"$summary")
   trainings_alive || { echo "ctest_under_load: a training ended during run $i" >&2; exit 1; }
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$rc" "$((total - failed))" "$total" \
-    "$((t1 - t0))" "$(cut -d' ' -f1 /proc/loadavg)" "$COMMIT" >>"$WORK/runs.tsv"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$rc" "$((total - failed))" "$total" \
+    "$((t1 - t0))" "$(cut -d' ' -f1 /proc/loadavg)" "$COMMIT" "$HEAD" \
+    "$(date -u +%Y-%m-%dT%H:%M:%SZ)" >>"$RECORD"
   echo "run $i/$RUNS: exit $rc, $((total - failed))/$total passed, $((t1 - t0)) s"
   [ "$rc" -eq 0 ] || { echo "ctest_under_load: run $i failed (see $WORK/ctest_$i.log)" >&2; exit 1; }
 done
-echo "ctest_under_load: $RUNS runs in a row passed beside two trainings ($WORK/runs.tsv)"
+echo "ctest_under_load: $RUNS runs in a row passed beside two trainings ($RECORD)"
