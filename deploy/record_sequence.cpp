@@ -192,8 +192,10 @@ int run(const Options& o) {
         std::make_unique<lapfov::robot::UrScriptRobot>(lapfov::robot::UrScriptOptions::for_loop(
             o.ur_host, o.ur_port, dt, o.speedl_time_s, o.limits.max_linear_accel_mps2, c.ur5));
   }
-  if (backend->read_state(s0) != lapfov::robot::BackendStatus::kOk)
-    throw std::runtime_error(std::string("no state from the ") + backend->name() + " robot");
+  if (const lapfov::robot::BackendStatus st = lapfov::robot::read_first_state(*backend, s0);
+      st != lapfov::robot::BackendStatus::kOk)
+    throw std::runtime_error(std::string("no state from the ") + backend->name() +
+                             " robot: " + lapfov::robot::to_string(st));
   const Mat4 T_base_cam0 = s0.T_base_ee * lapfov::sim::default_T_ee_cam();
   if (sim) {
     // The phantom is placed in front of the arm where it stands (urscript: its actual pose).

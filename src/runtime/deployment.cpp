@@ -321,8 +321,10 @@ void Deployment::Impl::make_target() {
 // The scene is built around the arm's actual pose: move it rigidly onto the real camera.
 void Deployment::Impl::place_at_arm(robot::RobotBackend& arm) {
   robot::RobotState s0;
-  if (arm.read_state(s0) != robot::BackendStatus::kOk)
-    throw std::runtime_error(std::string("no state from the robot (") + arm.name() + ")");
+  if (const robot::BackendStatus st = robot::read_first_state(arm, s0);
+      st != robot::BackendStatus::kOk)
+    throw std::runtime_error(std::string("no state from the robot (") + arm.name() +
+                             "): " + robot::to_string(st));
   const Mat4 T_fix = s0.T_base_ee * T_ee_cam * core::inverse(T_base_cam0);
   if (scene) {
     sim::move_scene(*scene, T_fix);

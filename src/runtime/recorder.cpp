@@ -447,8 +447,10 @@ RecordSummary Recorder::run(const RecordHooks& hooks) {
   d.ran = true;
   RecordSummary sum;
   robot::RobotState s0;
-  if (d.backend.read_state(s0) != robot::BackendStatus::kOk)
-    throw std::runtime_error(std::string("no state from the ") + d.backend.name() + " robot");
+  if (const robot::BackendStatus st = robot::read_first_state(d.backend, s0);
+      st != robot::BackendStatus::kOk)
+    throw std::runtime_error(std::string("no state from the ") + d.backend.name() +
+                             " robot: " + robot::to_string(st));
   if (d.cfg.mode == RecordMode::kDrive) {
     // The path starts at the camera where it stands, through the trocar.
     const Mat4 T_base_cam = s0.T_base_ee * d.cfg.T_ee_cam;

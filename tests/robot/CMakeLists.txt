@@ -1,6 +1,6 @@
 lapfov_test(test_robot
   SOURCES test_udp_bridge.cpp test_ur_realtime.cpp test_sim_robot.cpp test_latest_value.cpp
-          test_dry_robot.cpp
+          test_dry_robot.cpp test_backend.cpp
   DEPS lapfov::robot Threads::Threads LABELS unit)
 lapfov_malloc_guard_test(test_robot_malloc_guard SOURCES test_robot_malloc_guard.cpp
   DEPS lapfov::robot LABELS unit)

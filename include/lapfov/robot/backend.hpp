@@ -68,4 +68,14 @@ class RobotBackend {
   virtual double period_s() const noexcept = 0;
 };
 
+/// How long a run waits for the arm's first state [s] (read_first_state).
+inline constexpr double kFirstStateTimeoutS = 2.0;
+
+/// The arm's first state, for a run about to start on it. A backend that has none yet
+/// (kTimeout: a driver's first message still on its way, a pose publisher late on a loaded
+/// machine) is asked again, a period apart, until `timeout_s` has passed; any other status is
+/// returned at once (a closed socket does not come back by waiting).
+BackendStatus read_first_state(RobotBackend& backend, RobotState& state,
+                               double timeout_s = kFirstStateTimeoutS);
+
 }  // namespace lapfov::robot
