@@ -15,10 +15,10 @@
 # Twenty runs take longer than a working session on a 2-core machine, so a series can be resumed
 # (RESUME=1), on another day or machine, from the next run of RECORD (a run cut short records
 # nothing): provided every run in RECORD passed, and the checkout holds the series' code, i.e. it
-# differs from the series' commit in nothing but the result pages (docs/RESULTS.md,
-# docs/experiments.md, docs/results/) and RECORD itself. Otherwise the script refuses (exit 2) and
-# a new series has to start. A series started on a checkout with other local changes is recorded
-# as COMMIT+changes and can never be resumed.
+# differs from the series' commit in nothing but Markdown pages no test reads (every *.md but
+# docs/formats.md, whose examples ctest parses) and RECORD itself. Otherwise the script refuses
+# (exit 2) and a new series has to start. A series started on a checkout with other local changes
+# is recorded as COMMIT+changes and can never be resumed.
 . "$(dirname "$0")/lib.sh"  # set -euo pipefail; ROOT, BIN
 RUNS="${2:-20}"
 WORK="$(realpath -m "${3:-$ROOT/runs/ctest_under_load}")"
@@ -28,12 +28,12 @@ REAL="$ROOT/../shared/data/real/cholecseg8k_video01"
 [ -d "$REAL" ] || { echo "ctest_under_load: no real frames at $REAL" >&2; exit 2; }
 
 # The paths in which the checkout differs from commit $1 (tracked files, committed or not, and
-# untracked files git does not ignore), less those that carry no code: the result pages, RECORD.
+# untracked files git does not ignore), less those that no build or test reads: Markdown pages
+# (docs/formats.md is read by ctest), RECORD.
 code_changes_since() {
   local record_rel="${RECORD#"$ROOT"/}"
   { git -C "$ROOT" diff --name-only "$1" -- && git -C "$ROOT" ls-files --others --exclude-standard; } |
-    grep -Ev '^(docs/RESULTS\.md|docs/experiments\.md|docs/results/.*)$' |
-    grep -Fxv -- "$record_rel" || true
+    awk -v record="$record_rel" '$0 != record && (!/\.md$/ || $0 == "docs/formats.md")'
 }
 HEAD="$(git -C "$ROOT" rev-parse HEAD 2>/dev/null || echo unknown)"
 mkdir -p "$WORK" "$(dirname "$RECORD")"

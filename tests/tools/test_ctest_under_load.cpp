@@ -1,5 +1,6 @@
 // scripts/ctest_under_load.sh's resume rule on a made-up repository: a series goes on only from a
-// record whose every run passed, of one commit, in a checkout that holds that commit's code.
+// record whose every run passed, of one commit, in a checkout that holds that commit's code (it
+// may differ in Markdown pages no test reads).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -67,9 +68,10 @@ class CtestUnderLoad : public ::testing::Test {
   std::string commit_;
 };
 
-TEST_F(CtestUnderLoad, ResumesACompleteRecordOfTheSameCodeAfterCommitsOfResultsOnly) {
+TEST_F(CtestUnderLoad, ResumesACompleteRecordOfTheSameCodeAfterCommitsOfPagesOnly) {
   write_record(3, commit_);
   std::ofstream(repo_ / "docs" / "RESULTS.md", std::ios::app) << "3 runs passed.\n";
+  std::ofstream(repo_ / "docs" / "deploy.md") << "# Deploy\n";
   ASSERT_EQ(git("add -A") + git("commit -qm results"), 0);
   ASSERT_NE(head(), commit_);
   const auto r = resume(3);
@@ -102,8 +104,8 @@ TEST_F(CtestUnderLoad, RefusesACommitThatIsNotInTheRepository) {
   EXPECT_NE(r.output.find("is not a commit of this repository"), std::string::npos) << r.output;
 }
 
-// Code changed since the series' commit, committed, uncommitted or in a new file: the runs
-// recorded tested other code.
+// Code changed since the series' commit, committed, uncommitted or in a new file, or a page a
+// test reads: the runs recorded tested other code.
 TEST_F(CtestUnderLoad, RefusesACheckoutWhoseCodeDiffersFromTheSeriesCommit) {
   write_record(2, commit_);
   std::ofstream(repo_ / "code.cpp", std::ios::app) << "// changed\n";
@@ -119,6 +121,12 @@ TEST_F(CtestUnderLoad, RefusesACheckoutWhoseCodeDiffersFromTheSeriesCommit) {
   EXPECT_NE(r.output.find("new.cpp"), std::string::npos) << r.output;
 
   fs::remove(repo_ / "new.cpp");
+  std::ofstream(repo_ / "docs" / "formats.md") << "# Formats\n";  // its examples are tested
+  r = resume(20);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("docs/formats.md"), std::string::npos) << r.output;
+
+  fs::remove(repo_ / "docs" / "formats.md");
   std::ofstream(repo_ / "code.cpp", std::ios::app) << "// changed\n";
   ASSERT_EQ(git("commit -qam code"), 0);
   r = resume(20);
