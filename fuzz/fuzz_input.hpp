@@ -14,12 +14,23 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <type_traits>
 
 #ifdef LAPFOV_FUZZ_H5_OBJECTS
 #include "h5_objects.hpp"
 #endif
 
 namespace lapfov::fuzz {
+
+/// Runs a byte decoder, `decode(data, size, out)` returning a status enum with kOk; the status
+/// must have a printable name (to_string). True when the decoder accepted the bytes.
+template <class Decode, class Out>
+bool accepted(Decode decode, const std::uint8_t* data, std::size_t size, Out& out) {
+  using Status = std::decay_t<decltype(decode(data, size, out))>;
+  const Status st = decode(data, size, out);
+  (void)to_string(st);
+  return st == Status::kOk;
+}
 
 class InputFile {
  public:

@@ -11,9 +11,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using lapfov::fuzz::require;
   namespace robot = lapfov::robot;
   robot::TipPacket p;
-  const robot::PacketStatus st = robot::decode_tip_packet(data, size, p);
-  (void)robot::to_string(st);
-  if (st != robot::PacketStatus::kOk) return 0;
+  if (!lapfov::fuzz::accepted(robot::decode_tip_packet, data, size, p)) return 0;
   require(size == robot::kTipPacketBytes, "accepted size");
   const robot::TipPacketBytes again = robot::encode_tip_packet(p);
   require(std::memcmp(again.data(), data, again.size()) == 0, "decode then encode is identity");

@@ -10,9 +10,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using lapfov::fuzz::require;
   namespace robot = lapfov::robot;
   robot::UrRealtimeState s;
-  const robot::UrParseStatus st = robot::parse_ur_realtime(data, size, s);
-  (void)robot::to_string(st);
-  if (st != robot::UrParseStatus::kOk) return 0;
+  if (!lapfov::fuzz::accepted(robot::parse_ur_realtime, data, size, s)) return 0;
   require(s.message_bytes >= robot::kUrMinMessageBytes &&
               s.message_bytes <= robot::kUrMaxMessageBytes && s.message_bytes <= size,
           "accepted length within bounds and within the bytes given");

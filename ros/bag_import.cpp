@@ -122,55 +122,60 @@ PoseHistory read_tf(const rosbag::Bag& bag, const BagImportOptions& o, const Bag
   return h;
 }
 
-PoseHistory read_pose_topic(const rosbag::Bag& bag, const BagImportOptions& o,
-                            const BagError& err) {
+// The poses of the messages of type M on `topic`, in bag order: each stamp must come after the
+// one before, and pose_of(message, index) gives its T_base_ee.
+template <class M, class PoseOf>
+PoseHistory read_stamped(const rosbag::Bag& bag, const std::string& topic, const BagError& err,
+                         PoseOf pose_of) {
   PoseHistory h;
-  Monotonic mono{o.pose_topic};
-  rosbag::View view(bag, rosbag::TopicQuery(o.pose_topic));
+  Monotonic mono{topic};
+  rosbag::View view(bag, rosbag::TopicQuery(topic));
   for (const rosbag::MessageInstance& m : view) {
-    const auto p = m.instantiate<geometry_msgs::PoseStamped>();
-    if (!p) continue;
-    if (!p->header.frame_id.empty() && !o.base_frame.empty() && p->header.frame_id != o.base_frame)
-      err.fail(o.pose_topic + " is in frame '" + p->header.frame_id + "', not the base frame '" +
-               o.base_frame + "' (--base-frame)");
-    mono.check(p->header.stamp.toSec(), err);
-    try {
-      h.T.push_back(to_mat4(p->pose));
-    } catch (const data::DataError& e) {
-      err.fail(o.pose_topic + ": message " + std::to_string(h.t.size()) + ": " + e.what());
-    }
-    h.t.push_back(p->header.stamp.toSec());
+    const auto msg = m.instantiate<M>();
+    if (!msg) continue;
+    mono.check(msg->header.stamp.toSec(), err);
+    h.T.push_back(pose_of(*msg, h.t.size()));
+    h.t.push_back(msg->header.stamp.toSec());
   }
   return h;
 }
 
+PoseHistory read_pose_topic(const rosbag::Bag& bag, const BagImportOptions& o,
+                            const BagError& err) {
+  return read_stamped<geometry_msgs::PoseStamped>(
+      bag, o.pose_topic, err, [&](const geometry_msgs::PoseStamped& p, std::size_t index) {
+        if (!p.header.frame_id.empty() && !o.base_frame.empty() &&
+            p.header.frame_id != o.base_frame)
+          err.fail(o.pose_topic + " is in frame '" + p.header.frame_id + "', not the base frame '" +
+                   o.base_frame + "' (--base-frame)");
+        try {
+          return to_mat4(p.pose);
+        } catch (const data::DataError& e) {
+          err.fail(o.pose_topic + ": message " + std::to_string(index) + ": " + e.what());
+        }
+      });
+}
+
 PoseHistory read_joints(const rosbag::Bag& bag, const BagImportOptions& o, const BagError& err) {
-  PoseHistory h;
-  Monotonic mono{o.joint_topic};
-  rosbag::View view(bag, rosbag::TopicQuery(o.joint_topic));
-  for (const rosbag::MessageInstance& m : view) {
-    const auto js = m.instantiate<sensor_msgs::JointState>();
-    if (!js) continue;
-    core::Vec6 q;
-    for (int j = 0; j < 6; ++j) {
-      std::size_t k = static_cast<std::size_t>(j);
-      if (!js->name.empty()) {  // by name: a driver may publish them in any order
-        k = js->name.size();
-        for (std::size_t i = 0; i < js->name.size(); ++i)
-          if (js->name[i] == kUrJoints[j]) k = i;
-        if (k == js->name.size())
-          err.fail(o.joint_topic + " has no joint '" + kUrJoints[j] + "' (UR joint names)");
-      }
-      if (k >= js->position.size())
-        err.fail(o.joint_topic + ": a JointState with " + std::to_string(js->position.size()) +
-                 " positions, the UR5 has 6");
-      q(j) = js->position[k];
-    }
-    mono.check(js->header.stamp.toSec(), err);
-    h.t.push_back(js->header.stamp.toSec());
-    h.T.push_back(control::ur5_forward(o.ur5, q));
-  }
-  return h;
+  return read_stamped<sensor_msgs::JointState>(
+      bag, o.joint_topic, err, [&](const sensor_msgs::JointState& js, std::size_t) {
+        core::Vec6 q;
+        for (int j = 0; j < 6; ++j) {
+          std::size_t k = static_cast<std::size_t>(j);
+          if (!js.name.empty()) {  // by name: a driver may publish them in any order
+            k = js.name.size();
+            for (std::size_t i = 0; i < js.name.size(); ++i)
+              if (js.name[i] == kUrJoints[j]) k = i;
+            if (k == js.name.size())
+              err.fail(o.joint_topic + " has no joint '" + kUrJoints[j] + "' (UR joint names)");
+          }
+          if (k >= js.position.size())
+            err.fail(o.joint_topic + ": a JointState with " + std::to_string(js.position.size()) +
+                     " positions, the UR5 has 6");
+          q(j) = js.position[k];
+        }
+        return control::ur5_forward(o.ur5, q);
+      });
 }
 
 }  // namespace

@@ -218,10 +218,12 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
                       const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
                       const FigureLegend& legend) {
   // A small frame is drawn enlarged by a whole factor, so that the legend fits beside the scale
-  // and the marks stay readable (a pixel's centre p lands on (p + 0.5) k - 0.5).
+  // and the marks stay readable (a pixel's centre p lands on (p + 0.5) k - 0.5); never taller
+  // than kMaxFigureFrameHeight, and a frame still too narrow then stands left in a wider figure.
   const int frame_w = rgb.empty() ? heatmap.cols : rgb.cols;
-  const int k =
-      frame_w > 0 && frame_w < kMinFigureWidth ? (kMinFigureWidth + frame_w - 1) / frame_w : 1;
+  const int frame_h = rgb.empty() ? heatmap.rows : rgb.rows;
+  int k = frame_w > 0 && frame_w < kMinFigureWidth ? (kMinFigureWidth + frame_w - 1) / frame_w : 1;
+  k = std::max(1, std::min(k, kMaxFigureFrameHeight / std::max(1, frame_h)));
   auto enlarge = [k](cv::Point2d p) {
     return cv::Point2d((p.x + 0.5) * k - 0.5, (p.y + 0.5) * k - 0.5);
   };
@@ -236,7 +238,7 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
     for (cv::Point2d& p : truth) p = enlarge(p);
   }
   const cv::Mat frame = render_overlay(heatmap, shown, tips, bridged);
-  const int w = frame.cols;
+  const int w = std::max(frame.cols, kMinFigureWidth);
   const int font = cv::FONT_HERSHEY_SIMPLEX;
   const double fs = std::clamp(w / 1500.0, 0.3, 1.0);
   const int text = std::max(1, cvRound(fs * 1.6));
@@ -252,8 +254,8 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
   long n_bridged = 0;
   for (size_t i = 0; i < tips_px.size(); ++i) n_bridged += i < bridged.size() && bridged[i];
   cv::Mat out(frame.rows + 3 * line + pad, w, CV_8UC3, cv::Scalar(30, 30, 30));
-  frame.copyTo(out(cv::Rect(0, 0, w, frame.rows)));
-  cv::Mat image = out(cv::Rect(0, 0, w, frame.rows));
+  cv::Mat image = out(cv::Rect(0, 0, frame.cols, frame.rows));
+  frame.copyTo(image);
   for (const cv::Point2d& p : truth) cross(image, cv::Point(cvRound(p.x), cvRound(p.y)));
 
   // The colour scale: the map's own colours, 0 to 1, the contour levels ticked.

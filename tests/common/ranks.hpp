@@ -71,6 +71,18 @@ inline std::vector<RankProcess> start_ranks(int world, const std::string& comman
   return ranks;
 }
 
+/// Waits for every rank: "" when each exited 0, else each failed rank's exit code and output.
+inline std::string wait_all(const std::vector<RankProcess>& ranks) {
+  std::string failed;
+  for (std::size_t r = 0; r < ranks.size(); ++r) {
+    const int code = ranks[r].wait();
+    if (code != 0)
+      failed += "rank " + std::to_string(r) + " exited " + std::to_string(code) + ":\n" +
+                ranks[r].output() + "\n";
+  }
+  return failed;
+}
+
 /// Waits until `p`'s log contains `needle` (true) or `timeout_s` passes (false).
 inline bool wait_for_output(const RankProcess& p, const std::string& needle, double timeout_s) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);

@@ -30,6 +30,18 @@ std::string error_of(const std::string& file) {
   return "";
 }
 
+// The DataError `read(path)` throws once `text` is written to `path`, or "no error".
+template <class Read>
+std::string error_after_writing(const std::string& path, const std::string& text, Read read) {
+  std::ofstream(path) << text;
+  try {
+    read(path);
+  } catch (const data::DataError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
 // SequenceFile refuses a fresh valid file `name` whose /sequences/a/<field> replace_dataset has
 // replaced (type -1: removed), with a message containing each of `parts`.
 void expect_refused_with(const std::string& name, const std::string& field, hid_t type,
@@ -335,13 +347,7 @@ TEST(PoseImport, HeaderNamesTheColumnsInAnyOrder) {
 TEST(PoseImport, HeaderWithUnknownOrMissingColumnsIsRefusedNamingThem) {
   const auto p = (tmp_dir() / "hdr.csv").string();
   auto error_of = [&](const std::string& text) {
-    std::ofstream(p) << text;
-    try {
-      data::read_pose_csv(p);
-    } catch (const data::DataError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return error_after_writing(p, text, [](const std::string& f) { data::read_pose_csv(f); });
   };
   const std::string row = "\n0,0,0,0,0,0,0,1\n";
   std::string e = error_of("t,x,y,z,qx,qy,qz,w" + row);
@@ -378,13 +384,7 @@ TEST(PoseImport, PointCsvReadsByHeaderAndRefusesBadRowsByLine) {
   EXPECT_EQ(pts[1].frame, 3);
   EXPECT_DOUBLE_EQ(pts[1].x, -4.0);
   auto error_of = [&](const std::string& text) {
-    std::ofstream(p) << text;
-    try {
-      data::read_point_csv(p);
-    } catch (const data::DataError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return error_after_writing(p, text, [](const std::string& f) { data::read_point_csv(f); });
   };
   EXPECT_NE(error_of("frame,x,x\n")
                 .find(p + ":1: header must be the columns frame,x,y (any "

@@ -445,9 +445,7 @@ TEST_F(DepthCli, TwoRanksTrainAsOneProcessWithTheGlobalBatch) {
   auto ranks =
       lapfov::testing::start_ranks(2, lapfov::testing::bin(ddp_command(seq, two, 1, kEquivalence)),
                                    lapfov::testing::free_port(), kDir / "ddp_rank");
-  const int code0 = ranks[0].wait(), code1 = ranks[1].wait();
-  ASSERT_EQ(code0, 0) << ranks[0].output();
-  ASSERT_EQ(code1, 0) << ranks[1].output();
+  ASSERT_EQ(lapfov::testing::wait_all(ranks), "");
   EXPECT_NE(ranks[0].output().find("2 ranks (gloo) x 1 pairs per step"), std::string::npos)
       << ranks[0].output();
   EXPECT_EQ(ranks[1].output().find("exported"), std::string::npos) << ranks[1].output();
@@ -505,14 +503,8 @@ TEST_F(DepthCli, ADeadOrHungRankMakesTheOtherExitWithinTheTimeout) {
                                      const std::string& logs) {
   auto ranks = lapfov::testing::start_ranks(world, lapfov::testing::bin(command),
                                             lapfov::testing::free_port(), kDir / logs);
-  bool ok = true;
-  std::string out;
-  for (auto& p : ranks) {
-    const int code = p.wait();
-    ok = ok && code == 0;
-    out += "exit " + std::to_string(code) + ": " + p.output() + "\n";
-  }
-  return ok ? ::testing::AssertionSuccess() : ::testing::AssertionFailure() << out;
+  const std::string failed = lapfov::testing::wait_all(ranks);
+  return failed.empty() ? ::testing::AssertionSuccess() : ::testing::AssertionFailure() << failed;
 }
 
 // A data-parallel run stopped after an epoch and started again by the same command trains on as

@@ -192,9 +192,7 @@ TEST_F(SegCli, TwoRanksTrainAsOneProcessWithTheGlobalBatch) {
   ASSERT_EQ(r.code, 0) << r.output;
   auto ranks = lapfov::testing::start_ranks(2, train_command("--batch-size 1" + ce, "1", "two"),
                                             lapfov::testing::free_port(), dir_ / "rank");
-  const int code0 = ranks[0].wait(), code1 = ranks[1].wait();
-  ASSERT_EQ(code0, 0) << ranks[0].output();
-  ASSERT_EQ(code1, 0) << ranks[1].output();
+  ASSERT_EQ(lapfov::testing::wait_all(ranks), "");
   EXPECT_NE(ranks[0].output().find("2 ranks (gloo) x 1 images per step"), std::string::npos)
       << ranks[0].output();
   EXPECT_EQ(ranks[1].output(), "");  // rank 1 prints and writes nothing

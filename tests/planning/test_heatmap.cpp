@@ -194,3 +194,25 @@ TEST(Heatmap, FigureOfASmallFrameIsEnlargedByAWholeFactor) {
   EXPECT_EQ(render_figure(hm, cv::Mat(30, kMinFigureWidth, CV_8UC3), {}, {}, legend).cols,
             kMinFigureWidth);
 }
+
+// A tall narrow frame is enlarged no further than kMaxFigureFrameHeight rows; the figure keeps the
+// legend's width, the frame at its left and the rest of the rows background.
+TEST(Heatmap, FigureOfATallNarrowFrameIsCappedAndPadded) {
+  const cv::Mat hm(16, 16, CV_32FC1, cv::Scalar(0.5f));
+  const cv::Mat rgb(1500, 6, CV_8UC3, cv::Scalar(90, 60, 50));
+  FigureLegend legend;
+  legend.tips = "0 tips: test";
+  const cv::Mat fig = render_figure(hm, rgb, {}, {}, legend);
+  const int k = kMaxFigureFrameHeight / rgb.rows;  // 2, not the 80 the width alone would ask
+  ASSERT_EQ(k, 2);
+  ASSERT_EQ(fig.cols, kMinFigureWidth);
+  ASSERT_GT(fig.rows, k * rgb.rows);
+  ASSERT_LT(fig.rows, k * rgb.rows + 200);
+  cv::Mat big;
+  cv::resize(rgb, big, {}, k, k, cv::INTER_NEAREST);
+  const cv::Mat plain = render_overlay(hm, big, {}, {});
+  EXPECT_EQ(cv::norm(fig(cv::Rect(0, 0, big.cols, big.rows)), plain, cv::NORM_INF), 0.0);
+  const cv::Mat right = fig(cv::Rect(big.cols, 0, fig.cols - big.cols, big.rows));
+  EXPECT_EQ(cv::norm(right, cv::Mat(right.size(), CV_8UC3, cv::Scalar::all(30)), cv::NORM_INF),
+            0.0);
+}

@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <sstream>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -406,27 +407,22 @@ TEST_F(ImportSegmentation, CvatForVideoTracksOnAVideoFile) {
 
   const std::string xml = (vd / "video.xml").string();
   expect_refused("cvat", xml, "CVAT for video annotations need --images VIDEO");
-  write_text(vd / "late.xml", head +
-                                  "<track id=\"0\" label=\"grasper\"><polygon frame=\"9\" "
-                                  "outside=\"0\" points=\"2,2;10,2;10,8\"/></track>"
-                                  "</annotations>\n");
-  expect_refused("cvat", (vd / "late.xml").string(), "clip.avi ends before frame 9",
-                 "--images " + video.string());
-  write_text(vd / "frame.xml", head +
-                                   "<track id=\"0\" label=\"grasper\"><polygon frame=\"1x\" "
-                                   "outside=\"0\" points=\"2,2;10,2;10,8\"/></track>"
-                                   "</annotations>\n");
-  expect_refused("cvat", (vd / "frame.xml").string(), "frame must be a non-negative integer",
-                 "--images " + video.string());
-  write_text(vd / "both.xml", head + tracks +
-                                  "<image id=\"0\" name=\"f0.png\" width=\"32\" height=\"24\"/>"
-                                  "</annotations>\n");
-  expect_refused("cvat", (vd / "both.xml").string(), "both <image> and <track> elements",
-                 "--images " + video.string());
-  write_text(vd / "nosize.xml",
-             "<annotations><version>1.1</version>" + tracks + "</annotations>\n");
-  expect_refused("cvat", (vd / "nosize.xml").string(), "no meta/task/original_size",
-                 "--images " + video.string());
+  // Each broken video annotation file, refused with the reason.
+  const std::string polygon = "<polygon outside=\"0\" points=\"2,2;10,2;10,8\" frame=";
+  const std::pair<std::string, std::string> broken[] = {
+      {head + "<track id=\"0\" label=\"grasper\">" + polygon + "\"9\"/></track></annotations>",
+       "clip.avi ends before frame 9"},
+      {head + "<track id=\"0\" label=\"grasper\">" + polygon + "\"1x\"/></track></annotations>",
+       "frame must be a non-negative integer"},
+      {head + tracks + "<image id=\"0\" name=\"f0.png\" width=\"32\" height=\"24\"/></annotations>",
+       "both <image> and <track> elements"},
+      {"<annotations><version>1.1</version>" + tracks + "</annotations>",
+       "no meta/task/original_size"}};
+  for (const auto& [text, reason] : broken) {
+    SCOPED_TRACE(reason);
+    write_text(vd / "broken.xml", text + "\n");
+    expect_refused("cvat", (vd / "broken.xml").string(), reason, "--images " + video.string());
+  }
 }
 
 // ---------------------------------------------------------------- COCO instances

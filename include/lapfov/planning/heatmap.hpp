@@ -98,8 +98,11 @@ struct FigureLegend {
 /// width and taller than it by the strip; the frame part is render_overlay's but for the markers.
 /// A frame narrower than kMinFigureWidth is drawn enlarged k = ceil(kMinFigureWidth / width)
 /// times (nearest neighbour; tip and annotated positions scaled with it): the figure is then k
-/// times the frame's width, its frame part render_overlay's of the enlarged frame.
+/// times the frame's width, its frame part render_overlay's of the enlarged frame. k stops where
+/// the enlarged frame would pass kMaxFigureFrameHeight rows (a tall narrow frame); a frame still
+/// narrower than kMinFigureWidth then stands at the left of a kMinFigureWidth-wide figure.
 constexpr int kMinFigureWidth = 480;
+constexpr int kMaxFigureFrameHeight = 4096;
 cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
                       const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
                       const FigureLegend& legend);
