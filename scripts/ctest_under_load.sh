@@ -12,7 +12,7 @@
 # (the script does not build). RECORD is WORK/runs.tsv unless set. The trainings are stopped when
 # the script ends, however it ends.
 #
-# Twenty runs take longer than a working session on a 2-core machine, so a series can be resumed
+# Twenty runs take about 3 hours on a 2-core machine (8 to 10 min each), so a series can be resumed
 # (RESUME=1), on another day or machine, from the next run of RECORD (a run cut short records
 # nothing): provided every run in RECORD passed, and the checkout holds the series' code, i.e. it
 # differs from the series' commit in nothing but Markdown pages no test reads (every *.md but

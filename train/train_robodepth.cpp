@@ -192,5 +192,6 @@ void add_options(CLI::App& app, Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  lapfov::app::ignore_broken_pipes();  // a dead peer rank: Gloo's error, not SIGPIPE
   return lapfov::app::tool_main<Options>(argc, argv, {"train_robodepth", kAbout}, add_options, run);
 }

@@ -1,6 +1,7 @@
 #include "lapfov/app/cli.hpp"
 
 #include <algorithm>
+#include <csignal>
 #include <cstdlib>
 #include <exception>
 #include <iostream>
@@ -202,6 +203,10 @@ void require_parent_folder(const std::string& flag, const std::string& path) {
 void silence_video_decoder_logs() {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);  // read by OpenCV's FFmpeg backend at first use
+}
+
+void ignore_broken_pipes() {
+  std::signal(SIGPIPE, SIG_IGN);
 }
 
 int run_main(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {

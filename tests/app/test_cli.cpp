@@ -1,7 +1,9 @@
 // The executables' shared plumbing: config keys checked against the flags (file, line and the
 // closest key in one line, exit 2), path values resolved by where they come from, exit codes.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -292,4 +294,17 @@ TEST(OptionRows, RegisterTheSameOptionsAsOneCallEach) {
   EXPECT_TRUE(quiet);
   EXPECT_EQ(inputs, (std::vector<std::string>{"a", "b"}));
   EXPECT_THROW(cli.parse("--frames many", false), CLI::ParseError);
+}
+
+// A write to a pipe with no reader fails with EPIPE instead of killing the process (without the
+// call this test's process dies of SIGPIPE).
+TEST(Cli, IgnoreBrokenPipesTurnsSigpipeIntoEpipe) {
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  ::close(fds[0]);
+  app::ignore_broken_pipes();
+  errno = 0;
+  EXPECT_EQ(::write(fds[1], "x", 1), -1);
+  EXPECT_EQ(errno, EPIPE);
+  ::close(fds[1]);
 }

@@ -77,6 +77,11 @@ void require_parent_folder(const std::string& flag, const std::string& path);
 /// reports failures in its one line instead of under decoder chatter. Call first in main().
 void silence_video_decoder_logs();
 
+/// Makes a write to a socket or pipe whose reader is gone fail with EPIPE instead of killing the
+/// process (SIGPIPE ignored, as the Python interpreter does at start-up): a data-parallel trainer
+/// whose peer rank died then gets Gloo's error, and says so in its one line. Call first in main().
+void ignore_broken_pipes();
+
 /// Parses argv (config file included), resolves the relative defaults of input paths, runs
 /// `body`, and maps failures to the exit codes above: CLI11 parse errors and
 /// std::invalid_argument (data::DataError among them) give 2, any other exception 1. Errors
