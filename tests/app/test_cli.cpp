@@ -298,7 +298,7 @@ TEST(OptionRows, RegisterTheSameOptionsAsOneCallEach) {
 
 // A write to a pipe with no reader fails with EPIPE instead of killing the process (without the
 // call this test's process dies of SIGPIPE).
-TEST(Cli, IgnoreBrokenPipesTurnsSigpipeIntoEpipe) {
+TEST(BrokenPipes, AWriteWithNoReaderFailsWithEpipe) {
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);
   ::close(fds[0]);
