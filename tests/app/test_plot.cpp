@@ -7,6 +7,7 @@
 
 #include <unistd.h>
 
+#include "common/scratch.hpp"
 #include "lapfov/app/plot.hpp"
 
 using lapfov::app::axis_ticks;
@@ -45,8 +46,7 @@ TEST(Plot, SavesAFigureAndRefusesAnUnwritablePath) {
   p.ylabel = "y";
   p.series.push_back({"s", {0, 1, 2}, {-0.2, 0.0, 0.3}});
   fig.panels.push_back(p);
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("lapfov_test_plot_" + std::to_string(::getpid()) + ".png");
+  const auto path = lapfov::testing::process_temp_dir() / "lapfov_test_plot.png";
   lapfov::app::save_plot(fig, path.string());
   EXPECT_GT(std::filesystem::file_size(path), 1000u);
   std::filesystem::remove(path);

@@ -15,6 +15,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/scratch.hpp"
+
 namespace lapfov::testing {
 
 /// Runs `f` when it goes out of scope: a listener thread stopped and joined however the block
@@ -52,13 +54,13 @@ inline ToolRun run_command(const std::string& command, const std::filesystem::pa
   return r;
 }
 
-/// A fresh folder for the running test, `<temp>/<prefix><pid>_<test name>` (ctest runs test cases
-/// as parallel processes, so the pid and the name keep them apart); an old one is emptied.
+/// A fresh folder for the running test, `<prefix><test name>` in the process's scratch folder
+/// (process_temp_dir: ctest runs test cases as parallel processes, so each has its own); an old
+/// one is emptied.
 inline std::filesystem::path per_test_dir(const std::string& prefix) {
   const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() /
-      (prefix + std::to_string(::getpid()) + "_" +
-       ::testing::UnitTest::GetInstance()->current_test_info()->name());
+      lapfov::testing::process_temp_dir() /
+      (prefix + ::testing::UnitTest::GetInstance()->current_test_info()->name());
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

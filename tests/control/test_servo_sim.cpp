@@ -16,14 +16,12 @@ namespace {
 const std::string kSim = std::string(LAPFOV_BIN_DIR) + "/servo_sim";
 
 int run(const std::string& args) {
-  const fs::path log =
-      fs::temp_directory_path() / ("lapfov_test_servo_sim_" + std::to_string(::getpid()) + ".log");
+  const fs::path log = lapfov::testing::process_temp_dir() / "lapfov_test_servo_sim.log";
   return lapfov::testing::run_command(kSim + " --quiet " + args, log).code;
 }
 
 fs::path out_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("lapfov_test_servo_sim_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path p = lapfov::testing::process_temp_dir() / ("lapfov_test_servo_sim_" + name);
   fs::remove_all(p);
   return p;
 }
@@ -79,8 +77,7 @@ TEST(ServoSim, QuietPrintsNothing) {
   const fs::path dir = out_dir("quiet");
   const auto r = lapfov::testing::run_command(
       kSim + " --quiet --motion static --duration 0.2 --out " + dir.string(),
-      fs::temp_directory_path() /
-          ("lapfov_test_servo_sim_quiet_" + std::to_string(::getpid()) + ".log"),
+      lapfov::testing::process_temp_dir() / "lapfov_test_servo_sim_quiet.log",
       lapfov::testing::Capture::kStdoutAndStderr);
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(r.output, "");

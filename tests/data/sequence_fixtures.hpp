@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "common/scratch.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/sequence.hpp"
 
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 using namespace lapfov;
 
 inline fs::path tmp_dir() {
-  fs::path p = fs::temp_directory_path() / ("lapfov_test_data_" + std::to_string(::getpid()));
+  fs::path p = lapfov::testing::process_temp_dir() / "lapfov_test_data";
   fs::create_directories(p);
   return p;
 }

@@ -15,6 +15,7 @@
 
 #include <opencv2/aruco/charuco.hpp>
 
+#include "common/scratch.hpp"
 #include "lapfov/core/enum_names.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/calibration.hpp"
@@ -77,9 +78,7 @@ double rel_err_max(const core::PinholeCamera& a, const core::PinholeCamera& t) {
 }
 
 std::string tmp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() /
-          ("lapfov_calib_" + std::to_string(::getpid()) + "_" + name))
-      .string();
+  return (lapfov::testing::process_temp_dir() / ("lapfov_calib_" + name)).string();
 }
 
 // Camera calibration, then hand-eye on the same views with noisy logged poses.

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/scratch.hpp"
 #include "lapfov/data/errors.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
 #include "lapfov/data/segmentation_import.hpp"
@@ -171,7 +172,7 @@ TEST(Xml, MalformedInputNamesTheLine) {
 }
 
 TEST(SegmentationFolderWriter, WritesAReadableFolderAndRemovesItUnlessFinished) {
-  const fs::path dir = fs::temp_directory_path() / ("lapfov_segw_" + std::to_string(::getpid()));
+  const fs::path dir = lapfov::testing::process_temp_dir() / "lapfov_segw";
   fs::remove_all(dir);
   SegmentationSample s{"a", cv::Mat(4, 5, CV_8UC3, cv::Scalar(1, 2, 3)),
                        cv::Mat::zeros(4, 5, CV_8UC1)};

@@ -29,8 +29,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // Per process: ctest runs the DepthCli tests in parallel processes, each clearing its folder.
-const fs::path kDir =
-    fs::temp_directory_path() / ("lapfov_test_depth_cli_" + std::to_string(::getpid()));
+const fs::path kDir = lapfov::testing::process_temp_dir() / "lapfov_test_depth_cli";
 constexpr int kW = 64, kH = 64;
 
 // A textured plane at 0.1 m seen while the camera slides 2 mm per frame; `pose_scale` 1000 logs

@@ -7,6 +7,7 @@
 #include <hdf5.h>
 #include <nlohmann/json.hpp>
 
+#include "common/scratch.hpp"
 #include "lapfov/data/errors.hpp"
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/perception/cylinder.hpp"
@@ -193,8 +194,7 @@ TEST(DepthTrainInput, ClearErrorsForUnusableSequences) {
 }
 
 TEST(DepthTrainInput, MissingHandEyeCalibrationIsNamed) {
-  const fs::path p =
-      fs::temp_directory_path() / ("lapfov_test_no_ee_cam_" + std::to_string(::getpid()) + ".h5");
+  const fs::path p = lapfov::testing::process_temp_dir() / "lapfov_test_no_ee_cam.h5";
   {
     data::SequenceWriter w(p.string());
     data::SequenceMeta m;

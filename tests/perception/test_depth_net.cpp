@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/scratch.hpp"
 #include "lapfov/perception/depth_net.hpp"
 #include "lapfov/perception/depth_predictor.hpp"
 #include "lapfov/perception/model_card.hpp"
@@ -72,8 +73,7 @@ TEST(DepthNet, OptionsValidate) {
 // 64x96 with its card into a per-process folder `tag`; returns the model path.
 std::string export_small_net(DepthNet& net, const std::string& tag, fs::path* dir) {
   for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 3, 64, 96}));
-  *dir =
-      fs::temp_directory_path() / ("lapfov_test_depth_" + tag + "_" + std::to_string(::getpid()));
+  *dir = lapfov::testing::process_temp_dir() / ("lapfov_test_depth_" + tag);
   fs::create_directories(*dir);
   const std::string path = (*dir / "robodepth.pt").string();
   export_depth_torchscript(net, 64, 96, path);
@@ -191,8 +191,7 @@ TEST(DepthNet, ExportedModelMatchesInPython) {
   torch::manual_seed(5);
   DepthNet net(small_options());
   net->eval();
-  const fs::path dir =
-      fs::temp_directory_path() / ("lapfov_test_depth_py_" + std::to_string(::getpid()));
+  const fs::path dir = lapfov::testing::process_temp_dir() / "lapfov_test_depth_py";
   fs::create_directories(dir);
   const std::string path = (dir / "m.pt").string(), out = (dir / "out.txt").string();
   export_depth_torchscript(net, 64, 96, path);
@@ -256,7 +255,7 @@ TEST(DepthNet, EmaUpdateBlendsParametersAndBatchNormStatistics) {
 TEST(DepthNet, ExportRejectsSizesNotMultipleOf32) {
   DepthNet net(small_options());
   EXPECT_THROW(export_depth_torchscript(
-                   net, 60, 96, (std::filesystem::temp_directory_path() / "never.pt").string()),
+                   net, 60, 96, (lapfov::testing::process_temp_dir() / "never.pt").string()),
                std::invalid_argument);
 }
 
@@ -281,7 +280,7 @@ TEST(DepthNet, SidesBelow64AreRefusedAndTheSmallestAllowedRuns) {
   EXPECT_EQ(net->forward_depth(torch::rand({1, 3, 64, 64})).sizes(),
             torch::IntArrayRef({1, 1, 64, 64}));
   EXPECT_THROW(export_depth_torchscript(
-                   net, 32, 64, (std::filesystem::temp_directory_path() / "never.pt").string()),
+                   net, 32, 64, (lapfov::testing::process_temp_dir() / "never.pt").string()),
                std::invalid_argument);
 }
 

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/scratch.hpp"
 #include "lapfov/data/segmentation_folder.hpp"
 #include "lapfov/perception/augment.hpp"
 #include "lapfov/perception/model_card.hpp"
@@ -25,8 +26,7 @@ namespace {
 class TempDir {
  public:
   TempDir() {
-    path_ = fs::temp_directory_path() /
-            ("lapfov_seg_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++));
+    path_ = lapfov::testing::process_temp_dir() / ("lapfov_seg_" + std::to_string(counter_++));
     fs::remove_all(path_);
     fs::create_directories(path_ / "images");
     fs::create_directories(path_ / "masks");

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "common/scratch.hpp"
 #include "common/seg_model_card.hpp"
 #include "lapfov/data/errors.hpp"
 #include "lapfov/perception/checkpoint.hpp"
@@ -33,8 +34,7 @@ void export_unet11(lp::UNet11& net, const std::string& path, int h, int w) {
 }
 
 fs::path temp_dir(const std::string& name) {
-  fs::path p =
-      fs::temp_directory_path() / ("lapfov_segm_" + std::to_string(::getpid()) + "_" + name);
+  fs::path p = lapfov::testing::process_temp_dir() / ("lapfov_segm_" + name);
   fs::remove_all(p);
   fs::create_directories(p);
   return p;

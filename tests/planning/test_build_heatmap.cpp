@@ -53,7 +53,7 @@ class BuildHeatmap : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // One folder per process: ctest runs each test case as its own process, in parallel.
-    dir_ = fs::temp_directory_path() / ("lapfov_test_build_heatmap_" + std::to_string(::getpid()));
+    dir_ = lapfov::testing::process_temp_dir() / "lapfov_test_build_heatmap";
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     torch::manual_seed(0);
@@ -423,8 +423,7 @@ TEST_F(BuildHeatmap, MissingOutputFolderFailsBeforeAnyFrameIsRead) {
 // exist): a bad --size once failed after every frame had been segmented. No fixture: nothing is
 // read, so the shipped segmenter's path will do.
 TEST(BuildHeatmapOptions, BadOptionsFailBeforeAnyInputIsOpened) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("lapfov_test_build_heatmap_options_" + std::to_string(::getpid()));
+  const fs::path dir = lapfov::testing::process_temp_dir() / "lapfov_test_build_heatmap_options";
   fs::create_directories(dir);
   auto tool = [&](const std::string& args, std::string& err) {
     const auto r = lapfov::testing::run_command(lapfov::testing::bin("build_heatmap " + args),

@@ -7,6 +7,7 @@
 #include <unistd.h>
 #include <filesystem>
 
+#include "common/scratch.hpp"
 #include "lapfov/data/heatmap_io.hpp"
 
 using namespace lapfov::data;
@@ -38,9 +39,7 @@ HeatmapFile sample_file() {
 }
 
 std::string tmp(const std::string& name) {
-  return (fs::temp_directory_path() /
-          ("lapfov_test_hmio_" + std::to_string(::getpid()) + "_" + name))
-      .string();
+  return (lapfov::testing::process_temp_dir() / ("lapfov_test_hmio_" + name)).string();
 }
 
 // Overwrites one float of /heatmap in place, or replaces the image_width attribute.

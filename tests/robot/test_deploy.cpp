@@ -41,8 +41,7 @@ const std::string kDeploy = std::string(LAPFOV_BIN_DIR) + "/deploy";
 using Result = lapfov::testing::ToolRun;
 
 Result run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() /
-                       ("lapfov_test_deploy_output_" + std::to_string(::getpid()) + ".txt");
+  const fs::path log = lapfov::testing::process_temp_dir() / "lapfov_test_deploy_output.txt";
   return lapfov::testing::run_command(kDeploy + " --quiet " + args, log,
                                       lapfov::testing::Capture::kStdoutAndStderr);
 }
@@ -59,8 +58,7 @@ Result run_beside(std::thread& listener, std::atomic<bool>& done, const std::str
 }
 
 fs::path out_dir(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("lapfov_test_deploy_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path p = lapfov::testing::process_temp_dir() / ("lapfov_test_deploy_" + name);
   fs::remove_all(p);
   return p;
 }

@@ -29,8 +29,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path out_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("lapfov_test_reliability_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path p = lapfov::testing::process_temp_dir() / ("lapfov_test_reliability_" + name);
   fs::remove_all(p);
   fs::create_directories(p);
   return p;

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "common/scratch.hpp"
 #include "lapfov/core/se3.hpp"
 #include "lapfov/data/sequence.hpp"
 #include "lapfov/sim/renderer.hpp"
@@ -110,9 +111,7 @@ TEST(Renderer, ReprojectionWithLoggedPosesLandsWhereTheSurfaceIsDrawn) {
   const sim::SequenceScene sc = sim::make_sequence_scene(sim::TissueStyle::kUterusPhantom, pr, 11);
   sim::Renderer r(exact_options());
   const auto& cam = r.options().camera;
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            ("lapfov_reproj_" + std::to_string(::getpid()) + ".h5"))
-                               .string();
+  const std::string path = (lapfov::testing::process_temp_dir() / "lapfov_reproj.h5").string();
   {
     data::SequenceWriter w(path);
     data::SequenceMeta m = data::camera_sequence_meta("s", pr.frames, cam, pr.T_ee_cam);

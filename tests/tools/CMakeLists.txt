@@ -1,5 +1,5 @@
 lapfov_test(test_tools SOURCES test_import_sequence.cpp test_inspect_sequence.cpp
-  test_check_docs.cpp test_ctest_under_load.cpp
+  test_check_docs.cpp test_ctest_under_load.cpp test_scratch.cpp
   DEPS lapfov::data opencv_imgcodecs opencv_imgproc HDF5::HDF5 LABELS integration)
 add_dependencies(test_tools import_sequence synth_phantom inspect_sequence)
 if(LAPFOV_WITH_TORCH AND TARGET lapfov::perception)

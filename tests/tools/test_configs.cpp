@@ -9,6 +9,8 @@
 #include <map>
 #include <string>
 
+#include "common/scratch.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -33,8 +35,7 @@ TEST(Configs, EveryShippedConfigIsAcceptedByItsTool) {
     if (stem == "view_generator") continue;  // planning::ViewGeneratorOptions; no tool's flags
     const std::string tool = tool_for(stem);
     ASSERT_FALSE(tool.empty()) << e.path() << ": which tool reads it?";
-    const fs::path log =
-        fs::temp_directory_path() / ("lapfov_configs_" + std::to_string(::getpid()) + ".log");
+    const fs::path log = lapfov::testing::process_temp_dir() / "lapfov_configs.log";
     const std::string cmd = std::string(LAPFOV_BIN_DIR) + "/" + tool + " --config " +
                             e.path().string() + " --help > /dev/null 2> " + log.string();
     const int st = std::system(cmd.c_str());

@@ -28,8 +28,7 @@ using lapfov::testing::Capture;
 using lapfov::testing::ToolRun;
 
 ToolRun run(const std::string& args, Capture capture = Capture::kStderr) {
-  const fs::path log =
-      fs::temp_directory_path() / ("lapfov_impseg_" + std::to_string(::getpid()) + ".log");
+  const fs::path log = lapfov::testing::process_temp_dir() / "lapfov_impseg.log";
   return lapfov::testing::run_command(lapfov::testing::bin("import_segmentation " + args), log,
                                       capture);
 }

@@ -24,7 +24,7 @@ using lapfov::testing::ToolRun;
 ToolRun run(const std::string& args, const fs::path& cwd = {}) {
   return lapfov::testing::run_command(
       (cwd.empty() ? "" : "cd '" + cwd.string() + "' && ") + lapfov::testing::bin(args),
-      fs::temp_directory_path() / ("lapfov_tool_" + std::to_string(::getpid()) + ".log"));
+      lapfov::testing::process_temp_dir() / "lapfov_tool.log");
 }
 
 class ImportSequence : public lapfov::testing::DirTest {
@@ -163,9 +163,7 @@ TEST(SynthPhantom, HelpAndBadFlags) {
   EXPECT_EQ(run("synth_phantom --help").code, 0);
   const ToolRun r =
       run("synth_phantom sequences --out " +
-          (fs::temp_directory_path() / ("lapfov_never_" + std::to_string(::getpid()) + ".h5"))
-              .string() +
-          " --frames 1");
+          (lapfov::testing::process_temp_dir() / "lapfov_never.h5").string() + " --frames 1");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("--frames"), std::string::npos) << r.output;
 }
@@ -173,7 +171,7 @@ TEST(SynthPhantom, HelpAndBadFlags) {
 namespace {
 // synth_phantom sequences into a per-process file named after `name`, with `args`.
 ToolRun synth_sequences(const std::string& name, const std::string& args, fs::path& out) {
-  out = fs::temp_directory_path() / ("lapfov_" + name + "_" + std::to_string(::getpid()) + ".h5");
+  out = lapfov::testing::process_temp_dir() / ("lapfov_" + name + ".h5");
   return run("synth_phantom sequences --out " + out.string() + " " + args);
 }
 }  // namespace
