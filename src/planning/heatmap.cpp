@@ -218,8 +218,9 @@ cv::Mat render_figure(const cv::Mat& heatmap, const cv::Mat& rgb,
                       const std::vector<cv::Point2d>& tips_px, const std::vector<bool>& bridged,
                       const FigureLegend& legend) {
   // A small frame is drawn enlarged by a whole factor, so that the legend fits beside the scale
-  // and the marks stay readable (a pixel's centre p lands on (p + 0.5) k - 0.5); never taller
-  // than kMaxFigureFrameHeight, and a frame still too narrow then stands left in a wider figure.
+  // and the marks stay readable (a pixel's centre p lands on (p + 0.5) k - 0.5); the enlargement
+  // stops before the frame passes kMaxFigureFrameHeight rows (a frame taller than that is drawn
+  // as it is), and a frame still too narrow then stands left in a wider figure.
   const int frame_w = rgb.empty() ? heatmap.cols : rgb.cols;
   const int frame_h = rgb.empty() ? heatmap.rows : rgb.rows;
   int k = frame_w > 0 && frame_w < kMinFigureWidth ? (kMinFigureWidth + frame_w - 1) / frame_w : 1;

@@ -441,7 +441,7 @@ class Master {
     uri_ = "http://127.0.0.1:" + std::to_string(port_);
     ::setenv("ROS_MASTER_URI", uri_.c_str(), 1);
     ::setenv("ROS_IP", "127.0.0.1", 1);
-    ::setenv("ROS_HOME", ::testing::TempDir().c_str(), 1);
+    ::setenv("ROS_HOME", lapfov::testing::process_temp_dir().c_str(), 1);  // its logs and caches
     for (int i = 0; i < 100 && !listening(); ++i)
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }

@@ -18,10 +18,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Writes a file in a subfolder of the scratch folder and prints the folder; run on its own by the
-// test below (and, as every test, by ctest).
+// The folder is `<temp>/lapfov_test_<pid>`, made on first use; the test writes a file in a
+// subfolder of it and prints the folder (run on its own by the test below, as well as by ctest).
 TEST(Scratch, HoldsWhatATestWrites) {
   const fs::path dir = lapfov::testing::process_temp_dir();
+  EXPECT_EQ(dir, fs::temp_directory_path() / ("lapfov_test_" + std::to_string(::getpid())));
+  EXPECT_TRUE(fs::is_directory(dir));
   fs::create_directories(dir / "sub");
   std::ofstream(dir / "sub" / "f.txt") << "x";
   EXPECT_TRUE(fs::exists(dir / "sub" / "f.txt"));
